@@ -1,0 +1,5 @@
+import sys
+
+from archwalk.cli import main
+
+sys.exit(main())

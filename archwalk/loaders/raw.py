@@ -1,0 +1,46 @@
+"""What a format reader hands to the normaliser: the file's geometry in the file's own units and
+axes (before metres / +Y up), with node transforms applied, positions in float64.
+
+Readers (``archwalk/loaders/<format>.py``) each expose ``read(path, progress) -> RawScene`` and
+raise `archwalk.errors.InputError` for a file they cannot read.  They validate what they index
+(face indices in range, accessors inside their buffers) but leave units, up axis, NaN checks,
+missing normals and the float64 offset to `archwalk.loaders.normalize`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+
+from archwalk.scene import Material
+
+# progress(fraction in [0, 1], message) — called now and then by slow readers.
+Progress = Optional[Callable[[float, str], None]]
+
+
+@dataclass
+class RawPrimitive:
+    positions: np.ndarray            # (N, 3) float64, file units, file axes, transforms applied
+    indices: np.ndarray              # (M, 3) uint32/int64, validated < N
+    material: int                    # index into RawScene.materials
+    normals: np.ndarray | None = None  # (N, 3), transformed with the inverse transpose; None = compute
+    uvs: np.ndarray | None = None    # (N, 2), glTF convention (v = 0 at the image's top)
+
+
+@dataclass
+class RawObject:
+    name: str
+    primitives: list[RawPrimitive] = field(default_factory=list)
+    world_transform: np.ndarray = field(default_factory=lambda: np.eye(4))  # file units/axes
+
+
+@dataclass
+class RawScene:
+    objects: list[RawObject]
+    materials: list[Material]
+    format: str                      # loader key: "gltf", "obj", "threejs", "ply", ...
+    native_units: str | None = None  # "m" when the format defines units (glTF), None = unitless
+    native_up: str = "y"             # the format's convention when the user gives no --up
+    warnings: list[str] = field(default_factory=list)

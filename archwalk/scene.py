@@ -1,0 +1,179 @@
+"""The scene model: plain numpy arrays and dataclasses, no GL objects.
+
+Coordinate frames
+-----------------
+* **file frame** — the model file's own coordinates after normalisation to metres and +Y up.
+  Every coordinate a user types or reads (CLI, JSON, panel) is in this frame.
+* **scene frame** — the file frame shifted by ``Scene.origin_m`` (float64) so that the numbers
+  stored in float32 stay small, even for georeferenced models at x ~ 5e5, z ~ 5e6 m:
+  ``file_point = scene_point + scene.origin_m``.  All vertex positions in this module are in the
+  scene frame, in metres, with the node hierarchy's transforms already applied (baked).
+
+Loaders build a `Scene` through `archwalk.loaders.load_scene`, which normalises once at load;
+the renderer and the ray caster only ever read it.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class AlphaMode(str, enum.Enum):
+    """How a material's alpha is used (the glTF 2.0 meaning)."""
+
+    OPAQUE = "OPAQUE"  # alpha ignored
+    MASK = "MASK"      # fragments with alpha < alpha_cutoff are discarded (leaves, fences)
+    BLEND = "BLEND"    # blended over what is behind (glass)
+
+
+@dataclass
+class Texture:
+    """A decoded image: ``rgba`` is (H, W, 4) uint8, sRGB-encoded colour, linear alpha, row 0 =
+    top of the image.  Texture coordinates everywhere follow glTF: uv (0, 0) is the image's
+    top-left corner (OBJ loaders convert with v' = 1 - v)."""
+
+    name: str
+    rgba: np.ndarray
+    source_path: str | None = None
+
+
+@dataclass
+class Material:
+    """Surface description.  Colours are linear RGB in [0, 1]."""
+
+    name: str
+    base_color: tuple[float, float, float, float] = (0.8, 0.8, 0.8, 1.0)
+    base_color_texture: Texture | None = None
+    alpha_mode: AlphaMode = AlphaMode.OPAQUE
+    alpha_cutoff: float = 0.5
+    double_sided: bool = False
+    roughness: float = 1.0
+    metallic: float = 0.0
+    # Name of a texture the file referred to but that could not be read (warned at load).
+    missing_texture: str | None = None
+
+
+@dataclass
+class Primitive:
+    """A triangle mesh with one material, in the scene frame (metres, +Y up, baked transforms).
+
+    positions: (N, 3) float32, metres, scene frame
+    normals:   (N, 3) float32, unit length
+    uvs:       (N, 2) float32 or None
+    indices:   (M, 3) uint32, counter-clockwise front faces
+    material:  index into ``Scene.materials``
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    uvs: np.ndarray | None
+    indices: np.ndarray
+    material: int
+
+    @property
+    def triangle_count(self) -> int:
+        return int(self.indices.shape[0])
+
+
+@dataclass
+class SceneObject:
+    """A named object: a node of the file with its primitives.
+
+    ``world_transform`` is the node's transform into the file frame (float64 4x4, metres, +Y up),
+    kept for nodes that are markers (a ``spawn`` or ``Camera`` node) and for inspection; the
+    primitives' positions already have it applied.  An object may have no primitives.
+    """
+
+    name: str
+    primitives: list[Primitive] = field(default_factory=list)
+    world_transform: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+    @property
+    def triangle_count(self) -> int:
+        return sum(p.triangle_count for p in self.primitives)
+
+
+@dataclass
+class Scene:
+    """A loaded, normalised model.
+
+    origin_m:     float64 (3,), the scene frame's origin in the file frame (metres).
+    objects:      object ids used by the renderer's id buffer are ``index + 1`` (0 = nothing).
+    source_path:  the file it came from.
+    source_format: loader key, e.g. "gltf", "obj".
+    unit_scale:   metres per file unit applied at load; ``units`` its name ("m", "mm", ...),
+                  ``units_guessed`` whether it was guessed from the model's size.
+    up_axis:      "y" or "z" — the file's up axis before normalisation; ``up_guessed`` likewise.
+    warnings:     problems that did not stop the load (missing MTL, missing texture, ...).
+    """
+
+    objects: list[SceneObject]
+    materials: list[Material]
+    origin_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    source_path: str = ""
+    source_format: str = ""
+    unit_scale: float = 1.0
+    units: str = "m"
+    units_guessed: bool = False
+    up_axis: str = "y"
+    up_guessed: bool = False
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def triangle_count(self) -> int:
+        return sum(o.triangle_count for o in self.objects)
+
+    def primitives(self):
+        """Yield (object_index, primitive) for every primitive."""
+        for i, obj in enumerate(self.objects):
+            for prim in obj.primitives:
+                yield i, prim
+
+    def bounds_scene(self) -> tuple[np.ndarray, np.ndarray]:
+        """(min, max) float64 corners in the scene frame; zeros for an empty scene."""
+        lo = np.full(3, np.inf)
+        hi = np.full(3, -np.inf)
+        for _, prim in self.primitives():
+            if len(prim.positions):
+                lo = np.minimum(lo, prim.positions.min(axis=0))
+                hi = np.maximum(hi, prim.positions.max(axis=0))
+        if not np.all(np.isfinite(lo)):
+            return np.zeros(3), np.zeros(3)
+        return lo.astype(np.float64), hi.astype(np.float64)
+
+    def bounds_file(self) -> tuple[np.ndarray, np.ndarray]:
+        """(min, max) float64 corners in the file frame (metres, +Y up)."""
+        lo, hi = self.bounds_scene()
+        return lo + self.origin_m, hi + self.origin_m
+
+    def to_scene_frame(self, point_file) -> np.ndarray:
+        return np.asarray(point_file, dtype=np.float64) - self.origin_m
+
+    def to_file_frame(self, point_scene) -> np.ndarray:
+        return np.asarray(point_scene, dtype=np.float64) + self.origin_m
+
+    def find_object(self, *names: str) -> SceneObject | None:
+        """The first object whose name equals one of ``names`` (case-insensitive)."""
+        wanted = [n.lower() for n in names]
+        for want in wanted:
+            for obj in self.objects:
+                if obj.name.lower() == want:
+                    return obj
+        return None
+
+    def triangle_soup(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """All triangles as (vertices float64 (T,3,3) scene frame, object index (T,) int32,
+        material index (T,) int32) — what the ray caster and the tests consume."""
+        tris, obj_ids, mat_ids = [], [], []
+        for i, prim in self.primitives():
+            if prim.triangle_count == 0:
+                continue
+            tris.append(prim.positions.astype(np.float64)[prim.indices])
+            obj_ids.append(np.full(prim.triangle_count, i, dtype=np.int32))
+            mat_ids.append(np.full(prim.triangle_count, prim.material, dtype=np.int32))
+        if not tris:
+            return np.zeros((0, 3, 3)), np.zeros(0, np.int32), np.zeros(0, np.int32)
+        return np.concatenate(tris), np.concatenate(obj_ids), np.concatenate(mat_ids)
