@@ -72,6 +72,13 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        # stdout went away (e.g. piped into `head`): nothing left to tell anyone.
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:
+            pass
+        return EXIT_OK
     except Exception as exc:  # noqa: BLE001 - last line of defence, reported in one line
         if debug:
             traceback.print_exc()

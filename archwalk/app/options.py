@@ -13,6 +13,7 @@ class ViewerOptions:
     mouse_sensitivity_deg_px:   degrees of turn per pixel of mouse motion.  Default 0.12.
     invert_y:                   moving the mouse up looks down.  Default False.
     vsync:                      wait for the display's refresh.  Default True.
+    fullscreen:                 open full-screen on the primary monitor.  Default False.
     """
 
     width: int = 1280
@@ -20,3 +21,4 @@ class ViewerOptions:
     mouse_sensitivity_deg_px: float = 0.12
     invert_y: bool = False
     vsync: bool = True
+    fullscreen: bool = False

@@ -44,3 +44,5 @@ class RawScene:
     native_units: str | None = None  # "m" when the format defines units (glTF), None = unitless
     native_up: str = "y"             # the format's convention when the user gives no --up
     warnings: list[str] = field(default_factory=list)
+    # Other files the scene was read from (MTL, .bin, textures): the cache checks them too.
+    dependencies: list[str] = field(default_factory=list)

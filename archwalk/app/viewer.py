@@ -1,0 +1,252 @@
+"""The viewer loop: window events -> FrameInput -> controller -> render (only when needed) ->
+present -> swap.
+
+One frame (`Viewer.step`):
+1. poll window events (or sleep until one arrives while nothing moves);
+2. build this frame's `FrameInput` from the keyboard and mouse, or take it from a replay;
+   append it to the recording if one is being written;
+3. ``controller.update(frame)`` moves the visitor;
+4. `_draw`: if the camera, the framebuffer size or the scene changed since the last rendered
+   frame, ``renderer.render``; then ``renderer.present`` copies the last image to the window —
+   a still frame costs only that copy.  Anything drawn over the scene (a UI panel) goes right
+   after the present, before the swap;
+5. screenshots (F12 or ``screenshot_frames``), swap, title with FPS.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TextIO
+
+import numpy as np
+
+from archwalk.app.input_state import InputCollector
+from archwalk.app.screenshot import take_screenshot
+from archwalk.app.stats import LoopStats
+from archwalk.app.window import GlfwSurface, GlfwWindow
+from archwalk.app.walker import make_controller
+from archwalk.settings import Settings
+from archwalk.walk.input import FrameInput
+
+# While nothing moves, wait for events at most this long between frames (keeps an idle viewer
+# near 0 % CPU without vsync) — short enough that the FPS counter and replays stay responsive.
+_IDLE_WAIT_S = 1.0 / 30.0
+_MINIMISED_WAIT_S = 0.1
+_TITLE_INTERVAL_S = 0.5
+
+
+@dataclass
+class RunOptions:
+    """How one viewer session is driven (the scripting flags of ``archwalk [FILE]``).
+
+    record_path:        write every frame's input to this recording (JSON lines).
+    replay_path:        take the input from this recording instead of keyboard and mouse.
+    screenshot_frames:  frame numbers (1 = the first frame) after which to save a screenshot.
+    max_frames:         exit after this many frames; None = until the window closes (or the
+                        replay ends).
+    """
+
+    record_path: Path | None = None
+    replay_path: Path | None = None
+    screenshot_frames: frozenset[int] = field(default_factory=frozenset)
+    max_frames: int | None = None
+
+
+def _camera_key(camera) -> tuple:
+    """What decides the picture on the camera side (file-frame metres, degrees)."""
+    return (tuple(np.round(np.asarray(camera.position_m, dtype=np.float64), 9)),
+            round(float(camera.yaw_deg), 9), round(float(camera.pitch_deg), 9),
+            float(camera.fov_y_deg), float(camera.near_m), float(camera.far_m))
+
+
+class Viewer:
+    """A window showing ``scene``, walked through with ``settings``.
+
+    Use as a context manager or call `close`; `run` loops until the window closes, Ctrl+Q,
+    ``max_frames`` or the end of a replay, and returns the `LoopStats`."""
+
+    def __init__(self, scene, settings: Settings, run: RunOptions | None = None, *,
+                 title_name: str = "", out: TextIO | None = None):
+        from archwalk.render.renderer import Renderer
+
+        self.scene = scene
+        self.settings = settings
+        self.run_options = run or RunOptions()
+        self.title_name = title_name
+        self.out = out or sys.stdout
+        self.stats = LoopStats()
+        self.window = self.surface = self.renderer = None
+        self._recorder = self._replayer = None
+        v = settings.viewer
+        if self.run_options.replay_path is not None:
+            from archwalk.walk.recording import Replayer
+
+            # Read (and validate) the whole recording before a window opens.
+            self._replayer = Replayer(self.run_options.replay_path)
+            self._replay_frames = iter(self._replayer)
+        # Collision structures and the spawn search are CPU work: done before the window opens
+        # so it never sits there blank.
+        self.controller = make_controller(scene, settings, self._replayer)
+        try:
+            self.window = GlfwWindow(self._title(), v.width, v.height, vsync=v.vsync,
+                                     fullscreen=v.fullscreen)
+            self.surface = GlfwSurface(self.window)
+            self.renderer = Renderer(self.surface.ctx, settings.render)
+            self.renderer.set_scene(scene)
+            self.collector = InputCollector(self.window.set_cursor_captured)
+            self.window.connect(self.collector)
+            if self.run_options.record_path is not None:
+                from archwalk.walk.recording import Recorder
+
+                self._recorder = Recorder(self.run_options.record_path,
+                                          controller=self.controller,
+                                          scene_file=scene.source_path or None)
+        except BaseException:
+            self.close()
+            raise
+        self.camera_start = self.pose()
+        self._last_time_s = time.perf_counter()
+        self._last_title_s = 0.0
+        self._rendered_key: tuple | None = None  # camera + size of the last rendered image
+        self._settle = False  # render once more after motion stops (motion blur must clear)
+        self._dirty = True    # the scene or render settings changed: render next frame
+        self._last_rendered = True
+        self._replay_done = False
+
+    # -- setup --------------------------------------------------------------------------------
+    def _title(self, fps: float | None = None, mode: str | None = None) -> str:
+        """``house.glb - archwalk - 58 fps - walk``."""
+        parts = [self.title_name or "archwalk"]
+        if self.title_name:
+            parts.append("archwalk")
+        if fps is not None:
+            parts.append(f"{fps:.0f} fps")
+        if mode:
+            parts.append(mode)
+        return " - ".join(parts)
+
+    def pose(self) -> dict:
+        """Where the visitor is: eye ``position_m`` (file frame, metres), ``yaw_deg``,
+        ``pitch_deg`` and the controller's ``mode`` — plain JSON-ready values."""
+        camera = self.controller.camera(self.settings.render.fov_y_deg)
+        return {"position_m": [float(x) for x in camera.position_m],
+                "yaw_deg": float(camera.yaw_deg), "pitch_deg": float(camera.pitch_deg),
+                "mode": str(self.controller.mode)}
+
+    def invalidate(self) -> None:
+        """Force a render on the next frame (after changing the scene or render options)."""
+        self._dirty = True
+
+    # -- the loop -----------------------------------------------------------------------------
+    def run(self) -> LoopStats:
+        while self.step():
+            pass
+        return self.stats
+
+    def step(self) -> bool:
+        """Run one frame; False when the viewer should stop."""
+        self.window.poll(self._wait_s())
+        if self.window.should_close() or self.collector.quit_requested:
+            return False
+        now = time.perf_counter()
+        frame_s, self._last_time_s = now - self._last_time_s, now
+        frame = self._next_input(frame_s)
+        if frame is None:
+            return False
+        if self._recorder is not None:
+            self._recorder.write(frame)
+        self.controller.update(frame)
+        self.stats.frames += 1
+        size = self.surface.size()
+        if size[0] <= 0 or size[1] <= 0:
+            self.stats.skipped += 1  # minimised: nothing to draw, never a 0-size target
+            self._last_rendered = False
+        else:
+            self._draw(size)
+            self._screenshots(frame)
+            self.window.swap()
+        self._update_title(now)
+        limit = self.run_options.max_frames
+        return limit is None or self.stats.frames < limit
+
+    def _wait_s(self) -> float:
+        if self._replayer is not None or self.stats.frames == 0:
+            return 0.0
+        size = self.surface.size()
+        if size[0] <= 0 or size[1] <= 0:
+            return _MINIMISED_WAIT_S
+        still = not self._last_rendered and not self.collector.held
+        return _IDLE_WAIT_S if still else 0.0
+
+    def _next_input(self, frame_s: float) -> FrameInput | None:
+        """Live input, or the next replayed frame (None once a replay ends and no frame limit
+        keeps the window open; after that, still frames)."""
+        live = self.collector.take_frame(frame_s)
+        if self._replayer is None:
+            return live
+        if not self._replay_done:
+            frame = next(self._replay_frames, None)
+            if frame is not None:
+                return frame
+            self._replay_done = True
+        if self.run_options.max_frames is None:
+            return None
+        return FrameInput(frame_s=frame_s)
+
+    def _draw(self, size: tuple[int, int]) -> None:
+        """Render if anything that shows changed, then present the image to the window."""
+        camera = self.controller.camera(self.settings.render.fov_y_deg)
+        key = (_camera_key(camera), size)
+        last = self._rendered_key
+        if key != last or self._dirty or self._settle:
+            self.renderer.render(camera, size)
+            self.stats.rendered += 1
+            # The camera moved since the last image: that image may carry motion blur, so the
+            # first still frame after it is rendered once more (sharp) before re-presenting.
+            self._settle = last is not None and key[0] != last[0]
+            self._rendered_key = key
+            self._dirty = False
+            self._last_rendered = True
+        else:
+            self._last_rendered = False
+        self.renderer.present(self.surface.framebuffer(), (0, 0, size[0], size[1]))
+        self.stats.count_presented()
+
+    def _screenshots(self, frame: FrameInput) -> None:
+        wanted = "screenshot" in frame.events
+        wanted = wanted or self.stats.frames in self.run_options.screenshot_frames
+        if not wanted:
+            return
+        path = take_screenshot(self.renderer.read_aov("beauty"))
+        self.stats.screenshots.append(str(path))
+        print(path, file=self.out, flush=True)
+
+    def _update_title(self, now_s: float) -> None:
+        if now_s - self._last_title_s >= _TITLE_INTERVAL_S:
+            self._last_title_s = now_s
+            self.window.set_title(self._title(self.stats.fps, self.controller.mode))
+
+    # -- teardown -----------------------------------------------------------------------------
+    def close(self) -> None:
+        """Release GL objects, then the window; finish the recording.  Safe to call twice."""
+        if self._recorder is not None:
+            self._recorder.close()
+            self._recorder = None
+        if self.renderer is not None:
+            self.renderer.release()
+            self.renderer = None
+        if self.surface is not None:
+            self.surface.release()
+            self.surface = None
+        if self.window is not None:
+            self.window.close()
+            self.window = None
+
+    def __enter__(self) -> "Viewer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,48 @@
+"""Command-line pieces shared by the sub-commands (info, render, walk, view): the loading flags
+``--units``, ``--up`` and ``--no-cache``, and loading a model with a progress bar."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+from archwalk.loaders.normalize import UNIT_SCALES
+from archwalk.loaders.options import LoadOptions
+
+
+def add_load_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--units m|cm|mm|in|ft``, ``--up y|z`` and ``--no-cache`` to ``parser``."""
+    group = parser.add_argument_group("loading")
+    group.add_argument("--units", choices=list(UNIT_SCALES), default=None,
+                       help="the file's length unit (default: the format's own unit; for "
+                            "unitless formats guessed from the model's size among m, cm, mm)")
+    group.add_argument("--up", choices=["y", "z"], default=None,
+                       help="the file's up axis (default: the format's convention, "
+                            "+Y for glTF/OBJ/three.js)")
+    group.add_argument("--no-cache", dest="use_cache", action="store_false", default=True,
+                       help="do not read or write the cache of normalised scenes")
+
+
+def load_options_from_args(args: argparse.Namespace, base: LoadOptions | None = None) -> LoadOptions:
+    """`LoadOptions` from parsed flags; values the user did not give keep ``base``'s (default:
+    the dataclass defaults)."""
+    options = LoadOptions() if base is None else dataclasses.replace(base)
+    units = getattr(args, "units", None)
+    up = getattr(args, "up", None)
+    if units is not None:
+        options.units = units
+    if up is not None:
+        options.up = up
+    if getattr(args, "use_cache", True) is False:
+        options.use_cache = False
+    return options
+
+
+def load_scene_for_cli(path, args: argparse.Namespace, base: LoadOptions | None = None):
+    """Load ``path`` with the flags in ``args``, showing a progress bar on stderr for big files
+    when stderr is a terminal.  Raises `archwalk.errors.InputError` for bad input."""
+    from archwalk.loaders import load_scene
+    from archwalk.loaders.progress import progress_for_file
+
+    with progress_for_file(path) as bar:
+        return load_scene(path, load_options_from_args(args, base), progress=bar)

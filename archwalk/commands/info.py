@@ -1,0 +1,159 @@
+"""``archwalk info FILE [--json] [--units ...] [--up y|z] [--no-cache]``: describe a model.
+
+Prints the objects and their triangle counts, materials, textures (found or missing), the
+bounds and size in metres in the file frame (metres, +Y up, see `archwalk.scene`), the units and
+up axis (and whether they were guessed), and the load warnings.  Exit 0; bad input exits 2.
+
+``--json`` prints one JSON object instead; its keys are stable:
+
+* ``file`` (str): the path as given.   ``format`` (str): reader key ("gltf", "obj", ...).
+* ``units`` (str): "m", "cm", "mm", "in" or "ft"; ``unit_scale_m`` (float): metres per file
+  unit; ``units_guessed`` (bool).
+* ``up_axis`` (str): the file's up axis, "y" or "z"; ``up_guessed`` (bool).
+* ``triangle_count``, ``vertex_count``, ``object_count`` (int).
+* ``bounds_m``: {"min": [x, y, z], "max": [x, y, z]} and ``size_m``: [dx, dy, dz], metres,
+  file frame;  ``origin_m``: [x, y, z], the scene frame's origin in the file frame.
+* ``objects``: [{"name", "triangle_count", "primitive_count", "materials": [material index]}].
+* ``materials``: [{"index", "name", "base_color": [r, g, b, a] linear, "alpha_mode"
+  ("OPAQUE"|"MASK"|"BLEND"), "alpha_cutoff", "double_sided", "roughness", "metallic",
+  "texture": null | {"name", "status": "found"|"missing", "path": str|null}}].
+* ``textures``: [{"name", "status": "found"|"missing", "path": str|null, "width": int|null,
+  "height": int|null, "materials": [material names using it]}] — one per distinct texture.
+* ``warnings``: [str].
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from archwalk.commands.common import add_load_arguments, load_scene_for_cli
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from archwalk.loaders import supported_extensions
+
+    parser.add_argument("file", metavar="FILE",
+                        help=f"the model file ({' '.join(supported_extensions())})")
+    parser.add_argument("--json", action="store_true",
+                        help="print one JSON object with stable keys (documented in "
+                             "archwalk/commands/info.py)")
+    add_load_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    scene = load_scene_for_cli(args.file, args)
+    info = describe(scene, args.file)
+    if args.json:
+        json.dump(info, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(format_text(info))
+    return 0
+
+
+def _texture_entries(scene) -> tuple[list[dict], dict[int, dict]]:
+    """Distinct textures (found ones by identity, missing ones by name) and each material's."""
+    entries: list[dict] = []
+    by_key: dict = {}
+    per_material: dict[int, dict] = {}
+    for index, mat in enumerate(scene.materials):
+        tex = mat.base_color_texture
+        if tex is not None:
+            key = ("found", id(tex))
+            entry = {"name": tex.name, "status": "found", "path": tex.source_path,
+                     "width": int(tex.rgba.shape[1]), "height": int(tex.rgba.shape[0])}
+        elif mat.missing_texture:
+            key = ("missing", mat.missing_texture)
+            entry = {"name": mat.missing_texture, "status": "missing",
+                     "path": mat.missing_texture, "width": None, "height": None}
+        else:
+            continue
+        if key not in by_key:
+            entry["materials"] = []
+            by_key[key] = entry
+            entries.append(entry)
+        by_key[key]["materials"].append(mat.name)
+        per_material[index] = {k: by_key[key][k] for k in ("name", "status", "path")}
+    return entries, per_material
+
+
+def describe(scene, file) -> dict:
+    """The JSON-ready description of ``scene`` (keys in the module docstring)."""
+    lo, hi = scene.bounds_file()
+    textures, per_material = _texture_entries(scene)
+    materials = []
+    for index, mat in enumerate(scene.materials):
+        materials.append({
+            "index": index,
+            "name": mat.name,
+            "base_color": [round(float(c), 6) for c in mat.base_color],
+            "alpha_mode": getattr(mat.alpha_mode, "value", str(mat.alpha_mode)),
+            "alpha_cutoff": float(mat.alpha_cutoff),
+            "double_sided": bool(mat.double_sided),
+            "roughness": float(mat.roughness),
+            "metallic": float(mat.metallic),
+            "texture": per_material.get(index),
+        })
+    objects = [{
+        "name": obj.name,
+        "triangle_count": obj.triangle_count,
+        "primitive_count": len(obj.primitives),
+        "materials": sorted({int(p.material) for p in obj.primitives}),
+    } for obj in scene.objects]
+    return {
+        "file": str(file),
+        "format": scene.source_format,
+        "units": scene.units,
+        "unit_scale_m": float(scene.unit_scale),
+        "units_guessed": bool(scene.units_guessed),
+        "up_axis": scene.up_axis,
+        "up_guessed": bool(scene.up_guessed),
+        "triangle_count": scene.triangle_count,
+        "vertex_count": sum(len(p.positions) for _, p in scene.primitives()),
+        "object_count": len(scene.objects),
+        "bounds_m": {"min": [float(v) for v in lo], "max": [float(v) for v in hi]},
+        "size_m": [float(v) for v in hi - lo],
+        "origin_m": [float(v) for v in scene.origin_m],
+        "objects": objects,
+        "materials": materials,
+        "textures": textures,
+        "warnings": list(scene.warnings),
+    }
+
+
+def _vec(values, digits=3) -> str:
+    return "(" + ", ".join(f"{v:.{digits}f}" for v in values) + ")"
+
+
+def format_text(info: dict) -> str:
+    """The human-readable report of a `describe` result."""
+    guessed = lambda flag: " (guessed)" if flag else ""  # noqa: E731
+    lines = [
+        f"file:      {info['file']}",
+        f"format:    {info['format']}",
+        f"units:     {info['units']} ({info['unit_scale_m']:g} m per unit){guessed(info['units_guessed'])}",
+        f"up axis:   +{info['up_axis'].upper()}{guessed(info['up_guessed'])}",
+        f"triangles: {info['triangle_count']}   vertices: {info['vertex_count']}",
+        f"bounds:    min {_vec(info['bounds_m']['min'])} m  max {_vec(info['bounds_m']['max'])} m"
+        "  (file frame, +Y up)",
+        f"size:      {_vec(info['size_m'], 2)} m",
+        f"objects ({info['object_count']}):",
+    ]
+    width = max([len(o["name"]) for o in info["objects"]] + [4])
+    for obj in info["objects"]:
+        lines.append(f"  {obj['name']:<{width}}  {obj['triangle_count']:>9} triangles")
+    lines.append(f"materials ({len(info['materials'])}):")
+    for mat in info["materials"]:
+        colour = ", ".join(f"{c:.3f}" for c in mat["base_color"])
+        tex = mat["texture"]
+        tex_text = "" if tex is None else f"  texture {tex['name']} ({tex['status']})"
+        lines.append(f"  {mat['name']}: base colour ({colour}) {mat['alpha_mode']}{tex_text}")
+    lines.append(f"textures ({len(info['textures'])}):")
+    for tex in info["textures"]:
+        size = f" {tex['width']}x{tex['height']}" if tex["width"] else ""
+        lines.append(f"  {tex['status']:<7} {tex['path'] or tex['name']}{size}")
+    lines.append(f"warnings ({len(info['warnings'])}):")
+    lines.extend(f"  {w}" for w in info["warnings"])
+    return "\n".join(lines) + "\n"

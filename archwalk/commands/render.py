@@ -1,0 +1,216 @@
+"""``archwalk render FILE -o OUT.png``: render one frame offscreen (EGL, no display needed).
+
+Options: ``--size WxH`` (default 1280x720, each side 1..8192), ``--eye X,Y,Z`` and
+``--target X,Y,Z`` (metres, file frame; without ``--eye`` the default exterior view of
+`archwalk.views.default_exterior_camera`; with ``--eye`` alone it looks at the centre of the
+scene's bounds; with ``--target`` alone the default eye looks at it), ``--fov DEG`` (vertical),
+``--exposure E``, ``--sun-azimuth DEG`` (clockwise from north = -Z), ``--sun-elevation DEG``,
+``--aov``, ``--stats`` and the loading flags (``--units``, ``--up``, ``--no-cache``).
+
+What the file holds, by ``--aov``:
+
+* ``beauty`` / ``albedo``: 8-bit RGB PNG (sRGB).  ``normal``: 8-bit RGB PNG of the world-space
+  normal mapped [-1, 1] -> [0, 255] (sky = (0, 0, 0) -> 0).
+* ``depth``: 16-bit greyscale PNG of millimetres along the view axis; 0 = sky *and* anything
+  beyond 65.535 m.  If OUT ends with .tif/.tiff: a float32 TIFF in metres instead (sky = inf).
+* ``id``: 16-bit greyscale PNG of object index + 1 (0 = sky); a table ``id<TAB>name`` of the
+  objects in the image goes to stdout (in the ``--stats`` JSON as ``ids`` instead).
+
+``--stats`` prints the frame's `FrameStats` as one JSON object on stdout (per-pass times measured
+with ctx.finish() bracketing), plus ``camera`` (eye, forward direction, fov) and ``image`` (the path written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import re
+
+import numpy as np
+
+from archwalk.commands.common import add_load_arguments, load_scene_for_cli
+from archwalk.errors import InputError
+
+AOV_CHOICES = ("beauty", "albedo", "normal", "depth", "id")
+MAX_SIDE = 8192
+IMAGE_EXTENSIONS = (".png", ".tif", ".tiff")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("file", metavar="FILE", help="the model file (.glb .gltf .obj ...)")
+    parser.add_argument("-o", "--output", required=True, metavar="OUT",
+                        help="image to write (.png; .tif/.tiff for float32 depth)")
+    parser.add_argument("--size", default="1280x720", metavar="WxH",
+                        help=f"image size in pixels, each side 1..{MAX_SIDE} (default 1280x720)")
+    parser.add_argument("--eye", metavar="X,Y,Z", help="eye position, metres, file frame")
+    parser.add_argument("--target", metavar="X,Y,Z", help="point looked at, metres, file frame")
+    parser.add_argument("--fov", type=str, default=None, metavar="DEG",
+                        help="vertical field of view in degrees (default 60)")
+    parser.add_argument("--aov", choices=AOV_CHOICES, default="beauty",
+                        help="what to write (default beauty)")
+    parser.add_argument("--exposure", type=str, default=None, metavar="E",
+                        help="linear exposure multiplier before tone mapping (default 1)")
+    parser.add_argument("--sun-azimuth", type=str, default=None, metavar="DEG",
+                        help="sun direction, degrees clockwise from north (-Z) (default 135)")
+    parser.add_argument("--sun-elevation", type=str, default=None, metavar="DEG",
+                        help="sun height above the horizon, -90..90 degrees (default 40)")
+    parser.add_argument("--stats", action="store_true", help="print frame statistics as JSON")
+    add_load_arguments(parser)
+
+
+# -- argument validation -------------------------------------------------------------------
+def parse_size(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text or "")
+    if not m:
+        raise InputError("--size", f"{text!r} is not WIDTHxHEIGHT in pixels, e.g. 1280x720")
+    w, h = int(m.group(1)), int(m.group(2))
+    if not (1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE):
+        raise InputError("--size", f"{w}x{h}: each side must be 1..{MAX_SIDE} pixels")
+    return w, h
+
+
+def parse_number(text: str | None, option: str, default: float, lo: float | None = None,
+                 hi: float | None = None, open_lo: bool = False) -> float:
+    if text is None:
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(option, f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise InputError(option, f"{text!r} is not a finite number")
+    if lo is not None and (value < lo or (open_lo and value == lo)):
+        raise InputError(option, f"{value:g} must be {'>' if open_lo else '>='} {lo:g}")
+    if hi is not None and value > hi:
+        raise InputError(option, f"{value:g} must be <= {hi:g}")
+    return value
+
+
+def parse_point(text: str | None, option: str) -> np.ndarray | None:
+    if text is None:
+        return None
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise InputError(option, f"{text!r} is not X,Y,Z (three numbers separated by commas)")
+    try:
+        point = np.array([float(p) for p in parts], dtype=np.float64)
+    except ValueError:
+        raise InputError(option, f"{text!r} is not X,Y,Z (three numbers separated by commas)") from None
+    if not np.all(np.isfinite(point)):
+        raise InputError(option, f"{text!r} has a non-finite coordinate")
+    return point
+
+
+def check_output(path: str) -> str:
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in IMAGE_EXTENSIONS:
+        raise InputError("-o", f"{path}: the image must end with .png (or .tif/.tiff)")
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        raise InputError("-o", f"{path}: the folder {parent} does not exist")
+    return ext
+
+
+# -- camera --------------------------------------------------------------------------------
+def build_camera(scene, eye, target, fov):
+    from archwalk.camera import Camera
+    from archwalk.views import default_exterior_camera, far_plane_for
+
+    if eye is None:
+        default = default_exterior_camera(scene, fov_y_deg=fov)
+        if target is None:
+            return default
+        eye = default.position_m
+    if target is None:
+        lo, hi = scene.bounds_file()
+        target = 0.5 * (lo + hi)
+    if np.linalg.norm(target - eye) < 1e-6:
+        raise InputError("--target", "must differ from the eye position (--eye or the default)")
+    camera = Camera.look_at(eye, target, fov_y_deg=fov)
+    camera.far_m = far_plane_for(scene, camera)
+    return camera
+
+
+# -- writing -------------------------------------------------------------------------------
+def encode_aov(name: str, data: np.ndarray, ext: str):
+    """A PIL image for AOV ``name`` as documented in the module docstring."""
+    from PIL import Image
+
+    if name in ("beauty", "albedo"):
+        return Image.fromarray(np.ascontiguousarray(data), "RGB")
+    if name == "normal":
+        rgb = np.clip(np.round((data + 1.0) * 127.5), 0, 255).astype(np.uint8)
+        rgb[np.all(data == 0.0, axis=-1)] = 0
+        return Image.fromarray(rgb, "RGB")
+    if name == "depth":
+        if ext in (".tif", ".tiff"):
+            return Image.fromarray(data.astype(np.float32), "F")
+        mm = np.round(np.where(np.isfinite(data), data, 0.0) * 1000.0)
+        mm = np.where((mm > 65535) | (mm < 0), 0, mm).astype(np.uint16)
+        return Image.fromarray(mm)
+    ids = np.minimum(data, 65535).astype(np.uint16)
+    return Image.fromarray(ids)
+
+
+def save_image(image, path: str) -> None:
+    try:
+        image.save(path)
+    except (OSError, ValueError) as exc:
+        raise InputError("-o", f"{path}: cannot write the image ({exc})") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    from archwalk.render.options import RenderOptions
+
+    size = parse_size(args.size)
+    defaults = RenderOptions()
+    fov = parse_number(args.fov, "--fov", defaults.fov_y_deg, lo=1.0, hi=170.0)
+    exposure = parse_number(args.exposure, "--exposure", defaults.exposure, lo=0.0, open_lo=True)
+    azimuth = parse_number(args.sun_azimuth, "--sun-azimuth", defaults.sun_azimuth_deg)
+    elevation = parse_number(args.sun_elevation, "--sun-elevation", defaults.sun_elevation_deg,
+                             lo=-90.0, hi=90.0)
+    eye = parse_point(args.eye, "--eye")
+    target = parse_point(args.target, "--target")
+    if eye is not None and target is not None and np.linalg.norm(target - eye) < 1e-6:
+        raise InputError("--target", "must differ from --eye")
+    ext = check_output(args.output)
+
+    scene = load_scene_for_cli(args.file, args)
+    camera = build_camera(scene, eye, target, fov)
+    options = RenderOptions(fov_y_deg=fov, exposure=exposure, sun_azimuth_deg=azimuth,
+                            sun_elevation_deg=elevation)
+
+    from archwalk.render.context import create_offscreen_context
+    from archwalk.render.renderer import Renderer
+
+    ctx = create_offscreen_context()
+    renderer = Renderer(ctx, options)
+    try:
+        renderer.set_scene(scene)
+        stats = renderer.render(camera, size, output=args.aov, profile=args.stats)
+        data = renderer.read_aov(args.aov)
+    finally:
+        renderer.release()
+        ctx.release()
+    save_image(encode_aov(args.aov, data, ext), args.output)
+
+    ids = {}
+    if args.aov == "id":
+        for value in np.unique(data):
+            if value > 0:
+                ids[int(value)] = scene.objects[int(value) - 1].name
+    if args.stats:
+        out = stats.to_dict()
+        out["image"] = os.path.abspath(args.output)
+        out["camera"] = {"eye_m": [float(c) for c in camera.position_m],
+                         "forward": [float(c) for c in camera.forward()],
+                         "fov_y_deg": camera.fov_y_deg}
+        if args.aov == "id":
+            out["ids"] = {str(k): v for k, v in ids.items()}
+        print(json.dumps(out, indent=2))
+    elif ids:
+        for value, name in ids.items():
+            print(f"{value}\t{name}")
+    return 0

@@ -1,0 +1,165 @@
+"""``archwalk [FILE]``: open the desktop viewer (a glfw window) on a model.
+
+With no FILE it opens the bundled sample house.  Besides the window options, it has flags for
+scripting and tests: ``--record``/``--replay`` an input recording, ``--frames N`` to exit after
+N frames, ``--screenshot-at`` to save screenshots at given frames.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from archwalk.errors import InputError
+
+_SCRIPTING_HELP = """\
+keys: W/A/S/D or arrows move, Shift runs, Space/C up/down in fly mode (Space jumps when
+walking), Tab walk/fly, N noclip, Home back to the start, F12 screenshot; left click captures
+the mouse for looking around, Esc releases it; Ctrl+Q (Cmd+Q) or closing the window quits.
+Screenshots are saved as archwalk-YYYYmmdd-HHMMSS.png in your Pictures folder (or the current
+folder; ARCHWALK_SCREENSHOT_DIR overrides) and their paths printed on stdout."""
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"1280x720"`` -> (1280, 720); both at least 1 pixel, at most 16384."""
+    parts = text.lower().replace("*", "x").split("x")
+    try:
+        w, h = (int(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT in pixels, e.g. 1280x720, "
+                                         f"not {text!r}") from None
+    if not (1 <= w <= 16384 and 1 <= h <= 16384):
+        raise argparse.ArgumentTypeError(f"size {text!r} is out of range (1..16384 pixels)")
+    return w, h
+
+
+def parse_frame_list(text: str) -> frozenset[int]:
+    """``"10,20"`` -> {10, 20}; frame numbers start at 1."""
+    try:
+        frames = frozenset(int(p) for p in text.split(",") if p.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected frame numbers like 10 or 10,20, "
+                                         f"not {text!r}") from None
+    if not frames or min(frames) < 1:
+        raise argparse.ArgumentTypeError("frame numbers start at 1")
+    return frames
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, not {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError("must be at least 1")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from archwalk.commands.common import add_load_arguments
+
+    parser.add_argument("file", metavar="FILE", nargs="?", default=None,
+                        help="model to open (glTF/GLB, OBJ+MTL, ...); default: the bundled "
+                        "sample house")
+    add_load_arguments(parser)
+    win = parser.add_argument_group("window")
+    win.add_argument("--size", type=parse_size, metavar="WxH", default=None,
+                     help="initial window size in screen pixels (default 1280x720 or saved)")
+    win.add_argument("--fullscreen", action="store_true",
+                     help="open full-screen on the primary monitor")
+    win.add_argument("--no-vsync", dest="vsync", action="store_false", default=None,
+                     help="do not wait for the display refresh")
+    image = parser.add_argument_group("image (as for 'archwalk render')")
+    image.add_argument("--fov", metavar="DEG", default=None,
+                       help="vertical field of view, 1..170 degrees (default 60)")
+    image.add_argument("--exposure", metavar="E", default=None,
+                       help="linear exposure multiplier before tone mapping (default 1)")
+    image.add_argument("--sun-azimuth", metavar="DEG", default=None,
+                       help="sun direction, degrees clockwise from north (-Z) (default 135)")
+    image.add_argument("--sun-elevation", metavar="DEG", default=None,
+                       help="sun height above the horizon, -90..90 degrees (default 40)")
+    script = parser.add_argument_group("scripting and tests")
+    script.add_argument("--record", type=Path, metavar="FILE", default=None,
+                        help="write every frame's keyboard and mouse input to FILE "
+                        "(JSON lines), to replay later")
+    script.add_argument("--replay", type=Path, metavar="FILE", default=None,
+                        help="drive the viewer from a recording instead of keyboard and mouse; "
+                        "exits at its end unless --frames says otherwise")
+    script.add_argument("--frames", type=_positive_int, metavar="N", default=None,
+                        help="exit after N frames")
+    script.add_argument("--screenshot-at", type=parse_frame_list, metavar="N[,N...]",
+                        default=frozenset(), help="save a screenshot after these frame "
+                        "numbers (the first frame is 1); paths are printed on stdout")
+    script.add_argument("--print-stats", action="store_true",
+                        help="at exit, print one JSON line with frame counts (frames, "
+                        "rendered, presented, skipped), the screenshots, and the camera at the "
+                        "start and the end (camera_start, camera: position_m in the file "
+                        "frame, yaw_deg, pitch_deg, mode)")
+    if parser.epilog:
+        parser.epilog = _SCRIPTING_HELP + "\n\n" + parser.epilog
+    else:
+        parser.epilog = _SCRIPTING_HELP
+
+
+def _check_paths(args) -> None:
+    """Catch bad --replay/--record paths before the window opens."""
+    if args.replay is not None and not args.replay.is_file():
+        raise InputError(args.replay, "no such recording file (--replay)")
+    if args.record is not None:
+        parent = args.record.parent if str(args.record.parent) else Path(".")
+        if not parent.is_dir():
+            raise InputError(args.record, "the folder for the recording does not exist (--record)")
+
+
+def settings_from_args(args):
+    """The saved settings with this command line's flags applied on top."""
+    from archwalk import settings as settings_mod
+    from archwalk.commands.common import load_options_from_args
+    from archwalk.commands.render import parse_number
+
+    settings = settings_mod.load()
+    settings.load = load_options_from_args(args, settings.load)
+    v = settings.viewer
+    if args.size is not None:
+        v.width, v.height = args.size
+    if args.fullscreen:
+        v.fullscreen = True
+    if args.vsync is not None:
+        v.vsync = args.vsync
+    # The same checks and messages as 'archwalk render'.
+    r = settings.render
+    r.fov_y_deg = parse_number(args.fov, "--fov", r.fov_y_deg, lo=1.0, hi=170.0)
+    r.exposure = parse_number(args.exposure, "--exposure", r.exposure, lo=0.0, open_lo=True)
+    r.sun_azimuth_deg = parse_number(args.sun_azimuth, "--sun-azimuth", r.sun_azimuth_deg)
+    r.sun_elevation_deg = parse_number(args.sun_elevation, "--sun-elevation",
+                                       r.sun_elevation_deg, lo=-90.0, hi=90.0)
+    return settings
+
+
+def run(args) -> int:
+    from archwalk.app.window import check_display
+
+    check_display()  # fail in a second, not after loading a large model
+
+    from archwalk.app.assets import sample_house_path
+    from archwalk.app.viewer import RunOptions, Viewer
+    from archwalk.commands.common import load_scene_for_cli
+
+    path = Path(args.file) if args.file else sample_house_path()
+    _check_paths(args)
+    settings = settings_from_args(args)
+    scene = load_scene_for_cli(os.fspath(path), args, settings.load)
+    for warning in scene.warnings:
+        print(f"archwalk: warning: {warning}", file=sys.stderr)
+    run_options = RunOptions(record_path=args.record, replay_path=args.replay,
+                             screenshot_frames=args.screenshot_at, max_frames=args.frames)
+    with Viewer(scene, settings, run_options, title_name=path.name) as viewer:
+        summary = viewer.run().summary()
+        summary["camera_start"] = viewer.camera_start
+        summary["camera"] = viewer.pose()
+    if args.print_stats:
+        print(json.dumps(summary), flush=True)
+    return 0

@@ -1,0 +1,340 @@
+"""A binary cache of normalised scenes, so the second load of a big OBJ takes a fraction of a
+second instead of seconds.
+
+Where: ``platformdirs.user_cache_dir("archwalk")/scenes``; ``ARCHWALK_CACHE_DIR`` overrides
+(the entries go straight into that folder).
+
+Key: blake2b over ``CACHE_FORMAT_VERSION``, the package version, a fingerprint of the loader
+code (size and mtime of ``archwalk/loaders/*.py``, so a fixed reader never serves stale
+results), the file's absolute path (its MTL/.bin/textures are found relative to it), a blake2b
+digest of the file's bytes (streamed), and every `LoadOptions` field that changes the result
+(all but ``use_cache``).  The entry also records each dependency's (path, size, mtime_ns) — MTL,
+.bin, texture files — and is dropped when any of them changed, appeared or vanished.
+
+Format: one uncompressed ``<key>.npz`` (``np.savez``; loaded with ``allow_pickle=False``) holding
+the primitives' arrays concatenated (positions, normals, uvs, indices), the textures' pixels
+concatenated, the objects' world transforms, the origin, and a JSON ``meta`` document (as a
+uint8 array) with names, materials, counts and warnings.  Written to a temp file and moved into
+place with ``os.replace`` so a crash never leaves half an entry; an entry that cannot be read is
+deleted and rebuilt, never an error.  Beyond ``CACHE_MAX_BYTES`` the least recently used entries
+are deleted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import hashlib
+import json
+import os
+import tempfile
+import time
+import typing
+from pathlib import Path
+
+import numpy as np
+
+import archwalk
+from archwalk import scene as scene_module
+from archwalk.loaders.options import LoadOptions
+from archwalk.scene import Material, Primitive, Scene, SceneObject, Texture
+
+CACHE_FORMAT_VERSION = 1
+CACHE_MAX_BYTES = 2 * 1024**3
+_HASH_BLOCK = 4 * 1024 * 1024
+_OPTIONS_NOT_IN_KEY = {"use_cache"}
+
+
+def cache_dir() -> Path:
+    """The folder holding the entries (not created here)."""
+    override = os.environ.get("ARCHWALK_CACHE_DIR")
+    if override:
+        return Path(override)
+    import platformdirs
+
+    return Path(platformdirs.user_cache_dir("archwalk")) / "scenes"
+
+
+def file_digest(path) -> str:
+    """blake2b hex digest of a file's bytes, read in 4 MiB blocks."""
+    h = hashlib.blake2b(digest_size=20)
+    with open(path, "rb") as fh:
+        while block := fh.read(_HASH_BLOCK):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _code_fingerprint() -> list:
+    here = Path(__file__).resolve().parent
+    out = []
+    for py in sorted(here.glob("*.py")):
+        try:
+            st = py.stat()
+        except OSError:
+            continue
+        out.append([py.name, st.st_size, st.st_mtime_ns])
+    return out
+
+
+def cache_key(path, options: LoadOptions | None = None) -> str:
+    """The entry name for loading ``path`` with ``options`` (reads the whole file once)."""
+    options = options or LoadOptions()
+    affecting = {k: v for k, v in dataclasses.asdict(options).items() if k not in _OPTIONS_NOT_IN_KEY}
+    material = {
+        "format": CACHE_FORMAT_VERSION,
+        "package": archwalk.__version__,
+        "code": _code_fingerprint(),
+        "path": os.path.abspath(os.fspath(path)),
+        "content": file_digest(path),
+        "options": affecting,
+    }
+    blob = json.dumps(material, sort_keys=True, default=str).encode()
+    return hashlib.blake2b(blob, digest_size=20).hexdigest()
+
+
+def _stat_record(path: str) -> list:
+    path = os.path.abspath(path)
+    try:
+        st = os.stat(path)
+        return [path, st.st_size, st.st_mtime_ns]
+    except OSError:
+        return [path, -1, -1]
+
+
+def entry_path(key: str) -> Path:
+    return cache_dir() / f"{key}.npz"
+
+
+# ----------------------------------------------------------------------------------------------
+# Encoding of dataclass fields to JSON (generic, so new fields on the scene model round-trip).
+
+def _encode(value, textures: dict[int, int]):
+    if isinstance(value, Texture):
+        return {"$texture": textures[id(value)]}
+    if isinstance(value, enum.Enum):
+        return {"$enum": type(value).__name__, "value": value.value}
+    if isinstance(value, tuple):
+        return {"$tuple": [_encode(v, textures) for v in value]}
+    if isinstance(value, list):
+        return [_encode(v, textures) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if value is None or isinstance(value, (str, int, float, bool)):
+        return value
+    raise TypeError(f"cannot cache a {type(value).__name__}")
+
+
+def _decode(value, textures: list[Texture]):
+    if isinstance(value, dict):
+        if "$texture" in value:
+            return textures[value["$texture"]]
+        if "$enum" in value:
+            return getattr(scene_module, value["$enum"])(value["value"])
+        if "$tuple" in value:
+            return tuple(_decode(v, textures) for v in value["$tuple"])
+        raise ValueError("unknown tagged value")
+    if isinstance(value, list):
+        return [_decode(v, textures) for v in value]
+    return value
+
+
+def _plain_fields(obj, skip: set[str], textures: dict[int, int]) -> dict:
+    return {f.name: _encode(getattr(obj, f.name), textures)
+            for f in dataclasses.fields(obj) if f.name not in skip}
+
+
+def _build(cls, data: dict, textures: list[Texture], **arrays):
+    names = {f.name for f in dataclasses.fields(cls)}
+    kwargs = {k: _decode(v, textures) for k, v in data.items() if k in names}
+    kwargs.update(arrays)
+    return cls(**kwargs)
+
+
+# ----------------------------------------------------------------------------------------------
+
+def store(key: str, scene: Scene, dependencies: typing.Iterable[str] = (),
+          max_bytes: int = CACHE_MAX_BYTES) -> Path | None:
+    """Write ``scene`` as entry ``key``; returns the entry's path, or None when the cache
+    folder is not writable (caching is best effort, never an error)."""
+    try:
+        arrays, meta = _pack(scene)
+    except (TypeError, ValueError):
+        return None
+    meta["dependencies"] = [_stat_record(d) for d in dependencies]
+    meta["key"] = key
+    arrays["meta"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
+    folder = cache_dir()
+    tmp_name = None
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".", suffix=".tmp",
+                                         delete=False) as fh:
+            tmp_name = fh.name
+            np.savez(fh, **arrays)
+        target = entry_path(key)
+        os.replace(tmp_name, target)
+        tmp_name = None
+    except OSError:
+        return None
+    finally:
+        if tmp_name is not None:
+            try:
+                os.unlink(tmp_name)
+            except OSError:
+                pass
+    evict(max_bytes, keep=target)
+    return target
+
+
+def _pack(scene: Scene):
+    textures: list[Texture] = []
+    texture_index: dict[int, int] = {}
+    for mat in scene.materials:
+        for f in dataclasses.fields(mat):
+            value = getattr(mat, f.name)
+            if isinstance(value, Texture) and id(value) not in texture_index:
+                texture_index[id(value)] = len(textures)
+                textures.append(value)
+    prims = [p for _, p in scene.primitives()]
+    with_uv = [p for p in prims if p.uvs is not None]
+    arrays = {
+        "positions": _concat([p.positions for p in prims], (0, 3), np.float32),
+        "normals": _concat([p.normals for p in prims], (0, 3), np.float32),
+        "uvs": _concat([p.uvs for p in with_uv], (0, 2), np.float32),
+        "indices": _concat([p.indices for p in prims], (0, 3), np.uint32),
+        "pixels": _concat([t.rgba.reshape(-1) for t in textures], (0,), np.uint8),
+        "transforms": np.array([o.world_transform for o in scene.objects], dtype=np.float64
+                               ).reshape(-1, 4, 4),
+        "origin": np.asarray(scene.origin_m, dtype=np.float64).reshape(3),
+    }
+    meta = {
+        "version": CACHE_FORMAT_VERSION,
+        "scene": _plain_fields(scene, {"objects", "materials", "origin_m"}, texture_index),
+        "textures": [dict(_plain_fields(t, {"rgba"}, texture_index), shape=list(t.rgba.shape))
+                     for t in textures],
+        "materials": [_plain_fields(m, set(), texture_index) for m in scene.materials],
+        "objects": [dict(_plain_fields(o, {"primitives", "world_transform"}, texture_index),
+                         primitives=[dict(_plain_fields(p, {"positions", "normals", "uvs",
+                                                            "indices"}, texture_index),
+                                          n=len(p.positions), m=len(p.indices),
+                                          uv=p.uvs is not None)
+                                     for p in o.primitives])
+                    for o in scene.objects],
+    }
+    return arrays, meta
+
+
+def _concat(parts, empty_shape, dtype):
+    if not parts:
+        return np.zeros(empty_shape, dtype=dtype)
+    return np.ascontiguousarray(np.concatenate([np.asarray(p, dtype=dtype) for p in parts]))
+
+
+def load(key: str) -> Scene | None:
+    """The cached scene for ``key``, or None when there is none, it is unreadable (then it is
+    deleted) or a dependency changed since it was written."""
+    path = entry_path(key)
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files}
+        meta = json.loads(arrays.pop("meta").tobytes().decode("utf-8"))
+        if meta.get("version") != CACHE_FORMAT_VERSION or meta.get("key") != key:
+            raise ValueError("entry written by another version")
+        if any(_stat_record(dep[0]) != list(dep) for dep in meta.get("dependencies", [])):
+            _remove(path)
+            return None
+        scene = _unpack(arrays, meta)
+    except Exception:  # noqa: BLE001 - any damage to an entry means: rebuild it
+        _remove(path)
+        return None
+    try:
+        os.utime(path)  # least-recently-used order for eviction
+    except OSError:
+        pass
+    return scene
+
+
+_ARRAY_LAYOUT = {"positions": (np.float32, 2, 3), "normals": (np.float32, 2, 3),
+                 "uvs": (np.float32, 2, 2), "indices": (np.uint32, 2, 3),
+                 "pixels": (np.uint8, 1, None), "transforms": (np.float64, 3, 4),
+                 "origin": (np.float64, 1, 3)}
+
+
+def _unpack(arrays: dict, meta: dict) -> Scene:
+    for name, (dtype, ndim, last) in _ARRAY_LAYOUT.items():
+        arr = arrays[name]
+        if arr.dtype != dtype or arr.ndim != ndim or (last is not None and arr.shape[-1] != last):
+            raise ValueError(f"array {name} has the wrong layout")
+    if arrays["normals"].shape != arrays["positions"].shape:
+        raise ValueError("normals do not match positions")
+    textures, offset = [], 0
+    pixels = arrays["pixels"]
+    for t in meta["textures"]:
+        shape = tuple(t.pop("shape"))
+        size = int(np.prod(shape))
+        if offset + size > len(pixels):
+            raise ValueError("texture data truncated")
+        rgba = pixels[offset:offset + size].reshape(shape)
+        offset += size
+        textures.append(_build(Texture, t, [], rgba=rgba))
+    materials = [_build(Material, m, textures) for m in meta["materials"]]
+    positions, normals = arrays["positions"], arrays["normals"]
+    uvs, indices = arrays["uvs"], arrays["indices"]
+    transforms = arrays["transforms"]
+    if len(transforms) != len(meta["objects"]):
+        raise ValueError("object count mismatch")
+    v = uv = t = 0
+    objects = []
+    for obj_meta, transform in zip(meta["objects"], transforms):
+        prims = []
+        for pm in obj_meta.pop("primitives"):
+            n, m, has_uv = int(pm.pop("n")), int(pm.pop("m")), bool(pm.pop("uv"))
+            if v + n > len(positions) or t + m > len(indices) or (has_uv and uv + n > len(uvs)):
+                raise ValueError("array data truncated")
+            prim = _build(Primitive, pm, textures, positions=positions[v:v + n],
+                          normals=normals[v:v + n],
+                          uvs=uvs[uv:uv + n] if has_uv else None, indices=indices[t:t + m])
+            if m and int(prim.indices.max()) >= n:
+                raise ValueError("index out of range")
+            prims.append(prim)
+            v, t, uv = v + n, t + m, uv + (n if has_uv else 0)
+        objects.append(_build(SceneObject, obj_meta, textures, primitives=prims,
+                              world_transform=transform))
+    return _build(Scene, meta["scene"], textures, objects=objects, materials=materials,
+                  origin_m=arrays["origin"])
+
+
+def _remove(path: Path) -> None:
+    try:
+        path.unlink()
+    except OSError:
+        pass
+
+
+def evict(max_bytes: int = CACHE_MAX_BYTES, keep: Path | None = None) -> None:
+    """Delete least recently used entries until the folder holds at most ``max_bytes`` (the
+    entry ``keep`` is never deleted), and temp files left by crashed writers."""
+    folder = cache_dir()
+    entries = []
+    try:
+        for item in os.scandir(folder):
+            try:
+                st = item.stat()
+            except OSError:
+                continue
+            if item.name.endswith(".tmp") and st.st_mtime < time.time() - 3600:
+                _remove(Path(item.path))
+            elif item.name.endswith(".npz"):
+                entries.append((st.st_mtime_ns, st.st_size, Path(item.path)))
+    except OSError:
+        return
+    total = sum(size for _, size, _ in entries)
+    for _, size, path in sorted(entries):
+        if total <= max_bytes:
+            break
+        if keep is not None and path == keep:
+            continue
+        _remove(path)
+        total -= size

@@ -1,0 +1,192 @@
+"""Vertex normals for meshes whose file gave none, with hard edges split (vectorised numpy).
+
+Architecture is mostly flat walls, floors and ceilings meeting at right angles, plus a few
+curved parts (columns, arches, handrails) tessellated finely.  Smoothing across a 90-degree
+wall corner makes walls look like pillows; faceting a 64-segment column shows every facet.  So
+each vertex is split into one copy per *smoothing group*: the faces around it whose normals lie
+within the crease angle of each other share one normal (their mean weighted by the corner
+angle, which unlike area weighting does not depend on how a facet was cut into triangles: a
+cylinder's side normals come out exactly radial), faces beyond it get their own copy.
+
+``DEFAULT_CREASE_DEG`` = 40 degrees: a 16-segment cylinder turns 22.5 degrees between facets
+and an 8-segment one 45 degrees, so columns and arches of 16 segments or more are smooth, while
+every wall/floor/ceiling corner (90 degrees), a typical roof ridge (2 x 30..45 degree pitch =
+60..90 degrees between the faces) and a 45-degree chamfer stay crisp.  (Blender's "auto smooth"
+default is 30 degrees; 40 keeps coarser CAD cylinders smooth too.)
+
+Method (per corner, i.e. per triangle vertex): a corner's normal is the angle-weighted sum of the
+face normals of all corners at the same vertex whose face normal is within the crease angle of
+its own face's.  Corners at one vertex with the same resulting normal become one output vertex.
+All pairs of corners at a vertex are compared, which costs sum(valence^2); vertices with more than
+``MAX_PAIRWISE_VALENCE`` faces (fan centres of big polygons) group their corners by quantised
+face direction instead, which is exact for flat fans and faceted for a high-valence cone apex.
+
+Degenerate (zero-area) triangles have no direction: they add nothing to their neighbours and
+their own corners get the vertex's plain angle-weighted normal, or +Y if that is zero too, so no
+normal is ever NaN.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+DEFAULT_CREASE_DEG = 40.0
+MAX_PAIRWISE_VALENCE = 48
+_PAIR_CHUNK = 4_000_000  # corner pairs per vectorised batch (bounds memory to ~200 MB)
+_FALLBACK = np.array([0.0, 1.0, 0.0])
+
+
+def face_normals(positions: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(unit normals (M,3) float64, areas (M,) float64) of triangles, counter-clockwise front.
+
+    Degenerate triangles get a zero normal and zero area.  ``positions`` in any frame/unit; the
+    areas are in that unit squared.
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    tri = np.asarray(indices, dtype=np.int64)
+    a, b, c = p[tri[:, 0]], p[tri[:, 1]], p[tri[:, 2]]
+    e1, e2 = b - a, c - a
+    cross = np.cross(e1, e2)
+    length = np.linalg.norm(cross, axis=1)
+    # Relative test: collinear float points give a tiny but non-zero cross product.
+    scale = np.einsum("ij,ij->i", e1, e1) + np.einsum("ij,ij->i", e2, e2)
+    good = length > 1e-12 * scale
+    unit = np.zeros_like(cross)
+    unit[good] = cross[good] / length[good, None]
+    return unit, np.where(good, 0.5 * length, 0.0)
+
+
+def corner_angles(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """(M,3) float64 interior angle in radians at each triangle corner (0 where an edge has
+    zero length)."""
+    p = np.asarray(positions, dtype=np.float64)
+    tri = np.asarray(indices, dtype=np.int64)
+    a, b, c = p[tri[:, 0]], p[tri[:, 1]], p[tri[:, 2]]
+    edges = (b - a, c - b, a - c)                      # edge k leaves corner k
+    lengths = [np.sqrt(np.einsum("ij,ij->i", e, e)) for e in edges]
+    out = np.empty((len(tri), 3))
+    for k in range(3):
+        # The angle at corner k lies between edge k and the reversed edge k-1.
+        prev = (k + 2) % 3
+        dot = -np.einsum("ij,ij->i", edges[k], edges[prev])
+        ln = lengths[k] * lengths[prev]
+        cos = np.divide(dot, ln, out=np.ones_like(dot), where=ln > 0)
+        out[:, k] = np.arccos(np.clip(cos, -1.0, 1.0))
+    return out
+
+
+def degenerate_mask(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """Boolean (M,) mask of zero-area triangles (collinear or repeated corners)."""
+    return face_normals(positions, indices)[1] == 0.0
+
+
+def smooth_vertex_normals(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """Angle-weighted vertex normals without splitting, (N,3) float64 unit length; vertices that
+    touch no non-degenerate triangle get +Y."""
+    n = len(positions)
+    unit, _ = face_normals(positions, indices)
+    weighted = (unit[:, None, :] * corner_angles(positions, indices)[:, :, None]).reshape(-1, 3)
+    corners = np.asarray(indices, dtype=np.int64).ravel()
+    acc = np.stack(
+        [np.bincount(corners, weights=weighted[:, k], minlength=n) for k in range(3)], axis=1)
+    return _normalise_or(acc, np.broadcast_to(_FALLBACK, acc.shape))
+
+
+def _normalise_or(vectors: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    length = np.sqrt(np.einsum("ij,ij->i", vectors, vectors))[:, None]
+    ok = length > 1e-30
+    out = np.array(np.broadcast_to(fallback, vectors.shape), dtype=np.float64)
+    np.divide(vectors, length, out=out, where=ok)
+    return out
+
+
+def compute_normals(
+    positions: np.ndarray,
+    indices: np.ndarray,
+    crease_angle_deg: float = DEFAULT_CREASE_DEG,
+    uvs: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
+    """Split vertices at hard edges and compute their normals.
+
+    positions: (N,3) any float dtype, any frame (the result is in the same frame and dtype
+               float64); indices: (M,3) integer, counter-clockwise front faces; uvs: (N,2) or None,
+               carried over to the copies.
+    Returns (positions (K,3) float64, normals (K,3) float64 unit, uvs (K,2) or None,
+    indices (M,3) uint32) with K >= number of used vertices; triangle order is unchanged.
+    """
+    pos = np.asarray(positions, dtype=np.float64)
+    tri = np.asarray(indices, dtype=np.int64).reshape(-1, 3)
+    m = len(tri)
+    if m == 0:
+        empty_uv = None if uvs is None else np.zeros((0, 2), dtype=np.asarray(uvs).dtype)
+        return np.zeros((0, 3)), np.zeros((0, 3)), empty_uv, np.zeros((0, 3), np.uint32)
+
+    unit, _ = face_normals(pos, tri)
+    corner_vertex = tri.ravel()
+    corner_face = np.repeat(np.arange(m), 3)
+    corner_normal, representative = _corner_normals(
+        corner_vertex, unit[corner_face], corner_angles(pos, tri).ravel(),
+        np.cos(np.radians(float(crease_angle_deg))))
+
+    # Corners that found nothing (degenerate faces) take the vertex's plain smooth normal; such
+    # corners at one vertex were merged with each other, so they stay consistent.
+    lost = ~np.any(corner_normal != 0.0, axis=1)
+    if np.any(lost):
+        smooth = smooth_vertex_normals(pos, tri)
+        corner_normal[lost] = smooth[corner_vertex[lost]]
+
+    is_rep = representative == np.arange(3 * m)
+    new_id = np.cumsum(is_rep) - 1
+    first = np.flatnonzero(is_rep)
+    out_vertex = corner_vertex[first]
+    out_uv = None if uvs is None else np.asarray(uvs)[out_vertex]
+    return (pos[out_vertex], corner_normal[first], out_uv,
+            new_id[representative].reshape(m, 3).astype(np.uint32))
+
+
+def _corner_normals(corner_vertex, corner_fn, corner_weight, cos_crease):
+    """For every corner: its smoothing-group normal (unit; zeros where the group has no area)
+    and the index of the first corner at the same vertex with the same group (the corner whose
+    copy of the vertex it shares)."""
+    nc = len(corner_vertex)
+    order = np.argsort(corner_vertex, kind="stable")
+    sorted_vertex = corner_vertex[order]
+    starts = np.flatnonzero(np.r_[True, sorted_vertex[1:] != sorted_vertex[:-1]])
+    sizes = np.diff(np.r_[starts, nc])
+    fn = corner_fn[order]
+    weighted = fn * corner_weight[order, None]
+    acc = np.zeros((nc, 3), dtype=np.float64)
+    rep_sorted = np.arange(nc)
+
+    # Vertices of equal valence k are processed together as (groups, k, k) matrices: the crease
+    # mask times the weighted face normals is one batched matrix product, no gathers per pair.
+    for k in np.unique(sizes[sizes <= MAX_PAIRWISE_VALENCE]):
+        group_starts = starts[sizes == k]
+        for batch in np.array_split(group_starts, max(1, len(group_starts) * k * k // _PAIR_CHUNK)):
+            slots = batch[:, None] + np.arange(k)
+            f = fn[slots]
+            close = (f @ f.transpose(0, 2, 1)) > cos_crease
+            acc[slots] = close.astype(np.float64) @ weighted[slots]
+            # Corners with the same partner set share a vertex copy: compare the sets packed
+            # into one integer each (k <= 48 bits fits in 8 bytes).
+            packed = np.zeros((len(batch), k, 8), dtype=np.uint8)
+            packed[:, :, : (k + 7) // 8] = np.packbits(close, axis=2)
+            key = packed.view(np.uint64)[:, :, 0]
+            rep_sorted[slots] = batch[:, None] + np.argmax(key[:, :, None] == key[:, None, :], axis=2)
+
+    big = np.repeat(sizes > MAX_PAIRWISE_VALENCE, sizes)
+    if np.any(big):
+        # Fan centres: group by vertex and face direction quantised to about 1.5 degrees.
+        rows = np.flatnonzero(big)
+        keys = np.column_stack([sorted_vertex[rows], np.round(fn[rows] * 40.0).astype(np.int64)])
+        _, first, group = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+        group = group.ravel()
+        sums = np.stack([np.bincount(group, weights=weighted[rows, a]) for a in range(3)], axis=1)
+        acc[rows] = sums[group]
+        rep_sorted[rows] = rows[first[group]]
+
+    normal = np.zeros_like(acc)
+    normal[order] = _normalise_or(acc, np.zeros_like(acc))
+    representative = np.empty(nc, dtype=np.int64)
+    representative[order] = order[rep_sorted]
+    return normal, representative

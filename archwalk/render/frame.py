@@ -1,0 +1,112 @@
+"""What one frame's passes share: the camera's matrices (float64 on the CPU, float32 only once
+camera-relative), the visible draws after culling, the sun, and counters for `FrameStats`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from archwalk.render.projection import projection_matrix
+
+
+def sun_direction(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
+    """Unit vector towards the sun in the file frame: azimuth clockwise from north (-Z) towards
+    east (+X), elevation above the horizon."""
+    az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
+    return np.array([math.sin(az) * math.cos(el), math.sin(el), -math.cos(az) * math.cos(el)])
+
+
+def mat_bytes(m: np.ndarray) -> bytes:
+    """A row-major numpy matrix as the column-major float32 bytes GLSL expects."""
+    return np.ascontiguousarray(np.asarray(m, dtype=np.float64).T, dtype=np.float32).tobytes()
+
+
+def set_uniforms(program, values: dict) -> None:
+    """Set the uniforms ``program`` actually has (the GLSL compiler drops unused ones)."""
+    for name, value in values.items():
+        if name not in program:
+            continue
+        if isinstance(value, bytes):
+            program[name].write(value)
+        else:
+            program[name].value = value
+
+
+@dataclass
+class Frame:
+    """Inputs of one frame, built by the renderer, read by the passes."""
+
+    size: tuple[int, int]
+    camera: object
+    gpu_scene: object | None
+    options: object
+    reversed_z: bool
+    near_m: float
+    far_m: float
+    sun_dir: np.ndarray
+    view_rel: np.ndarray = None       # float64: scene-frame point -> view space
+    proj: np.ndarray = None           # float64: for the chosen depth convention
+    opaque_draws: list = field(default_factory=list)   # OPAQUE + MASK, state-sorted
+    blend_draws: list = field(default_factory=list)    # BLEND, back to front
+    draw_calls: int = 0
+    triangles: int = 0
+
+    @classmethod
+    def build(cls, size, camera, gpu_scene, options, reversed_z, near_m, far_m):
+        w, h = size
+        frame = cls(size=(w, h), camera=camera, gpu_scene=gpu_scene, options=options,
+                    reversed_z=reversed_z, near_m=near_m, far_m=far_m,
+                    sun_dir=sun_direction(options.sun_azimuth_deg, options.sun_elevation_deg))
+        origin = gpu_scene.origin_m if gpu_scene is not None else np.zeros(3)
+        frame.view_rel = camera.view_matrix_relative(origin)
+        frame.proj = projection_matrix(camera.fov_y_deg, w / h, near_m, far_m, reversed_z)
+        return frame
+
+    @property
+    def clear_depth(self) -> float:
+        return 0.0 if self.reversed_z else 1.0
+
+    @property
+    def depth_func(self) -> str:
+        return ">=" if self.reversed_z else "<="
+
+    def common_uniforms(self) -> dict:
+        """Uniforms any pass program may declare (see inc_depth.glsl and mesh.vert.glsl)."""
+        rot = self.camera.rotation_matrix()
+        eye_offset = self.view_rel[:3, 3] @ rot[:3, :3]   # R^T (R t) = t = origin - eye
+        return {
+            "u_proj_params": (1.0 / self.proj[0, 0], 1.0 / self.proj[1, 1], self.near_m, self.far_m),
+            "u_reversed_z": 1 if self.reversed_z else 0,
+            "u_view_to_world": mat_bytes(rot[:3, :3].T),
+            "u_sun_dir": tuple(float(c) for c in self.sun_dir),
+            "u_eye_offset": tuple(float(c) for c in eye_offset),
+            "u_view_proj_rot": mat_bytes(self.proj @ rot),
+        }
+
+
+@dataclass
+class FrameStats:
+    """What `Renderer.render` did.  ``pass_ms`` is filled only with ``profile=True`` and
+    ``timing_method`` says how it was measured."""
+
+    size: tuple[int, int]
+    output: str
+    passes_run: list[str]
+    passes_skipped: dict[str, str]
+    draw_calls: int
+    triangles: int
+    objects_visible: int
+    objects_culled: int
+    cpu_ms: float
+    pass_ms: dict[str, float]
+    timing_method: str
+    reversed_z: bool
+    near_m: float
+    far_m: float
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["size"] = list(self.size)
+        return d

@@ -1,0 +1,214 @@
+"""A small frame graph: passes declare the named resources they read and write; the graph
+culls what the requested output does not need, allocates the textures, and runs the rest.
+
+* **Order** is the order passes were added (like Filament's builder): a pass may read only what
+  an earlier pass wrote, and may read *and* write a resource to modify it in place (glass blends
+  into ``hdr``).
+* **Culling** walks backwards from the sink(s): a pass runs when it is active and writes
+  something still needed; what it reads becomes needed.  A pass that is disabled, inactive this
+  frame (e.g. glass with no glass in the scene) or whose outputs nobody reads is skipped.
+* **Resources** are textures described by a `ResourceDesc` (format + size class).  Each name keeps
+  its texture across frames (no per-frame allocation) until the frame size or its description
+  changes; framebuffers are cached by their attachments.  There is no aliasing between
+  resources, so every texture of the last frame can be read back afterwards (AOVs).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+# name -> (components, moderngl dtype); "depth" is a depth texture (float32 where supported).
+FORMATS = {
+    "rgba8": (4, "f1"),
+    "rgba16f": (4, "f2"),
+    "rg16f": (2, "f2"),
+    "r16f": (1, "f2"),
+    "r8": (1, "f1"),
+    "r32ui": (1, "u4"),
+    "depth": (1, "depth"),
+}
+SIZE_DIVISORS = {"full": 1, "half": 2, "quarter": 4}
+
+
+@dataclass(frozen=True)
+class ResourceDesc:
+    """A texture a pass writes: ``format`` a key of FORMATS, ``size`` "full" / "half" / "quarter"
+    of the frame (rounded up)."""
+
+    name: str
+    format: str
+    size: str = "full"
+
+    def __post_init__(self):
+        if self.format not in FORMATS:
+            raise ValueError(f"resource {self.name!r}: unknown format {self.format!r}")
+        if self.size not in SIZE_DIVISORS:
+            raise ValueError(f"resource {self.name!r}: unknown size class {self.size!r}")
+
+    def pixels(self, frame_size: tuple[int, int]) -> tuple[int, int]:
+        k = SIZE_DIVISORS[self.size]
+        return (max(1, -(-frame_size[0] // k)), max(1, -(-frame_size[1] // k)))
+
+
+@dataclass
+class Plan:
+    run: list = field(default_factory=list)            # passes, in order
+    skipped: dict = field(default_factory=dict)        # pass name -> why
+
+
+class FrameGraph:
+    """Owns every texture and framebuffer the passes render into."""
+
+    def __init__(self, ctx, float_depth=None):
+        """``float_depth``: callable(texture) that gives a depth texture float32 storage, or None."""
+        self.ctx = ctx
+        self.passes: list = []
+        self._float_depth = float_depth
+        self._size: tuple[int, int] | None = None
+        self._textures: dict[str, tuple[ResourceDesc, object]] = {}
+        self._fbos: dict[tuple, object] = {}
+        self.produced: set[str] = set()   # resources written by the last `execute`
+
+    # -- building ------------------------------------------------------------------------
+    def add_pass(self, render_pass) -> None:
+        names = {p.name for p in self.passes}
+        if render_pass.name in names:
+            raise ValueError(f"two passes named {render_pass.name!r}")
+        self.passes.append(render_pass)
+
+    def descs(self) -> dict[str, ResourceDesc]:
+        """Every resource any pass writes; a resource written twice must keep its description."""
+        out: dict[str, ResourceDesc] = {}
+        for p in self.passes:
+            for d in p.writes:
+                if d.name in out and out[d.name] != d:
+                    raise ValueError(f"pass {p.name!r} redeclares {d.name!r} as {d} "
+                                     f"(was {out[d.name]})")
+                out[d.name] = d
+        return out
+
+    def compile(self, sinks, frame) -> Plan:
+        """Which passes run this frame to produce ``sinks`` (names of resources)."""
+        descs = self.descs()
+        missing = [s for s in sinks if s not in descs]
+        if missing:
+            raise ValueError(f"no pass writes {missing} (outputs: {sorted(descs)})")
+        needed = set(sinks)
+        plan = Plan()
+        for p in reversed(self.passes):
+            outputs = {d.name for d in p.writes}
+            if not outputs & needed:
+                plan.skipped[p.name] = "output not needed"
+                continue
+            if not p.enabled:
+                plan.skipped[p.name] = "disabled"
+                continue
+            if not p.active(frame):
+                plan.skipped[p.name] = "nothing to do this frame"
+                continue
+            plan.run.append(p)
+            needed -= outputs - set(p.reads)
+            needed |= set(p.reads)
+        if needed:
+            raise ValueError(f"nothing produces {sorted(needed)} for {list(sinks)}: "
+                             "a producing pass is disabled")
+        plan.run.reverse()
+        plan.skipped = {p.name: plan.skipped[p.name] for p in self.passes if p.name in plan.skipped}
+        return plan
+
+    # -- resources -----------------------------------------------------------------------
+    def set_size(self, size: tuple[int, int]) -> None:
+        """Frame size in pixels; a change drops every texture (reallocated on first use)."""
+        size = (int(size[0]), int(size[1]))
+        if size != self._size:
+            self._drop_resources()
+            self._size = size
+            for p in self.passes:
+                p.set_size(size)
+
+    def invalidate(self) -> None:
+        """Drop every texture and framebuffer (reallocated on first use)."""
+        self._drop_resources()
+
+    @property
+    def size(self) -> tuple[int, int] | None:
+        return self._size
+
+    def _create(self, desc: ResourceDesc):
+        w, h = desc.pixels(self._size)
+        components, dtype = FORMATS[desc.format]
+        if dtype == "depth":
+            tex = self.ctx.depth_texture((w, h))
+            if self._float_depth is not None:
+                self._float_depth(tex)
+            tex.compare_func = ""     # sampled as a value, not a shadow comparison
+        else:
+            tex = self.ctx.texture((w, h), components, dtype=dtype)
+        tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+        tex.repeat_x = tex.repeat_y = False
+        return tex
+
+    def texture(self, name: str):
+        """The texture of resource ``name`` at the current frame size."""
+        if self._size is None:
+            raise RuntimeError("FrameGraph.set_size was not called")
+        desc = self.descs()[name]
+        entry = self._textures.get(name)
+        if entry is None or entry[0] != desc:
+            if entry is not None:
+                self._forget_fbos(entry[1])
+                entry[1].release()
+            self._textures[name] = (desc, self._create(desc))
+        return self._textures[name][1]
+
+    def framebuffer(self, color: tuple[str, ...] | list[str], depth: str | None = None):
+        """A cached framebuffer with these resources attached (colour in location order)."""
+        key = (tuple(color), depth)
+        textures = [self.texture(n) for n in color]
+        depth_tex = self.texture(depth) if depth else None
+        glos = tuple(t.glo for t in textures) + ((depth_tex.glo,) if depth_tex else ())
+        cached = self._fbos.get(key)
+        if cached is None or cached[0] != glos:
+            if cached is not None:
+                cached[1].release()
+            fbo = self.ctx.framebuffer(color_attachments=textures, depth_attachment=depth_tex)
+            self._fbos[key] = (glos, fbo, set(glos))
+        return self._fbos[key][1]
+
+    def _forget_fbos(self, texture) -> None:
+        for key in [k for k, v in self._fbos.items() if texture.glo in v[2]]:
+            self._fbos.pop(key)[1].release()
+
+    def _drop_resources(self) -> None:
+        for _, fbo, _ in self._fbos.values():
+            fbo.release()
+        self._fbos.clear()
+        for _, tex in self._textures.values():
+            tex.release()
+        self._textures.clear()
+        self.produced = set()
+
+    # -- running -------------------------------------------------------------------------
+    def execute(self, plan: Plan, frame, profile: bool = False) -> dict[str, float]:
+        """Run the planned passes; with ``profile`` return each pass's milliseconds, measured by
+        ctx.finish() before and after it (GPU timer queries do not measure on llvmpipe)."""
+        timings: dict[str, float] = {}
+        self.produced = set()
+        for p in plan.run:
+            if profile:
+                self.ctx.finish()
+                t0 = time.perf_counter()
+            p.render(frame, self)
+            if profile:
+                self.ctx.finish()
+                timings[p.name] = (time.perf_counter() - t0) * 1000.0
+            self.produced |= {d.name for d in p.writes}
+        return timings
+
+    def release(self) -> None:
+        self._drop_resources()
+        for p in self.passes:
+            p.release()
+        self.passes = []
+        self._size = None

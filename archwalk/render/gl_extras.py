@@ -1,0 +1,87 @@
+"""The few OpenGL entry points moderngl does not expose, reached through ctypes.
+
+* ``glClipControl`` (GL 4.5 / ARB_clip_control) — clip-space depth in [0, 1], which reversed-Z
+  needs: with it a float32 depth buffer keeps ~7 significant digits of *distance* at any range.
+* ``glTexImage2D`` — to give a moderngl depth texture GL_DEPTH_COMPONENT32F storage (moderngl
+  always makes DEPTH_COMPONENT24).
+
+Function pointers come from ``eglGetProcAddress`` when an EGL context is current, otherwise
+from ``glXGetProcAddressARB``; under glvnd both return dispatch stubs that call into whichever
+context is current.  `GLExtras.load` returns None when anything is missing, and the renderer
+falls back to a standard projection with a 24-bit depth buffer.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+
+GL_TEXTURE_2D = 0x0DE1
+GL_DEPTH_COMPONENT = 0x1902
+GL_FLOAT = 0x1406
+GL_DEPTH_COMPONENT32F = 0x8CAC
+GL_LOWER_LEFT = 0x8CA1
+GL_NEGATIVE_ONE_TO_ONE = 0x935E
+GL_ZERO_TO_ONE = 0x935F
+
+
+def _loader():
+    """A function name(bytes) -> address(int or None) for the current context's GL."""
+    try:
+        egl = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
+        egl.eglGetCurrentContext.restype = ctypes.c_void_p
+        egl.eglGetProcAddress.restype = ctypes.c_void_p
+        egl.eglGetProcAddress.argtypes = [ctypes.c_char_p]
+        if egl.eglGetCurrentContext():
+            return egl.eglGetProcAddress
+    except (OSError, AttributeError):
+        pass
+    try:
+        gl = ctypes.CDLL(ctypes.util.find_library("GL") or "libGL.so.1")
+        gl.glXGetProcAddressARB.restype = ctypes.c_void_p
+        gl.glXGetProcAddressARB.argtypes = [ctypes.c_char_p]
+        return gl.glXGetProcAddressARB
+    except (OSError, AttributeError):
+        return None
+
+
+class GLExtras:
+    """ctypes wrappers bound to the current context.  Build with `load`."""
+
+    def __init__(self, clip_control, tex_image_2d, bind_texture):
+        self._clip_control = clip_control
+        self._tex_image_2d = tex_image_2d
+        self._bind_texture = bind_texture
+
+    @classmethod
+    def load(cls, ctx) -> "GLExtras | None":
+        """The extras for ``ctx`` (which must be current), or None if clip control is missing."""
+        if ctx.version_code < 450 and "GL_ARB_clip_control" not in ctx.extensions:
+            return None
+        get = _loader()
+        if get is None:
+            return None
+        addresses = [get(n) for n in (b"glClipControl", b"glTexImage2D", b"glBindTexture")]
+        if not all(addresses):
+            return None
+        u = ctypes.c_uint
+        clip = ctypes.CFUNCTYPE(None, u, u)(addresses[0])
+        tex = ctypes.CFUNCTYPE(None, u, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_int,
+                               ctypes.c_int, u, u, ctypes.c_void_p)(addresses[1])
+        bind = ctypes.CFUNCTYPE(None, u, u)(addresses[2])
+        return cls(clip, tex, bind)
+
+    def clip_zero_to_one(self, enabled: bool) -> None:
+        """Depth range [0, 1] in clip space (reversed-Z) or back to GL's default [-1, 1]."""
+        self._clip_control(GL_LOWER_LEFT, GL_ZERO_TO_ONE if enabled else GL_NEGATIVE_ONE_TO_ONE)
+
+    def make_depth_float32(self, texture) -> None:
+        """Re-specify a moderngl depth texture's storage as GL_DEPTH_COMPONENT32F (same size).
+
+        moderngl allocates depth textures with mutable storage (glTexImage2D), so specifying
+        level 0 again is legal; moderngl reads it back as float32 either way."""
+        w, h = texture.size
+        self._bind_texture(GL_TEXTURE_2D, texture.glo)
+        self._tex_image_2d(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, w, h, 0,
+                           GL_DEPTH_COMPONENT, GL_FLOAT, None)
+        self._bind_texture(GL_TEXTURE_2D, 0)

@@ -1,0 +1,185 @@
+"""A `Scene` uploaded to the GPU: one vertex and one index buffer for the whole scene, one draw
+range per primitive, textures, and per-object / per-primitive bounds for culling.
+
+Why merged buffers: a single vertex array per program means no rebinding between draws; the
+object id travels as a per-draw uniform, so the id buffer still names every object.
+
+Vertex layout (32 bytes, interleaved): position 3f (scene frame, m), normal 3f, uv 2f (zeros
+for primitives without uvs — their materials never sample a texture then).
+Colour textures use GL_SRGB8_ALPHA8, so the sampler returns linear colour; mipmaps, and
+anisotropic filtering up to ``anisotropy`` where the driver offers it — except on llvmpipe,
+whose anisotropic filter blurs magnified textures (texels bleed across the repeat seam) and
+costs CPU time, so there it stays off.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from archwalk.scene import AlphaMode, Scene
+
+GL_SRGB8_ALPHA8 = 0x8C43
+VERTEX_FORMAT = "3f 3f 2f"
+VERTEX_FORMAT_NO_UV = "3f 3f 8x"
+
+
+@dataclass
+class GpuMaterial:
+    base_color: tuple[float, float, float, float]   # linear RGBA
+    texture: object | None                           # moderngl.Texture or None
+    alpha_mode: AlphaMode
+    alpha_cutoff: float
+    double_sided: bool
+
+    @property
+    def textured(self) -> bool:
+        return self.texture is not None
+
+
+@dataclass
+class DrawItem:
+    """One primitive: indices [first, first + count) of the shared index buffer."""
+
+    object_index: int
+    material_index: int
+    first: int
+    count: int
+    triangles: int
+    lo: np.ndarray   # float64 (3,), scene frame
+    hi: np.ndarray
+
+
+class GpuScene:
+    """GPU copy of ``scene``; everything it creates is freed by `release`."""
+
+    def __init__(self, ctx, scene: Scene, anisotropy: float = 8.0):
+        self.ctx = ctx
+        software = "llvmpipe" in str(ctx.info.get("GL_RENDERER", "")).lower()
+        self.anisotropy = 1.0 if software else max(1.0, float(anisotropy))
+        self.scene = scene
+        self.origin_m = np.asarray(scene.origin_m, dtype=np.float64).copy()
+        self._textures: list = []
+        self._vaos: dict[int, tuple[object, object]] = {}
+        self.materials = self._upload_materials(scene)
+        self.vbo = self.ibo = None
+        self.draws: list[DrawItem] = []
+        self._upload_geometry(scene)
+        n = len(scene.objects)
+        self.object_lo = np.full((n, 3), np.inf)
+        self.object_hi = np.full((n, 3), -np.inf)
+        for d in self.draws:
+            self.object_lo[d.object_index] = np.minimum(self.object_lo[d.object_index], d.lo)
+            self.object_hi[d.object_index] = np.maximum(self.object_hi[d.object_index], d.hi)
+        self.object_has_geometry = np.all(np.isfinite(self.object_lo), axis=1)
+        self.has_blend = any(self.materials[d.material_index].alpha_mode == AlphaMode.BLEND
+                             for d in self.draws)
+
+    # -- upload --------------------------------------------------------------------------
+    def _texture(self, tex, cache: dict):
+        key = id(tex)
+        if key not in cache:
+            rgba = np.ascontiguousarray(tex.rgba, dtype=np.uint8)
+            h, w = rgba.shape[:2]
+            # Row 0 of the image is its top and lands at t = 0, so glTF uvs ((0,0) = top-left)
+            # sample it without flipping.
+            gl_tex = self.ctx.texture((w, h), 4, rgba.tobytes(), internal_format=GL_SRGB8_ALPHA8)
+            gl_tex.build_mipmaps()
+            gl_tex.filter = (self.ctx.LINEAR_MIPMAP_LINEAR, self.ctx.LINEAR)
+            if self.anisotropy > 1.0:
+                try:
+                    gl_tex.anisotropy = min(self.anisotropy, float(self.ctx.max_anisotropy))
+                except Exception:  # noqa: BLE001 - anisotropy is an optional extension
+                    pass
+            self._textures.append(gl_tex)
+            cache[key] = gl_tex
+        return cache[key]
+
+    def _upload_materials(self, scene: Scene) -> list[GpuMaterial]:
+        cache: dict = {}
+        out = []
+        for m in scene.materials:
+            tex = m.base_color_texture
+            usable = tex is not None and getattr(tex, "rgba", None) is not None and tex.rgba.size > 0
+            out.append(GpuMaterial(
+                base_color=tuple(float(c) for c in m.base_color),
+                texture=self._texture(tex, cache) if usable else None,
+                alpha_mode=AlphaMode(m.alpha_mode),
+                alpha_cutoff=float(m.alpha_cutoff),
+                double_sided=bool(m.double_sided),
+            ))
+        if not out:
+            out.append(GpuMaterial((0.8, 0.8, 0.8, 1.0), None, AlphaMode.OPAQUE, 0.5, False))
+        return out
+
+    def _upload_geometry(self, scene: Scene) -> None:
+        chunks, index_chunks = [], []
+        base = 0
+        first = 0
+        for obj_index, prim in scene.primitives():
+            n_vert = len(prim.positions)
+            if prim.triangle_count == 0 or n_vert == 0:
+                continue
+            verts = np.zeros((n_vert, 8), dtype=np.float32)
+            verts[:, 0:3] = prim.positions
+            verts[:, 3:6] = prim.normals
+            has_uv = prim.uvs is not None and len(prim.uvs) == n_vert
+            if has_uv:
+                verts[:, 6:8] = prim.uvs
+            material = prim.material if 0 <= prim.material < len(self.materials) else 0
+            if not has_uv and self.materials[material].textured:
+                # A textured material on a primitive without uvs: sample one texel (uv 0,0)
+                # would be arbitrary, so this primitive uses the base colour only.
+                material = self._untextured_copy(material)
+            indices = prim.indices.astype(np.uint32).reshape(-1) + np.uint32(base)
+            chunks.append(verts)
+            index_chunks.append(indices)
+            pos = prim.positions.astype(np.float64)
+            self.draws.append(DrawItem(obj_index, material, first, len(indices),
+                                       prim.triangle_count, pos.min(axis=0), pos.max(axis=0)))
+            base += n_vert
+            first += len(indices)
+        if chunks:
+            self.vbo = self.ctx.buffer(np.concatenate(chunks).tobytes())
+            self.ibo = self.ctx.buffer(np.concatenate(index_chunks).tobytes())
+
+    def _untextured_copy(self, material: int) -> int:
+        m = self.materials[material]
+        self.materials.append(GpuMaterial(m.base_color, None, m.alpha_mode, m.alpha_cutoff,
+                                          m.double_sided))
+        return len(self.materials) - 1
+
+    # -- use -----------------------------------------------------------------------------
+    def vertex_array(self, program, textured: bool):
+        """The (cached) vertex array binding the scene's buffers to ``program``; None if empty."""
+        if self.vbo is None:
+            return None
+        key = id(program)
+        if key not in self._vaos:
+            if textured:
+                content = [(self.vbo, VERTEX_FORMAT, "in_position", "in_normal", "in_uv")]
+            else:
+                content = [(self.vbo, VERTEX_FORMAT_NO_UV, "in_position", "in_normal")]
+            vao = self.ctx.vertex_array(program, content, index_buffer=self.ibo,
+                                        index_element_size=4)
+            # keep the program referenced so id(program) cannot be reused while cached
+            self._vaos[key] = (vao, program)
+        return self._vaos[key][0]
+
+    @property
+    def triangle_count(self) -> int:
+        return sum(d.triangles for d in self.draws)
+
+    def release(self) -> None:
+        for vao, _ in self._vaos.values():
+            vao.release()
+        self._vaos.clear()
+        for tex in self._textures:
+            tex.release()
+        self._textures.clear()
+        for buf in (self.vbo, self.ibo):
+            if buf is not None:
+                buf.release()
+        self.vbo = self.ibo = None
+        self.draws = []

@@ -1,0 +1,87 @@
+"""G-buffer pass: opaque and alpha-MASK geometry into
+
+* ``albedo``  RGBA8, sRGB-encoded albedo (the lighting pass decodes it), alpha 1 = covered;
+* ``normal``  RGBA16F, world-space (file-frame axes) unit normal, facing the viewer's side;
+* ``id``      R32UI, object index + 1 (0 = nothing = sky);
+* ``depth``   depth texture (float32 with reversed-Z, else 24-bit).
+
+Two program variants: with and without ``HAS_TEXTURE`` (untextured materials never sample).
+Single-sided materials cull back faces; double-sided ones do not and flip the normal.
+"""
+
+from __future__ import annotations
+
+from archwalk.render.frame import set_uniforms
+from archwalk.render.framegraph import ResourceDesc
+from archwalk.render.passes.base import RenderPass
+from archwalk.render.shaders import build_program
+from archwalk.scene import AlphaMode
+
+
+def draw_scene_items(ctx, frame, programs, items, material_uniforms) -> None:
+    """Draw ``items`` (DrawItems) with ``programs[textured]``; shared by G-buffer and glass."""
+    scene = frame.gpu_scene
+    common = frame.common_uniforms()
+    for program in programs.values():
+        set_uniforms(program, common)
+    cull = None
+    for item in items:
+        material = scene.materials[item.material_index]
+        program = programs[material.textured]
+        vao = scene.vertex_array(program, material.textured)
+        if vao is None:
+            return
+        if cull != (not material.double_sided):
+            cull = not material.double_sided
+            if cull:
+                ctx.enable(ctx.CULL_FACE)
+                ctx.cull_face = "back"
+            else:
+                ctx.disable(ctx.CULL_FACE)
+        if material.textured:
+            material.texture.use(location=0)
+            program["u_base_texture"].value = 0
+        set_uniforms(program, material_uniforms(item, material))
+        vao.render(ctx.TRIANGLES, vertices=item.count, first=item.first)
+        frame.draw_calls += 1
+        frame.triangles += item.triangles
+    ctx.disable(ctx.CULL_FACE)
+
+
+class GBufferPass(RenderPass):
+    name = "gbuffer"
+    reads = ()
+    writes = (ResourceDesc("albedo", "rgba8"), ResourceDesc("normal", "rgba16f"),
+              ResourceDesc("id", "r32ui"), ResourceDesc("depth", "depth"))
+
+    def __init__(self, ctx):
+        super().__init__(ctx)
+        self.programs = {
+            False: build_program(ctx, "mesh.vert.glsl", "gbuffer.frag.glsl"),
+            True: build_program(ctx, "mesh.vert.glsl", "gbuffer.frag.glsl", {"HAS_TEXTURE": 1}),
+        }
+
+    @staticmethod
+    def _material_uniforms(item, material) -> dict:
+        cutoff = material.alpha_cutoff if material.alpha_mode == AlphaMode.MASK else -1.0
+        return {"u_base_color": material.base_color, "u_alpha_cutoff": cutoff,
+                "u_object_id": item.object_index + 1}
+
+    def render(self, frame, graph) -> None:
+        ctx = self.ctx
+        fbo = graph.framebuffer(["albedo", "normal", "id"], "depth")
+        fbo.depth_mask = True
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=frame.clear_depth)
+        if frame.gpu_scene is None or not frame.opaque_draws:
+            return
+        ctx.enable(ctx.DEPTH_TEST)
+        ctx.disable(ctx.BLEND)
+        ctx.depth_func = frame.depth_func
+        draw_scene_items(ctx, frame, self.programs, frame.opaque_draws, self._material_uniforms)
+        ctx.disable(ctx.DEPTH_TEST)
+
+    def release(self) -> None:
+        for program in self.programs.values():
+            program.release()
+        self.programs = {}

@@ -1,0 +1,225 @@
+"""The renderer: a scene on the GPU, a frame graph of passes, AOV read-back and picking.
+
+    renderer = Renderer(ctx, RenderOptions())
+    renderer.set_scene(scene)
+    stats = renderer.render(camera, (640, 360))      # into internal targets
+    renderer.present(window_fbo, (0, 0, w, h))        # copy the last frame (cheap re-present)
+    rgb = renderer.read_aov("beauty")
+
+Depth convention: reversed-Z with float32 depth when glClipControl is available (and
+``options.reversed_z``), else the standard projection (see `archwalk.render.projection`).
+glClipControl state is set for the duration of `render` and restored afterwards, so whoever
+else draws in the same context (the window's panel) sees GL's default.
+The near plane is ``camera.near_m``; the far plane comes from the scene bounds
+(`archwalk.views.far_plane_for`) on every frame, so geometry is never clipped by a stale
+``camera.far_m`` (which is used only when there is no scene).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from archwalk.render.frame import Frame, FrameStats
+from archwalk.render.framegraph import FrameGraph
+from archwalk.render.gl_extras import GLExtras
+from archwalk.render.gpu_scene import GpuScene
+from archwalk.render.options import RenderOptions
+from archwalk.render.passes import FullscreenProgram, GBufferPass, GlassPass, LightingPass, TonemapPass
+from archwalk.render.projection import boxes_outside_frustum, depth_to_distance
+from archwalk.render.projection import projection_matrix
+from archwalk.scene import AlphaMode
+from archwalk.views import far_plane_for
+
+AOVS = ("beauty", "albedo", "normal", "depth", "id")
+MAX_SIZE = 8192
+
+
+class Renderer:
+    """Owns every GL object it creates; `release` frees them all."""
+
+    def __init__(self, ctx, options: RenderOptions | None = None):
+        self.ctx = ctx
+        self.options = options or RenderOptions()
+        self._extras = GLExtras.load(ctx)
+        self.reversed_z_available = self._extras is not None
+        self.graph = FrameGraph(ctx, float_depth=self._float_depth if self._extras else None)
+        for cls in (GBufferPass, LightingPass, GlassPass, TonemapPass):
+            self.graph.add_pass(cls(ctx))
+        self._present = FullscreenProgram(ctx, "present.frag.glsl")
+        self.gpu_scene: GpuScene | None = None
+        self._scene = None
+        self._last: tuple | None = None      # (camera copy, size, reversed_z, near, far, sinks)
+
+    def _float_depth(self, texture) -> None:
+        if self._uses_reversed_z():
+            self._extras.make_depth_float32(texture)
+
+    def _uses_reversed_z(self) -> bool:
+        return bool(self.options.reversed_z and self._extras is not None)
+
+    def pass_named(self, name: str):
+        return next(p for p in self.graph.passes if p.name == name)
+
+    # -- scene ---------------------------------------------------------------------------
+    def set_scene(self, scene) -> None:
+        """Upload ``scene`` (releasing the previous one); None clears it."""
+        if self.gpu_scene is not None:
+            self.gpu_scene.release()
+            self.gpu_scene = None
+        self._scene = scene
+        self._last = None
+        if scene is not None:
+            self.gpu_scene = GpuScene(self.ctx, scene, anisotropy=self.options.anisotropy)
+
+    # -- frame ---------------------------------------------------------------------------
+    def _cull(self, frame: Frame) -> tuple[int, int]:
+        """Fill frame.opaque_draws / blend_draws; (objects visible, objects culled)."""
+        scene = self.gpu_scene
+        if scene is None or not scene.draws:
+            return 0, 0
+        has = scene.object_has_geometry
+        visible = has.copy()
+        if self.options.frustum_culling:
+            # culling uses a standard-depth projection whatever the buffer uses
+            std = projection_matrix(frame.camera.fov_y_deg, frame.size[0] / frame.size[1],
+                                    frame.near_m, frame.far_m, reversed_z=False)
+            idx = np.flatnonzero(has)
+            outside = boxes_outside_frustum(scene.object_lo[idx], scene.object_hi[idx],
+                                            std @ frame.view_rel)
+            visible[idx[outside]] = False
+        opaque, blend = [], []
+        for d in scene.draws:
+            if visible[d.object_index]:
+                m = scene.materials[d.material_index]
+                (blend if m.alpha_mode == AlphaMode.BLEND else opaque).append(d)
+        # fewer state changes: group by program variant, culling mode, material
+        opaque.sort(key=lambda d: (scene.materials[d.material_index].textured,
+                                   scene.materials[d.material_index].double_sided,
+                                   d.material_index))
+        if blend:
+            eye_scene = frame.camera.position_m - scene.origin_m
+            with np.errstate(invalid="ignore"):   # objects without geometry: inf - inf
+                centre = 0.5 * (scene.object_lo + scene.object_hi)
+            dist = np.linalg.norm(centre - eye_scene, axis=1)
+            blend.sort(key=lambda d: -dist[d.object_index])    # back to front
+        frame.opaque_draws, frame.blend_draws = opaque, blend
+        n_visible = int(np.count_nonzero(visible))
+        return n_visible, int(np.count_nonzero(has)) - n_visible
+
+    def _near_far(self, camera) -> tuple[float, float]:
+        near = float(camera.near_m) if np.isfinite(camera.near_m) and camera.near_m > 0 else 0.05
+        far = far_plane_for(self._scene, camera) if self._scene is not None else float(camera.far_m)
+        return near, max(far, near * 10.0)
+
+    def render(self, camera, size: tuple[int, int], output: str = "beauty",
+               profile: bool = False, extra_outputs: tuple[str, ...] = ()) -> FrameStats:
+        """Render ``camera`` (file frame) at ``size`` = (width, height) pixels into internal
+        targets, producing ``output`` (an AOV name) and ``extra_outputs``.
+
+        With ``profile`` each pass is bracketed by ctx.finish() and timed with perf_counter."""
+        t0 = time.perf_counter()
+        w, h = int(size[0]), int(size[1])
+        if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
+            raise ValueError(f"frame size {w}x{h} outside 1..{MAX_SIZE}")
+        sinks = tuple(dict.fromkeys((output,) + tuple(extra_outputs)))
+        for s in sinks:
+            if s not in AOVS:
+                raise ValueError(f"unknown output {s!r} (one of {', '.join(AOVS)})")
+        reversed_z = self._uses_reversed_z()
+        if self.graph.size == (w, h) and self._last is not None and self._last[2] != reversed_z:
+            self.graph.invalidate()    # depth storage differs: reallocate
+        self.graph.set_size((w, h))
+        near, far = self._near_far(camera)
+        frame = Frame.build((w, h), camera, self.gpu_scene, self.options, reversed_z, near, far)
+        n_visible, n_culled = self._cull(frame)
+        plan = self.graph.compile(sinks, frame)
+        if reversed_z:
+            self._extras.clip_zero_to_one(True)
+        try:
+            timings = self.graph.execute(plan, frame, profile=profile)
+        finally:
+            if reversed_z:
+                self._extras.clip_zero_to_one(False)
+        self._last = (_copy_camera(camera), (w, h), reversed_z, near, far, sinks)
+        return FrameStats(
+            size=(w, h), output=output, passes_run=[p.name for p in plan.run],
+            passes_skipped=plan.skipped, draw_calls=frame.draw_calls, triangles=frame.triangles,
+            objects_visible=n_visible, objects_culled=n_culled,
+            cpu_ms=(time.perf_counter() - t0) * 1000.0, pass_ms=timings,
+            timing_method=("ctx.finish() before and after each pass + time.perf_counter()"
+                           if profile else "not measured (profile=False)"),
+            reversed_z=reversed_z, near_m=near, far_m=far)
+
+    def _ensure(self, name: str) -> None:
+        """Make sure resource ``name`` holds the last frame's value (re-render if it was culled)."""
+        if self._last is None:
+            raise RuntimeError("nothing rendered yet")
+        if name not in self.graph.produced:
+            camera, size, _, _, _, sinks = self._last
+            self.render(camera, size, output=name, extra_outputs=sinks)
+
+    # -- output --------------------------------------------------------------------------
+    def present(self, framebuffer, viewport: tuple[int, int, int, int] | None = None) -> None:
+        """Draw the last beauty image into ``framebuffer`` (scaled to ``viewport`` =
+        (x, y, width, height) in its pixels, default all of it)."""
+        self._ensure("beauty")
+        if viewport is None:
+            viewport = (0, 0, framebuffer.width, framebuffer.height)
+        beauty = self.graph.texture("beauty")
+        beauty.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
+        self._present.draw(framebuffer, {"u_image": beauty}, viewport=viewport)
+        beauty.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+
+    def read_aov(self, name: str) -> np.ndarray:
+        """The last frame's AOV, rows top-first:
+        beauty (H,W,3) uint8 sRGB; albedo (H,W,3) uint8 sRGB-encoded base colour (0 = sky);
+        normal (H,W,3) float32 world-space unit normals (0 = sky); depth (H,W) float32 metres
+        along the view axis (inf = sky); id (H,W) uint32 object index + 1 (0 = sky)."""
+        if name not in AOVS:
+            raise ValueError(f"unknown AOV {name!r} (one of {', '.join(AOVS)})")
+        self._ensure(name)
+        w, h = self._last[1]
+        tex = self.graph.texture(name)
+        if name in ("beauty", "albedo"):
+            img = np.frombuffer(tex.read(alignment=1), np.uint8).reshape(h, w, 4)[..., :3]
+        elif name == "normal":
+            img = np.frombuffer(tex.read(), np.float16).reshape(h, w, 4)[..., :3].astype(np.float32)
+        elif name == "id":
+            img = np.frombuffer(tex.read(), np.uint32).reshape(h, w)
+        else:
+            raw = np.frombuffer(tex.read(), np.float32).reshape(h, w)
+            _, _, reversed_z, near, far, _ = self._last
+            img = depth_to_distance(raw, near, far, reversed_z).astype(np.float32)
+        return np.ascontiguousarray(img[::-1])
+
+    def object_at(self, x_px: int, y_px: int) -> int | None:
+        """Index of the object under pixel (x, y) of the last frame (y from the top), or None
+        for sky or a pixel outside the frame."""
+        self._ensure("id")
+        w, h = self._last[1]
+        if not (0 <= x_px < w and 0 <= y_px < h):
+            return None
+        fbo = self.graph.framebuffer(["id"])
+        raw = fbo.read(viewport=(int(x_px), h - 1 - int(y_px), 1, 1), components=1, dtype="u4")
+        value = int(np.frombuffer(raw, np.uint32)[0])
+        return value - 1 if value > 0 else None
+
+    def release(self) -> None:
+        """Free every GL object the renderer created (scene, passes, textures, framebuffers)."""
+        if self.gpu_scene is not None:
+            self.gpu_scene.release()
+            self.gpu_scene = None
+        self.graph.release()
+        if self._present is not None:
+            self._present.release()
+            self._present = None
+        self._scene = None
+        self._last = None
+
+
+def _copy_camera(camera):
+    import copy
+
+    return copy.deepcopy(camera)

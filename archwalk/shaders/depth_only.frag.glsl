@@ -1,0 +1,3 @@
+// Baseline for benchmarks: rasterise and depth-test only.
+void main() {
+}

@@ -1,0 +1,37 @@
+// G-buffer: albedo (sRGB-encoded in RGBA8, decoded by the lighting pass), world-space normal,
+// object id (index + 1, 0 = sky).  Untextured materials compile without HAS_TEXTURE and never
+// touch a sampler; alpha MASK discards below the cutoff (u_alpha_cutoff < 0 = OPAQUE).
+#include "inc_color.glsl"
+
+in vec3 v_normal;
+in vec3 v_offset;
+#ifdef HAS_TEXTURE
+in vec2 v_uv;
+uniform sampler2D u_base_texture;   // sRGB internal format: samples are linear
+#endif
+uniform vec4 u_base_color;          // linear RGBA
+uniform float u_alpha_cutoff;
+uniform uint u_object_id;
+
+layout(location = 0) out vec4 out_albedo;
+layout(location = 1) out vec4 out_normal;
+layout(location = 2) out uint out_id;
+
+void main() {
+    vec4 color = u_base_color;
+#ifdef HAS_TEXTURE
+    color *= texture(u_base_texture, v_uv);
+#endif
+    if (color.a < u_alpha_cutoff) {
+        discard;
+    }
+    vec3 n = v_normal;
+    n = dot(n, n) > 1e-12 ? normalize(n) : vec3(0.0, 1.0, 0.0);
+    // Back faces reach here only for double-sided materials: light their visible side.
+    if (!gl_FrontFacing) {
+        n = -n;
+    }
+    out_albedo = vec4(linear_to_srgb(color.rgb), 1.0);
+    out_normal = vec4(n, 1.0);
+    out_id = u_object_id;
+}

@@ -1,0 +1,27 @@
+// Forward pass for alpha-BLEND materials (glass), drawn after lighting, back to front, blended
+// over the HDR image with the same sun + sky model.  Straight alpha: src * a + dst * (1 - a).
+#include "inc_color.glsl"
+#include "inc_sky.glsl"
+
+in vec3 v_normal;
+in vec3 v_offset;
+#ifdef HAS_TEXTURE
+in vec2 v_uv;
+uniform sampler2D u_base_texture;
+#endif
+uniform vec4 u_base_color;
+uniform vec3 u_sun_dir;
+out vec4 out_color;
+
+void main() {
+    vec4 color = u_base_color;
+#ifdef HAS_TEXTURE
+    color *= texture(u_base_texture, v_uv);
+#endif
+    vec3 n = v_normal;
+    n = dot(n, n) > 1e-12 ? normalize(n) : vec3(0.0, 1.0, 0.0);
+    if (!gl_FrontFacing) {
+        n = -n;
+    }
+    out_color = vec4(shade_surface(color.rgb, n, u_sun_dir), clamp(color.a, 0.0, 1.0));
+}

@@ -1,0 +1,23 @@
+// Scene geometry for the G-buffer and glass passes.  Positions arrive in the scene frame and are
+// moved to be relative to the eye before any projection (camera-relative rendering): both
+// in_position and u_eye_offset are small numbers even for a model placed at 1e6 m.
+in vec3 in_position;      // scene frame, metres
+in vec3 in_normal;        // unit, world axes
+#ifdef HAS_TEXTURE
+in vec2 in_uv;            // glTF convention: (0, 0) = the image's top-left
+out vec2 v_uv;
+#endif
+uniform vec3 u_eye_offset;      // scene origin - eye, metres (computed in float64)
+uniform mat4 u_view_proj_rot;   // projection * camera rotation (no translation)
+out vec3 v_normal;
+out vec3 v_offset;              // eye -> vertex, world axes, metres
+
+void main() {
+    vec3 rel = in_position + u_eye_offset;
+    v_offset = rel;
+    v_normal = in_normal;
+#ifdef HAS_TEXTURE
+    v_uv = in_uv;
+#endif
+    gl_Position = u_view_proj_rot * vec4(rel, 1.0);
+}

@@ -1,0 +1,429 @@
+"""A flattened bounding volume hierarchy over triangles, built with a binned surface-area
+heuristic (16 bins per axis, 3 axes) in numba.
+
+Layout (what the kernels in `archwalk.walk._kernels` traverse):
+
+* ``node_bounds`` float32 (M, 6): [min x, y, z, max x, y, z] in the scene frame, metres, rounded
+  outward from the float64 triangle bounds so every box contains its triangles exactly.
+* ``node_info`` int32 (M, 2): a leaf has (first slot, count >= 1); an inner node has (left, 0)
+  and its right child is ``left + 1`` (siblings are stored side by side).
+* ``triangles`` float64 (P, 3, 3): the hittable triangles in leaf-slot order; ``slot_to_input``
+  int32 (P,) maps a slot back to the caller's triangle index.
+
+The build works on float32 boxes: the top levels run on one thread until the tree has split into
+subtrees of at most 1/64 of the triangles, which are then built in parallel and packed together.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+LEAF_SIZE = 4
+N_BINS = 16
+_TOP_SLOTS = 1024          # node slots reserved for the serial top of a parallel build
+_PARALLEL_MIN = 65536      # smaller inputs are built on one thread
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _half_area(x0, y0, z0, x1, y1, z1):
+    dx = x1 - x0
+    dy = y1 - y0
+    dz = z1 - z0
+    return dx * dy + dy * dz + dz * dx
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bin_of(boxes, i, k, c_min, scale, n_bins):
+    b = int(((boxes[i, k] + boxes[i, k + 3]) - c_min) * scale)
+    if b < 0:
+        return 0
+    if b >= n_bins:
+        return n_bins - 1
+    return b
+
+
+@njit(cache=True, error_model="numpy")
+def _range_bounds(boxes, start, end, out):
+    """Box and doubled-centroid bounds of boxes[start:end] into out[0:6], out[6:12]."""
+    for k in range(6):
+        out[k] = np.inf if k < 3 else -np.inf
+        out[6 + k] = np.inf if k < 3 else -np.inf
+    for i in range(start, end):
+        for k in range(3):
+            lo = boxes[i, k]
+            hi = boxes[i, k + 3]
+            c = lo + hi
+            if lo < out[k]:
+                out[k] = lo
+            if hi > out[k + 3]:
+                out[k + 3] = hi
+            if c < out[6 + k]:
+                out[6 + k] = c
+            if c > out[9 + k]:
+                out[9 + k] = c
+
+
+@njit(cache=True, error_model="numpy")
+def _build_subtree(boxes, idx, root, start, end, depth0, cb_root, nb, ni, next_slot, slot_limit,
+                   defer_below, frontier, frontier_cb):
+    """Build the subtree under node ``root`` (whose bounds are already in nb[root]) over
+    boxes[start:end], allocating child pairs from ``next_slot``.  Tasks smaller than
+    ``defer_below`` (or any task once the slots run short) are written to ``frontier`` instead
+    (node, start, end, depth) for a later parallel pass.  Reorders boxes and idx in place.
+    Returns (next free slot, deepest depth, frontier count)."""
+    n_bins = N_BINS
+    cnt = np.zeros((3, n_bins), np.int64)
+    bb = np.empty((3, n_bins, 6), np.float32)
+    r_area = np.empty(n_bins, np.float64)
+    r_cnt = np.empty(n_bins, np.int64)
+    tmp = np.empty(12, np.float32)
+    cap = 64
+    st_i = np.empty((cap, 4), np.int64)
+    st_c = np.empty((cap, 6), np.float32)
+    st_i[0, 0] = root
+    st_i[0, 1] = start
+    st_i[0, 2] = end
+    st_i[0, 3] = depth0
+    st_c[0, :] = cb_root
+    sp = 1
+    max_depth = depth0
+    n_front = 0
+    while sp > 0:
+        sp -= 1
+        node = st_i[sp, 0]
+        s = st_i[sp, 1]
+        e = st_i[sp, 2]
+        depth = st_i[sp, 3]
+        cb = st_c[sp].copy()
+        n = e - s
+        if depth > max_depth:
+            max_depth = depth
+        if n <= LEAF_SIZE:
+            ni[node, 0] = s
+            ni[node, 1] = n
+            continue
+        if n < defer_below or next_slot + 2 > slot_limit:
+            frontier[n_front, 0] = node
+            frontier[n_front, 1] = s
+            frontier[n_front, 2] = e
+            frontier[n_front, 3] = depth
+            frontier_cb[n_front, :] = cb
+            n_front += 1
+            continue
+        # Binning pass over all three axes at once.
+        cnt[:, :] = 0
+        for k in range(3):
+            for b in range(n_bins):
+                for q in range(3):
+                    bb[k, b, q] = np.inf
+                    bb[k, b, q + 3] = -np.inf
+        scales = np.zeros(3)
+        for k in range(3):
+            ext = np.float64(cb[k + 3]) - np.float64(cb[k])
+            if ext > 0.0:
+                scales[k] = n_bins * (1.0 - 1e-6) / ext
+        for i in range(s, e):
+            for k in range(3):
+                if scales[k] == 0.0:
+                    continue
+                b = _bin_of(boxes, i, k, np.float64(cb[k]), scales[k], n_bins)
+                cnt[k, b] += 1
+                for q in range(3):
+                    if boxes[i, q] < bb[k, b, q]:
+                        bb[k, b, q] = boxes[i, q]
+                    if boxes[i, q + 3] > bb[k, b, q + 3]:
+                        bb[k, b, q + 3] = boxes[i, q + 3]
+        best_cost = np.inf
+        best_k = -1
+        best_s = -1
+        for k in range(3):
+            if scales[k] == 0.0:
+                continue
+            x0 = y0 = z0 = np.inf
+            x1 = y1 = z1 = -np.inf
+            c = 0
+            for b in range(n_bins - 1, -1, -1):
+                x0 = min(x0, bb[k, b, 0])
+                y0 = min(y0, bb[k, b, 1])
+                z0 = min(z0, bb[k, b, 2])
+                x1 = max(x1, bb[k, b, 3])
+                y1 = max(y1, bb[k, b, 4])
+                z1 = max(z1, bb[k, b, 5])
+                c += cnt[k, b]
+                r_cnt[b] = c
+                r_area[b] = _half_area(x0, y0, z0, x1, y1, z1) if c > 0 else 0.0
+            x0 = y0 = z0 = np.inf
+            x1 = y1 = z1 = -np.inf
+            c = 0
+            for b in range(n_bins - 1):
+                x0 = min(x0, bb[k, b, 0])
+                y0 = min(y0, bb[k, b, 1])
+                z0 = min(z0, bb[k, b, 2])
+                x1 = max(x1, bb[k, b, 3])
+                y1 = max(y1, bb[k, b, 4])
+                z1 = max(z1, bb[k, b, 5])
+                c += cnt[k, b]
+                if c == 0 or r_cnt[b + 1] == 0:
+                    continue
+                cost = _half_area(x0, y0, z0, x1, y1, z1) * c + r_area[b + 1] * r_cnt[b + 1]
+                if cost < best_cost:
+                    best_cost = cost
+                    best_k = k
+                    best_s = b
+        left = next_slot
+        next_slot += 2
+        ni[node, 0] = left
+        ni[node, 1] = 0
+        if best_k < 0:
+            # Every centroid coincides: split by count; both halves keep the same centroid box.
+            mid = s + n // 2
+            _range_bounds(boxes, s, mid, tmp)
+            nb[left, :] = tmp[0:6]
+            _range_bounds(boxes, mid, e, tmp)
+            nb[left + 1, :] = tmp[0:6]
+            cb_l = cb.copy()
+            cb_r = cb.copy()
+        else:
+            k = best_k
+            c_min = np.float64(cb[k])
+            scale = scales[k]
+            cb_l = np.empty(6, np.float32)
+            cb_r = np.empty(6, np.float32)
+            for q in range(3):
+                cb_l[q] = np.inf
+                cb_r[q] = np.inf
+                cb_l[q + 3] = -np.inf
+                cb_r[q + 3] = -np.inf
+            i = s
+            j = e - 1
+            while i <= j:
+                if _bin_of(boxes, i, k, c_min, scale, n_bins) <= best_s:
+                    for q in range(3):
+                        c2 = boxes[i, q] + boxes[i, q + 3]
+                        cb_l[q] = min(cb_l[q], c2)
+                        cb_l[q + 3] = max(cb_l[q + 3], c2)
+                    i += 1
+                else:
+                    for q in range(6):
+                        tv = boxes[i, q]
+                        boxes[i, q] = boxes[j, q]
+                        boxes[j, q] = tv
+                    ti = idx[i]
+                    idx[i] = idx[j]
+                    idx[j] = ti
+                    for q in range(3):
+                        c2 = boxes[j, q] + boxes[j, q + 3]
+                        cb_r[q] = min(cb_r[q], c2)
+                        cb_r[q + 3] = max(cb_r[q + 3], c2)
+                    j -= 1
+            mid = i
+            for q in range(3):
+                nb[left, q] = np.inf
+                nb[left, q + 3] = -np.inf
+                nb[left + 1, q] = np.inf
+                nb[left + 1, q + 3] = -np.inf
+            for b in range(n_bins):
+                side = left if b <= best_s else left + 1
+                for q in range(3):
+                    nb[side, q] = min(nb[side, q], bb[k, b, q])
+                    nb[side, q + 3] = max(nb[side, q + 3], bb[k, b, q + 3])
+        if sp + 2 > cap:
+            cap *= 2
+            st_i2 = np.empty((cap, 4), np.int64)
+            st_c2 = np.empty((cap, 6), np.float32)
+            st_i2[:sp] = st_i[:sp]
+            st_c2[:sp] = st_c[:sp]
+            st_i = st_i2
+            st_c = st_c2
+        # Push right first so the left subtree is built (and laid out) next.
+        st_i[sp, 0] = left + 1
+        st_i[sp, 1] = mid
+        st_i[sp, 2] = e
+        st_i[sp, 3] = depth + 1
+        st_c[sp, :] = cb_r
+        sp += 1
+        st_i[sp, 0] = left
+        st_i[sp, 1] = s
+        st_i[sp, 2] = mid
+        st_i[sp, 3] = depth + 1
+        st_c[sp, :] = cb_l
+        sp += 1
+    return next_slot, max_depth, n_front
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def _build_frontier(boxes, idx, nb, ni, frontier, frontier_cb, worker_tasks, region_base, used,
+                    depths):
+    """Build every deferred subtree, each into its own slot region; worker w builds the tasks
+    listed in worker_tasks[w] (-1 = none), so the split between threads is chosen by the caller."""
+    dummy_f = np.empty((1, 4), np.int64)
+    dummy_c = np.empty((1, 6), np.float32)
+    for w in prange(worker_tasks.shape[0]):
+        for m in range(worker_tasks.shape[1]):
+            f = worker_tasks[w, m]
+            if f < 0:
+                break
+            s = frontier[f, 1]
+            e = frontier[f, 2]
+            base = region_base + 2 * s
+            nxt, dep, _ = _build_subtree(boxes, idx, frontier[f, 0], s, e, frontier[f, 3],
+                                         frontier_cb[f], nb, ni, base, base + 2 * (e - s), 0,
+                                         dummy_f, dummy_c)
+            used[f] = nxt - base
+            depths[f] = dep
+
+
+def _assign_tasks(sizes: np.ndarray, workers: int) -> np.ndarray:
+    """Largest-first assignment of subtree builds to threads: (workers, k) task ids, -1 padded."""
+    order = np.argsort(-sizes, kind="stable")
+    load = np.zeros(workers)
+    lists: list[list[int]] = [[] for _ in range(workers)]
+    for f in order:
+        w = int(np.argmin(load))
+        lists[w].append(int(f))
+        load[w] += sizes[f] * np.log2(max(sizes[f], 2))
+    out = np.full((workers, max(len(x) for x in lists)), -1, np.int64)
+    for w, tasks in enumerate(lists):
+        out[w, :len(tasks)] = tasks
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _pack(nb, ni, top_used, frontier, n_front, region_base, used):
+    """Pack the top nodes and the subtree regions into contiguous arrays, fixing child links."""
+    total = top_used
+    for f in range(n_front):
+        total += used[f]
+    out_b = np.empty((total, 6), np.float32)
+    out_i = np.empty((total, 2), np.int32)
+    out_b[:top_used] = nb[:top_used]
+    out_i[:top_used] = ni[:top_used]
+    pos = top_used
+    for f in range(n_front):
+        base = region_base + 2 * frontier[f, 1]
+        shift = base - pos
+        root = frontier[f, 0]
+        if ni[root, 1] == 0:
+            out_i[root, 0] = ni[root, 0] - shift
+        for m in range(used[f]):
+            out_b[pos + m] = nb[base + m]
+            out_i[pos + m, 1] = ni[base + m, 1]
+            if ni[base + m, 1] == 0:
+                out_i[pos + m, 0] = ni[base + m, 0] - shift
+            else:
+                out_i[pos + m, 0] = ni[base + m, 0]
+        pos += used[f]
+    return out_b, out_i
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def prepare_triangles(tris, boxes, status):
+    """Per triangle: status 0 = usable, 1 = not finite, 2 = zero area; boxes (T, 6) float32 bounds
+    rounded outward (only meaningful for status 0)."""
+    for t in prange(tris.shape[0]):
+        finite = True
+        for v in range(3):
+            for k in range(3):
+                if not abs(tris[t, v, k]) < np.inf:
+                    finite = False
+        if not finite:
+            status[t] = 1
+            continue
+        e1x = tris[t, 1, 0] - tris[t, 0, 0]
+        e1y = tris[t, 1, 1] - tris[t, 0, 1]
+        e1z = tris[t, 1, 2] - tris[t, 0, 2]
+        e2x = tris[t, 2, 0] - tris[t, 0, 0]
+        e2y = tris[t, 2, 1] - tris[t, 0, 1]
+        e2z = tris[t, 2, 2] - tris[t, 0, 2]
+        nx = e1y * e2z - e1z * e2y
+        ny = e1z * e2x - e1x * e2z
+        nz = e1x * e2y - e1y * e2x
+        n2 = nx * nx + ny * ny + nz * nz
+        l2 = max(e1x * e1x + e1y * e1y + e1z * e1z, e2x * e2x + e2y * e2y + e2z * e2z)
+        # Zero area up to a few ulps of the longest edge: such a triangle can never be hit.
+        if not n2 > (2.0 ** -50 * l2) ** 2:
+            status[t] = 2
+            continue
+        status[t] = 0
+        for k in range(3):
+            lo = min(tris[t, 0, k], tris[t, 1, k], tris[t, 2, k])
+            hi = max(tris[t, 0, k], tris[t, 1, k], tris[t, 2, k])
+            lo32 = np.float32(lo)
+            hi32 = np.float32(hi)
+            if np.float64(lo32) > lo:
+                lo32 = np.nextafter(lo32, np.float32(-np.inf))
+            if np.float64(hi32) < hi:
+                hi32 = np.nextafter(hi32, np.float32(np.inf))
+            boxes[t, k] = lo32
+            boxes[t, k + 3] = hi32
+
+
+@dataclass
+class BVH:
+    """A built hierarchy (see the module docstring for the layout).  ``depth`` is the deepest
+    node's depth (root = 0), which sizes the traversal stacks."""
+
+    node_bounds: np.ndarray
+    node_info: np.ndarray
+    triangles: np.ndarray
+    slot_to_input: np.ndarray
+    depth: int
+
+    @property
+    def node_count(self) -> int:
+        return int(self.node_info.shape[0])
+
+    @property
+    def nbytes(self) -> int:
+        return (self.node_bounds.nbytes + self.node_info.nbytes + self.triangles.nbytes
+                + self.slot_to_input.nbytes)
+
+
+def build_bvh(triangles: np.ndarray, boxes: np.ndarray, input_index: np.ndarray) -> BVH:
+    """Build over ``triangles`` float64 (P, 3, 3) scene frame with their outward-rounded float32
+    ``boxes`` (P, 6) (consumed: reordered in place) and ``input_index`` int32 (P,), the caller's
+    index of each triangle."""
+    n = int(boxes.shape[0])
+    if n == 0:
+        return BVH(np.zeros((0, 6), np.float32), np.zeros((0, 2), np.int32),
+                   np.zeros((0, 3, 3)), np.zeros(0, np.int32), 0)
+    idx = np.arange(n, dtype=np.int32)
+    tmp = np.empty(12, np.float32)
+    _range_bounds(boxes, 0, n, tmp)
+    parallel = n >= _PARALLEL_MIN and numba.get_num_threads() > 1
+    if parallel:
+        slots = _TOP_SLOTS + 2 * n
+        defer_below = max(n // 64, LEAF_SIZE + 1)
+        slot_limit = _TOP_SLOTS
+        max_front = _TOP_SLOTS + 2
+    else:
+        slots = max(2 * n - 1, 1)
+        defer_below = 0
+        slot_limit = slots
+        max_front = 1
+    nb = np.empty((slots, 6), np.float32)
+    ni = np.zeros((slots, 2), np.int32)
+    nb[0] = tmp[0:6]
+    frontier = np.empty((max_front, 4), np.int64)
+    frontier_cb = np.empty((max_front, 6), np.float32)
+    top_used, depth, n_front = _build_subtree(boxes, idx, 0, 0, n, 0, tmp[6:12].copy(), nb, ni, 1,
+                                              slot_limit, defer_below, frontier, frontier_cb)
+    if parallel and n_front > 0:
+        used = np.zeros(n_front, np.int64)
+        depths = np.zeros(n_front, np.int64)
+        sizes = frontier[:n_front, 2] - frontier[:n_front, 1]
+        workers = _assign_tasks(sizes, numba.get_num_threads())
+        _build_frontier(boxes, idx, nb, ni, frontier, frontier_cb, workers, _TOP_SLOTS, used,
+                        depths)
+        node_bounds, node_info = _pack(nb, ni, top_used, frontier, n_front, _TOP_SLOTS, used)
+        depth = max(depth, int(depths.max()))
+    else:
+        node_bounds = nb[:top_used].copy()
+        node_info = ni[:top_used].copy()
+    del nb, ni
+    ordered = np.ascontiguousarray(triangles[idx])
+    return BVH(node_bounds, node_info, ordered, input_index[idx].astype(np.int32), int(depth))

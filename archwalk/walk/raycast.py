@@ -1,0 +1,197 @@
+"""Exact CPU ray casting and contact queries against every triangle of a scene.
+
+All inputs and outputs are in the scene frame (`archwalk.scene`), metres, float64.  The triangles
+are kept in float64 relative to ``Scene.origin_m`` so a georeferenced model far from the file
+origin is as exact as one at the origin.  Rays are watertight (a ray aimed exactly at a shared edge
+or vertex of a closed mesh never slips through, see `archwalk.walk._kernels`) and both faces of
+every triangle are hit.  Distances are metres along the normalised direction; hits at distance 0
+(the origin on a surface) count.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _contacts, _kernels
+from .bvh import build_bvh, prepare_triangles
+
+_SERIAL_MAX = 64  # batches up to this size skip the thread pool (its start-up costs ~10 us)
+
+
+@dataclass
+class Hit:
+    """The nearest hit of one ray.
+
+    distance_m:   metres along the normalised ray direction.
+    point:        (3,) float64 hit point, scene frame.
+    triangle:     index into the caster's input triangles.
+    object_index: the triangle's object (index into ``Scene.objects``).
+    normal:       (3,) float64 unit geometric normal, facing against the ray.
+    """
+
+    distance_m: float
+    point: np.ndarray
+    triangle: int
+    object_index: int
+    normal: np.ndarray
+
+
+def _as_rays(values, name: str, n: int | None = None) -> np.ndarray:
+    arr = np.asarray(values, dtype=np.float64)
+    if arr.ndim == 1 and arr.shape == (3,):
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != 3 or (n is not None and arr.shape[0] != n):
+        raise ValueError(f"{name} must be (N, 3), got shape {np.shape(values)}")
+    return np.ascontiguousarray(arr)
+
+
+class RayCaster:
+    """A BVH over triangles with nearest-hit, any-hit and contact queries.
+
+    triangles:   (T, 3, 3) float64, scene frame, metres (``Scene.triangle_soup()[0]``).
+    object_ids:  (T,) int32 object index per triangle, or None (every triangle is object 0).
+
+    Triangles with a NaN or infinite coordinate are left out (``skipped_nonfinite`` counts them);
+    zero-area ones are kept in the numbering but can never be hit or touched
+    (``skipped_degenerate``).  Triangle indices in every answer refer to the input order.
+    Queries are thread-safe: the caster is read-only after construction, except for the small
+    scratch buffers of `cast` and the contact queries, so use one caster per thread for those.
+    """
+
+    def __init__(self, triangles: np.ndarray, object_ids: np.ndarray | None = None):
+        tris = np.asarray(triangles, dtype=np.float64)
+        if tris.ndim != 3 or tris.shape[1:] != (3, 3):
+            if tris.size == 0:
+                tris = np.zeros((0, 3, 3))
+            else:
+                raise ValueError(f"triangles must be (T, 3, 3), got shape {tris.shape}")
+        tris = np.ascontiguousarray(tris)
+        count = int(tris.shape[0])
+        if object_ids is None:
+            ids = np.zeros(count, np.int32)
+        else:
+            ids = np.ascontiguousarray(np.asarray(object_ids).astype(np.int32, copy=False))
+            if ids.shape != (count,):
+                raise ValueError(f"object_ids must be ({count},), got shape {ids.shape}")
+        boxes = np.empty((count, 6), np.float32)
+        status = np.empty(count, np.uint8)
+        if count:
+            prepare_triangles(tris, boxes, status)
+        self._count = count
+        self.skipped_nonfinite = int(np.count_nonzero(status == 1))
+        self.skipped_degenerate = int(np.count_nonzero(status == 2))
+        keep = np.flatnonzero(status == 0).astype(np.int32)
+        if keep.size == count:
+            bvh = build_bvh(tris, boxes, keep)
+        else:
+            bvh = build_bvh(tris[keep], np.ascontiguousarray(boxes[keep]), keep)
+        self.bvh = bvh
+        self._object_ids = ids
+        self._nb = bvh.node_bounds
+        self._ni = bvh.node_info
+        self._tris = bvh.triangles
+        self._perm = bvh.slot_to_input
+        self._depth = bvh.depth
+        self._one = np.empty(8, np.float64)
+        self._tmax_inf = np.full(1, np.inf)
+        self._contacts = _contacts.ContactBuffer()
+
+    @classmethod
+    def from_scene(cls, scene) -> "RayCaster":
+        """A caster over every triangle of an `archwalk.scene.Scene`, in its scene frame."""
+        tris, obj_ids, _ = scene.triangle_soup()
+        return cls(tris, obj_ids)
+
+    # ------------------------------------------------------------------ bookkeeping
+    @property
+    def triangle_count(self) -> int:
+        """Number of input triangles (including skipped ones)."""
+        return self._count
+
+    @property
+    def hittable_count(self) -> int:
+        """Triangles in the BVH (input minus non-finite and zero-area ones)."""
+        return int(self._tris.shape[0])
+
+    def object_index(self, triangle: int) -> int:
+        """Object index of input triangle ``triangle``."""
+        return int(self._object_ids[triangle])
+
+    @property
+    def object_ids(self) -> np.ndarray:
+        """(T,) int32 object index per input triangle (read-only view)."""
+        view = self._object_ids.view()
+        view.flags.writeable = False
+        return view
+
+    # ------------------------------------------------------------------ rays
+    def cast(self, origin, direction, t_max: float = np.inf) -> Hit | None:
+        """Nearest hit of the ray origin + t * unit(direction), 0 <= t <= t_max (metres), or
+        None.  A zero or non-finite direction or origin never hits."""
+        out = self._one
+        _kernels.cast_one(self._nb, self._ni, self._tris, self._perm, self._depth,
+                          float(origin[0]), float(origin[1]), float(origin[2]),
+                          float(direction[0]), float(direction[1]), float(direction[2]),
+                          float(t_max), out)
+        if out[1] < 0.0:
+            return None
+        tri = int(out[1])
+        return Hit(float(out[0]), out[5:8].copy(), tri, int(self._object_ids[tri]),
+                   out[2:5].copy())
+
+    def _t_max_array(self, t_max, n: int) -> np.ndarray:
+        if np.isscalar(t_max):
+            if t_max == np.inf:
+                return self._tmax_inf
+            return np.full(1, float(t_max))
+        arr = np.ascontiguousarray(np.asarray(t_max, dtype=np.float64).reshape(-1))
+        if arr.shape[0] == 1:
+            return arr
+        if arr.shape[0] != n:
+            raise ValueError(f"t_max must be a scalar or ({n},), got shape {np.shape(t_max)}")
+        return arr
+
+    def cast_batch(self, origins, directions, t_max=np.inf):
+        """Nearest hits of N rays.  origins, directions (N, 3) (or (3,) for one ray), t_max
+        scalar or (N,) metres.  Returns (distance (N,) float64, inf = miss; triangle (N,) int64,
+        -1 = miss; normal (N, 3) float64 unit, facing against the ray, 0 on a miss)."""
+        o = _as_rays(origins, "origins")
+        d = _as_rays(directions, "directions", o.shape[0])
+        n = o.shape[0]
+        tm = self._t_max_array(t_max, n)
+        out_t = np.empty(n, np.float64)
+        out_tri = np.empty(n, np.int64)
+        out_n = np.empty((n, 3), np.float64)
+        kernel = _kernels.cast_rays_serial if n <= _SERIAL_MAX else _kernels.cast_rays_parallel
+        kernel(self._nb, self._ni, self._tris, self._perm, self._depth, o, d, tm, out_t, out_tri,
+               out_n)
+        return out_t, out_tri, out_n
+
+    def occluded_batch(self, origins, directions, t_max=np.inf) -> np.ndarray:
+        """Any-hit: (N,) bool, True where the ray hits something at 0 <= t <= t_max (metres)."""
+        o = _as_rays(origins, "origins")
+        d = _as_rays(directions, "directions", o.shape[0])
+        n = o.shape[0]
+        tm = self._t_max_array(t_max, n)
+        out = np.empty(n, np.bool_)
+        kernel = _kernels.occluded_serial if n <= _SERIAL_MAX else _kernels.occluded_parallel
+        kernel(self._nb, self._ni, self._tris, self._depth, o, d, tm, out)
+        return out
+
+    # ------------------------------------------------------------------ contacts
+    def capsule_contacts(self, a, b, radius: float):
+        """Every triangle within ``radius`` metres of the segment ab (a capsule's core).
+
+        Returns (triangle (K,) int64 input indices, closest point on the triangle (K, 3),
+        closest point on the segment (K, 3), distance (K,) metres), all float64 scene frame,
+        in no particular order.  Distance 0 means the segment touches or crosses the triangle."""
+        return self._contacts.query(self, np.asarray(a, np.float64), np.asarray(b, np.float64),
+                                    float(radius))
+
+    def sphere_contacts(self, centre, radius: float):
+        """Every triangle within ``radius`` metres of ``centre``; same return as
+        `capsule_contacts` (the segment points are all ``centre``)."""
+        c = np.asarray(centre, np.float64)
+        return self._contacts.query(self, c, c, float(radius))
