@@ -12,11 +12,11 @@ import numpy as np
 try:  # imported as archwalk.assets.house_garden
     from .house_geom import cylinder_y, icosphere, quad_y
     from .house_parts import MATERIALS, Part, box_json, r6, rect_minus
-    from .house_plan import X_OUT, Z_OUT
+    from .house_layout import X_OUT, Z_OUT
 except ImportError:  # run as a script: python assets/make_house.py
     from house_geom import cylinder_y, icosphere, quad_y
     from house_parts import MATERIALS, Part, box_json, r6, rect_minus
-    from house_plan import X_OUT, Z_OUT
+    from house_layout import X_OUT, Z_OUT
 
 GROUND = (-20.0, 20.0, -16.0, 20.0)            # x0, x1, z0, z1 of the ground plane at y = 0
 HOUSE_HOLE = (-X_OUT, X_OUT, -Z_OUT, Z_OUT)    # no grass under the house (the floor is there)
@@ -108,7 +108,7 @@ class Garden:
         out = []
         for i, (tx, tz) in enumerate(TREES, start=1):
             trunk_r = 0.14 + 0.06 * rng.random()
-            trunk_h = 2.2 + 0.6 * rng.random()
+            trunk_h = 2.4 + 0.6 * rng.random()
             trunk = self.part(f"Tree_{i}_Trunk", "tree_trunk", "Bark")
             trunk.meshes.append(cylinder_y((tx, tz), 0.0, trunk_h, trunk_r, 8,
                                            MATERIALS["Bark"].tile_m))
@@ -119,7 +119,7 @@ class Garden:
                 off = 0.45 * crown_r
                 cx = tx + (off * math.cos(ang) if k else 0.0)
                 cz = tz + (off * math.sin(ang) if k else 0.0)
-                cy = trunk_h + (0.6 * crown_r if k == 0 else 0.15 * crown_r)
+                cy = trunk_h + (0.6 * crown_r if k == 0 else 0.35 * crown_r)
                 r = crown_r * (1.0 if k == 0 else 0.75)
                 crown.meshes.append(icosphere((cx, cy, cz), r, 1, MATERIALS["Leaves"].tile_m))
             lo, hi = crown.bounds()

@@ -114,7 +114,7 @@ def scene_of(objects, materials, origin=(0.0, 0.0, 0.0)):
 # (inc_color.glsl, inc_sky.glsl).  Tests compare rendered pixels against these.
 SUN_WHITE = np.array([1.00, 0.96, 0.90])
 SUN_WARM = np.array([1.00, 0.50, 0.22])
-SUN_INTENSITY = 2.2
+SUN_INTENSITY = 1.8
 ZENITH = {"day": np.array([0.12, 0.28, 0.72]), "dusk": np.array([0.10, 0.12, 0.30]),
           "night": np.array([0.006, 0.009, 0.025])}
 HORIZON = {"day": np.array([0.62, 0.76, 0.95]), "dusk": np.array([0.95, 0.50, 0.28]),

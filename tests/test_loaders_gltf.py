@@ -356,6 +356,16 @@ def test_external_bin_and_png(tmp_path):
     assert deps == ["model.bin", os.path.join("tex", "wood grain.png")]
 
 
+def test_texture_found_ignoring_case(tmp_path):
+    (tmp_path / "Tex").mkdir()
+    (tmp_path / "Tex" / "wood.png").write_bytes(png_bytes(quad_rgba()))
+    b = GltfBuilder()
+    _textured(b, {"uri": "tex/Wood.PNG"})  # as written by an exporter on Windows
+    scene = gltf.read(b.write_glb(tmp_path / "c.glb"), None)
+    assert scene.warnings == [] and scene.materials[0].base_color_texture is not None
+    assert scene.dependencies == [str(tmp_path / "Tex" / "wood.png")]
+
+
 def test_data_uri_buffer_and_image(tmp_path):
     b = GltfBuilder()
     uri = "data:image/png;base64," + base64.b64encode(png_bytes(quad_rgba())).decode()

@@ -194,3 +194,4 @@ def test_srgb_to_linear_reference_points():
     assert mtl.srgb_to_linear(0.0) == 0.0 and mtl.srgb_to_linear(1.0) == pytest.approx(1.0)
     assert mtl.srgb_to_linear(0.04045) == pytest.approx(0.04045 / 12.92)
     assert mtl.srgb_to_linear(0.5) == pytest.approx(0.214041, abs=1e-6)
+    assert mtl.srgb_to_linear(float("nan")) == 0.0 and mtl.srgb_to_linear(7.0) == 1.0

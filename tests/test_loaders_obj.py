@@ -37,7 +37,8 @@ def point_in_triangles(tris2d, point):
     a, b, c = tris2d[:, 0], tris2d[:, 1], tris2d[:, 2]
 
     def side(p, q):
-        return (q[:, 0] - p[:, 0]) * (point[1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (point[0] - p[:, 0])
+        return ((q[:, 0] - p[:, 0]) * (point[1] - p[:, 1])
+                - (q[:, 1] - p[:, 1]) * (point[0] - p[:, 0]))
 
     s1, s2, s3 = side(a, b), side(b, c), side(c, a)
     return ((s1 > 0) & (s2 > 0) & (s3 > 0)) | ((s1 < 0) & (s2 < 0) & (s3 < 0))
@@ -154,6 +155,8 @@ def test_degenerate_faces_are_skipped_with_a_count(tmp_path):
     raw = obj.read(write(tmp_path, text), None)
     assert len(all_triangles(raw)) == 1
     assert any("skipped 2 degenerate" in w for w in raw.warnings)
+    with pytest.raises(InputError, match="all 1 faces are degenerate"):
+        obj.read(write(tmp_path, "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 3 0 0\nv 4 0 0\nf 1 2 3 4 5\n"), None)
 
 
 def test_triangulate_faces_maps_to_corner_positions():
@@ -360,3 +363,45 @@ def test_progress_is_reported(tmp_path):
     seen = []
     obj.read(write(tmp_path, CUBE_QUADS), lambda f, m: seen.append(f))
     assert seen and seen == sorted(seen) and seen[-1] == 1.0
+
+
+def test_byte_order_mark_and_old_mac_line_ends(tmp_path):
+    path = tmp_path / "bom.obj"
+    path.write_bytes(b"\xef\xbb\xbfv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    tris = all_triangles(obj.read(str(path), None))
+    np.testing.assert_allclose(tris[0], [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    path.write_bytes(b"v 0 0 0\rv 1 0 0\rv 0 1 0\rf 1 2 3\rf 1 2 4\r")
+    with pytest.raises(InputError, match="line 5: face index 4 is out of range"):
+        obj.read(str(path), None)
+
+
+# Random OBJ-like text: any outcome but a RawScene or an InputError is a bug (a traceback).
+_PIECES = ["v", "vt", "vn", "f", "o", "g", "usemtl", "mtllib", "s", "#", "\\", " ", " ", "\n",
+           "\n", "\t", "\r\n", "/", "//", "-", "1", "2", "3", "-1", "0", "0.5", "1e3", "nan",
+           "x", "9", "+2", "é", "\x00"]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_random_obj_text_never_crashes(tmp_path, seed):
+    hypothesis = pytest.importorskip("hypothesis")
+    from hypothesis import strategies as st
+
+    @hypothesis.settings(max_examples=150, deadline=None, derandomize=True,
+                         suppress_health_check=list(hypothesis.HealthCheck))
+    @hypothesis.given(st.lists(st.sampled_from(_PIECES), max_size=60),
+                      st.integers(min_value=0, max_value=4))
+    def check(pieces, n_vertices):
+        text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n"[: n_vertices * 8] + " ".join(pieces)
+        path = tmp_path / f"fuzz{seed}.obj"
+        path.write_text(text + "\nf 1 2 3\n" * (seed % 2), encoding="utf-8")
+        try:
+            raw = obj.read(str(path), None)
+        except InputError as exc:
+            assert "\n" not in exc.one_line()
+            return
+        for o in raw.objects:
+            for p in o.primitives:
+                assert p.indices.max() < len(p.positions)
+                assert p.positions.shape[1] == 3 and p.indices.shape[1] == 3
+
+    check()

@@ -28,8 +28,9 @@ def total_area(tris):
                                 axis=1).sum() / 2)
 
 
-@pytest.mark.parametrize("ext, kw", [("ply", {"encoding": "binary"}), ("ply", {"encoding": "ascii"}),
-                                     ("stl", {}), ("stl_ascii", {}), ("off", {}), ("3mf", {})])
+@pytest.mark.parametrize("ext, kw", [
+    ("ply", {"encoding": "binary"}), ("ply", {"encoding": "ascii"}), ("stl", {}),
+    ("stl_ascii", {}), ("off", {}), ("3mf", {})])
 def test_round_trip_of_a_box(tmp_path, ext, kw):
     mesh = box_mesh()
     mesh.apply_translation([10.0, 20.0, 30.0])
@@ -65,7 +66,8 @@ def test_3mf_keeps_nodes_transforms_and_units(tmp_path):
     path.write_bytes(scene.export(file_type="3mf"))
     raw = tf.read(str(path), None)
     assert raw.native_units == "mm" and len(raw.objects) == 2
-    centres = sorted(tuple(np.round(o.primitives[0].positions.mean(axis=0), 6)) for o in raw.objects)
+    centres = sorted(tuple(np.round(o.primitives[0].positions.mean(axis=0), 6))
+                     for o in raw.objects)
     assert centres[1][0] == pytest.approx(100.0)
     rotated = min(raw.objects, key=lambda o: abs(o.primitives[0].positions.mean(axis=0)[0]))
     ext = np.ptp(rotated.primitives[0].positions, axis=0)

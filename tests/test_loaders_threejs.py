@@ -242,6 +242,35 @@ def test_box_and_plane_geometries(tmp_path):
     assert np.all(np.cross(ptri[:, 1] - ptri[:, 0], ptri[:, 2] - ptri[:, 0])[:, 2] > 0)
 
 
+def test_sphere_and_cylinder_geometries(tmp_path):
+    geos = [{"uuid": "s", "type": "SphereGeometry", "radius": 2, "widthSegments": 8,
+             "heightSegments": 6},
+            {"uuid": "c", "type": "CylinderGeometry", "radiusTop": 1, "radiusBottom": 2,
+             "height": 3, "radialSegments": 12, "heightSegments": 2}]
+    doc = scene([mesh("ball", "s", "m"), mesh("column", "c", ["side", "top", "bottom"])], geos,
+                [material(n, name=n) for n in ("m", "side", "top", "bottom")])
+    raw = threejs.read(write(tmp_path, doc), None)
+    ball = raw.objects[0].primitives[0]
+    np.testing.assert_allclose(np.linalg.norm(ball.positions, axis=1), 2.0, atol=1e-12)
+    # 9 x 7 grid vertices less the last one of each pole row, which no triangle uses.
+    assert len(ball.positions) == 9 * 7 - 2 and len(ball.indices) == 2 * 8 * 5
+    column = raw.objects[1].primitives
+    assert [raw.materials[p.material].name for p in column] == ["side", "top", "bottom"]
+    assert [len(p.indices) for p in column] == [2 * 12 * 2, 12, 12]
+    for prim in [ball] + column:  # convex, centred on the origin: every face points outwards
+        tris = prim.positions[prim.indices]
+        face = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+        area = np.linalg.norm(face, axis=1)
+        outward = np.einsum("ij,ij->i", face, tris.mean(axis=1))
+        assert np.all(outward[area > 1e-12] > 0)
+        # the vertex normals agree with the faces they belong to
+        vertex_n = prim.normals[prim.indices].mean(axis=1)
+        assert np.all(np.einsum("ij,ij->i", vertex_n, face)[area > 1e-12] > 0)
+    top_y = column[1].positions[:, 1]
+    np.testing.assert_allclose(top_y, 1.5)
+    np.testing.assert_allclose(np.linalg.norm(column[2].positions[12:, [0, 2]], axis=1), 2.0)
+
+
 def test_hidden_objects_and_lines(tmp_path):
     line = {"uuid": "l", "type": "Line", "geometry": "g", "material": "m", "matrix": IDENTITY}
     doc = scene([mesh("hidden", "g", "m", visible=False, children=[mesh("inner", "g", "m")]),

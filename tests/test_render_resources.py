@@ -214,10 +214,12 @@ def test_context_failures_become_environment_problems(monkeypatch):
         context_module.wrap_current_context()
 
 
-@pytest.mark.window
-def test_wrap_current_context_adopts_a_window_context(xvfb_display, monkeypatch):
-    glfw = pytest.importorskip("glfw")
-    monkeypatch.setenv("DISPLAY", xvfb_display)
+def window_check() -> None:
+    """Runs in a child process (see below): a hidden glfw window's GLX context, wrapped,
+    rendered into and presented to.  A child process, because a thread that has an EGL
+    context current cannot make a GLX one current (X error BadAccess in glXMakeCurrent)."""
+    import glfw
+
     assert glfw.init(), "glfw could not start on Xvfb"
     try:
         glfw.window_hint(glfw.VISIBLE, glfw.FALSE)
@@ -230,8 +232,8 @@ def test_wrap_current_context_adopts_a_window_context(xvfb_display, monkeypatch)
         glfw.make_context_current(window)
         wrapped = context_module.wrap_current_context()
         assert wrapped.version_code >= 330
-        # the renderer draws and presents into the window's default framebuffer
         r = Renderer(wrapped, RenderOptions())
+        assert r.reversed_z_available          # glClipControl found through GLX too
         r.set_scene(busy_scene())
         r.render(Camera(position_m=[0, 1.7, 0]), (64, 48))
         r.present(wrapped.screen, (0, 0, 64, 48))
@@ -241,3 +243,17 @@ def test_wrap_current_context_adopts_a_window_context(xvfb_display, monkeypatch)
         glfw.destroy_window(window)
     finally:
         glfw.terminate()
+    print("WINDOW-OK")
+
+
+@pytest.mark.window
+def test_wrap_current_context_adopts_a_window_context(xvfb_display, subprocess_env, repo_root):
+    import subprocess
+    import sys
+
+    pytest.importorskip("glfw")
+    env = dict(subprocess_env, DISPLAY=xvfb_display)
+    env["PYTHONPATH"] = str(repo_root / "tests") + ":" + env["PYTHONPATH"]
+    proc = subprocess.run([sys.executable, "-c", "import test_render_resources as t; t.window_check()"],
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "WINDOW-OK" in proc.stdout, proc.stdout + proc.stderr

@@ -157,3 +157,11 @@ def test_fps_counter():
     assert s.count_presented(now_s=0.5)
     assert s.fps == pytest.approx(20.0)
     assert s.presented == 10 and "_interval_frames" not in s.summary()
+
+
+def test_sample_house_is_found_from_a_checkout(repo_root):
+    from archwalk.app.assets import sample_house_path
+
+    path = sample_house_path()
+    assert path.name == "house.glb" and path.is_file()
+    assert path.resolve() == (repo_root / "assets" / "house.glb").resolve()

@@ -106,3 +106,33 @@ def test_quit_and_close_end_the_loop(viewer):
     assert viewer.step()  # Esc only frees the mouse
     viewer.window.glfw.set_window_should_close(viewer.window.handle, True)
     assert not viewer.step()
+
+
+def test_window_next_to_an_offscreen_context(xvfb_display, monkeypatch):
+    """An offscreen EGL context current on this thread (a test, a thumbnail) must neither stop
+    the window's GLX context (a fatal X BadAccess) nor be broken by it."""
+    from archwalk.app.window import GlfwSurface
+    from archwalk.render.context import create_offscreen_context
+
+    monkeypatch.setenv("DISPLAY", xvfb_display)
+    offscreen = create_offscreen_context()
+    try:
+        window = GlfwWindow("egl and glx", 64, 48, vsync=False)
+        try:
+            surface = GlfwSurface(window)
+            surface.ctx.screen.use()
+            surface.ctx.clear(0.0, 1.0, 0.0)
+            pixel = np.frombuffer(surface.ctx.screen.read(viewport=(0, 0, 1, 1)), np.uint8)
+            assert list(pixel) == [0, 255, 0]
+            surface.release()
+        finally:
+            window.close()
+        tex = offscreen.texture((4, 4), 4)
+        fbo = offscreen.framebuffer(color_attachments=[tex])
+        fbo.use()
+        offscreen.clear(1.0, 0.0, 0.0, 1.0)
+        assert list(np.frombuffer(fbo.read(components=4), np.uint8)[:4]) == [255, 0, 0, 255]
+        fbo.release()
+        tex.release()
+    finally:
+        offscreen.release()

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import imgcheck
 import numpy as np
 import pytest
 from PIL import Image
@@ -93,8 +94,10 @@ def test_window_opens_renders_screenshots_and_closes(xvfb_display, subprocess_en
     # render of the same camera gives (same Mesa rasteriser; allow a little for driver paths).
     reference = offscreen_render(house, stats["camera"], (W, H)).astype(np.float64)
     diff = np.abs(img - reference)
-    assert diff.mean() < 1.0 and (diff.max(axis=2) > 24).mean() < 0.01, (
-        f"window and offscreen differ: mean {diff.mean():.2f}")
+    if not (diff.mean() < 1.0 and (diff.max(axis=2) > 24).mean() < 0.01):
+        files = imgcheck.write_failure_images("window_vs_offscreen", img.astype(np.uint8),
+                                              reference.astype(np.uint8))
+        pytest.fail(f"window and offscreen renders differ: mean {diff.mean():.2f}; see {files}")
 
 
 def test_replay_moves_forward_and_record_round_trips(xvfb_display, subprocess_env, repo_root,
@@ -138,6 +141,34 @@ def test_replay_moves_forward_and_record_round_trips(xvfb_display, subprocess_en
     # What was recorded during the replay is the replayed input, frame for frame.
     recorded = list(Replayer(again))
     assert [f.to_dict() for f in recorded] == [f.to_dict() for f in still + walk]
+
+
+def test_replayed_mouse_look_turns_to_the_sky(xvfb_display, subprocess_env, repo_root, house,
+                                              tmp_path):
+    from archwalk.walk.input import FrameInput
+    from archwalk.walk.recording import Recorder
+
+    # 1500 px at the default 0.12 deg/px is a half turn: from the front door to the garden.
+    replay = tmp_path / "turn.jsonl"
+    with Recorder(replay) as rec:
+        rec.write(FrameInput(frame_s=1 / 30))
+        rec.write(FrameInput(frame_s=1 / 30, look_dx_px=1500.0))
+    shots = tmp_path / "shots"
+    env = dict(subprocess_env, ARCHWALK_SCREENSHOT_DIR=str(shots))
+    result = run_viewer([str(house), "--replay", str(replay), "--screenshot-at", "2",
+                         "--size", f"{W}x{H}", "--print-stats"], env, repo_root, xvfb_display)
+    assert result.returncode == 0, result.stderr
+    stats = stats_of(result)
+    turned = stats["camera"]["yaw_deg"] - stats["camera_start"]["yaw_deg"]
+    assert math.cos(math.radians(turned)) == pytest.approx(-1.0, abs=1e-9)
+    img = load_rgb(screenshots_of(result)[0])
+    # Looking away from the house, level: open sky above the horizon — bright and blue, in
+    # every pixel of the top tenth — and grass below (green over red and blue).
+    top = img[: H // 10].reshape(-1, 3)
+    sky = (top[:, 2] > top[:, 0] + 10) & (top.mean(axis=1) > 100)
+    assert sky.all(), f"top rows not sky-like: mean colour {top.mean(axis=0)}"
+    bottom = img[-H // 10:].reshape(-1, 3).mean(axis=0)
+    assert bottom[1] > bottom[0] + 20 and bottom[1] > bottom[2] + 20, bottom
 
 
 def test_no_display_is_a_one_line_error(subprocess_env, repo_root, house):

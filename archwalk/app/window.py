@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import sys
 
+from archwalk.app.egl_guard import EglBinding
 from archwalk.errors import EnvironmentProblem
 
 NO_WINDOW_HINT = "use 'archwalk render FILE -o out.png' to render without a window"
@@ -44,6 +45,7 @@ class GlfwWindow:
                  fullscreen: bool = False, visible: bool = True):
         check_display()
         glfw = self.glfw = _import_glfw()
+        self._egl = EglBinding()
         self._errors: list[str] = []
         # Collect glfw errors with our own callback (instead of pyGLFW's warnings) so that a
         # failing step can name the reason in its one-line error.
@@ -84,6 +86,9 @@ class GlfwWindow:
                 width, height = mode.size.width, mode.size.height
             else:
                 monitor = None
+        # glfw makes the new context current while creating it: an offscreen EGL context
+        # still current on this thread would make that GLX call fail fatally.
+        self._egl.suspend()
         self.handle = glfw.create_window(max(1, int(width)), max(1, int(height)), title,
                                          monitor, None)
         if not self.handle:
@@ -155,6 +160,7 @@ class GlfwWindow:
             self.handle = None
         self.glfw.terminate()
         self.glfw.set_error_callback(None)
+        self._egl.restore()
 
 
 class GlfwSurface:

@@ -46,7 +46,7 @@ def _vector(text: str, flag: str) -> np.ndarray:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE", help="the model file")
-    parser.add_argument("--start", metavar="X,Y,Z", help="eye position, file frame, metres "
+    parser.add_argument("--start", metavar="X,Y,Z", help="eye position, file frame, metres; write --start=-1,1.7,2 when X is negative "
                         "(default: the model's spawn point)")
     parser.add_argument("--dir", metavar="X,Y,Z", help="walking direction, file frame "
                         "(y ignored in walk mode; default: the spawn facing)")

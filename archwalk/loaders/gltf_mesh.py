@@ -20,7 +20,7 @@ MODE_NAMES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIA
 INDEX_TYPES = (5121, 5123, 5125)
 # Instancing (EXT_mesh_gpu_instancing, three.js InstancedMesh) copies every vertex per instance:
 # more vertices than this in one primitive are refused instead of exhausting memory.
-MAX_INSTANCED_VERTICES = 1 << 27
+MAX_INSTANCED_VERTICES = 1 << 25  # 33M vertices: ~0.8 GB of float64 positions
 
 
 @dataclass
@@ -188,14 +188,10 @@ def compact_vertices(indices, positions, normals, uvs):
 
 
 def rows_times(rows: np.ndarray, m: np.ndarray) -> np.ndarray:
-    """``rows @ m.T`` for (N, D) rows and a small (D', D) matrix, computed element-wise: a BLAS
-    matmul with an inner size of 2 or 3 gains nothing and its threads stall badly when the
-    cores are busy (measured 1 ms to 300 ms for 250k rows on this 2-core machine)."""
-    m = m.astype(rows.dtype)
-    out = rows[:, 0:1] * m[:, 0]
-    for j in range(1, m.shape[1]):
-        out += rows[:, j:j + 1] * m[:, j]
-    return out
+    """``rows @ m.T`` for (N, D) rows and a small (D', D) matrix, without BLAS: OpenBLAS's
+    threads stall when the cores are busy (a 250k x 3 matmul measured 1 ms idle, up to 300 ms
+    while other processes ran); einsum's own loop takes a steady ~3.5 ms."""
+    return np.einsum("ij,kj->ik", rows, m.astype(rows.dtype))
 
 
 def transform_geometry(positions: np.ndarray, normals: np.ndarray | None, indices: np.ndarray,

@@ -8,7 +8,9 @@ A model file is untrusted input that a user double-clicks, so the policy is stri
   ``/`` (some Windows exporters write them), resolved against the model file's folder.  A path
   that is absolute (``/etc/passwd``, ``C:/x.png``) or that leaves that folder through ``..`` is
   refused, so a model can only read files that sit beside it or below it.  The check is on the
-  path as written: symbolic links inside the folder are followed.
+  path as written: symbolic links inside the folder are followed.  A file that is not found is
+  looked up again ignoring case (models exported on Windows or macOS often say ``Wood.PNG``
+  for ``wood.png``).
 
 Callers decide what a refusal means: a missing glTF buffer stops the load (the geometry is
 gone), a missing image becomes a warning and the material keeps its base colour.
@@ -83,6 +85,24 @@ def local_path(uri: str, base_dir: str) -> str:
     return os.path.join(os.path.abspath(base_dir), rel)
 
 
+def _ignoring_case(path: str, base_dir: str) -> str | None:
+    """The existing file that ``path`` (inside ``base_dir``) names when case is ignored, if
+    exactly one matches at each level."""
+    current = base_dir
+    for part in os.path.relpath(path, base_dir).split(os.sep):
+        candidate = os.path.join(current, part)
+        if not os.path.exists(candidate):
+            try:
+                matches = [n for n in os.listdir(current) if n.lower() == part.lower()]
+            except OSError:
+                return None
+            if len(matches) != 1:
+                return None
+            candidate = os.path.join(current, matches[0])
+        current = candidate
+    return current
+
+
 def read_uri(uri: str, base_dir: str,
              max_bytes: int = MAX_EXTERNAL_BYTES) -> tuple[bytes, str | None]:
     """(bytes, file path or None for a data URI).  Raises `UriError` with the reason."""
@@ -91,6 +111,8 @@ def read_uri(uri: str, base_dir: str,
     if is_data_uri(uri):
         return decode_data_uri(uri), None
     path = local_path(uri, base_dir)
+    if not os.path.exists(path):
+        path = _ignoring_case(path, os.path.abspath(base_dir)) or path
     try:
         size = os.path.getsize(path)
         if size > max_bytes:

@@ -72,8 +72,12 @@ def is_url(reference: str) -> bool:
 
 
 def srgb_to_linear(value: float) -> float:
-    """sRGB-encoded [0, 1] -> linear [0, 1] (IEC 61966-2-1)."""
-    c = min(max(float(value), 0.0), 1.0)
+    """sRGB-encoded [0, 1] -> linear [0, 1] (IEC 61966-2-1); out-of-range values are clamped
+    and NaN becomes 0, so a broken file never makes a NaN colour."""
+    c = float(value)
+    if math.isnan(c):
+        return 0.0
+    c = min(max(c, 0.0), 1.0)
     return c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
 
 
@@ -139,8 +143,10 @@ def _resolve_one(ref: str, model_dir: str) -> str | None:
     else:
         is_absolute = unified.startswith("/")
     candidates = []
+    if os.path.isabs(ref):
+        candidates.append(ref)  # a real absolute path on this machine
     if is_absolute and not drive:
-        candidates.append(unified)  # a real absolute path on this machine
+        candidates.append(unified)
     elif not is_absolute:
         candidates.append(os.path.normpath(os.path.join(model_dir, unified)))
     for path in candidates:

@@ -141,7 +141,7 @@ def _build(path: str, text: bytes, starts, ends, progress: Progress) -> RawScene
     v_raw, t_raw, n_raw, counts, corner_face = parse_faces(arr, newlines, face_lines)
     del arr, newlines
     if len(face_lines) == 0:
-        raise InputError(path, "no faces (an OBJ file with only points or lines has nothing to walk in)")
+        raise InputError(path, "no faces (only points or lines: nothing to walk in)")
 
     vi = resolve_indices(v_raw, np.searchsorted(kinds["v"], face_lines), len(arrays["v"]),
                          corner_face, face_lines, "vertices")
@@ -156,6 +156,8 @@ def _build(path: str, text: bytes, starts, ends, progress: Progress) -> RawScene
     if skipped:
         warnings.append(f"{os.path.basename(path)}: skipped {skipped} degenerate face(s) "
                         "(fewer than 3 distinct corners or no area)")
+    if len(tri_corners) == 0:
+        raise InputError(path, f"no triangles: all {len(face_lines)} faces are degenerate")
 
     # State (object, material) of each face: that of the last o/g/usemtl line before it.
     last_event = np.searchsorted(event_lines, face_lines, side="right") - 1

@@ -16,7 +16,7 @@ import warnings as _warnings
 
 import numpy as np
 
-SPACE, NEWLINE, HASH, SLASH, MINUS, PLUS = 32, 10, 35, 47, 45, 43
+SPACE, NEWLINE, HASH, SLASH = 32, 10, 35, 47
 
 
 class ParseError(Exception):
@@ -52,6 +52,8 @@ def prepare(data: bytes) -> tuple[bytes, np.ndarray, np.ndarray, LineMap]:
     joined and leading blanks removed; ``starts``/``ends`` the byte range of every logical line.
     Raises ParseError for binary data.
     """
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = b"   " + data[3:]  # a UTF-8 byte order mark (Windows tools): same length
     if len(data.translate(None, _CONTROL_BYTES)) != len(data):
         arr = np.frombuffer(data, dtype=np.uint8)
         bad = int(np.flatnonzero(_CONTROL[arr])[0])
@@ -147,10 +149,10 @@ def parse_floats(arr: np.ndarray, newlines: np.ndarray, lines: np.ndarray, want:
     token_start = np.flatnonzero(~ws & np.concatenate([[True], ws[:-1]]))
     line_of_token = np.searchsorted(newlines, token_start)
     counts = np.bincount(line_of_token, minlength=n_lines)
-    values = _fromstring(arr.tobytes(), np.float64)
+    values = _fromstring(arr.tobytes(), np.float64) if len(token_start) else np.zeros(0)
     if values is None or len(values) != len(token_start):
         # numpy stops (older versions) or raises (newer) at the first bad token: find it.
-        bad = _first_bad_float(arr, token_start, 0 if values is None else max(0, len(values) - 1))
+        bad = _first_bad_float(arr, token_start)
         line = lines[line_of_token[bad]]
         raise ParseError(int(line), f"'{_token_at(arr, token_start[bad])}' is not a number "
                                     f"in a '{what}' line")
@@ -185,13 +187,15 @@ def _token_at(arr: np.ndarray, pos: int) -> str:
     return bytes(arr[pos:end]).decode("utf-8", errors="replace")
 
 
-def _first_bad_float(arr: np.ndarray, token_start: np.ndarray, from_token: int) -> int:
-    for i in range(from_token, len(token_start)):
+def _first_bad_float(arr: np.ndarray, token_start: np.ndarray) -> int:
+    """Index of the first token Python's float() refuses (numpy's parser and Python's differ
+    only in corner cases; then the first token is blamed)."""
+    for i, pos in enumerate(token_start.tolist()):
         try:
-            float(_token_at(arr, int(token_start[i])))
+            float(_token_at(arr, pos))
         except ValueError:
             return i
-    return min(from_token, len(token_start) - 1)
+    return 0
 
 
 _FACE_CHARS = b"0123456789-+/ \n"

@@ -1,8 +1,9 @@
 """three.js JSON geometries (format 4) -> numpy arrays in the geometry's own frame.
 
 Reads ``BufferGeometry`` (plain and interleaved attributes, with or without an index, groups)
-and the two parametric types the three.js editor adds most (``BoxGeometry``, ``PlaneGeometry``,
-built exactly as three.js builds them).  Texture coordinates are returned in three.js's
+and the parametric types of the three.js editor that architecture uses (``BoxGeometry``,
+``PlaneGeometry``, ``SphereGeometry``, ``CylinderGeometry``), built as three.js builds them,
+vertex order, uvs and groups included.  Texture coordinates are returned in three.js's
 convention (v = 0 at the image's bottom when ``texture.flipY``); `archwalk.loaders.threejs`
 converts them.
 """
@@ -50,6 +51,10 @@ def parse_geometry(geo: dict) -> LocalGeometry | None:
         return _box(geo)
     if kind in ("PlaneGeometry", "PlaneBufferGeometry"):
         return _plane(geo)
+    if kind in ("SphereGeometry", "SphereBufferGeometry"):
+        return _sphere(geo)
+    if kind in ("CylinderGeometry", "CylinderBufferGeometry"):
+        return _cylinder(geo)
     return None
 
 
@@ -238,3 +243,97 @@ def _box(geo: dict) -> LocalGeometry:
         start += len(part[3])
     pos, normal, uv, index = (np.concatenate([p[k] for p in parts]) for k in range(4))
     return LocalGeometry(pos, normal, uv, index.astype(np.uint32), groups)
+
+
+def _sphere(geo: dict) -> LocalGeometry:
+    r = _param(geo, "radius", 1)
+    gx, gy = _param(geo, "widthSegments", 32, True), _param(geo, "heightSegments", 16, True)
+    gx, gy = max(3, gx), max(2, gy)
+    phi0, phi_len = _param(geo, "phiStart", 0), _param(geo, "phiLength", 2 * math.pi)
+    theta0, theta_len = _param(geo, "thetaStart", 0), _param(geo, "thetaLength", math.pi)
+    theta_end = min(theta0 + theta_len, math.pi)
+    ix, iy = np.meshgrid(np.arange(gx + 1), np.arange(gy + 1))
+    u, v = (ix / gx).ravel(), (iy / gy).ravel()
+    phi, theta = phi0 + u * phi_len, theta0 + v * theta_len
+    pos = np.stack([-r * np.cos(phi) * np.sin(theta), r * np.cos(theta),
+                    r * np.sin(phi) * np.sin(theta)], axis=1)
+    length = np.linalg.norm(pos, axis=1, keepdims=True)
+    normal = np.divide(pos, length, out=np.zeros_like(pos), where=length > 0).astype(np.float32)
+    # three.js shifts the pole rows' u by half a segment so the pole texels are centred.
+    offset = np.zeros(gy + 1)
+    if theta0 == 0:
+        offset[0] = 0.5 / gx
+    if theta_end == math.pi:
+        offset[gy] = -0.5 / gx
+    uv = np.stack([u + np.repeat(offset, gx + 1), 1 - v], axis=1)
+    grid = np.arange((gx + 1) * (gy + 1)).reshape(gy + 1, gx + 1)
+    a, b = grid[:-1, 1:], grid[:-1, :-1]
+    c, d = grid[1:, :-1], grid[1:, 1:]
+    rows = np.arange(gy)[:, None] * np.ones(gx, int)
+    keep_top = (rows != 0) | (theta0 > 0)
+    keep_bottom = (rows != gy - 1) | (theta_end < math.pi)
+    first = np.stack([a, b, d], axis=-1)[keep_top]
+    second = np.stack([b, c, d], axis=-1)[keep_bottom]
+    # three.js pushes each cell's two triangles in turn; keep that order.
+    tris = np.full((gy, gx, 2, 3), -1)
+    tris[:, :, 0][keep_top] = first
+    tris[:, :, 1][keep_bottom] = second
+    tris = tris.reshape(-1, 3)
+    index = tris[tris[:, 0] >= 0].ravel()
+    return LocalGeometry(pos, normal, uv, index.astype(np.uint32))
+
+
+def _cylinder(geo: dict) -> LocalGeometry:
+    r_top, r_bottom = _param(geo, "radiusTop", 1), _param(geo, "radiusBottom", 1)
+    height = _param(geo, "height", 1)
+    radial, hseg = _param(geo, "radialSegments", 32, True), _param(geo, "heightSegments", 1, True)
+    open_ended = bool(geo.get("openEnded", False))
+    theta0, theta_len = _param(geo, "thetaStart", 0), _param(geo, "thetaLength", 2 * math.pi)
+    half = height / 2
+    parts, groups = [], []
+    # The side ("torso"), three.js generateTorso.
+    xs, ys = np.meshgrid(np.arange(radial + 1), np.arange(hseg + 1))
+    u, v = (xs / radial).ravel(), (ys / hseg).ravel()
+    radius = v * (r_bottom - r_top) + r_top
+    theta = u * theta_len + theta0
+    slope = (r_bottom - r_top) / height if height else 0.0
+    pos = np.stack([radius * np.sin(theta), -v * height + half, radius * np.cos(theta)], axis=1)
+    normal = np.stack([np.sin(theta), np.full_like(theta, slope), np.cos(theta)], axis=1)
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    grid = np.arange(len(pos)).reshape(hseg + 1, radial + 1)
+    a, b = grid[:-1, :-1], grid[1:, :-1]
+    c, d = grid[1:, 1:], grid[:-1, 1:]
+    cells = np.stack([a, b, d, b, c, d], axis=-1).transpose(1, 0, 2)  # x outer, y inner
+    parts.append((pos, normal, np.stack([u, 1 - v], axis=1), cells.ravel()))
+    groups.append(0)
+    for top, r in ((True, r_top), (False, r_bottom)):
+        if open_ended or r <= 0:
+            continue
+        sign = 1.0 if top else -1.0
+        t = np.arange(radial + 1) / radial * theta_len + theta0
+        centre = np.tile([0.0, half * sign, 0.0], (radial, 1))
+        rim = np.stack([r * np.sin(t), np.full_like(t, half * sign), r * np.cos(t)], axis=1)
+        cap_pos = np.concatenate([centre, rim])
+        cap_normal = np.tile([0.0, sign, 0.0], (len(cap_pos), 1))
+        cap_uv = np.concatenate([np.full((radial, 2), 0.5),
+                                 np.stack([np.cos(t) * 0.5 + 0.5,
+                                           np.sin(t) * 0.5 * sign + 0.5], axis=1)])
+        c_idx = np.arange(radial)
+        i_idx = radial + np.arange(radial)
+        tri = (np.stack([i_idx, i_idx + 1, c_idx], axis=1) if top
+               else np.stack([i_idx + 1, i_idx, c_idx], axis=1))
+        parts.append((cap_pos, cap_normal, cap_uv, tri.ravel()))
+        groups.append(1 if top else 2)
+    positions, normals, uvs, indices, group_list = [], [], [], [], []
+    base = start = 0
+    for (p, n, uv, idx), material in zip(parts, groups):
+        positions.append(p)
+        normals.append(n)
+        uvs.append(uv)
+        indices.append(idx + base)
+        group_list.append((start, len(idx), material))
+        base += len(p)
+        start += len(idx)
+    return LocalGeometry(np.concatenate(positions), np.concatenate(normals).astype(np.float32),
+                         np.concatenate(uvs), np.concatenate(indices).astype(np.uint32),
+                         group_list)

@@ -193,10 +193,11 @@ def _material_index(geom, materials: list[Material], keys: dict, warnings: list[
     """The mesh's material: its trimesh material's base colour (and image), a uniform colour of
     ColorVisuals, or grey; meshes sharing a material share the index."""
     visual = getattr(geom, "visual", None)
-    source = getattr(visual, "material", None) if getattr(visual, "kind", None) == "texture" else None
+    kind = getattr(visual, "kind", None)
+    source = getattr(visual, "material", None) if kind == "texture" else None
     key = ("material", id(source)) if source is not None else None
     color = None
-    if source is None and getattr(visual, "kind", None) in ("face", "vertex"):
+    if source is None and kind in ("face", "vertex"):
         try:
             rgba = np.asarray(visual.main_color, dtype=np.float64) / 255.0
             color = (srgb_to_linear(rgba[0]), srgb_to_linear(rgba[1]), srgb_to_linear(rgba[2]),
@@ -223,15 +224,16 @@ def _material_index(geom, materials: list[Material], keys: dict, warnings: list[
 
 def _from_trimesh_material(source, warnings: list[str]) -> Material:
     name = str(getattr(source, "name", None) or "material")
-    rgb, alpha, image = DEFAULT_GREY[:3], 1.0, None
+    rgb, alpha, image = None, 1.0, None
     try:
         if hasattr(source, "baseColorFactor"):  # PBRMaterial: linear factors (glTF meaning)
             factor = source.baseColorFactor
+            image = getattr(source, "baseColorTexture", None)
             if factor is not None:
                 f = np.asarray(factor, dtype=np.float64).reshape(-1)
-                f = f / 255.0 if f.max() > 1.0 or np.issubdtype(np.asarray(factor).dtype, np.integer) else f
+                if f.max() > 1.0 or np.issubdtype(np.asarray(factor).dtype, np.integer):
+                    f = f / 255.0  # trimesh stores factors as uint8
                 rgb, alpha = tuple(float(c) for c in f[:3]), float(f[3]) if len(f) > 3 else 1.0
-            image = getattr(source, "baseColorTexture", None)
         else:  # SimpleMaterial: diffuse is a display (sRGB) colour
             diffuse = getattr(source, "diffuse", None)
             if diffuse is not None:
@@ -240,14 +242,19 @@ def _from_trimesh_material(source, warnings: list[str]) -> Material:
                 alpha = float(d[3]) if len(d) > 3 else 1.0
             image = getattr(source, "image", None)
     except Exception:
-        rgb, alpha = DEFAULT_GREY[:3], 1.0
-    mat = Material(name=name, base_color=(*[min(max(c, 0.0), 1.0) for c in rgb],
-                                          min(max(alpha, 0.0), 1.0)))
+        rgb, alpha = None, 1.0
+    untinted = rgb is None and image is not None
+    if rgb is None:  # no colour given: the image as it is, or grey without one
+        rgb = (1.0, 1.0, 1.0) if image is not None else DEFAULT_GREY[:3]
+    color = np.clip(np.nan_to_num(np.array([*rgb, alpha], dtype=np.float64), nan=0.0), 0.0, 1.0)
+    mat = Material(name=name, base_color=tuple(float(c) for c in color))
     if image is not None:
         texture, reason = _texture_from_pil(image, name)
         if texture is None:
             warnings.append(f"texture of material '{name}': {reason}; using the base colour")
             mat.missing_texture = name
+            if untinted:
+                mat.base_color = (*DEFAULT_GREY[:3], mat.base_color[3])
         else:
             mat.base_color_texture = texture
     return mat

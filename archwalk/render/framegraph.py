@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 FORMATS = {
     "rgba8": (4, "f1"),
     "rgba16f": (4, "f2"),
+    "rgba32f": (4, "f4"),
     "rg16f": (2, "f2"),
     "r16f": (1, "f2"),
     "r8": (1, "f1"),

@@ -161,8 +161,9 @@ class GpuScene:
                 content = [(self.vbo, VERTEX_FORMAT, "in_position", "in_normal", "in_uv")]
             else:
                 content = [(self.vbo, VERTEX_FORMAT_NO_UV, "in_position", "in_normal")]
+            # skip_errors: a program may not use every attribute (a depth-only one drops normals)
             vao = self.ctx.vertex_array(program, content, index_buffer=self.ibo,
-                                        index_element_size=4)
+                                        index_element_size=4, skip_errors=True)
             # keep the program referenced so id(program) cannot be reused while cached
             self._vaos[key] = (vao, program)
         return self._vaos[key][0]

@@ -7,7 +7,7 @@
 
 const vec3 SUN_WHITE = vec3(1.00, 0.96, 0.90);
 const vec3 SUN_WARM = vec3(1.00, 0.50, 0.22);
-const float SUN_INTENSITY = 2.2;
+const float SUN_INTENSITY = 1.8;
 
 const vec3 ZENITH_DAY = vec3(0.12, 0.28, 0.72);
 const vec3 HORIZON_DAY = vec3(0.62, 0.76, 0.95);

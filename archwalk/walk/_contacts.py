@@ -175,9 +175,9 @@ def contacts_kernel(nb, ni, tris, perm, depth, ax, ay, az, bx, by, bz, radius, o
             and nb[0, 2] <= hi_z and nb[0, 5] >= lo_z):
         return 0
     while True:
-        n_leaf = ni[node, 1]
+        n_leaf = ni[node, 7]
         if n_leaf > 0:
-            first = ni[node, 0]
+            first = ni[node, 6]
             for j in range(first, first + n_leaf):
                 va = (tris[j, 0, 0], tris[j, 0, 1], tris[j, 0, 2])
                 vb = (tris[j, 1, 0], tris[j, 1, 1], tris[j, 1, 2])
@@ -192,7 +192,7 @@ def contacts_kernel(nb, ni, tris, perm, depth, ax, ay, az, bx, by, bz, radius, o
                             out_ps[count, k] = qs[k]
                     count += 1
         else:
-            left = ni[node, 0]
+            left = ni[node, 6]
             for c in range(2):
                 child = left + 1 - c
                 if (nb[child, 0] <= hi_x and nb[child, 3] >= lo_x and nb[child, 1] <= hi_y

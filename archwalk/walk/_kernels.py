@@ -85,14 +85,11 @@ def ray_setup(dx, dy, dz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def tri_intersect(tris, j, ox, oy, oz, kx, ky, kz, sx, sy, sz, t_max):
+def tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, t_max):
     """Distance along the (unit) ray to triangle slot j if it is hit at 0 <= t <= t_max, else inf.
     Hits strictly beyond t_max are misses; a hit at exactly t_max is kept only when t_max is not a
-    previous hit (the caller passes the current nearest)."""
-    o = (ox, oy, oz)
-    okx = o[kx]
-    oky = o[ky]
-    okz = o[kz]
+    previous hit (the caller passes the current nearest).  okx, oky, okz are the ray origin's
+    coordinates permuted by (kx, ky, kz)."""
     akx = tris[j, 0, kx] - okx
     aky = tris[j, 0, ky] - oky
     akz = tris[j, 0, kz] - okz
@@ -142,51 +139,40 @@ def tri_intersect(tris, j, ox, oy, oz, kx, ky, kz, sx, sy, sz, t_max):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def box_enter(nb, node, ox, oy, oz, ix, iy, iz, t_max):
+def box_enter(nb, node, ox, oy, oz, ix, iy, iz, nx, ny, nz, t_max):
     """Entry distance of the ray into node box ``node`` within [0, t_max], or inf if it misses.
+    nx, ny, nz index the near slab per axis (0 / 3, 1 / 4, 2 / 5 by the sign of the direction).
     Comparisons are written so a NaN slab (origin exactly on a slab with a zero direction
     component) is ignored, which keeps the test conservative."""
-    if ix >= 0.0:
-        nx0 = nb[node, 0]
-        fx0 = nb[node, 3]
-    else:
-        nx0 = nb[node, 3]
-        fx0 = nb[node, 0]
-    if iy >= 0.0:
-        ny0 = nb[node, 1]
-        fy0 = nb[node, 4]
-    else:
-        ny0 = nb[node, 4]
-        fy0 = nb[node, 1]
-    if iz >= 0.0:
-        nz0 = nb[node, 2]
-        fz0 = nb[node, 5]
-    else:
-        nz0 = nb[node, 5]
-        fz0 = nb[node, 2]
     t_near = 0.0
     t_far = t_max
-    t = (nx0 - ox) * ix
+    t = (nb[node, nx] - ox) * ix
     if t > t_near:
         t_near = t
-    t = (ny0 - oy) * iy
+    t = (nb[node, ny] - oy) * iy
     if t > t_near:
         t_near = t
-    t = (nz0 - oz) * iz
+    t = (nb[node, nz] - oz) * iz
     if t > t_near:
         t_near = t
-    t = (fx0 - ox) * ix
+    t = (nb[node, 3 - nx] - ox) * ix
     if t < t_far:
         t_far = t
-    t = (fy0 - oy) * iy
+    t = (nb[node, 5 - ny] - oy) * iy
     if t < t_far:
         t_far = t
-    t = (fz0 - oz) * iz
+    t = (nb[node, 7 - nz] - oz) * iz
     if t < t_far:
         t_far = t
     if t_near <= t_far * _ROBUST:
         return t_near
     return np.inf
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def near_slabs(ix, iy, iz):
+    """Column of the near slab per axis for the box test."""
+    return (0 if ix >= 0.0 else 3), (1 if iy >= 0.0 else 4), (2 if iz >= 0.0 else 5)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -200,24 +186,29 @@ def closest_hit(nb, ni, tris, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max):
     ix = 1.0 / dx
     iy = 1.0 / dy
     iz = 1.0 / dz
-    if box_enter(nb, 0, ox, oy, oz, ix, iy, iz, best_t) == np.inf:
+    nx, ny, nz = near_slabs(ix, iy, iz)
+    o = (ox, oy, oz)
+    okx = o[kx]
+    oky = o[ky]
+    okz = o[kz]
+    if box_enter(nb, 0, ox, oy, oz, ix, iy, iz, nx, ny, nz, best_t) == np.inf:
         return np.inf, -1
     node = 0
     sp = 0
     while True:
-        count = ni[node, 1]
+        count = ni[node, 7]
         if count > 0:
-            first = ni[node, 0]
+            first = ni[node, 6]
             for j in range(first, first + count):
-                t = tri_intersect(tris, j, ox, oy, oz, kx, ky, kz, sx, sy, sz, best_t)
+                t = tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t)
                 # A hit exactly at t_max counts; a miss (inf) never does.
                 if t < best_t or (t == best_t and best_j < 0 and t < np.inf):
                     best_t = t
                     best_j = j
         else:
-            left = ni[node, 0]
-            t_l = box_enter(nb, left, ox, oy, oz, ix, iy, iz, best_t)
-            t_r = box_enter(nb, left + 1, ox, oy, oz, ix, iy, iz, best_t)
+            left = ni[node, 6]
+            t_l = box_enter(nb, left, ox, oy, oz, ix, iy, iz, nx, ny, nz, best_t)
+            t_r = box_enter(nb, left + 1, ox, oy, oz, ix, iy, iz, nx, ny, nz, best_t)
             if t_l != np.inf:
                 if t_r != np.inf:
                     if t_l <= t_r:
@@ -259,21 +250,26 @@ def any_hit(nb, ni, tris, stack_n, ox, oy, oz, dx, dy, dz, t_max):
     ix = 1.0 / dx
     iy = 1.0 / dy
     iz = 1.0 / dz
-    if box_enter(nb, 0, ox, oy, oz, ix, iy, iz, t_max) == np.inf:
+    nx, ny, nz = near_slabs(ix, iy, iz)
+    o = (ox, oy, oz)
+    okx = o[kx]
+    oky = o[ky]
+    okz = o[kz]
+    if box_enter(nb, 0, ox, oy, oz, ix, iy, iz, nx, ny, nz, t_max) == np.inf:
         return False
     node = 0
     sp = 0
     while True:
-        count = ni[node, 1]
+        count = ni[node, 7]
         if count > 0:
-            first = ni[node, 0]
+            first = ni[node, 6]
             for j in range(first, first + count):
-                if tri_intersect(tris, j, ox, oy, oz, kx, ky, kz, sx, sy, sz, t_max) != np.inf:
+                if tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, t_max) != np.inf:
                     return True
         else:
-            left = ni[node, 0]
-            hit_l = box_enter(nb, left, ox, oy, oz, ix, iy, iz, t_max) != np.inf
-            hit_r = box_enter(nb, left + 1, ox, oy, oz, ix, iy, iz, t_max) != np.inf
+            left = ni[node, 6]
+            hit_l = box_enter(nb, left, ox, oy, oz, ix, iy, iz, nx, ny, nz, t_max) != np.inf
+            hit_r = box_enter(nb, left + 1, ox, oy, oz, ix, iy, iz, nx, ny, nz, t_max) != np.inf
             if hit_l:
                 if hit_r:
                     stack_n[sp] = left + 1

@@ -3,10 +3,11 @@ heuristic (16 bins per axis, 3 axes) in numba.
 
 Layout (what the kernels in `archwalk.walk._kernels` traverse):
 
-* ``node_bounds`` float32 (M, 6): [min x, y, z, max x, y, z] in the scene frame, metres, rounded
-  outward from the float64 triangle bounds so every box contains its triangles exactly.
-* ``node_info`` int32 (M, 2): a leaf has (first slot, count >= 1); an inner node has (left, 0)
-  and its right child is ``left + 1`` (siblings are stored side by side).
+* ``nodes`` float32 (M, 8), one 32-byte record per node: columns 0-5 the box [min x, y, z,
+  max x, y, z] in the scene frame, metres, rounded outward from the float64 triangle bounds so
+  every box contains its triangles exactly; columns 6-7, read as int32, a leaf's (first slot,
+  count >= 1) or an inner node's (left, 0), whose right child is ``left + 1`` (siblings side by
+  side, in one cache line).
 * ``triangles`` float64 (P, 3, 3): the hittable triangles in leaf-slot order; ``slot_to_input``
   int32 (P,) maps a slot back to the caller's triangle index.
 
@@ -362,25 +363,46 @@ def prepare_triangles(tris, boxes, status):
             boxes[t, k + 3] = hi32
 
 
+def _node_storage(count: int) -> np.ndarray:
+    """(count, 8) float32 node records placed so that rows 1, 3, 5, ... start on a 64-byte
+    boundary: sibling pairs (left children are always odd rows) then share one cache line."""
+    raw = np.empty(count * 8 + 16, np.float32)
+    shift = (32 - raw.ctypes.data % 64) % 64 // 4
+    return raw[shift:shift + count * 8].reshape(count, 8)
+
+
 @dataclass
 class BVH:
-    """A built hierarchy (see the module docstring for the layout).  ``depth`` is the deepest
-    node's depth (root = 0), which sizes the traversal stacks."""
+    """A built hierarchy.  ``nodes`` float32 (M, 8) holds per node its bounds in columns 0-5 and,
+    read as int32 (``nodes_i``, the same memory), its (first slot | left child, count) in columns
+    6-7.  ``depth`` is the deepest node's depth (root = 0), which sizes the traversal stacks."""
 
-    node_bounds: np.ndarray
-    node_info: np.ndarray
+    nodes: np.ndarray
     triangles: np.ndarray
     slot_to_input: np.ndarray
     depth: int
 
     @property
+    def nodes_i(self) -> np.ndarray:
+        return self.nodes.view(np.int32)
+
+    @property
+    def node_bounds(self) -> np.ndarray:
+        """(M, 6) float32 view: min x, y, z, max x, y, z (scene frame, metres)."""
+        return self.nodes[:, :6]
+
+    @property
+    def node_info(self) -> np.ndarray:
+        """(M, 2) int32 view: (first slot, count) for leaves, (left child, 0) for inner nodes."""
+        return self.nodes_i[:, 6:8]
+
+    @property
     def node_count(self) -> int:
-        return int(self.node_info.shape[0])
+        return int(self.nodes.shape[0])
 
     @property
     def nbytes(self) -> int:
-        return (self.node_bounds.nbytes + self.node_info.nbytes + self.triangles.nbytes
-                + self.slot_to_input.nbytes)
+        return self.nodes.nbytes + self.triangles.nbytes + self.slot_to_input.nbytes
 
 
 def build_bvh(triangles: np.ndarray, boxes: np.ndarray, input_index: np.ndarray) -> BVH:
@@ -389,8 +411,7 @@ def build_bvh(triangles: np.ndarray, boxes: np.ndarray, input_index: np.ndarray)
     index of each triangle."""
     n = int(boxes.shape[0])
     if n == 0:
-        return BVH(np.zeros((0, 6), np.float32), np.zeros((0, 2), np.int32),
-                   np.zeros((0, 3, 3)), np.zeros(0, np.int32), 0)
+        return BVH(np.zeros((0, 8), np.float32), np.zeros((0, 3, 3)), np.zeros(0, np.int32), 0)
     idx = np.arange(n, dtype=np.int32)
     tmp = np.empty(12, np.float32)
     _range_bounds(boxes, 0, n, tmp)
@@ -425,5 +446,8 @@ def build_bvh(triangles: np.ndarray, boxes: np.ndarray, input_index: np.ndarray)
         node_bounds = nb[:top_used].copy()
         node_info = ni[:top_used].copy()
     del nb, ni
+    nodes = _node_storage(node_bounds.shape[0])
+    nodes[:, :6] = node_bounds
+    nodes.view(np.int32)[:, 6:8] = node_info
     ordered = np.ascontiguousarray(triangles[idx])
-    return BVH(node_bounds, node_info, ordered, input_index[idx].astype(np.int32), int(depth))
+    return BVH(nodes, ordered, input_index[idx].astype(np.int32), int(depth))

@@ -89,8 +89,8 @@ class RayCaster:
             bvh = build_bvh(tris[keep], np.ascontiguousarray(boxes[keep]), keep)
         self.bvh = bvh
         self._object_ids = ids
-        self._nb = bvh.node_bounds
-        self._ni = bvh.node_info
+        self._nb = bvh.nodes
+        self._ni = bvh.nodes_i
         self._tris = bvh.triangles
         self._perm = bvh.slot_to_input
         self._depth = bvh.depth

@@ -1,6 +1,8 @@
 """Synthetic geometry for collision tests and benchmarks: boxes, floors, stairs, ramps, built
 into a real `Scene` (so the ray caster, the ID probe and the controller all read the same
-thing).  Scene frame = file frame here (origin 0) unless ``origin_m`` is given; metres, +Y up.
+thing).  Coordinates given to the builder are scene-frame coordinates; ``build(origin_m)``
+places the scene frame at ``origin_m`` in the file frame (file = scene + origin_m), so a
+georeferenced model is one call away.  Metres, +Y up.
 """
 
 from __future__ import annotations
@@ -78,12 +80,12 @@ class SceneBuilder:
         return self.add(name, np.concatenate(tris))
 
     def build(self, origin_m=(0.0, 0.0, 0.0)) -> Scene:
-        """The `Scene`: one object per ``add``, triangles shifted by ``-origin_m`` into the
-        scene frame (so the given coordinates are file-frame coordinates)."""
+        """The `Scene`: one object per ``add``; the given coordinates are its scene frame and
+        ``origin_m`` (file frame) its origin."""
         origin = np.asarray(origin_m, dtype=np.float64)
         objects = []
         for name, tris in self._objects:
-            pos = (tris - origin).reshape(-1, 3)
+            pos = tris.reshape(-1, 3)
             e1 = tris[:, 1] - tris[:, 0]
             e2 = tris[:, 2] - tris[:, 0]
             n = np.cross(e1, e2)

@@ -1,0 +1,184 @@
+"""Frame time of the renderer on llvmpipe (or whatever EGL gives), against a depth-only baseline.
+
+    PYTHONPATH=. python benchmarks/bench_render.py [--repeats 9] [--skip-cli]
+
+For the sample house (assets/house.glb) and a generated 500k-triangle scene (a grid of
+subdivided boxes), at 640x360 and 1280x720:
+* frame: median wall time of ``Renderer.render`` + ``ctx.finish()`` (all passes);
+* per pass: medians with ``profile=True`` (ctx.finish() before and after each pass);
+* baseline: a depth-only pass of the same mesh (one draw, back faces culled) in the same run;
+  the ratio frame / baseline is the number to compare between machines.
+Finally the wall time of ``python -m archwalk render assets/house.glb --size 1280x720``
+(process start, load, context, compile, one frame, PNG) and that frame's own ``cpu_ms``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from archwalk.camera import Camera  # noqa: E402
+from archwalk.render.context import create_offscreen_context  # noqa: E402
+from archwalk.render.frame import Frame  # noqa: E402
+from archwalk.render.options import RenderOptions  # noqa: E402
+from archwalk.render.renderer import Renderer  # noqa: E402
+from archwalk.render.shaders import build_program  # noqa: E402
+from archwalk.scene import Material, Primitive, Scene, SceneObject  # noqa: E402
+from archwalk.views import default_exterior_camera  # noqa: E402
+
+SIZES = ((640, 360), (1280, 720))
+
+
+def subdivided_box(lo, hi, n: int, material: int) -> Primitive:
+    """A closed box, each face an n x n grid of quads (12 n^2 triangles), outward normals."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    positions, normals, indices = [], [], []
+    t = np.linspace(-1.0, 1.0, n + 1)
+    uu, vv = np.meshgrid(t, t, indexing="xy")
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            a, b = (axis + 1) % 3, (axis + 2) % 3
+            if sign < 0:
+                a, b = b, a
+            p = np.zeros((n + 1, n + 1, 3))
+            p[..., axis] = sign
+            p[..., a] = uu
+            p[..., b] = vv
+            base = sum(len(x) for x in positions)
+            positions.append((c + p.reshape(-1, 3) * h).astype(np.float32))
+            nrm = np.zeros(3, np.float32)
+            nrm[axis] = sign
+            normals.append(np.tile(nrm, ((n + 1) ** 2, 1)))
+            i = np.arange(n)[:, None] * (n + 1) + np.arange(n)[None, :]
+            quads = np.stack([i, i + 1, i + n + 2, i + n + 1], axis=-1).reshape(-1, 4) + base
+            indices.append(np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]]))
+    return Primitive(np.concatenate(positions), np.concatenate(normals), None,
+                     np.concatenate(indices).astype(np.uint32), material)
+
+
+def synthetic_scene(target_triangles: int = 500_000) -> Scene:
+    n = 10                                    # 1200 triangles per box
+    per_box = 12 * n * n
+    count = int(np.ceil(target_triangles / per_box))
+    side = int(np.ceil(np.sqrt(count)))
+    rng = np.random.default_rng(7)
+    objects = []
+    for k in range(count):
+        i, j = divmod(k, side)
+        x, z = (i - side / 2) * 4.0, -(j + 2) * 4.0
+        height = float(rng.uniform(1.0, 6.0))
+        objects.append(SceneObject(f"box_{k}", [subdivided_box((x, 0, z), (x + 3, height, z + 3), n, k % 3)]))
+    materials = [Material("a", (0.7, 0.6, 0.5, 1)), Material("b", (0.4, 0.5, 0.6, 1)),
+                 Material("c", (0.6, 0.6, 0.6, 1))]
+    return Scene(objects, materials)
+
+
+def depth_only_ms(ctx, renderer, camera, size, repeats) -> float:
+    """Median ms of one depth-only draw of the whole mesh (same buffers, back faces culled)."""
+    program = build_program(ctx, "mesh.vert.glsl", "depth_only.frag.glsl")
+    scene = renderer.gpu_scene
+    vao = scene.vertex_array(program, textured=False)
+    depth = ctx.depth_texture(size)
+    fbo = ctx.framebuffer(depth_attachment=depth)
+    near, far = renderer._near_far(camera)
+    frame = Frame.build(size, camera, scene, renderer.options, False, near, far)
+    common = frame.common_uniforms()
+    program["u_view_proj_rot"].write(common["u_view_proj_rot"])
+    program["u_eye_offset"].value = common["u_eye_offset"]
+    count = sum(d.count for d in scene.draws)
+    times = []
+    for _ in range(repeats + 1):
+        ctx.finish()
+        t0 = time.perf_counter()
+        fbo.use()
+        fbo.clear(depth=1.0)
+        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
+        vao.render(ctx.TRIANGLES, vertices=count)
+        ctx.finish()
+        times.append((time.perf_counter() - t0) * 1000.0)
+        ctx.disable(ctx.DEPTH_TEST | ctx.CULL_FACE)
+    fbo.release()
+    depth.release()
+    program.release()
+    return statistics.median(times[1:])
+
+
+def bench_scene(ctx, name, scene, camera, repeats) -> None:
+    renderer = Renderer(ctx, RenderOptions())
+    renderer.set_scene(scene)
+    print(f"\n{name}: {scene.triangle_count} triangles, {len(renderer.gpu_scene.draws)} draws")
+    for size in SIZES:
+        renderer.render(camera, size)            # warm-up: shader JIT, allocation
+        ctx.finish()
+        frames, per_pass = [], {}
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            stats = renderer.render(camera, size)
+            ctx.finish()
+            frames.append((time.perf_counter() - t0) * 1000.0)
+        for _ in range(repeats):
+            stats = renderer.render(camera, size, profile=True)
+            for k, v in stats.pass_ms.items():
+                per_pass.setdefault(k, []).append(v)
+        frame = statistics.median(frames)
+        base = depth_only_ms(ctx, renderer, camera, size, repeats)
+        passes = "  ".join(f"{k} {statistics.median(v):.1f}" for k, v in per_pass.items())
+        print(f"  {size[0]}x{size[1]}: frame {frame:7.1f} ms   depth-only {base:6.1f} ms   "
+              f"ratio {frame / base:4.2f}   draws {stats.draw_calls}  culled {stats.objects_culled}")
+        print(f"      per pass (ms): {passes}")
+    renderer.release()
+
+
+def bench_cli(repeats: int) -> None:
+    house = ROOT / "assets" / "house.glb"
+    walls, cpu = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-m", "archwalk", "render", str(house), "-o",
+                                   f"{tmp}/h.png", "--size", "1280x720", "--stats"],
+                                  capture_output=True, text=True, cwd=ROOT,
+                                  env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
+            walls.append((time.perf_counter() - t0) * 1000.0)
+            if proc.returncode != 0:
+                raise SystemExit(proc.stderr)
+            cpu.append(json.loads(proc.stdout)["cpu_ms"])
+    print(f"\narchwalk render assets/house.glb --size 1280x720: process {statistics.median(walls):.0f} ms "
+          f"(median of {repeats}), of which the frame (first, incl. shader JIT) {statistics.median(cpu):.0f} ms")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=9)
+    parser.add_argument("--skip-cli", action="store_true")
+    args = parser.parse_args()
+    ctx = create_offscreen_context()
+    print(f"GL: {ctx.info['GL_RENDERER']} ({ctx.info['GL_VERSION']})")
+    from archwalk.loaders import load_scene
+    from archwalk.loaders.options import LoadOptions
+
+    house = load_scene(str(ROOT / "assets" / "house.glb"), LoadOptions(use_cache=False))
+    bench_scene(ctx, "sample house (default exterior view)", house, default_exterior_camera(house),
+                args.repeats)
+    synth = synthetic_scene()
+    cam = Camera.look_at([0.0, 25.0, 15.0], [0.0, 0.0, -40.0])
+    bench_scene(ctx, "synthetic grid of boxes", synth, cam, args.repeats)
+    if not args.skip_cli:
+        bench_cli(max(3, args.repeats // 3))
+    ctx.release()
+
+
+if __name__ == "__main__":
+    main()
