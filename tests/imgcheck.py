@@ -121,6 +121,7 @@ HORIZON = {"day": np.array([0.62, 0.76, 0.95]), "dusk": np.array([0.95, 0.50, 0.
            "night": np.array([0.015, 0.020, 0.040])}
 AMBIENT_FLOOR = np.array([0.020, 0.025, 0.040])
 GROUND_BOUNCE = 0.3
+SKY_AMBIENT = 0.6
 
 
 def smoothstep(e0, e1, x):
@@ -161,7 +162,7 @@ def sun_radiance(s):
 
 def ambient(n, s):
     zen, hor = sky_colours(s)
-    sky = 0.5 * (zen + hor)
+    sky = SKY_AMBIENT * 0.5 * (zen + hor)
     k = 0.5 + 0.5 * np.clip(n[1], -1.0, 1.0)
     return np.maximum(GROUND_BOUNCE * sky * (1 - k) + sky * k, AMBIENT_FLOOR)
 

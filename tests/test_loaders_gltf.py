@@ -231,6 +231,16 @@ def test_names_fall_back_and_are_unique(tmp_path):
     assert names == ["Wall", "Wall.1", "Door", "node_3", "Wall.2"]
 
 
+def test_progress_is_reported(tmp_path):
+    b = GltfBuilder()
+    simple(b, name="x")
+    calls = []
+    gltf.read(b.write_glb(tmp_path / "p.glb"), lambda f, msg: calls.append((f, msg)))
+    fractions = [f for f, _ in calls]
+    assert fractions[-1] == 1.0 and fractions == sorted(fractions)
+    assert all(0.0 <= f <= 1.0 and isinstance(m, str) for f, m in calls)
+
+
 def test_scene_selection_and_instanced_mesh(tmp_path):
     b = GltfBuilder()
     mesh = b.mesh([b.primitive(TRI, [0, 1, 2])])

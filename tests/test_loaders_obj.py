@@ -195,6 +195,27 @@ f 1 2 3
     np.testing.assert_allclose(p.uvs[tri0[1]], [1.0, 1.0])
 
 
+@pytest.mark.parametrize("form", ["{v}/{t}/{n}", "{v}//{n}", "{v}/{t}", "{v}"])
+def test_uniform_corner_forms(tmp_path, form):
+    # Every corner written the same way (the fast path); vt/vn numbered differently from v.
+    text = ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 9 9 9\nvt 0.1 0.2\nvt 0.3 0.4\nvt 0.5 0.6\n"
+            "vn 1 0 0\nvn 0 1 0\nvn 0 0 1\n")
+    corners = [(1, 3, 2), (2, 1, 3), (3, 2, 1)]
+    text += "f " + " ".join(form.format(v=v, t=t, n=n) for v, t, n in corners) + "\n"
+    p = obj.read(write(tmp_path, text), None).objects[0].primitives[0]
+    assert len(p.positions) == 3
+    order = p.indices[0]
+    np.testing.assert_allclose(p.positions[order], [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    if "{t}" in form:
+        np.testing.assert_allclose(p.uvs[order], [[0.5, 0.4], [0.1, 0.8], [0.3, 0.6]])
+    else:
+        assert p.uvs is None
+    if "{n}" in form:
+        np.testing.assert_allclose(p.normals[order], [[0, 1, 0], [0, 0, 1], [1, 0, 0]])
+    else:
+        assert p.normals is None
+
+
 def test_normals_kept_when_every_corner_has_one(tmp_path):
     text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 0 0.6 0.8\nf 1//1 2//2 3//1\n"
     p = obj.read(write(tmp_path, text), None).objects[0].primitives[0]
@@ -340,6 +361,9 @@ def test_malformed_files_name_the_line(tmp_path):
     expect_error(tmp_path, VERTS + "f 1 2 x3\n", "line 4", "'x3'")
     expect_error(tmp_path, VERTS + "f 1 2 3-1\n", "line 4", "'3-1'")
     expect_error(tmp_path, VERTS + "f 1 2 3/1/1/1\n", "line 4", "more than three")
+    expect_error(tmp_path, VERTS + "vt 0 0\nvn 0 0 1\nf 1//1/1 2//1/1 3//1/1\n", "line 6",
+                 "more than three")
+    expect_error(tmp_path, VERTS + "f 1/1/1/1 2/1 3/1\nvt 0 0\n", "line 4", "more than three")
     expect_error(tmp_path, VERTS + "f 1 2 /3\n", "line 4", "no vertex index")
     expect_error(tmp_path, "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n", "line 2", "'zero'")
     expect_error(tmp_path, "v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n", "line 2", "at least 3")

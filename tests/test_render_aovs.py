@@ -197,3 +197,44 @@ def test_resize_and_empty_scene(ctx):
             assert ids[size[1] // 2, size[0] // 2] == 2
     finally:
         r.release()
+
+
+@pytest.mark.parametrize("reversed_z", [True, False])
+def test_glsl_depth_helpers_reconstruct_world_positions(ctx, reversed_z):
+    """inc_depth.glsl's linear_depth / world_offset (what SSAO and motion blur will use) give the
+    eye -> surface offset of the known geometry, in both depth conventions."""
+    from archwalk.render.frame import Frame
+    from archwalk.render.passes.base import FullscreenProgram
+
+    origin = np.array([5.0e5, 0.0, -3.0e6])
+    r = renderer(ctx, street(origin=origin), reversed_z=reversed_z)
+    program = FullscreenProgram(ctx, "debug_reconstruct.frag.glsl")
+    target = ctx.texture((W, H), 4, dtype="f4")
+    fbo = ctx.framebuffer([target])
+    try:
+        eye = origin + np.array([0.5, 2.0, 1.0])
+        cam = Camera(position_m=eye, yaw_deg=20.0, pitch_deg=-12.0)
+        r.render(cam, (W, H), output="depth")
+        near, far = r._near_far(cam)
+        frame = Frame.build((W, H), cam, r.gpu_scene, r.options, reversed_z, near, far)
+        program.draw(fbo, {"u_depth": r.graph.texture("depth")}, frame.common_uniforms())
+        out = np.frombuffer(target.read(), np.float32).reshape(H, W, 4)[::-1]
+        ids = r.read_aov("id")
+        depth = r.read_aov("depth")
+        point = out[..., :3] + (eye - origin)          # scene-frame position of each pixel
+        # (24-bit standard depth loses ~mm per pixel beyond ~25 m: keep to the near ground)
+        ground, wall = (ids == 1) & (depth < 25.0), ids == 2
+        assert ground.sum() > 100 and wall.sum() > 100
+        imgcheck.assert_close(point[..., 1], 0.0, 2e-3, f"reconstruct_ground_rz{reversed_z}", mask=ground)
+        imgcheck.assert_close(point[..., 2], -10.0, 2e-3, f"reconstruct_wall_rz{reversed_z}", mask=wall)
+        finite = np.isfinite(depth)
+        # float32 in GLSL vs float64 on the CPU: the standard formula cancels at range
+        relative = np.where(finite, out[..., 3] / np.where(finite, depth, 1.0), 1.0)
+        imgcheck.assert_close(relative, 1.0, 2e-5 if reversed_z else 2e-3,
+                              f"reconstruct_linear_rz{reversed_z}", mask=finite)
+        assert np.all(out[~finite, 3] == -1.0)
+    finally:
+        fbo.release()
+        target.release()
+        program.release()
+        r.release()

@@ -164,6 +164,9 @@ class Viewer:
         if size[0] <= 0 or size[1] <= 0:
             self.stats.skipped += 1  # minimised: nothing to draw, never a 0-size target
             self._last_rendered = False
+            if self._screenshot_wanted(frame):
+                print(f"archwalk: warning: no screenshot at frame {self.stats.frames}: the "
+                      "window is minimised", file=sys.stderr)
         else:
             self._draw(size)
             self._screenshots(frame)
@@ -215,10 +218,12 @@ class Viewer:
         self.renderer.present(self.surface.framebuffer(), (0, 0, size[0], size[1]))
         self.stats.count_presented()
 
+    def _screenshot_wanted(self, frame: FrameInput) -> bool:
+        return ("screenshot" in frame.events
+                or self.stats.frames in self.run_options.screenshot_frames)
+
     def _screenshots(self, frame: FrameInput) -> None:
-        wanted = "screenshot" in frame.events
-        wanted = wanted or self.stats.frames in self.run_options.screenshot_frames
-        if not wanted:
+        if not self._screenshot_wanted(frame):
             return
         path = take_screenshot(self.renderer.read_aov("beauty"))
         self.stats.screenshots.append(str(path))

@@ -8,6 +8,7 @@ minimised window can have a 0x0 framebuffer (Windows does this): callers must no
 
 from __future__ import annotations
 
+import collections
 import os
 import sys
 
@@ -46,7 +47,7 @@ class GlfwWindow:
         check_display()
         glfw = self.glfw = _import_glfw()
         self._egl = EglBinding()
-        self._errors: list[str] = []
+        self._errors: collections.deque[str] = collections.deque(maxlen=8)
         # Collect glfw errors with our own callback (instead of pyGLFW's warnings) so that a
         # failing step can name the reason in its one-line error.
         glfw.set_error_callback(lambda code, text: self._errors.append(

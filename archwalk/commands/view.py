@@ -109,8 +109,7 @@ def _check_paths(args) -> None:
     if args.replay is not None and not args.replay.is_file():
         raise InputError(args.replay, "no such recording file (--replay)")
     if args.record is not None:
-        parent = args.record.parent if str(args.record.parent) else Path(".")
-        if not parent.is_dir():
+        if not args.record.absolute().parent.is_dir():
             raise InputError(args.record, "the folder for the recording does not exist (--record)")
 
 

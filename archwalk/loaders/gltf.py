@@ -84,12 +84,10 @@ def _read(path: str, progress: Progress) -> RawScene:
         if "skin" in node:
             doc.warn(f"node '{name}': skinning is not supported; the mesh is shown in its "
                      "rest pose")
-        worlds = _instances(doc, accessors, node, world, where)
+        vertices = sum(len(local.positions) for local in locals_)
+        worlds = _instances(doc, accessors, node, world, vertices, where)
         prims = []
         for local in locals_:
-            if len(worlds) * len(local.positions) > MAX_INSTANCED_VERTICES:
-                raise doc.error(f"{where}: {len(worlds)} instances of {len(local.positions)} "
-                                "vertices are more than archwalk can hold")
             if local.material is None:
                 if not default_material:
                     default_material.append(len(materials))
@@ -247,9 +245,10 @@ def _place(local: LocalPrimitive, worlds: np.ndarray, material: int) -> RawPrimi
 
 
 def _instances(doc: GltfDocument, accessors: AccessorReader, node: dict, world: np.ndarray,
-               where: str) -> np.ndarray:
+               vertices: int, where: str) -> np.ndarray:
     """(K, 4, 4) world matrices: the node's, or one per EXT_mesh_gpu_instancing instance
-    (instance transforms apply in the node's frame, before its world transform)."""
+    (instance transforms apply in the node's frame, before its world transform).  ``vertices``
+    is the mesh's vertex count, to refuse instancing that would not fit in memory."""
     ext = doc.opt_dict(node, "extensions", where).get("EXT_mesh_gpu_instancing")
     if not isinstance(ext, dict):
         return world[None]
@@ -270,6 +269,9 @@ def _instances(doc: GltfDocument, accessors: AccessorReader, node: dict, world: 
         parts[name] = acc.as_float64()
     if count is None:
         return world[None]
+    if count * max(1, vertices) > MAX_INSTANCED_VERTICES:
+        raise doc.error(f"{where}: {count} instances of {vertices} vertices are more than "
+                        f"archwalk holds ({MAX_INSTANCED_VERTICES} vertices)")
     local = np.tile(np.eye(4), (count, 1, 1))
     if "ROTATION" in parts:
         q = parts["ROTATION"]

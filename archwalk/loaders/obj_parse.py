@@ -216,6 +216,7 @@ def parse_faces(arr: np.ndarray, newlines: np.ndarray, lines: np.ndarray):
         _explain_bad_faces(arr, newlines, lines)
     # numpy's C parser reads every number once '/' is a blank, and refuses anything that is not
     # a well-formed integer ("3-1", "--2", a lone "-"); absent fields simply give no number.
+    double_slashes = raw.count(b"//")
     text = raw.replace(b"/", b" ")
     values = _fromstring(text, np.int64)
     blank = np.frombuffer(text, dtype=np.uint8) <= SPACE
@@ -229,9 +230,25 @@ def parse_faces(arr: np.ndarray, newlines: np.ndarray, lines: np.ndarray):
     if values is None or len(values) != len(num_start):
         _explain_bad_faces(arr, newlines, lines)
 
+    before = arr[num_start - 1]
+    zero = np.flatnonzero(values == 0)
+    uniform = _uniform_layout(before, double_slashes, len(values))
+    if uniform is not None:
+        # The common case (every corner written the same way): no per-number bookkeeping.
+        per_corner, fields = uniform
+        table = values.reshape(-1, per_corner)
+        corner_start = num_start[::per_corner]
+        corner_face = np.searchsorted(newlines, corner_start)
+        if len(zero):
+            raise ParseError(int(lines[corner_face[zero[0] // per_corner]]),
+                             "face index 0 is invalid (OBJ indices start at 1)")
+        out = [table[:, fields.index(k)] if k in fields else np.zeros(len(table), np.int64)
+               for k in range(3)]
+        counts = np.bincount(corner_face, minlength=n_faces).astype(np.int64)
+        return out[0], out[1], out[2], counts, corner_face
+
     # A number right after a blank starts a corner (every corner starts with its vertex index,
     # checked above); after '/' it is the next field, after '//' the one after next.
-    before = arr[num_start - 1]
     new_corner = before <= SPACE
     slash1 = before == SLASH
     gap = slash1.astype(np.int64) + (slash1 & (arr[num_start - 2] == SLASH))
@@ -246,7 +263,6 @@ def parse_faces(arr: np.ndarray, newlines: np.ndarray, lines: np.ndarray):
         raise ParseError(int(lines[corner_face[corner_of_num[at]]]),
                          f"'{_token_at(arr, int(corner_start[corner_of_num[at]]))}' has more "
                          "than three '/' fields")
-    zero = np.flatnonzero(values == 0)
     if len(zero):
         raise ParseError(int(lines[corner_face[corner_of_num[zero[0]]]]),
                          "face index 0 is invalid (OBJ indices start at 1)")
@@ -255,6 +271,34 @@ def parse_faces(arr: np.ndarray, newlines: np.ndarray, lines: np.ndarray):
         sel = field == k
         out[k][corner_of_num[sel]] = values[sel]
     return out[0], out[1], out[2], counts, corner_face
+
+
+def _uniform_layout(before: np.ndarray, double_slashes: int, n_numbers: int):
+    """(numbers per corner, their fields) when every corner has the same form — v, v/vt,
+    v//vn or v/vt/vn — judged from the byte before each number; None otherwise.
+
+    Each corner starts with a number after a blank; if every m-th number (and only those)
+    follows a blank and the others follow '/', every corner holds exactly m numbers.
+    """
+    for per_corner in (3, 1, 2):
+        if n_numbers == 0 or n_numbers % per_corner:
+            continue
+        table = before.reshape(-1, per_corner)
+        if not np.all(table[:, 0] <= SPACE) or not np.all(table[:, 1:] == SLASH):
+            continue
+        corners = n_numbers // per_corner
+        if per_corner == 1:
+            return 1, (0,)
+        if per_corner == 3:
+            if double_slashes == 0:  # else "1//2/3" hides an empty field: the slow path says so
+                return 3, (0, 1, 2)
+            continue
+        # "a//b" holds one '//' and "a/b" none ('///' was refused): all or none of them.
+        if double_slashes == corners:
+            return 2, (0, 2)
+        if double_slashes == 0:
+            return 2, (0, 1)
+    return None
 
 
 def _explain_bad_faces(arr: np.ndarray, newlines: np.ndarray, lines: np.ndarray) -> None:

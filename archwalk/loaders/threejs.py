@@ -324,11 +324,12 @@ class _Reader:
             return [], geo_name
         worlds = world[None]
         if obj.get("type") == "InstancedMesh":
-            worlds = world[None] @ self._instance_matrices(obj, label)
-            if len(geometry.positions) * len(worlds) > MAX_INSTANCED_VERTICES:
-                raise self.error(f"object '{label}': {len(worlds)} instances of "
+            instances = self._instance_matrices(obj, label)
+            if len(geometry.positions) * len(instances) > MAX_INSTANCED_VERTICES:
+                raise self.error(f"object '{label}': {len(instances)} instances of "
                                  f"{len(geometry.positions)} vertices are more than archwalk "
-                                 "can hold")
+                                 f"holds ({MAX_INSTANCED_VERTICES} vertices)")
+            worlds = world[None] @ instances
         material = obj.get("material")
         n_index = len(geometry.index) if geometry.index is not None else len(geometry.positions)
         if isinstance(material, list):

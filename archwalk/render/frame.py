@@ -75,7 +75,8 @@ class Frame:
     def common_uniforms(self) -> dict:
         """Uniforms any pass program may declare (see inc_depth.glsl and mesh.vert.glsl)."""
         rot = self.camera.rotation_matrix()
-        eye_offset = self.view_rel[:3, 3] @ rot[:3, :3]   # R^T (R t) = t = origin - eye
+        origin = self.gpu_scene.origin_m if self.gpu_scene is not None else np.zeros(3)
+        eye_offset = np.asarray(origin, np.float64) - self.camera.position_m   # float64, small
         return {
             "u_proj_params": (1.0 / self.proj[0, 0], 1.0 / self.proj[1, 1], self.near_m, self.far_m),
             "u_reversed_z": 1 if self.reversed_z else 0,

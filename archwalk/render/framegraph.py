@@ -18,16 +18,20 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-# name -> (components, moderngl dtype); "depth" is a depth texture (float32 where supported).
+# name -> (components, moderngl dtype, GL internal format or None for moderngl's default);
+# "depth" is a depth texture (float32 where supported).  "srgba8" stores sRGB-encoded bytes:
+# with GL_FRAMEBUFFER_SRGB enabled the GPU encodes on write, and every fetch decodes, which on
+# llvmpipe is ~3x cheaper than pow() in a shader.
 FORMATS = {
-    "rgba8": (4, "f1"),
-    "rgba16f": (4, "f2"),
-    "rgba32f": (4, "f4"),
-    "rg16f": (2, "f2"),
-    "r16f": (1, "f2"),
-    "r8": (1, "f1"),
-    "r32ui": (1, "u4"),
-    "depth": (1, "depth"),
+    "rgba8": (4, "f1", None),
+    "srgba8": (4, "f1", 0x8C43),     # GL_SRGB8_ALPHA8
+    "rgba16f": (4, "f2", None),
+    "rgba32f": (4, "f4", None),
+    "rg16f": (2, "f2", None),
+    "r16f": (1, "f2", None),
+    "r8": (1, "f1", None),
+    "r32ui": (1, "u4", None),
+    "depth": (1, "depth", None),
 }
 SIZE_DIVISORS = {"full": 1, "half": 2, "quarter": 4}
 
@@ -138,14 +142,14 @@ class FrameGraph:
 
     def _create(self, desc: ResourceDesc):
         w, h = desc.pixels(self._size)
-        components, dtype = FORMATS[desc.format]
+        components, dtype, internal_format = FORMATS[desc.format]
         if dtype == "depth":
             tex = self.ctx.depth_texture((w, h))
             if self._float_depth is not None:
                 self._float_depth(tex)
             tex.compare_func = ""     # sampled as a value, not a shadow comparison
         else:
-            tex = self.ctx.texture((w, h), components, dtype=dtype)
+            tex = self.ctx.texture((w, h), components, dtype=dtype, internal_format=internal_format)
         tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
         tex.repeat_x = tex.repeat_y = False
         return tex

@@ -38,7 +38,7 @@ import numpy as np
 
 from archwalk.camera import perspective
 from archwalk.render.shaders import build_program
-from archwalk.walk.collide import GroundHit, SweepBox, SweepHit
+from archwalk.walk.collide import GroundHit, SweepBox, SweepHit, round_travel
 
 DEFAULT_RESOLUTION = 32
 DEFAULT_RING = 3
@@ -230,24 +230,29 @@ def _centre(image: ProbeImage | None) -> tuple[int, float] | None:
 
 
 def nearest_in(image: ProbeImage) -> SweepHit | None:
-    """The nearest pixel of a sweep image as a `SweepHit`, with a normal fitted to the depth of
-    that pixel's 3 x 3 neighbourhood (same object, depth within 3 pixel sizes, so the other
-    side of a step edge is left out); -forward where the fit is not possible."""
+    """The nearest pixel of a sweep image as a `SweepHit` (distance and object of the nearest
+    pixel; ``travel_m`` for a round body, `round_travel`), with a normal fitted to the depth
+    around the pixel the round body meets first (3 x 3, same object, depth within 3 pixel
+    sizes, so the other side of a step edge is left out); -forward where no fit is possible."""
     if not np.isfinite(image.distance_m).any():
         return None
     box = image.box
     n = image.ids.shape[0]
     k = int(np.argmin(image.distance_m))
-    row, col = divmod(k, n)
+    nearest = float(image.distance_m.flat[k])
+    obj = int(image.ids.flat[k]) - 1
+    travel = round_travel(image.distance_m, box)
+    j = int(np.argmin(travel))  # the normal is taken where the round body touches first
+    row, col = divmod(j, n)
     d0 = float(image.distance_m[row, col])
-    obj = int(image.ids[row, col]) - 1
+    obj_j = int(image.ids[row, col]) - 1
     px = 2.0 * max(box.half_width_m, box.half_height_m) / n
     pts = []
     right = box.right()
     for r in range(max(0, row - 1), min(n, row + 2)):
         for c in range(max(0, col - 1), min(n, col + 2)):
             d = image.distance_m[r, c]
-            if image.ids[r, c] == obj + 1 and abs(d - d0) <= 3.0 * px:
+            if image.ids[r, c] == obj_j + 1 and abs(d - d0) <= 3.0 * px:
                 x = ((c + 0.5) / n * 2.0 - 1.0) * box.half_width_m
                 y = ((r + 0.5) / n * 2.0 - 1.0) * box.half_height_m
                 pts.append(x * right + y * box.up + d * box.forward)
@@ -262,7 +267,7 @@ def nearest_in(image: ProbeImage) -> SweepHit | None:
                 cand = -cand
             if float(-cand @ box.forward) > 0.05:
                 normal = cand / np.linalg.norm(cand)
-    return SweepHit(d0, obj, normal)
+    return SweepHit(nearest, obj, normal, float(travel[row, col]))
 
 
 class IdProbeCollider:

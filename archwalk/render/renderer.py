@@ -33,6 +33,9 @@ from archwalk.scene import AlphaMode
 from archwalk.views import far_plane_for
 
 AOVS = ("beauty", "albedo", "normal", "depth", "id")
+# The passes in execution order; the frame graph runs those the requested output needs.
+# A new pass (SSAO, blur, shadows, FXAA, motion blur) is one class + its GLSL, listed here.
+PIPELINE = (GBufferPass, LightingPass, GlassPass, TonemapPass)
 MAX_SIZE = 8192
 
 
@@ -45,7 +48,7 @@ class Renderer:
         self._extras = GLExtras.load(ctx)
         self.reversed_z_available = self._extras is not None
         self.graph = FrameGraph(ctx, float_depth=self._float_depth if self._extras else None)
-        for cls in (GBufferPass, LightingPass, GlassPass, TonemapPass):
+        for cls in PIPELINE:
             self.graph.add_pass(cls(ctx))
         self._present = FullscreenProgram(ctx, "present.frag.glsl")
         self.gpu_scene: GpuScene | None = None

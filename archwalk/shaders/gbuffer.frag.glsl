@@ -1,8 +1,6 @@
-// G-buffer: albedo (sRGB-encoded in RGBA8, decoded by the lighting pass), world-space normal,
+// G-buffer: linear albedo (the SRGB8_ALPHA8 target stores it sRGB-encoded), world-space normal,
 // object id (index + 1, 0 = sky).  Untextured materials compile without HAS_TEXTURE and never
 // touch a sampler; alpha MASK discards below the cutoff (u_alpha_cutoff < 0 = OPAQUE).
-#include "inc_color.glsl"
-
 in vec3 v_normal;
 in vec3 v_offset;
 #ifdef HAS_TEXTURE
@@ -31,7 +29,7 @@ void main() {
     if (!gl_FrontFacing) {
         n = -n;
     }
-    out_albedo = vec4(linear_to_srgb(color.rgb), 1.0);
+    out_albedo = vec4(clamp(color.rgb, 0.0, 1.0), 1.0);
     out_normal = vec4(n, 1.0);
     out_id = u_object_id;
 }

@@ -17,6 +17,8 @@ const vec3 ZENITH_NIGHT = vec3(0.006, 0.009, 0.025);
 const vec3 HORIZON_NIGHT = vec3(0.015, 0.020, 0.040);
 const vec3 AMBIENT_FLOOR = vec3(0.020, 0.025, 0.040);
 const float GROUND_BOUNCE = 0.3;   // share of the sky's light the ground sends back up
+const float SKY_AMBIENT = 0.6;     // sky irradiance relative to the mean sky radiance (keeps
+                                   // the blue sky from washing out sunlit colours)
 
 float day_weight(float s) { return smoothstep(0.0, 0.3, s); }
 float night_weight(float s) { return 1.0 - smoothstep(-0.25, 0.0, s); }
@@ -37,7 +39,7 @@ vec3 sun_radiance(float s) {
 
 // Hemisphere ambient: sky colour from above, a darker ground bounce from below.
 vec3 ambient_irradiance(vec3 n, float s) {
-    vec3 sky = 0.5 * (sky_zenith(s) + sky_horizon(s));
+    vec3 sky = SKY_AMBIENT * 0.5 * (sky_zenith(s) + sky_horizon(s));
     vec3 ground = GROUND_BOUNCE * sky;
     vec3 amb = mix(ground, sky, 0.5 + 0.5 * clamp(n.y, -1.0, 1.0));
     return max(amb, AMBIENT_FLOOR);

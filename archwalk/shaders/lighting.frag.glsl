@@ -17,7 +17,7 @@ void main() {
         out_hdr = vec4(sky_radiance(world_ray(v_uv), u_sun_dir), 1.0);
         return;
     }
-    vec3 albedo = srgb_to_linear(texelFetch(u_albedo, px, 0).rgb);
+    vec3 albedo = texelFetch(u_albedo, px, 0).rgb;   // sRGB texture: decoded on fetch
     vec3 n = texelFetch(u_normal, px, 0).xyz;
     out_hdr = vec4(shade_surface(albedo, n, u_sun_dir), 1.0);
 }

@@ -305,12 +305,14 @@ class Body:
                 break
             direction = rest / length
             hit = self.collider.sweep(self.motion_box(direction, length))
-            if hit is None or hit.distance_m >= length + R:
+            travel = hit.travel_m if hit is not None and np.isfinite(hit.travel_m) else (
+                math.inf if hit is None else hit.distance_m - R)
+            if travel >= length:
                 self.feet = self.feet + rest
                 break
-            allowed = max(0.0, hit.distance_m - R)
+            allowed = max(0.0, travel)
             self.feet = self.feet + direction * allowed
-            self.min_clearance_m = min(self.min_clearance_m, hit.distance_m - self.radius)
+            self.min_clearance_m = min(self.min_clearance_m, travel - allowed + SKIN_M)
             self.blocked_by = hit.object_index
             self.blocked_at = self.feet.copy()
             nrm = np.array([hit.normal[0], 0.0, hit.normal[2]])

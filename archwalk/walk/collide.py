@@ -63,6 +63,19 @@ class SweepHit:
     distance_m: float
     object_index: int
     normal: np.ndarray
+    travel_m: float = math.inf  # how far a round body (see `round_travel`) can move
+
+
+def round_travel(distance_m: np.ndarray, box: SweepBox) -> np.ndarray:
+    """Per pixel/ray of an n x n sweep grid (row 0 at the bottom): how far a vertical
+    cylinder of radius ``box.half_width_m`` on the box's axis can move along ``forward``
+    before touching that sample.  A sample at lateral offset x is reached by the cylinder's
+    front after ``d - sqrt(R^2 - x^2)``: the box alone would stop a body that meets a wall at
+    an angle early, at the box's corner instead of the round body's front."""
+    n = distance_m.shape[0]
+    x = ((np.arange(n) + 0.5) / n * 2.0 - 1.0) * box.half_width_m
+    reach = np.sqrt(np.maximum(box.half_width_m ** 2 - x * x, 0.0))
+    return distance_m - reach[None, :]
 
 
 def ring_offsets(radius_m: float, count: int = 8) -> np.ndarray:
@@ -142,12 +155,15 @@ class RayCollider:
         dist = np.asarray(dist, float)
         if not np.isfinite(dist).any():
             return None
+        n_side = self.sweep_resolution
+        travel = round_travel(dist.reshape(n_side, n_side), box).reshape(-1)
         k = int(np.argmin(dist))
-        n = np.asarray(normal, float).reshape(-1, 3)[k]
+        j = int(np.argmin(travel))  # the sample the round body meets first
+        n = np.asarray(normal, float).reshape(-1, 3)[j]
         if float(n @ box.forward) > 0:
             n = -n
         obj = int(self._objects(np.asarray(tri)[k:k + 1])[0])
-        return SweepHit(float(dist[k]), obj, n / max(np.linalg.norm(n), 1e-12))
+        return SweepHit(float(dist[k]), obj, n / max(np.linalg.norm(n), 1e-12), float(travel[j]))
 
     def observe(self, feet, direction, box: SweepBox) -> None:
         """Nothing to compare for a single collider."""

@@ -184,15 +184,18 @@ class Controller:
     def _step(self, yaw: float, pitch: float, forward: float, right: float, up: float,
               speed: float, dt: float) -> None:
         self.steps += 1
-        cam = Camera(yaw_deg=yaw, pitch_deg=pitch)
+        # The same directions as Camera.forward / forward_flat / right, without the object.
+        sy, cy = math.sin(math.radians(yaw)), math.cos(math.radians(yaw))
         if self.mode == "walk":
-            wish = cam.forward_flat() * forward + cam.right() * right
+            wx, wy, wz = sy * forward + cy * right, 0.0, -cy * forward + sy * right
         else:
-            wish = cam.forward() * forward + cam.right() * right + np.array([0.0, up, 0.0])
-        n = float(np.linalg.norm(wish))
-        if n > 1.0:
-            wish = wish / n  # diagonal input is not faster
-        move = wish * (speed * dt)
+            sp, cp = math.sin(math.radians(pitch)), math.cos(math.radians(pitch))
+            wx = sy * cp * forward + cy * right
+            wy = sp * forward + up
+            wz = -cy * cp * forward + sy * right
+        n = math.sqrt(wx * wx + wy * wy + wz * wz)
+        scale = speed * dt / n if n > 1.0 else speed * dt  # diagonal input is not faster
+        move = np.array([wx * scale, wy * scale, wz * scale])
         if self.mode == "noclip":
             self.body.step_noclip(move)
         elif self.mode == "fly":

@@ -1,6 +1,8 @@
 """G-buffer pass: opaque and alpha-MASK geometry into
 
-* ``albedo``  RGBA8, sRGB-encoded albedo (the lighting pass decodes it), alpha 1 = covered;
+* ``albedo``  SRGB8_ALPHA8: the shader writes linear albedo, the GPU stores it sRGB-encoded
+              (GL_FRAMEBUFFER_SRGB is on during this pass) and decodes it on every fetch;
+              alpha 1 = covered.  Read back raw, the AOV is the sRGB-encoded base colour;
 * ``normal``  RGBA16F, world-space (file-frame axes) unit normal, facing the viewer's side;
 * ``id``      R32UI, object index + 1 (0 = nothing = sky);
 * ``depth``   depth texture (float32 with reversed-Z, else 24-bit).
@@ -16,6 +18,8 @@ from archwalk.render.framegraph import ResourceDesc
 from archwalk.render.passes.base import RenderPass
 from archwalk.render.shaders import build_program
 from archwalk.scene import AlphaMode
+
+GL_FRAMEBUFFER_SRGB = 0x8DB9
 
 
 def draw_scene_items(ctx, frame, programs, items, material_uniforms) -> None:
@@ -51,7 +55,7 @@ def draw_scene_items(ctx, frame, programs, items, material_uniforms) -> None:
 class GBufferPass(RenderPass):
     name = "gbuffer"
     reads = ()
-    writes = (ResourceDesc("albedo", "rgba8"), ResourceDesc("normal", "rgba16f"),
+    writes = (ResourceDesc("albedo", "srgba8"), ResourceDesc("normal", "rgba16f"),
               ResourceDesc("id", "r32ui"), ResourceDesc("depth", "depth"))
 
     def __init__(self, ctx):
@@ -78,8 +82,12 @@ class GBufferPass(RenderPass):
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.BLEND)
         ctx.depth_func = frame.depth_func
-        draw_scene_items(ctx, frame, self.programs, frame.opaque_draws, self._material_uniforms)
-        ctx.disable(ctx.DEPTH_TEST)
+        ctx.enable_direct(GL_FRAMEBUFFER_SRGB)   # only sRGB attachments (albedo) are affected
+        try:
+            draw_scene_items(ctx, frame, self.programs, frame.opaque_draws, self._material_uniforms)
+        finally:
+            ctx.disable_direct(GL_FRAMEBUFFER_SRGB)
+            ctx.disable(ctx.DEPTH_TEST)
 
     def release(self) -> None:
         for program in self.programs.values():

@@ -1,0 +1,107 @@
+"""Object-ID probe accuracy and cost against exact CPU ray casts, on the sample house.
+
+    PYTHONPATH=. python benchmarks/bench_idprobe.py [--poses 40]
+
+For 16^2, 32^2, 64^2 and 128^2 probes of the body's motion box (0.52 m x 1.45 m, 1.5 m deep)
+at random poses in the house's rooms it prints:
+* same-ray error: |probe nearest distance - nearest of the CPU rays through the same pixel
+  centres| (depth precision alone);
+* sampling error: |probe nearest distance - a 512^2 ray grid's| and the same for the round-body
+  travel (`round_travel`), i.e. what the coarse grid misses between its samples;
+* cost: a synchronous probe (render + read back, a stall) and an asynchronous one (submit +
+  map the slot written ``latency`` frames earlier), against the CPU ray grid at the same
+  resolution measured in the same run (ratio = probe / rays).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from archwalk.loaders import load_scene
+from archwalk.loaders.options import LoadOptions
+from archwalk.render.context import create_offscreen_context
+from archwalk.render.idprobe import IdProbe
+from archwalk.walk.collide import RayCollider, SweepBox
+from archwalk.walk.raycast import RayCaster
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def poses(desc, scene, count, seed=1):
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(count):
+        room = desc["rooms"][int(rng.integers(len(desc["rooms"])))]
+        p = rng.uniform(np.array(room["min"]) + 0.3, np.array(room["max"]) - 0.3)
+        p[1] = room["min"][1] + 0.35 + 0.725
+        a = rng.uniform(0, 2 * np.pi)
+        f = np.array([np.sin(a), 0.0, -np.cos(a)])
+        out.append(SweepBox(scene.to_scene_frame(p), f, np.array([0.0, 1.0, 0.0]), 0.26, 0.725, 1.5))
+    return out
+
+
+def timed(fn, repeat):
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return float(np.median(ts))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--poses", type=int, default=40)
+    args = ap.parse_args()
+    desc = json.loads((ROOT / "assets" / "house.json").read_text())
+    scene = load_scene(ROOT / "assets" / "house.glb", LoadOptions(use_cache=False))
+    caster = RayCaster.from_scene(scene)
+    boxes = poses(desc, scene, args.poses)
+    ref = RayCollider(caster, sweep_resolution=512)
+    refs = [ref.sweep(b) for b in boxes]
+    ctx = create_offscreen_context()
+    print(f"sample house: {scene.triangle_count} triangles, {len(boxes)} poses, "
+          f"{ctx.info['GL_RENDERER']}")
+    print(f"{'res':>5} {'same-ray err mm (med/max)':>26} {'sampling err mm (med/p95/max)':>30} "
+          f"{'travel err mm (med/max)':>24} {'sync ms':>8} {'async ms':>8} {'rays ms':>8} "
+          f"{'sync/rays':>9} {'async/rays':>10}")
+    for n in (16, 32, 64, 128):
+        probe = IdProbe(ctx, scene, resolution=n)
+        rays = RayCollider(caster, sweep_resolution=n)
+        same, samp, trav = [], [], []
+        for box, r in zip(boxes, refs):
+            hp = probe.sweep(box)
+            hr = rays.sweep(box)
+            if hp is not None and hr is not None:
+                same.append(abs(hp.distance_m - hr.distance_m))
+            if hp is not None and r is not None:
+                samp.append(abs(hp.distance_m - r.distance_m))
+                trav.append(abs(hp.travel_m - r.travel_m))
+        sync = timed(lambda: [probe.sweep(b) for b in boxes], 3) / len(boxes)
+
+        def async_frames():
+            for b in boxes:
+                probe.submit_sweep(b)
+                probe.poll()
+        asyn = timed(async_frames, 3) / len(boxes)
+        cpu = timed(lambda: [rays.sweep(b) for b in boxes], 3) / len(boxes)
+        mm = lambda v, q: 1e3 * float(np.percentile(v, q)) if v else float("nan")
+        print(f"{n:>4}² {mm(same, 50):>12.4f} / {mm(same, 100):<11.4f} "
+              f"{mm(samp, 50):>9.2f} / {mm(samp, 95):.2f} / {mm(samp, 100):<8.2f} "
+              f"{mm(trav, 50):>10.2f} / {mm(trav, 100):<10.2f} {sync * 1e3:>8.3f} {asyn * 1e3:>8.3f} "
+              f"{cpu * 1e3:>8.3f} {sync / cpu:>9.2f} {asyn / cpu:>10.2f}")
+        latency = probe.latency_frames
+        probe.release()
+    print(f"latency of the asynchronous read-back: {latency} frames (ring of {latency + 1} "
+          "pixel-pack buffers); the synchronous sweep used for collision has 0 frames of latency "
+          "and stalls until the GPU is done")
+    ctx.release()
+
+
+if __name__ == "__main__":
+    main()
