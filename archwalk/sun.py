@@ -8,10 +8,14 @@ the apparent longitude (nutation and aberration), the corrected obliquity, decli
 equation of time, true solar time, hour angle, zenith with NOAA's atmospheric refraction
 correction, and azimuth clockwise from north.
 
-Accuracy.  NOAA states about +-0.0167 deg (1 arc minute) for years 1800-2100 between latitudes
-+-72 deg; sunrise/sunset times to about a minute there, and within about 10 minutes above 72 deg.
-The refraction model is a standard atmosphere (about 1010 hPa, 10 C); within a degree or two of
-the horizon real refraction varies by a good fraction of a degree, which no formula fixes.  Time
+Accuracy.  NOAA states about +-0.0167 deg (1 arc minute) for the sun's position in the years
+1800-2100, and sunrise/sunset to about a minute between latitudes +-72 deg (up to about 10 minutes
+nearer the poles).  Measured (tests/test_sun.py): within 0.012 deg of NREL SPA's zenith and 0.03
+deg of its azimuth at four places in 1910 and 2010; sunrise/sunset within 0.6 min of the US Naval
+Observatory's tables, which are rounded to the minute (0.03 deg of azimuth is the sun 9 deg from
+the zenith: 0.005 deg on the sky).  The refraction model is a standard atmosphere (about 1010 hPa,
+10 C); within a degree or two of the horizon real refraction varies by a good fraction of a
+degree, which no formula fixes.  Time
 is UTC used as if it were dynamical time (no Delta-T, about 69 s in 2024: under 0.001 deg of sun
 motion) and the observer is at the centre of the Earth (no parallax: under 0.0025 deg).  Outside
 1800-2100 the results degrade slowly; they are still computed.
@@ -124,7 +128,8 @@ def _sun_coordinates(jd) -> tuple[np.ndarray, np.ndarray]:
     true_long = mean_long + centre
     omega = np.radians(125.04 - 1934.136 * jc)       # longitude of the Moon's ascending node
     app_long = true_long - 0.00569 - 0.00478 * np.sin(omega)   # aberration + nutation in long.
-    mean_obliq = 23.0 + (26.0 + (21.448 - jc * (46.815 + jc * (0.00059 - jc * 0.001813))) / 60.0) / 60.0
+    obliq_arcsec = 21.448 - jc * (46.815 + jc * (0.00059 - jc * 0.001813))
+    mean_obliq = 23.0 + (26.0 + obliq_arcsec / 60.0) / 60.0
     obliq = np.radians(mean_obliq + 0.00256 * np.cos(omega))   # + nutation in obliquity
     declination = np.degrees(np.arcsin(np.sin(obliq) * np.sin(np.radians(app_long))))
     y = np.tan(obliq / 2.0) ** 2
@@ -305,7 +310,7 @@ def _sunrise_hour_angle(jd: float, lat: float) -> float | None:
     return None if abs(c) > 1.0 else math.degrees(math.acos(c))
 
 
-def _refine(jd: float, lon: float, target_ha, lat: float) -> float | None:
+def _refine(jd: float, lon: float, target_ha) -> float | None:
     """Julian day near ``jd`` where the hour angle equals ``target_ha(jd)`` (Newton-like steps:
     the hour angle grows about 360 deg a day).  None if the target stops existing."""
     for _ in range(6):
@@ -335,10 +340,13 @@ def sunrise_sunset(day: date, latitude_deg: float, longitude_deg: float, tz):
     day or polar night (tell them apart by the elevation at solar noon)."""
     if isinstance(day, datetime) or not isinstance(day, date):
         _fail("date", f"must be a calendar date, got {day!r}")
-    lat, lon = (float(v) for v in _check_place(latitude_deg, longitude_deg))
+    lat_arr, lon_arr = _check_place(latitude_deg, longitude_deg)
+    if lat_arr.ndim or lon_arr.ndim:
+        _fail("latitude", "sunrise_sunset takes one place, not arrays")
+    lat, lon = float(lat_arr), float(lon_arr)
     zone = time_zone(tz)
     noon_local = datetime.combine(day, time(12, 0), tzinfo=zone)
-    noon = _refine(julian_day(noon_local), lon, lambda jd: 0.0, lat)
+    noon = _refine(julian_day(noon_local), lon, lambda jd: 0.0)
     h0 = _sunrise_hour_angle(noon, lat)
     if h0 is None:
         return None, _to_datetime(noon, zone), None
@@ -347,7 +355,7 @@ def sunrise_sunset(day: date, latitude_deg: float, longitude_deg: float, tz):
         h = _sunrise_hour_angle(jd, lat)
         return None if h is None else -h
 
-    rise = _refine(noon - h0 / 360.0, lon, rising, lat)
-    set_ = _refine(noon + h0 / 360.0, lon, lambda jd: _sunrise_hour_angle(jd, lat), lat)
+    rise = _refine(noon - h0 / 360.0, lon, rising)
+    set_ = _refine(noon + h0 / 360.0, lon, lambda jd: _sunrise_hour_angle(jd, lat))
     return (None if rise is None else _to_datetime(rise, zone), _to_datetime(noon, zone),
             None if set_ is None else _to_datetime(set_, zone))

@@ -2,7 +2,7 @@
 trimesh's OBJ loader on the same file (ratio = trimesh / archwalk)."""
 import os, sys, time
 import numpy as np
-sys.path.insert(0, "/work/main")
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 from archwalk.loaders import obj
 
 def make(path, n_tris, quads=False, seed=0):

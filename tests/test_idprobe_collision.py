@@ -161,3 +161,21 @@ def test_object_under_crosshair_with_latency(ctx):
         assert scene.objects[index].name == "wall" and distance == pytest.approx(5.0, abs=0.01)
     finally:
         probe.release()
+
+
+def test_idbuffer_fly_up_stops_under_the_ceiling(ctx, house):
+    from archwalk.render.idprobe import IdProbe, IdProbeCollider
+
+    desc, scene, caster = house
+    ceiling = desc["levels"][0]["ceiling_y"]
+    probe = IdProbe(ctx, scene, resolution=16)
+    try:
+        c = Controller(WalkOptions(mode="fly"), IdProbeCollider(probe), eye_m=(-3.0, 1.7, 2.0),
+                       origin_m=scene.origin_m)
+        for _ in range(30):
+            c.update(FrameInput(frame_s=1 / 30, up=1.0))
+        head = c.eye_m[1] - 1.7 + 1.8
+        assert ceiling - 0.02 <= head <= ceiling
+        assert scene.objects[c.stats["blocked_by"]].name == "Ceiling_Ground"
+    finally:
+        probe.release()

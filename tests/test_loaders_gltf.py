@@ -399,6 +399,7 @@ def test_glb_image_from_buffer_view(tmp_path):
     ("https://example.com/wood.png", "remote URLs are never fetched"),
     ("../outside.png", "leave the model's folder"),
     ("/etc/hostname", "absolute paths are refused"),
+    ("data:image/png;base64,!!!!", "not valid base64"),
 ])
 def test_unreadable_texture_is_a_warning(tmp_path, uri, reason):
     (tmp_path / "outside.png").write_bytes(png_bytes(quad_rgba()))
@@ -407,9 +408,10 @@ def test_unreadable_texture_is_a_warning(tmp_path, uri, reason):
     _textured(b, {"uri": uri})
     scene = gltf.read(b.write_glb(tmp_path / "model" / "m.glb"), None)
     mat = scene.materials[0]
-    assert mat.base_color_texture is None and mat.missing_texture == uri
+    label = "image 0" if uri.startswith("data:") else uri  # a data URI is not printed whole
+    assert mat.base_color_texture is None and mat.missing_texture == label
     assert len(scene.warnings) == 1
-    assert uri in scene.warnings[0] and reason in scene.warnings[0]
+    assert label in scene.warnings[0] and reason in scene.warnings[0]
     assert scene.dependencies == []
 
 

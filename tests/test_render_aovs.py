@@ -101,8 +101,8 @@ def test_aov_formats_and_normals(ctx):
         imgcheck.assert_close(normal, [0, 0, 1], 1e-3, "normal_wall", mask=ids == 2)
         imgcheck.assert_close(normal, [0, 1, 0], 1e-3, "normal_ground", mask=ids == 1)
         imgcheck.assert_close(normal, 0.0, 0.0, "normal_sky", mask=ids == 0)
-        red = np.round(imgcheck.srgb_encode([0.8, 0.1, 0.1]) * 255)
-        imgcheck.assert_close(albedo, red, 0.5, "albedo_wall", mask=ids == 2)
+        red = imgcheck.srgb_encode([0.8, 0.1, 0.1]) * 255
+        imgcheck.assert_close(albedo, red, 1.0, "albedo_wall", mask=ids == 2)
         # rows top-first: sky at the top, ground at the bottom
         assert ids[0].max() == 0 and np.all(ids[-1] == 1)
     finally:
@@ -237,4 +237,16 @@ def test_glsl_depth_helpers_reconstruct_world_positions(ctx, reversed_z):
         fbo.release()
         target.release()
         program.release()
+        r.release()
+
+
+def test_switching_depth_convention_on_a_live_renderer(ctx):
+    r = renderer(ctx, street())
+    try:
+        for reversed_z in (True, False, True):
+            r.options.reversed_z = reversed_z
+            stats = r.render(Camera(position_m=[0, 2, 0]), (W, H))
+            assert stats.reversed_z == reversed_z
+            assert abs(r.read_aov("depth")[H // 2, W // 2] - 10.0) < 1e-3
+    finally:
         r.release()

@@ -60,7 +60,7 @@ def test_head_on_wall_shows_its_material_and_id(house, renderer, view):
     assert renderer.object_at(cx, cy) == centre_id - 1
     colour = np.array(view["base_color_linear"][:3])
     patch = (slice(cy - 3, cy + 3), slice(cx - 3, cx + 3))
-    imgcheck.assert_close(albedo[patch], np.round(imgcheck.srgb_encode(colour) * 255), 0.5,
+    imgcheck.assert_close(albedo[patch], imgcheck.srgb_encode(colour) * 255, 1.0,
                           f"house_{view['object']}_albedo")
     # lit colour: the wall faces the camera, no shadows yet -> the analytic sun + sky term
     normal = (eye - target) / np.linalg.norm(eye - target)

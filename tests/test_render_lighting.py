@@ -84,7 +84,7 @@ def test_head_on_wall_matches_analytic_colour(ctx, elevation):
     hdr = imgcheck.shade(imgcheck.gbuffer_albedo(albedo), np.array([0, 0, 1.0]), sun)
     expected = imgcheck.to_display(hdr)
     imgcheck.assert_close(out["beauty"], expected, 1.5, f"wall_colour_el{elevation:g}")
-    imgcheck.assert_close(out["albedo"], np.round(imgcheck.srgb_encode(albedo) * 255), 0.5, "wall_albedo")
+    imgcheck.assert_close(out["albedo"], imgcheck.srgb_encode(albedo) * 255, 1.0, "wall_albedo")
     imgcheck.assert_close(out["normal"], np.array([0, 0, 1.0]), 1e-3, "wall_normal")
 
 

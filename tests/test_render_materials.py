@@ -70,7 +70,8 @@ def test_untextured_material_on_a_primitive_with_uvs_ignores_them(ctx):
     scene = scene_of([("plain", [quad((0, 0, -5), (20, 0, 0), (0, 20, 0), 0)])],
                      [Material("plain", (0.5, 0.25, 0.1, 1))])
     out, _ = render(ctx, scene, Camera(position_m=[0, 0, 0]))
-    imgcheck.assert_close(out["albedo"], np.round(imgcheck.srgb_encode([0.5, 0.25, 0.1]) * 255), 0.5,
+    # 1 level: the GPU's sRGB encoder may round differently (llvmpipe stores 187.52 as 187)
+    imgcheck.assert_close(out["albedo"], imgcheck.srgb_encode([0.5, 0.25, 0.1]) * 255, 1.0,
                           "untextured")
 
 
@@ -164,3 +165,14 @@ def test_back_faces_single_vs_double_sided(ctx, double_sided):
         imgcheck.assert_close(out["normal"][H // 2, W // 2], [0, 0, 1], 1e-3, "flipped_normal")
     else:
         assert centre == 0, "single-sided back face was drawn"
+
+
+def test_textured_material_on_a_primitive_without_uvs_uses_its_base_colour(ctx):
+    tex = Texture("checker", np.repeat(np.repeat(CHECKER, 4, axis=0), 4, axis=1))
+    scene = scene_of([("a", [quad((-1, 0, -5), (1, 0, 0), (0, 1, 0), 0, uv=False)]),
+                      ("b", [quad((1, 0, -5), (1, 0, 0), (0, 1, 0), 0, uv=False)])],
+                     [Material("m", (0.5, 0.25, 0.1, 1), base_color_texture=tex)])
+    out, stats = render(ctx, scene, Camera(position_m=[0, 0, 0]))
+    imgcheck.assert_close(out["albedo"], imgcheck.srgb_encode([0.5, 0.25, 0.1]) * 255, 1.0,
+                          "no_uv_base_colour", mask=out["id"] > 0)
+    assert stats.draw_calls == 2

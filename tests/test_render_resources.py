@@ -137,6 +137,17 @@ def test_frame_graph_culls_orders_and_sizes(ctx):
             g.compile(["y"], frame=None)
         with pytest.raises(ValueError, match="no pass writes"):
             g.compile(["nothing"], frame=None)
+        # optional reads: used when produced, no error when not
+        opt = _Probe(ctx, "g", (), (ResourceDesc("z", "rgba8"),), log)
+        opt.optional_reads = ("ao",)
+        g.add_pass(opt)
+        plan = g.compile(["z"], frame=None)
+        assert [p.name for p in plan.run] == ["g"]
+        g.passes.insert(len(g.passes) - 1, _Probe(ctx, "ssao", ("x",), (ResourceDesc("ao", "r8", "half"),), log))
+        plan = g.compile(["z"], frame=None)
+        assert [p.name for p in plan.run] == ["a", "ssao", "g"]
+        g.passes[-2].enabled = False
+        assert [p.name for p in g.compile(["z"], frame=None).run] == ["g"]
         with pytest.raises(ValueError, match="redeclares"):
             g.add_pass(_Probe(ctx, "f", (), (ResourceDesc("x", "rgba8"),), log))
             g.descs()

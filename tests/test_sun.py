@@ -239,7 +239,8 @@ def test_spa_example_sunrise_sunset():
     rise, noon, _ = sunrise_sunset(date(2003, 10, 17), SPA_LAT, SPA_LON, SPA_TZ)
     _, _, set_before = sunrise_sunset(date(2003, 10, 16), SPA_LAT, SPA_LON, SPA_TZ)
     assert abs((rise - datetime(2003, 10, 17, 6, 12, 43, tzinfo=SPA_TZ)).total_seconds()) <= 60
-    assert abs((set_before - datetime(2003, 10, 16, 17, 20, 19, tzinfo=SPA_TZ)).total_seconds()) <= 60
+    set_want = datetime(2003, 10, 16, 17, 20, 19, tzinfo=SPA_TZ)
+    assert abs((set_before - set_want).total_seconds()) <= 60
     assert rise < noon and rise.utcoffset() == timedelta(hours=-7)
 
 
@@ -283,7 +284,8 @@ def test_usno_sunrise_sunset(name, lat, lon, day, rise, set_):
 
 def test_julian_day_meeus_example_7a():
     # Example 7.a: 1957 October 4.81 (Sputnik 1) = JD 2436116.31; J2000.0 = JD 2451545.0.
-    assert julian_day(datetime(1957, 10, 4, 19, 26, 24, tzinfo=UTC)) == pytest.approx(2436116.31, abs=1e-7)
+    sputnik = datetime(1957, 10, 4, 19, 26, 24, tzinfo=UTC)
+    assert julian_day(sputnik) == pytest.approx(2436116.31, abs=1e-7)
     assert julian_day(datetime(2000, 1, 1, 13, 0, tzinfo=timezone(timedelta(hours=1)))) == 2451545.0
 
 
@@ -378,7 +380,8 @@ def test_polar_day_and_night():
         assert rise is None and set_ is None
         elevation = solar_position(noon, p.latitude_deg, p.longitude_deg).elevation_deg
         assert (elevation > 0) == above
-    rise, noon, set_ = sunrise_sunset(date(2024, 3, 20), p.latitude_deg, p.longitude_deg, p.time_zone)
+    rise, noon, set_ = sunrise_sunset(date(2024, 3, 20), p.latitude_deg, p.longitude_deg,
+                                      p.time_zone)
     assert rise < noon < set_
     for pole in (90.0, -90.0):
         rise, noon, set_ = sunrise_sunset(date(2024, 6, 21), pole, 0.0, "UTC")
@@ -419,8 +422,10 @@ def test_poles(instant):
             assert all(math.isfinite(v) for v in vars(sun).values())
             assert 0.0 <= sun.azimuth_deg < 360.0
         # At a pole the sun circles at a constant height equal to (minus) its declination.
-        assert north.elevation_deg - north.refraction_deg == pytest.approx(north.declination_deg, abs=1e-9)
-        assert south.elevation_deg - south.refraction_deg == pytest.approx(-south.declination_deg, abs=1e-9)
+        north_geometric = north.elevation_deg - north.refraction_deg
+        south_geometric = south.elevation_deg - south.refraction_deg
+        assert north_geometric == pytest.approx(north.declination_deg, abs=1e-9)
+        assert south_geometric == pytest.approx(-south.declination_deg, abs=1e-9)
 
 
 def test_date_line_longitudes_agree():
@@ -449,7 +454,8 @@ def test_leap_years_and_century_years():
         sun = solar_positions(days, 51.5, 0.0)
         assert np.all(np.isfinite(sun.elevation_deg))
         assert sun.declination_deg.max() == pytest.approx(obliquity, abs=0.006)
-    assert julian_day(datetime(2100, 3, 1, tzinfo=UTC)) - julian_day(datetime(2100, 2, 28, tzinfo=UTC)) == 1
+    march_first, feb_28 = datetime(2100, 3, 1, tzinfo=UTC), datetime(2100, 2, 28, tzinfo=UTC)
+    assert julian_day(march_first) - julian_day(feb_28) == 1
 
 
 def test_vectorised_equals_scalar():
@@ -459,7 +465,8 @@ def test_vectorised_equals_scalar():
     lons = rng.uniform(-180, 180, size=40)
     times = [datetime(1970, 1, 1, tzinfo=UTC) + timedelta(seconds=float(s)) for s in seconds]
     many = solar_positions(times, lats, lons)
-    as_datetime64 = solar_positions(np.array(seconds.astype(np.int64), dtype="datetime64[s]"), lats, lons)
+    stamps = np.array(seconds.astype(np.int64), dtype="datetime64[s]")
+    as_datetime64 = solar_positions(stamps, lats, lons)
     for i, t in enumerate(times):
         one = solar_position(t, lats[i], lons[i])
         for field, value in vars(one).items():
@@ -467,7 +474,8 @@ def test_vectorised_equals_scalar():
             assert getattr(as_datetime64, field)[i] == pytest.approx(value, abs=1e-7), field
     directions = sun_direction_file_frame(many, 30.0)
     assert directions.shape == (40, 3)
-    assert np.allclose(directions[5], sun_direction_file_frame(solar_position(times[5], lats[5], lons[5]), 30.0))
+    one = solar_position(times[5], lats[5], lons[5])
+    assert np.allclose(directions[5], sun_direction_file_frame(one, 30.0))
 
 
 # ---- Input validation ----
@@ -519,7 +527,7 @@ def _sun(azimuth_deg, elevation_deg) -> SunPosition:
     (0.0, 0.0, 0.0, (0, 0, -1)),        # north is -Z
     (270.0, 0.0, 0.0, (-1, 0, 0)),      # west is -X
     (123.0, 90.0, 45.0, (0, 1, 0)),     # overhead is +Y whatever the azimuth
-    (0.0, 0.0, 90.0, (1, 0, 0)),        # model north turned clockwise to +X: the sun in the north is +X
+    (0.0, 0.0, 90.0, (1, 0, 0)),        # model north turned clockwise to +X: a northern sun is +X
     (90.0, 0.0, 90.0, (0, 0, 1)),       # ... and east is then +Z
     (180.0, 30.0, -90.0, (math.cos(math.radians(30)), 0.5, 0)),  # north at -X: south is +X
 ])
@@ -533,7 +541,8 @@ def test_sun_direction_file_frame(azimuth, elevation, north, expected):
 def test_render_sun_angles_match_the_direction():
     # RenderOptions.sun_azimuth_deg is measured clockwise from -Z; the renderer's vector is
     # (sin a cos e, sin e, -cos a cos e).
-    sun = solar_position(local_datetime("2024-06-21", "17:00", "Europe/Ljubljana"), 46.0569, 14.5058)
+    when = local_datetime("2024-06-21", "17:00", "Europe/Ljubljana")
+    sun = solar_position(when, 46.0569, 14.5058)
     azimuth, elevation = render_sun_angles(sun, north_deg=-20.0)
     assert azimuth == pytest.approx((sun.azimuth_deg - 20.0) % 360.0)
     a, e = math.radians(azimuth), math.radians(elevation)

@@ -12,7 +12,6 @@ import os
 import numpy as np
 import pytest
 
-from archwalk.walk.body import SKIN_M
 from archwalk.walk.controller import Controller
 from archwalk.walk.input import FrameInput
 from archwalk.walk.options import WalkOptions
@@ -122,7 +121,7 @@ def test_max_walkable_slope(slope_deg, climbs):
 ])
 def test_obstacles_at_body_height_block(name, lo, hi):
     c = walk(room((name, lo, hi)), seconds=4)
-    front = hi[2] if False else max(lo[2], hi[2])
+    front = max(lo[2], hi[2])  # the face towards the visitor (walking -z)
     assert c.eye_m[2] > front  # stopped in front
     assert c.eye_m[2] - front < R + 0.02
     assert c.stats["blocked_by"] == 1

@@ -40,11 +40,12 @@ def _axis(held: set[int], table: dict[int, float]) -> float:
 class InputCollector:
     """Accumulates input between frames.
 
-    ``set_capture(True/False)`` is called to grab/free the cursor (the window implements it).
-    Mouse motion counts only while the cursor is captured, and the first cursor position after
-    a capture only sets the reference point, so capturing never makes the view jump."""
+    ``set_capture(True/False)`` is called to grab/free the cursor (the window implements it)
+    and may return the cursor position (x, y) right after the grab.  Mouse motion counts only
+    while the cursor is captured, measured from that position (or, if none was returned, from
+    the first position reported after the grab), so capturing never makes the view jump."""
 
-    def __init__(self, set_capture: Callable[[bool], None] | None = None):
+    def __init__(self, set_capture: Callable[[bool], tuple[float, float] | None] | None = None):
         self._set_capture = set_capture or (lambda on: None)
         self.held: set[int] = set()
         self.captured = False
@@ -98,8 +99,11 @@ class InputCollector:
         if on == self.captured:
             return
         self.captured = on
-        self._last_cursor = None  # the next position is the new reference: no jump
-        self._set_capture(on)
+        # The reference for the next delta: the cursor position right after the grab if the
+        # window reports it (glfw's virtual position continues from there), else the next
+        # position reported.  Either way the view does not jump.
+        position = self._set_capture(on)
+        self._last_cursor = tuple(position) if (on and position is not None) else None
 
     def push_event(self, name: str) -> None:
         """Queue a command for the next frame (e.g. from a menu or the panel)."""

@@ -47,6 +47,7 @@ class GlfwWindow:
         check_display()
         glfw = self.glfw = _import_glfw()
         self._egl = EglBinding()
+        self.handle = None
         self._errors: collections.deque[str] = collections.deque(maxlen=8)
         # Collect glfw errors with our own callback (instead of pyGLFW's warnings) so that a
         # failing step can name the reason in its one-line error.
@@ -56,7 +57,6 @@ class GlfwWindow:
             raise EnvironmentProblem(
                 None, f"cannot open a window ({self._last_error('glfw could not start')}): "
                 f"{NO_WINDOW_HINT}")
-        self.handle = None
         try:
             self._create(title, width, height, fullscreen, visible)
         except BaseException:
@@ -116,17 +116,23 @@ class GlfwWindow:
         sizes are clamped to at least 1."""
         self.glfw.set_window_size(self.handle, max(1, int(width)), max(1, int(height)))
 
-    def set_cursor_captured(self, on: bool) -> None:
-        """Hide and lock the cursor for mouse-look (raw motion where supported), or free it."""
+    def set_cursor_captured(self, on: bool) -> tuple[float, float] | None:
+        """Hide and lock the cursor for mouse-look (raw motion where supported), or free it.
+
+        Returns, when capturing, the (virtual) cursor position right after the grab, screen
+        coordinates: later cursor callbacks continue from it."""
         glfw = self.glfw
         if on:
             glfw.set_input_mode(self.handle, glfw.CURSOR, glfw.CURSOR_DISABLED)
             if glfw.raw_mouse_motion_supported():
                 glfw.set_input_mode(self.handle, glfw.RAW_MOUSE_MOTION, glfw.TRUE)
+            x, y = glfw.get_cursor_pos(self.handle)
+            return float(x), float(y)
         else:
             if glfw.raw_mouse_motion_supported():
                 glfw.set_input_mode(self.handle, glfw.RAW_MOUSE_MOTION, glfw.FALSE)
             glfw.set_input_mode(self.handle, glfw.CURSOR, glfw.CURSOR_NORMAL)
+            return None
 
     def connect(self, collector) -> None:
         """Forward this window's key, mouse, cursor and focus callbacks to an

@@ -18,6 +18,7 @@ gone), a missing image becomes a warning and the material keeps its base colour.
 
 from __future__ import annotations
 
+import base64
 import binascii
 import os
 import re
@@ -55,7 +56,9 @@ def decode_data_uri(uri: str) -> bytes:
         try:
             # Percent-escapes inside base64 are legal in URIs (rare); unquote only if present.
             text = urllib.parse.unquote(payload) if "%" in payload else payload
-            return binascii.a2b_base64(text.encode("ascii", "strict"))
+            # Strict: characters outside the alphabet mean a damaged URI, not noise to skip.
+            text = "".join(text.split())
+            return base64.b64decode(text.encode("ascii", "strict"), validate=True)
         except (binascii.Error, UnicodeEncodeError, ValueError) as exc:
             raise UriError(f"data URI is not valid base64 ({exc})") from None
     return urllib.parse.unquote_to_bytes(payload)

@@ -7,6 +7,8 @@ culls what the requested output does not need, allocates the textures, and runs 
 * **Culling** walks backwards from the sink(s): a pass runs when it is active and writes
   something still needed; what it reads becomes needed.  A pass that is disabled, inactive this
   frame (e.g. glass with no glass in the scene) or whose outputs nobody reads is skipped.
+  ``optional_reads`` are used when some pass produces them this frame (ask `available`) and are
+  no error when none does — e.g. lighting reads "ao" only while an SSAO pass is enabled.
 * **Resources** are textures described by a `ResourceDesc` (format + size class).  Each name keeps
   its texture across frames (no per-frame allocation) until the frame size or its description
   changes; framebuffers are cached by their attachments.  There is no aliasing between
@@ -100,10 +102,11 @@ class FrameGraph:
         if missing:
             raise ValueError(f"no pass writes {missing} (outputs: {sorted(descs)})")
         needed = set(sinks)
+        wanted = set()        # optional reads: produced if some enabled pass can
         plan = Plan()
         for p in reversed(self.passes):
             outputs = {d.name for d in p.writes}
-            if not outputs & needed:
+            if not outputs & (needed | wanted):
                 plan.skipped[p.name] = "output not needed"
                 continue
             if not p.enabled:
@@ -114,13 +117,19 @@ class FrameGraph:
                 continue
             plan.run.append(p)
             needed -= outputs - set(p.reads)
+            wanted -= outputs
             needed |= set(p.reads)
+            wanted |= set(getattr(p, "optional_reads", ())) - needed
         if needed:
             raise ValueError(f"nothing produces {sorted(needed)} for {list(sinks)}: "
                              "a producing pass is disabled")
         plan.run.reverse()
         plan.skipped = {p.name: plan.skipped[p.name] for p in self.passes if p.name in plan.skipped}
         return plan
+
+    def available(self, name: str) -> bool:
+        """During `execute`: whether a pass that ran earlier this frame wrote ``name``."""
+        return name in self.produced
 
     # -- resources -----------------------------------------------------------------------
     def set_size(self, size: tuple[int, int]) -> None:

@@ -62,6 +62,7 @@ class GpuScene:
         self.origin_m = np.asarray(scene.origin_m, dtype=np.float64).copy()
         self._textures: list = []
         self._vaos: dict[int, tuple[object, object]] = {}
+        self._untextured: dict[int, int] = {}
         self.materials = self._upload_materials(scene)
         self.vbo = self.ibo = None
         self.draws: list[DrawItem] = []
@@ -145,10 +146,13 @@ class GpuScene:
             self.ibo = self.ctx.buffer(np.concatenate(index_chunks).tobytes())
 
     def _untextured_copy(self, material: int) -> int:
-        m = self.materials[material]
-        self.materials.append(GpuMaterial(m.base_color, None, m.alpha_mode, m.alpha_cutoff,
-                                          m.double_sided))
-        return len(self.materials) - 1
+        """Index of an untextured twin of ``material`` (made once per material)."""
+        if material not in self._untextured:
+            m = self.materials[material]
+            self.materials.append(GpuMaterial(m.base_color, None, m.alpha_mode, m.alpha_cutoff,
+                                              m.double_sided))
+            self._untextured[material] = len(self.materials) - 1
+        return self._untextured[material]
 
     # -- use -----------------------------------------------------------------------------
     def vertex_array(self, program, textured: bool):

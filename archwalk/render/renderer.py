@@ -54,6 +54,7 @@ class Renderer:
         self.gpu_scene: GpuScene | None = None
         self._scene = None
         self._last: tuple | None = None      # (camera copy, size, reversed_z, near, far, sinks)
+        self._graph_reversed_z = self._uses_reversed_z()
 
     def _float_depth(self, texture) -> None:
         if self._uses_reversed_z():
@@ -131,8 +132,9 @@ class Renderer:
             if s not in AOVS:
                 raise ValueError(f"unknown output {s!r} (one of {', '.join(AOVS)})")
         reversed_z = self._uses_reversed_z()
-        if self.graph.size == (w, h) and self._last is not None and self._last[2] != reversed_z:
-            self.graph.invalidate()    # depth storage differs: reallocate
+        if reversed_z != self._graph_reversed_z:
+            self.graph.invalidate()    # the depth texture's storage differs: reallocate
+            self._graph_reversed_z = reversed_z
         self.graph.set_size((w, h))
         near, far = self._near_far(camera)
         frame = Frame.build((w, h), camera, self.gpu_scene, self.options, reversed_z, near, far)

@@ -57,12 +57,15 @@ vec3 sky_radiance(vec3 d, vec3 sun_dir) {
     float s = sun_dir.y;
     vec3 col;
     if (d.y >= 0.0) {
-        col = mix(sky_horizon(s), sky_zenith(s), pow(d.y, 0.5));
+        col = mix(sky_horizon(s), sky_zenith(s), sqrt(d.y));
     } else {
         col = sky_horizon(s) * mix(1.0, 0.35, smoothstep(0.0, 0.25, -d.y));
     }
     float c = max(dot(d, sun_dir), 0.0);
-    col += sun_radiance(s) * (0.15 * pow(c, 16.0));
+    float c2 = c * c;
+    float c4 = c2 * c2;
+    float c8 = c4 * c4;
+    col += sun_radiance(s) * (0.15 * c8 * c8);     // glow: 0.15 cos^16, squared out (no pow)
     // disc of ~0.5 degrees (angular radius 0.27 deg), softened over a few hundredths of a degree
     col += sun_radiance(s) * 30.0 * smoothstep(0.999985, 0.999990, c);
     return col;

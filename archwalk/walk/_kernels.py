@@ -175,7 +175,7 @@ def near_slabs(ix, iy, iz):
     return (0 if ix >= 0.0 else 3), (1 if iy >= 0.0 else 4), (2 if iz >= 0.0 else 5)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def closest_hit(nb, ni, tris, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max):
     """Nearest hit of a unit-direction ray: (t, slot) or (inf, -1)."""
     best_t = t_max
@@ -241,7 +241,7 @@ def closest_hit(nb, ni, tris, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max):
     return best_t, best_j
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def any_hit(nb, ni, tris, stack_n, ox, oy, oz, dx, dy, dz, t_max):
     """True if the unit-direction ray hits anything at 0 <= t <= t_max."""
     if nb.shape[0] == 0:
@@ -295,7 +295,7 @@ def unit_direction(dx, dy, dz):
     return dx / n, dy / n, dz / n, True
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def geometric_normal(tris, j, dx, dy, dz):
     """Unit normal of slot j, flipped to face against the ray direction."""
     e1x = tris[j, 1, 0] - tris[j, 0, 0]
@@ -316,7 +316,7 @@ def geometric_normal(tris, j, dx, dy, dz):
     return nx, ny, nz
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _one_ray(nb, ni, tris, perm, stack_n, stack_t, o, d, i, t_max, out_t, out_tri, out_n):
     dx, dy, dz, ok = unit_direction(d[i, 0], d[i, 1], d[i, 2])
     ox = o[i, 0]
@@ -394,7 +394,7 @@ def cast_one(nb, ni, tris, perm, depth, ox, oy, oz, dx, dy, dz, t_max, out):
     out[7] = oz + t * uz
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _one_occluded(nb, ni, tris, stack_n, o, d, i, t_max):
     dx, dy, dz, ok = unit_direction(d[i, 0], d[i, 1], d[i, 2])
     ox = o[i, 0]

@@ -148,10 +148,7 @@ class Body:
                     into = float(piece @ nrm)
                     if into < 0:
                         piece = piece - into * nrm
-            if airborne and not self.grounded:
-                # Still falling/flying; landing is decided by _piece_air.
-                pass
-            elif airborne and self.grounded:
+            if airborne and self.grounded:
                 # Landed during this step: the rest of the step is walking, without the fall.
                 piece = np.array([piece[0], 0.0, piece[2]])
                 airborne = False
@@ -176,7 +173,7 @@ class Body:
             normals = self._resolve(lifted=False, motion=piece)
         else:
             normals = self._sweep_move(np.array([piece[0], 0.0, piece[2]]))
-            self.feet = self.feet + UP * piece[1]
+            normals += self._sweep_vertical(float(piece[1]))
         for nrm in normals:
             if nrm[1] < -0.5 and self.vy > 0:
                 self.vy = 0.0  # head bump
@@ -293,6 +290,26 @@ class Body:
         length = float(np.linalg.norm(move_h))
         direction = move_h / length
         obs(self.feet, direction, self.motion_box(direction, length + self.radius))
+
+    def _sweep_vertical(self, dy: float) -> list:
+        """Move the feet by ``dy`` limited by a box swept up from the head or down from the
+        feet (the body's square footprint, 2 (radius + skin) wide)."""
+        if dy == 0.0:
+            return []
+        R = self.radius + SKIN_M
+        up = dy > 0
+        start = self.feet + UP * (float(self.o.body_height_m) if up else 0.0)
+        box = SweepBox(start, UP.copy() if up else -UP, np.array([0.0, 0.0, -1.0]), R, R,
+                       abs(dy) + SKIN_M)
+        hit = self.collider.sweep(box)
+        if hit is None or hit.distance_m >= abs(dy) + SKIN_M:
+            self.feet = self.feet + UP * dy
+            return []
+        allowed = max(0.0, hit.distance_m - SKIN_M)
+        self.feet = self.feet + UP * (allowed if up else -allowed)
+        self.blocked_by = hit.object_index
+        self.blocked_at = self.feet.copy()
+        return [-UP if up else UP.copy()]
 
     def _sweep_move(self, horiz) -> list:
         """Move by ``horiz`` limited by swept-box hits, sliding up to twice."""

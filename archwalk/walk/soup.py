@@ -11,7 +11,6 @@ All inputs and outputs are in the scene frame, metres, float64.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

@@ -154,8 +154,8 @@ def gltf_cases(root: str) -> list[Case]:
         "a sign flipped in a vertex coordinate is still a valid (different) triangle")
     add("gltf/bitflip_bin_index.glb", flip(good, bin_at + 61, 6), "error",
         "an index becomes 16386, past the 3 vertices", "index")
-    add("gltf/bitflip_bin_exponent.glb", flip(good, bin_at + 19, 6), "error",
-        "a coordinate's exponent becomes 255: NaN/inf position", None)
+    add("gltf/bitflip_bin_exponent.glb", flip(good, bin_at + 15, 6), "error",
+        "1.0f (0x3F800000) becomes 0x7F800000 = inf: a non-finite position", "nan")
     # --- accessors, buffer views, buffers -----------------------------------------------------
     acc = lambda i, **kw: (lambda d: d["accessors"][i].update(**kw))  # noqa: E731
     view = lambda i, **kw: (lambda d: d["bufferViews"][i].update(**kw))  # noqa: E731
@@ -166,20 +166,21 @@ def gltf_cases(root: str) -> list[Case]:
     doc_case("gltf/huge_count.glb", acc(0, count=2**32 - 1), "error",
              "a 4e9-element claim in a 200-byte file must be refused before allocating",
              "accessor 0", True)
-    doc_case("gltf/huge_count_sparse.glb",
-             lambda d: d["accessors"][0].pop("bufferView") and None or d["accessors"][0].update(
-                 count=2**31, sparse={"count": 1, "indices": {"bufferView": 2,
-                                                              "componentType": 5123},
-                                      "values": {"bufferView": 0}}),
-             "error", "a sparse accessor without data claiming 2^31 zero elements", "allocate")
+    def zero_filled_sparse(d):
+        del d["accessors"][0]["bufferView"]
+        d["accessors"][0].update(count=2**31, sparse={
+            "count": 1, "indices": {"bufferView": 2, "componentType": 5123},
+            "values": {"bufferView": 0}})
+
+    doc_case("gltf/huge_count_sparse.glb", zero_filled_sparse, "error", "a sparse accessor without data claiming 2^31 zero elements", "allocate")
     doc_case("gltf/view_past_buffer.glb", view(0, byteLength=4000), "error",
              "bufferView longer than its buffer", "bufferview 0")
     doc_case("gltf/buffer_longer_than_bin.glb",
              lambda d: d["buffers"][0].update(byteLength=10**9), "error",
              "buffer declares 1 GB, the BIN chunk has 68 bytes", "buffer 0")
-    doc_case("gltf/indices_past_vertices.glb",
-             lambda d: d["accessors"][2].update(bufferView=0, componentType=5125, count=3),
-             "error", "index data reinterpreted: indices past the 3 vertices", "index")
+    add("gltf/indices_past_vertices.glb",
+        glb(triangle_doc(), POSITIONS + TEXCOORDS + struct.pack("<4H", 0, 1, 7, 0)), "error",
+        "indices 0 1 7 with 3 vertices (trimesh would read past the array)", "index 7"),
     doc_case("gltf/component_type_double.glb", acc(0, componentType=5130), "error",
              "5130 (DOUBLE) is not a glTF 2.0 component type", "componenttype")
     doc_case("gltf/indices_float.glb", acc(2, componentType=5126, count=1), "error",
@@ -246,7 +247,7 @@ def gltf_cases(root: str) -> list[Case]:
                              ("image_passwd", "../../etc/passwd", "leave"),
                              ("image_absolute", "/etc/passwd", "absolute"),
                              ("image_file_url", "file:///etc/passwd", "file:"),
-                             ("image_bad_data_uri", "data:image/png;base64,!!!!", "base64"),
+                             ("image_bad_data_uri", "data:image/png;base64,!!!!", "image"),
                              ("image_missing", "missing.png", "not found")]:
         doc_case(f"gltf/{name}.glb", lambda d, u=uri: _textured(d, {"uri": u}), "warn",
                  "an unusable image costs only the texture: base colour with a warning", match,
@@ -281,8 +282,12 @@ def gltf_cases(root: str) -> list[Case]:
         "GLB bytes under a .gltf name: recognised by the magic and read (harmless)")
     huge = copy.deepcopy(triangle_doc())
     huge["nodes"][0]["scale"] = [1e7, 1e7, 1e7]
-    add("gltf/one_huge_triangle.glb", glb(huge), "error",
-        "a 1e7 m triangle is 10000 km: the normaliser refuses implausible sizes", "across")
+    add("gltf/one_huge_triangle.glb", glb(huge), "ok",
+        "a 1e7 m triangle is at the normaliser's size limit (MAX_SIZE_M = 1e7 m): usable, "
+        "the camera backs off to see it", None, True)
+    huge["nodes"][0]["scale"] = [1e8, 1e8, 1e8]
+    add("gltf/too_huge_triangle.glb", glb(huge), "error",
+        "1e8 m across is past the size limit: a corrupt file or wrong units", "across")
     degenerate = struct.pack("<9f", 0, 0, 0, 1, 0, 0, 2, 0, 0)
     add("gltf/degenerate_only.glb", glb(triangle_doc(), degenerate + BIN[36:]), "warn",
         "three collinear points: zero area, kept with a warning", "zero area", True)

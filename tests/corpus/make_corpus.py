@@ -22,7 +22,6 @@ import json
 import os
 import struct
 import sys
-from dataclasses import dataclass
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import corpus_gltf  # noqa: E402  (sibling module; this folder is not a package)
@@ -63,11 +62,13 @@ def _obj_cases(root: str) -> list[Case]:
     add("obj/huge_count_comment.obj", "# 10000000 vertices, 20000000 faces\n" + TRI_OBJ, "ok",
         "a claim in a comment allocates nothing; the one real triangle loads", None, True)
     add("obj/only_vertices.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n", "error",
-        "zero triangles: nothing to walk through", "no triangles")
+        "zero triangles: nothing to walk through", "no faces")
     add("obj/only_comments.obj", "# nothing here\n\n# at all\n", "error",
-        "zero triangles", "no triangles")
-    add("obj/one_huge_triangle.obj", "v 0 0 0\nv 1e7 0 0\nv 0 1e7 0\nf 1 2 3\n", "error",
-        "1e7 units is 10000 km even in mm; the normaliser refuses implausible sizes", "across")
+        "zero triangles", "no faces")
+    add("obj/one_huge_triangle.obj", "v 0 0 0\nv 1e7 0 0\nv 0 1e7 0\nf 1 2 3\n", "ok",
+        "1e7 units is guessed as mm (10 km): usable", None, True)
+    add("obj/too_huge_triangle.obj", "v 0 0 0\nv 1e12 0 0\nv 0 1e12 0\nf 1 2 3\n", "error",
+        "1e12 units is past MAX_FILE_COORD: a corrupt file", "corrupt")
     add("obj/degenerate_only.obj",
         "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 5 5 5\nf 1 2 3\nf 4 4 4\nf 1 1 2\n", "warn",
         "zero-area triangles draw nothing but are not wrong per se: kept, with a warning",

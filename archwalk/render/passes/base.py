@@ -1,7 +1,8 @@
 """The pass interface and the shared full-screen triangle.
 
-A pass declares ``name``, ``reads`` (resource names) and ``writes`` (`ResourceDesc`s), and
-implements ``render(frame, graph)`` — getting its textures and framebuffers from the graph.
+A pass declares ``name``, ``reads`` (resource names), ``optional_reads`` (used when produced this
+frame: check ``graph.available(name)``) and ``writes`` (`ResourceDesc`s), and implements
+``render(frame, graph)`` — getting its textures and framebuffers from the graph.
 ``enabled`` switches it off by choice; ``active(frame)`` says whether this frame needs it.
 Adding a pass = a subclass here + its GLSL file + one `FrameGraph.add_pass` call.
 """
@@ -15,6 +16,7 @@ from archwalk.render.shaders import build_program
 class RenderPass:
     name: str = ""
     reads: tuple[str, ...] = ()
+    optional_reads: tuple[str, ...] = ()
     writes: tuple = ()
 
     def __init__(self, ctx):
