@@ -28,7 +28,7 @@ def _isolated(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("args, option", [
     (["--size", "0x0"], "--size"), (["--size", "100000x100000"], "--size"),
-    (["--size", "abc"], "--size"), (["--size", "64x"], "--size"),
+    (["--size", "abc"], "--size"), (["--size", "8000x8000"], "--size"), (["--size", "64x"], "--size"),
     (["--eye", "1,2"], "--eye"), (["--eye", "1,nan,3"], "--eye"), (["--eye", "1,inf,3"], "--eye"),
     (["--target", "a,b,c"], "--target"),
     (["--eye", "1,2,3", "--target", "1,2,3"], "--target"),

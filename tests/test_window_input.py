@@ -165,3 +165,11 @@ def test_sample_house_is_found_from_a_checkout(repo_root):
     path = sample_house_path()
     assert path.name == "house.glb" and path.is_file()
     assert path.resolve() == (repo_root / "assets" / "house.glb").resolve()
+
+
+def test_capture_reference_from_the_window_means_no_lost_motion():
+    c = InputCollector(lambda on: (10.0, 20.0) if on else None)
+    c.capture(True)
+    c.on_cursor_pos(15.0, 18.0)  # the very first motion after the grab counts
+    f = c.take_frame(0.01)
+    assert (f.look_dx_px, f.look_dy_px) == (5.0, -2.0)

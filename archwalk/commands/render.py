@@ -1,6 +1,6 @@
 """``archwalk render FILE -o OUT.png``: render one frame offscreen (EGL, no display needed).
 
-Options: ``--size WxH`` (default 1280x720, each side 1..8192), ``--eye X,Y,Z`` and
+Options: ``--size WxH`` (default 1280x720, each side 1..8192, at most 4096x4096 pixels), ``--eye X,Y,Z`` and
 ``--target X,Y,Z`` (metres, file frame; without ``--eye`` the default exterior view of
 `archwalk.views.default_exterior_camera`; with ``--eye`` alone it looks at the centre of the
 scene's bounds; with ``--target`` alone the default eye looks at it), ``--fov DEG`` (vertical),
@@ -13,8 +13,9 @@ What the file holds, by ``--aov``:
   normal mapped [-1, 1] -> [0, 255] (sky = (0, 0, 0) -> 0).
 * ``depth``: 16-bit greyscale PNG of millimetres along the view axis; 0 = sky *and* anything
   beyond 65.535 m.  If OUT ends with .tif/.tiff: a float32 TIFF in metres instead (sky = inf).
-* ``id``: 16-bit greyscale PNG of object index + 1 (0 = sky); a table ``id<TAB>name`` of the
-  objects in the image goes to stdout (in the ``--stats`` JSON as ``ids`` instead).
+* ``id``: 16-bit greyscale PNG of object index + 1 (0 = sky; ids above 65535 are written as
+  65535); a table ``id<TAB>name`` of the objects in the image goes to stdout (in the
+  ``--stats`` JSON as ``ids`` instead).
 
 ``--stats`` prints the frame's `FrameStats` as one JSON object on stdout (per-pass times measured
 with ctx.finish() bracketing), plus ``camera`` (eye, forward direction, fov) and ``image`` (the path written).
@@ -35,6 +36,7 @@ from archwalk.errors import InputError
 
 AOV_CHOICES = ("beauty", "albedo", "normal", "depth", "id")
 MAX_SIDE = 8192
+MAX_PIXELS = 4096 * 4096   # the G-buffer takes ~36 bytes a pixel: 0.6 GB at this size
 IMAGE_EXTENSIONS = (".png", ".tif", ".tiff")
 
 
@@ -68,6 +70,9 @@ def parse_size(text: str) -> tuple[int, int]:
     w, h = int(m.group(1)), int(m.group(2))
     if not (1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE):
         raise InputError("--size", f"{w}x{h}: each side must be 1..{MAX_SIDE} pixels")
+    if w * h > MAX_PIXELS:
+        raise InputError("--size", f"{w}x{h} is {w * h} pixels, more than the {MAX_PIXELS} "
+                         "(4096x4096) allowed")
     return w, h
 
 

@@ -84,7 +84,7 @@ def make_collider(kind: str, scene, caster, options):
     from archwalk.render.idprobe import IdProbe, IdProbeCollider
 
     ctx = create_offscreen_context()
-    probe = IdProbe(ctx, scene)
+    probe = IdProbe(ctx, scene, resolution=min(max(int(options.idprobe_resolution), 4), 512))
     idc = IdProbeCollider(probe, max_slope_deg=options.max_slope_deg)
     collider = idc if kind == "idbuffer" else BothCollider(ray, idc)
     return collider, [probe, ctx]

@@ -258,7 +258,7 @@ class Body:
     def _snap_ground(self, was_grounded: bool) -> None:
         o = self.o
         step = float(o.step_height_m)
-        down = step if was_grounded else max(SKIN_M, -self.vy * (1.0 / float(o.physics_hz))) + SKIN_M
+        down = step if was_grounded else max(SKIN_M, -self.vy / max(float(o.physics_hz), 10.0)) + SKIN_M
         hit = self.collider.ground(self.feet, self.radius, step, down)
         if hit is not None and hit.walkable and hit.height_m >= self.feet[1] - down - 1e-9:
             self.feet = np.array([self.feet[0], hit.height_m, self.feet[2]])

@@ -149,7 +149,7 @@ class Controller:
             self._event(event)
         o = self.options
         frame_s = _finite(frame.frame_s)
-        frame_s = min(max(frame_s, 0.0), float(o.max_frame_s))
+        frame_s = min(max(frame_s, 0.0), min(max(_finite(o.max_frame_s, 0.25), 0.0), 1.0))
         sens = self.look_deg_per_px
         dyaw = _finite(_finite(frame.look_dx_px) * sens)
         dpitch = _finite(_finite(frame.look_dy_px) * sens) * (1.0 if self.invert_y else -1.0)
@@ -161,7 +161,9 @@ class Controller:
             dyaw = math.fmod(dyaw, 360.0)
         if frame.jump:
             self._jump_pending = True
-        dt = 1.0 / float(o.physics_hz)
+        # A hand-edited settings file must not stop the physics: sane rates only.
+        hz = _finite(o.physics_hz, 120.0)
+        dt = 1.0 / (hz if 10.0 <= hz <= 10_000.0 else 120.0)
         self._accum_s += frame_s
         due = int(math.floor(self._accum_s / dt + _STEP_EPS))
         forward, right, up = _axis(frame.forward), _axis(frame.right), _axis(frame.up)

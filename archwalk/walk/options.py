@@ -23,6 +23,8 @@ class WalkOptions:
                      (compared every step).  Default "ray".
     physics_hz:      fixed physics step rate.  Default 120.
     max_frame_s:     longest frame time simulated; longer hitches are capped.  Default 0.25.
+    idprobe_resolution: pixels per side of the object-ID collision probe (16 .. 128 are
+                     sensible; see benchmarks/bench_idprobe.py).  Default 32.
     """
 
     eye_height_m: float = 1.7
@@ -38,3 +40,4 @@ class WalkOptions:
     collision: str = "ray"
     physics_hz: float = 120.0
     max_frame_s: float = 0.25
+    idprobe_resolution: int = 32

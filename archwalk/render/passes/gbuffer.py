@@ -25,6 +25,8 @@ GL_FRAMEBUFFER_SRGB = 0x8DB9
 def draw_scene_items(ctx, frame, programs, items, material_uniforms) -> None:
     """Draw ``items`` (DrawItems) with ``programs[textured]``; shared by G-buffer and glass."""
     scene = frame.gpu_scene
+    if scene is None or scene.vbo is None:
+        return
     common = frame.common_uniforms()
     for program in programs.values():
         set_uniforms(program, common)
@@ -33,8 +35,6 @@ def draw_scene_items(ctx, frame, programs, items, material_uniforms) -> None:
         material = scene.materials[item.material_index]
         program = programs[material.textured]
         vao = scene.vertex_array(program, material.textured)
-        if vao is None:
-            return
         if cull != (not material.double_sided):
             cull = not material.double_sided
             if cull:
