@@ -102,9 +102,15 @@ def far_plane_for(scene: Scene, camera: Camera) -> float:
     """Far-plane distance (metres) that keeps the whole scene in view from ``camera``: the
     distance to the farthest corner of the scene's bounds, with a margin; at least 10 m."""
     lo, hi = scene.bounds_file()
+    return far_plane_for_bounds(lo, hi, camera.position_m)
+
+
+def far_plane_for_bounds(lo_file, hi_file, eye_file) -> float:
+    """`far_plane_for` from precomputed bounds (file frame, metres) and an eye position."""
+    lo, hi = np.asarray(lo_file, np.float64), np.asarray(hi_file, np.float64)
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
                         for z in (lo[2], hi[2])], dtype=np.float64)
-    farthest = float(np.max(np.linalg.norm(corners - camera.position_m, axis=1)))
+    farthest = float(np.max(np.linalg.norm(corners - np.asarray(eye_file, np.float64), axis=1)))
     if not math.isfinite(farthest):
         return 1000.0
     return max(10.0, farthest * FAR_MARGIN + 1.0)

@@ -92,7 +92,7 @@ def depth_only_ms(ctx, renderer, camera, size, repeats) -> float:
     vao = scene.vertex_array(program, textured=False)
     depth = ctx.depth_texture(size)
     fbo = ctx.framebuffer(depth_attachment=depth)
-    near, far = renderer._near_far(camera)
+    near, far = renderer.near_far(camera)
     frame = Frame.build(size, camera, scene, renderer.options, False, near, far)
     common = frame.common_uniforms()
     program["u_view_proj_rot"].write(common["u_view_proj_rot"])

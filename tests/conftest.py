@@ -8,8 +8,10 @@
 
 from __future__ import annotations
 
+import atexit
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -29,6 +31,27 @@ _XVFB_DISPLAYS = range(87, 120)
 _XVFB_START_TIMEOUT_S = 10.0
 
 
+def _die_with_parent() -> None:
+    """In the Xvfb child (Linux): get SIGTERM when the test process dies, however it dies (an
+    X fatal error calls exit() and skips fixture finalizers)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
 def _start_xvfb(number: int) -> subprocess.Popen | None:
     """Start ``Xvfb :number``; return it once its socket exists, or None if it cannot start."""
     socket = Path(f"/tmp/.X11-unix/X{number}")
@@ -37,6 +60,7 @@ def _start_xvfb(number: int) -> subprocess.Popen | None:
     proc = subprocess.Popen(
         ["Xvfb", f":{number}", "-screen", "0", "1280x800x24", "-nolisten", "tcp"],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
     )
     deadline = time.monotonic() + _XVFB_START_TIMEOUT_S
     while time.monotonic() < deadline:
@@ -65,15 +89,12 @@ def xvfb_display():
     else:
         raise RuntimeError(f"could not start Xvfb on any display :{_XVFB_DISPLAYS.start}.."
                            f":{_XVFB_DISPLAYS.stop - 1}")
+    atexit.register(_stop, proc)  # also on exit() paths that skip the finalizer
     try:
         yield f":{number}"
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        _stop(proc)
+        atexit.unregister(_stop)
 
 
 @pytest.fixture(scope="session")

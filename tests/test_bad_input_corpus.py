@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 
 import pytest
 
@@ -36,8 +37,14 @@ def isolated(monkeypatch, tmp_path):
 
 
 def run_info(path: str, capsys) -> tuple[int, str, str]:
-    rc = main(["info", path, "--json", "--no-cache"])
+    """Exit code, stdout, stderr of ``archwalk info --json``; Python warnings (which a real
+    process prints on stderr, e.g. numpy's RuntimeWarning on inf) count as stderr lines."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rc = main(["info", path, "--json", "--no-cache"])
     out, err = capsys.readouterr()
+    err += "".join(f"python warning: {w.category.__name__}: {w.message} ({w.filename}:{w.lineno})\n"
+                   for w in caught)
     return rc, out, err
 
 
@@ -58,6 +65,7 @@ def check_outcome(case, path: str, rc: int, out: str, err: str) -> None:
         assert out == ""
         return
     assert rc == 0, f"expected the file to load, got exit {rc}: {err.strip()}"
+    assert err == "", f"a usable file prints nothing on stderr (info lists warnings): {err}"
     info = json.loads(out)
     assert info["triangle_count"] > 0
     warnings = info["warnings"]

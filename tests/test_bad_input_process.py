@@ -27,7 +27,9 @@ TIMEOUT_S = 30
 INFO_IN_PROCESS = ["gltf/valid_reference.glb", "gltf/huge_count.glb", "gltf/huge_count_sparse.glb",
                    "gltf/json_deep_nesting.glb", "gltf/image_bomb.glb", "obj/texture_bomb.obj",
                    "ply/lying_vertex_count.ply", "ply/lying_face_count_binary.ply",
-                   "stl/count_exceeds_size.stl", "other/off_lying.off", "obj/model.obj"]
+                   "stl/count_exceeds_size.stl", "other/off_lying.off", "obj/model.obj",
+                   # Python warnings print on stderr only in a real process:
+                   "gltf/image_bomb_100m.glb", "stl/inf_ascii.stl", "obj/inf_quad.obj"]
 RENDER = [path for path, case in CASES.items() if case.render]
 
 
@@ -77,6 +79,7 @@ def test_info_in_a_limited_process(rel, corpus, subprocess_env):
         check_refusal(proc, path, case.match)
     else:
         assert proc.returncode == 0, proc.stderr
+        assert proc.stderr == "", "info lists the warnings on stdout; stderr stays empty"
         info = json.loads(proc.stdout)
         assert info["triangle_count"] > 0
         assert bool(info["warnings"]) == (case.expect == "warn"), info["warnings"]
@@ -97,7 +100,9 @@ def test_render_in_a_limited_process(rel, corpus, subprocess_env, tmp_path):
         assert not out.exists()
         return
     assert proc.returncode == 0, proc.stderr
-    assert "Traceback" not in proc.stderr
+    stray = [line for line in proc.stderr.splitlines()
+             if not line.startswith("archwalk: warning: ")]
+    assert stray == [], f"stderr holds more than archwalk's warnings: {stray}"
     with Image.open(out) as img:
         assert img.size == (160, 120)
 

@@ -134,6 +134,10 @@ def test_idbuffer_walks_match_ray_walks(ctx, house):
                     c.update(FrameInput(frame_s=1 / 30, forward=1.0))
                 ends.append(c.eye_m)
                 if isinstance(collider, BothCollider):
+                    # Compared without stalling: each step's probe is read back 2 steps later.
+                    steps_moved = c.stats["compared"]
+                    collider.finish()
+                    assert c.stats["compared"] == steps_moved + probe.latency_frames
                     assert c.stats["compared"] > 0 and c.stats["disagreements"] == 0
             assert np.linalg.norm(ends[0] - ends[1]) < WALK_TOL_M, (eye, ends)
             if len(ends) == 3:

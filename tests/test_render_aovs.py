@@ -215,7 +215,7 @@ def test_glsl_depth_helpers_reconstruct_world_positions(ctx, reversed_z):
         eye = origin + np.array([0.5, 2.0, 1.0])
         cam = Camera(position_m=eye, yaw_deg=20.0, pitch_deg=-12.0)
         r.render(cam, (W, H), output="depth")
-        near, far = r._near_far(cam)
+        near, far = r.near_far(cam)
         frame = Frame.build((W, H), cam, r.gpu_scene, r.options, reversed_z, near, far)
         program.draw(fbo, {"u_depth": r.graph.texture("depth")}, frame.common_uniforms())
         out = np.frombuffer(target.read(), np.float32).reshape(H, W, 4)[::-1]

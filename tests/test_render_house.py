@@ -39,7 +39,7 @@ def renderer(house):
     ctx.release()
 
 
-def _views(repo_root=None):
+def _views():
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]

@@ -144,3 +144,17 @@ def test_railing_and_table_block(house):
     c = run(scene, caster, eye, 0.0, seconds=1.5)
     assert names[c.stats["blocked_by"]] == table["name"]
     assert 0.0 <= c.eye_m[2] - table["max"][2] - R <= 0.02
+
+
+def test_running_up_and_down_the_stairs(house):
+    desc, scene, caster = house
+    st = desc["stairs"]
+    foot = np.array(st["bottom"]["foot"], float) + [0, 1.7, 0]
+    c = Controller(WalkOptions(), caster, eye_m=foot, yaw_deg=0.0, origin_m=scene.origin_m)
+    for _ in range(60):  # 2 s running at 3.5 m/s: 7 m, past the top of the flight
+        c.update(FrameInput(frame_s=1 / 30, forward=1.0, run=True))
+    assert c.eye_m[1] == pytest.approx(st["top"]["y"] + 1.7, abs=1e-5)
+    c.update(FrameInput(frame_s=0.0, look_dx_px=180.0 / 0.12))  # turn round
+    for _ in range(60):
+        c.update(FrameInput(frame_s=1 / 30, forward=1.0, run=True))
+    assert c.eye_m[1] == pytest.approx(1.7, abs=1e-5)

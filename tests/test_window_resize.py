@@ -88,9 +88,13 @@ def test_still_frames_are_presented_not_rendered(viewer):
     assert viewer.stats.rendered == rendered
     assert viewer.stats.presented == presented + 10
     # A look to the right is a change: exactly that frame (and one settling frame) render.
+    # As after a click: the window focused, the pointer on it.
+    glfw.focus_window(viewer.window.handle)
+    glfw.set_cursor_pos(viewer.window.handle, 80.0, 60.0)
+    assert viewer.step()
     viewer.collector.capture(True)
-    viewer.collector.on_cursor_pos(0.0, 0.0)
-    viewer.collector.on_cursor_pos(40.0, 0.0)
+    x, y = glfw.get_cursor_pos(viewer.window.handle)  # where glfw's virtual cursor is now
+    viewer.collector.on_cursor_pos(x + 40.0, y)  # as glfw would report 40 px to the right
     yaw = viewer.pose()["yaw_deg"]
     assert viewer.step()
     assert viewer.pose()["yaw_deg"] > yaw

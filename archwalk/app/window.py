@@ -120,12 +120,20 @@ class GlfwWindow:
         """Hide and lock the cursor for mouse-look (raw motion where supported), or free it.
 
         Returns, when capturing, the (virtual) cursor position right after the grab, screen
-        coordinates: later cursor callbacks continue from it."""
+        coordinates, from which later cursor callbacks continue — or None where glfw may still
+        move it: an unfocused window is grabbed only when it gains focus, and a cursor outside
+        the window is re-centred with a reported jump (seen on X11)."""
         glfw = self.glfw
         if on:
+            x, y = glfw.get_cursor_pos(self.handle)
+            w, h = glfw.get_window_size(self.handle)
+            settled = (bool(glfw.get_window_attrib(self.handle, glfw.FOCUSED))
+                       and 0 <= x < w and 0 <= y < h)
             glfw.set_input_mode(self.handle, glfw.CURSOR, glfw.CURSOR_DISABLED)
             if glfw.raw_mouse_motion_supported():
                 glfw.set_input_mode(self.handle, glfw.RAW_MOUSE_MOTION, glfw.TRUE)
+            if not settled:
+                return None
             x, y = glfw.get_cursor_pos(self.handle)
             return float(x), float(y)
         else:

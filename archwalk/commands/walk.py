@@ -200,6 +200,9 @@ def _simulate(ctrl, frames, vertical, caster, args, scene, options, FrameInput) 
             if old and travelled - old[-1][1] < STUCK_PROGRESS_M:
                 blocked = True
                 break
+    finish = getattr(ctrl.collider, "finish", None)
+    if finish is not None:
+        finish()  # "both": compare the ID-buffer probes still in flight
     stats = ctrl.stats
     if frames is None and not blocked and travelled < args.distance - 1e-3:
         blocked = True  # ran out of time (sliding along a wall, falling, ...)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 import os
+import warnings
 
 import numpy as np
 
@@ -24,7 +25,12 @@ def decode_texture(data: bytes, name: str, source_path: str | None = None) -> Te
     from PIL import Image
 
     try:
-        with Image.open(io.BytesIO(data)) as img:
+        # Between PIL's warning and error limits, PIL prints a DecompressionBombWarning on
+        # stderr; our own MAX_TEXTURE_PIXELS (lower) refuses such images just below.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            img = Image.open(io.BytesIO(data))
+        with img:
             w, h = img.size
             if w <= 0 or h <= 0 or w * h > MAX_TEXTURE_PIXELS:
                 raise TextureError(f"image is {w}x{h} pixels, more than the {MAX_TEXTURE_PIXELS} allowed")
@@ -35,6 +41,9 @@ def decode_texture(data: bytes, name: str, source_path: str | None = None) -> Te
             rgba = np.array(img, dtype=np.uint8)
     except TextureError:
         raise
+    except Image.UnidentifiedImageError:
+        # PIL's message names the BytesIO object's address: useless to a user, and not stable.
+        raise TextureError("not a readable image (unknown or corrupt image format)") from None
     except Exception as exc:  # PIL raises many types for bad data (incl. DecompressionBombError)
         raise TextureError(f"not a readable image ({type(exc).__name__}: {exc})") from None
     return Texture(name=name, rgba=np.ascontiguousarray(rgba), source_path=source_path)

@@ -61,7 +61,10 @@ def read(path: str, progress: Progress = None) -> RawScene:
     try:
         text, starts, ends, line_map = prepare(data)
         del data
-        return _build(path, text, starts, ends, progress)
+        # inf/NaN coordinates (reported by the normaliser) must not print numpy RuntimeWarnings
+        # while n-gons are triangulated, as the glTF and three.js readers do.
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return _build(path, text, starts, ends, progress)
     except ParseError as exc:
         line = line_map.physical(exc.line) if line_map is not None else exc.line + 1
         raise InputError(path, f"line {line}: {exc.message}") from None

@@ -59,6 +59,8 @@ def read(path: str, progress: Progress = None) -> RawScene:
         raise InputError(path, f"file is {size} bytes; files over 4 GiB are not read")
     if fmt == "stl":
         _check_binary_stl(path, head, size)
+    if fmt == "ply":
+        _check_ascii_ply_rows(path, head)
     if fmt == "dae":
         try:
             import collada  # noqa: F401  (trimesh's COLLADA reader needs it)
@@ -89,15 +91,54 @@ def _check_binary_stl(path: str, head: bytes, size: int) -> None:
                                f"({expected} bytes) but the file has {size} bytes")
 
 
+def _check_ascii_ply_rows(path: str, head: bytes) -> None:
+    """An ASCII PLY holds one line per element; a header that declares more rows than the file
+    has lines is a truncated or lying file (trimesh would silently read what is there, or
+    misread faces as vertices).  Binary PLYs are length-checked by trimesh."""
+    end = head.find(b"end_header")
+    if not head.startswith(b"ply") or end < 0:
+        return  # not PLY, or a header over 64 KiB: trimesh reports what it finds
+    declared, ascii_format = {}, False
+    for line in head[:end].decode("latin-1").splitlines():
+        words = line.split()
+        if words[:2] == ["format", "ascii"]:
+            ascii_format = True
+        elif len(words) == 3 and words[0] == "element" and words[2].isdigit():
+            declared[words[1]] = declared.get(words[1], 0) + int(words[2])
+    if not ascii_format or not declared:
+        return
+    newline = head.find(b"\n", end)
+    if newline < 0:
+        return
+    lines, last = 0, b"\n"
+    try:
+        with open(path, "rb") as fh:
+            fh.seek(newline + 1)
+            while block := fh.read(4 * 1024 * 1024):
+                lines += block.count(b"\n")
+                last = block[-1:]
+    except OSError as exc:
+        raise InputError(path, exc.strerror or str(exc)) from None
+    lines += last != b"\n"
+    rows = sum(declared.values())
+    if lines < rows:
+        counts = ", ".join(f"{n} {name}" for name, n in declared.items())
+        raise InputError(path, f"truncated PLY: the header declares {rows} rows ({counts}) but "
+                               f"the file has {lines} lines of data")
+
+
 def _load_with_trimesh(path: str, fmt: str):
     import trimesh
 
     try:
         # process=False: keep the file's vertices as they are (no merging, no reordering);
         # allow_remote is off by default, so a file never makes us fetch anything.
-        if hasattr(trimesh, "load_scene"):
-            return trimesh.load_scene(path, file_type=fmt, process=False)
-        return trimesh.load(path, file_type=fmt, force="scene", process=False)
+        # errstate: trimesh computes face normals on load; inf/NaN coordinates (reported by the
+        # normaliser) would otherwise print numpy RuntimeWarnings on stderr.
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            if hasattr(trimesh, "load_scene"):
+                return trimesh.load_scene(path, file_type=fmt, process=False)
+            return trimesh.load(path, file_type=fmt, force="scene", process=False)
     except MemoryError:
         raise InputError(path, "the file asks for more memory than there is "
                                "(a corrupt header?)") from None
@@ -165,7 +206,9 @@ def _primitive(path: str, geom, transform: np.ndarray, node) -> RawPrimitive | N
                                f"({len(vertices)} vertices)")
     if transform.shape != (4, 4):
         raise InputError(path, f"node '{node}' has a malformed transform")
-    positions = vertices @ transform[:3, :3].T + transform[:3, 3]
+    # NaN/inf coordinates are reported by the normaliser; no RuntimeWarning on the way there.
+    with np.errstate(invalid="ignore", over="ignore"):
+        positions = vertices @ transform[:3, :3].T + transform[:3, 3]
     uvs = None
     visual = getattr(geom, "visual", None)
     uv = getattr(visual, "uv", None) if getattr(visual, "kind", None) == "texture" else None

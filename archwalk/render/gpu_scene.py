@@ -74,6 +74,11 @@ class GpuScene:
             self.object_lo[d.object_index] = np.minimum(self.object_lo[d.object_index], d.lo)
             self.object_hi[d.object_index] = np.maximum(self.object_hi[d.object_index], d.hi)
         self.object_has_geometry = np.all(np.isfinite(self.object_lo), axis=1)
+        # (min, max) of all geometry in the scene frame, or None for an empty scene
+        self.bounds_scene = None
+        if self.object_has_geometry.any():
+            has = self.object_has_geometry
+            self.bounds_scene = (self.object_lo[has].min(axis=0), self.object_hi[has].max(axis=0))
         self.has_blend = any(self.materials[d.material_index].alpha_mode == AlphaMode.BLEND
                              for d in self.draws)
 

@@ -170,13 +170,34 @@ class IdProbe:
         dist = np.where(hit, dist, np.inf)
         return ProbeImage(np.where(hit, ids, 0).astype(np.uint32), dist, kind, box, tag)
 
+    def read(self, index: int) -> ProbeImage | None:
+        """Decode ring slot ``index`` (as returned by a submit) and mark it read; None if it
+        was read already.  Stalls only if the GPU has not finished it yet."""
+        image = self._decode(index)
+        self._slots[index][2] = None
+        return image
+
     def poll(self) -> ProbeImage | None:
-        """The probe submitted ``ring - 1`` submissions ago (None until the ring has filled);
-        maps a buffer the GPU finished frames ago, so it does not stall."""
+        """The probe submitted ``ring - 1`` submissions ago (None until the ring has filled,
+        or if it was already read); maps a buffer the GPU finished frames ago, so it does not
+        stall.  Each submission is returned once."""
         if self.submitted < self.ring:
             return None
         # Slots are written in turn, so the next one to be written holds the oldest probe.
-        return self._decode(self._next)
+        image = self._decode(self._next)
+        self._slots[self._next][2] = None
+        return image
+
+    def drain(self) -> list[ProbeImage]:
+        """Every probe still unread, oldest first (reads back now: may stall)."""
+        out = []
+        for k in range(self.ring):
+            index = (self._next + k) % self.ring
+            image = self._decode(index)
+            if image is not None:
+                out.append(image)
+                self._slots[index][2] = None
+        return out
 
     @property
     def latency_frames(self) -> int:
@@ -300,6 +321,25 @@ class IdProbeCollider:
 
     def observe(self, feet, direction, box) -> None:
         """Nothing to compare."""
+
+    # -- asynchronous use (BothCollider compares without stalling) ------------------------
+    def submit(self, box: SweepBox, tag) -> None:
+        """Start a sweep probe of ``box``; its answer comes back from `collect` with ``tag``
+        `IdProbe.latency_frames` submissions later."""
+        self.probe.submit_sweep(box, tag=("collider", tag))
+
+    def _answers(self, images) -> list:
+        return [(nearest_in(img), img.tag[1]) for img in images
+                if img is not None and img.kind == "sweep" and isinstance(img.tag, tuple)
+                and len(img.tag) == 2 and img.tag[0] == "collider"]
+
+    def collect(self) -> list:
+        """[(SweepHit or None, tag)] of the submission read back now (none or one)."""
+        return self._answers([self.probe.poll()])
+
+    def drain(self) -> list:
+        """[(SweepHit or None, tag)] of every submission still in flight."""
+        return self._answers(self.probe.drain())
 
     def release(self) -> None:
         self.probe.release()

@@ -11,7 +11,7 @@ Depth convention: reversed-Z with float32 depth when glClipControl is available 
 glClipControl state is set for the duration of `render` and restored afterwards, so whoever
 else draws in the same context (the window's panel) sees GL's default.
 The near plane is ``camera.near_m``; the far plane comes from the scene bounds
-(`archwalk.views.far_plane_for`) on every frame, so geometry is never clipped by a stale
+(`archwalk.views.far_plane_for_bounds`) on every frame, so geometry is never clipped by a stale
 ``camera.far_m`` (which is used only when there is no scene).
 """
 
@@ -30,7 +30,7 @@ from archwalk.render.passes import FullscreenProgram, GBufferPass, GlassPass, Li
 from archwalk.render.projection import boxes_outside_frustum, depth_to_distance
 from archwalk.render.projection import projection_matrix
 from archwalk.scene import AlphaMode
-from archwalk.views import far_plane_for
+from archwalk.views import far_plane_for_bounds
 
 AOVS = ("beauty", "albedo", "normal", "depth", "id")
 # The passes in execution order; the frame graph runs those the requested output needs.
@@ -52,7 +52,6 @@ class Renderer:
             self.graph.add_pass(cls(ctx))
         self._present = FullscreenProgram(ctx, "present.frag.glsl")
         self.gpu_scene: GpuScene | None = None
-        self._scene = None
         self._last: tuple | None = None      # (camera copy, size, reversed_z, near, far, sinks)
         self._graph_reversed_z = self._uses_reversed_z()
 
@@ -72,7 +71,6 @@ class Renderer:
         if self.gpu_scene is not None:
             self.gpu_scene.release()
             self.gpu_scene = None
-        self._scene = scene
         self._last = None
         if scene is not None:
             self.gpu_scene = GpuScene(self.ctx, scene, anisotropy=self.options.anisotropy)
@@ -112,9 +110,15 @@ class Renderer:
         n_visible = int(np.count_nonzero(visible))
         return n_visible, int(np.count_nonzero(has)) - n_visible
 
-    def _near_far(self, camera) -> tuple[float, float]:
+    def near_far(self, camera) -> tuple[float, float]:
+        """(near, far) planes in metres the next frame from ``camera`` will use."""
         near = float(camera.near_m) if np.isfinite(camera.near_m) and camera.near_m > 0 else 0.05
-        far = far_plane_for(self._scene, camera) if self._scene is not None else float(camera.far_m)
+        scene = self.gpu_scene
+        if scene is not None and scene.bounds_scene is not None:
+            lo, hi = scene.bounds_scene
+            far = far_plane_for_bounds(lo + scene.origin_m, hi + scene.origin_m, camera.position_m)
+        else:
+            far = float(camera.far_m)
         return near, max(far, near * 10.0)
 
     def render(self, camera, size: tuple[int, int], output: str = "beauty",
@@ -136,7 +140,7 @@ class Renderer:
             self.graph.invalidate()    # the depth texture's storage differs: reallocate
             self._graph_reversed_z = reversed_z
         self.graph.set_size((w, h))
-        near, far = self._near_far(camera)
+        near, far = self.near_far(camera)
         frame = Frame.build((w, h), camera, self.gpu_scene, self.options, reversed_z, near, far)
         n_visible, n_culled = self._cull(frame)
         plan = self.graph.compile(sinks, frame)
@@ -220,7 +224,6 @@ class Renderer:
         if self._present is not None:
             self._present.release()
             self._present = None
-        self._scene = None
         self._last = None
 
 

@@ -73,6 +73,7 @@ class Body:
         self.min_clearance_m = math.inf           # nearest surface to the capsule seen, metres
         self.substeps = 0
         self._flying = False
+        self._dt = 1.0 / 120.0  # the current fixed step, seconds (set by step_walk)
 
     # -- geometry -------------------------------------------------------------------------
     @property
@@ -110,6 +111,7 @@ class Body:
             return
         o = self.o
         self._flying = False
+        self._dt = float(dt)
         if jump and self.grounded:
             self.vy = float(o.jump_speed_m_s)
             self.grounded = False
@@ -258,7 +260,7 @@ class Body:
     def _snap_ground(self, was_grounded: bool) -> None:
         o = self.o
         step = float(o.step_height_m)
-        down = step if was_grounded else max(SKIN_M, -self.vy / max(float(o.physics_hz), 10.0)) + SKIN_M
+        down = step if was_grounded else max(SKIN_M, -self.vy * self._dt) + SKIN_M
         hit = self.collider.ground(self.feet, self.radius, step, down)
         if hit is not None and hit.walkable and hit.height_m >= self.feet[1] - down - 1e-9:
             self.feet = np.array([self.feet[0], hit.height_m, self.feet[2]])

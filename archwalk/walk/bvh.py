@@ -27,6 +27,7 @@ LEAF_SIZE = 4
 N_BINS = 16
 _TOP_SLOTS = 1024          # node slots reserved for the serial top of a parallel build
 _PARALLEL_MIN = 65536      # smaller inputs are built on one thread
+_BIN_SAMPLES = 4096        # triangles binned per node at most (a strided sample of bigger nodes)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -69,6 +70,89 @@ def _range_bounds(boxes, start, end, out):
 
 
 @njit(cache=True, error_model="numpy")
+def _partition(boxes, idx, s, e, k, c_min, scale, split, n_bins, nb, left, cb_l, cb_r):
+    """Move the triangles of boxes[s:e] whose bin on axis k is <= split to the front; write the
+    two sides' exact boxes to nb[left], nb[left + 1] and their doubled-centroid bounds to cb_l,
+    cb_r.  Returns the first index of the right side."""
+    inf = np.float32(np.inf)
+    lx0 = ly0 = lz0 = rx0 = ry0 = rz0 = inf
+    lx1 = ly1 = lz1 = rx1 = ry1 = rz1 = -inf
+    lcx0 = lcy0 = lcz0 = rcx0 = rcy0 = rcz0 = inf
+    lcx1 = lcy1 = lcz1 = rcx1 = rcy1 = rcz1 = -inf
+    i = s
+    j = e - 1
+    while i <= j:
+        if _bin_of(boxes, i, k, c_min, scale, n_bins) <= split:
+            m = i
+            i += 1
+            lx0 = min(lx0, boxes[m, 0])
+            ly0 = min(ly0, boxes[m, 1])
+            lz0 = min(lz0, boxes[m, 2])
+            lx1 = max(lx1, boxes[m, 3])
+            ly1 = max(ly1, boxes[m, 4])
+            lz1 = max(lz1, boxes[m, 5])
+            cx = boxes[m, 0] + boxes[m, 3]
+            cy = boxes[m, 1] + boxes[m, 4]
+            cz = boxes[m, 2] + boxes[m, 5]
+            lcx0 = min(lcx0, cx)
+            lcy0 = min(lcy0, cy)
+            lcz0 = min(lcz0, cz)
+            lcx1 = max(lcx1, cx)
+            lcy1 = max(lcy1, cy)
+            lcz1 = max(lcz1, cz)
+        else:
+            for q in range(6):
+                tv = boxes[i, q]
+                boxes[i, q] = boxes[j, q]
+                boxes[j, q] = tv
+            ti = idx[i]
+            idx[i] = idx[j]
+            idx[j] = ti
+            m = j
+            j -= 1
+            rx0 = min(rx0, boxes[m, 0])
+            ry0 = min(ry0, boxes[m, 1])
+            rz0 = min(rz0, boxes[m, 2])
+            rx1 = max(rx1, boxes[m, 3])
+            ry1 = max(ry1, boxes[m, 4])
+            rz1 = max(rz1, boxes[m, 5])
+            cx = boxes[m, 0] + boxes[m, 3]
+            cy = boxes[m, 1] + boxes[m, 4]
+            cz = boxes[m, 2] + boxes[m, 5]
+            rcx0 = min(rcx0, cx)
+            rcy0 = min(rcy0, cy)
+            rcz0 = min(rcz0, cz)
+            rcx1 = max(rcx1, cx)
+            rcy1 = max(rcy1, cy)
+            rcz1 = max(rcz1, cz)
+    nb[left, 0] = lx0
+    nb[left, 1] = ly0
+    nb[left, 2] = lz0
+    nb[left, 3] = lx1
+    nb[left, 4] = ly1
+    nb[left, 5] = lz1
+    nb[left + 1, 0] = rx0
+    nb[left + 1, 1] = ry0
+    nb[left + 1, 2] = rz0
+    nb[left + 1, 3] = rx1
+    nb[left + 1, 4] = ry1
+    nb[left + 1, 5] = rz1
+    cb_l[0] = lcx0
+    cb_l[1] = lcy0
+    cb_l[2] = lcz0
+    cb_l[3] = lcx1
+    cb_l[4] = lcy1
+    cb_l[5] = lcz1
+    cb_r[0] = rcx0
+    cb_r[1] = rcy0
+    cb_r[2] = rcz0
+    cb_r[3] = rcx1
+    cb_r[4] = rcy1
+    cb_r[5] = rcz1
+    return i
+
+
+@njit(cache=True, error_model="numpy")
 def _build_subtree(boxes, idx, root, start, end, depth0, cb_root, nb, ni, next_slot, slot_limit,
                    defer_below, frontier, frontier_cb):
     """Build the subtree under node ``root`` (whose bounds are already in nb[root]) over
@@ -82,6 +166,10 @@ def _build_subtree(boxes, idx, root, start, end, depth0, cb_root, nb, ni, next_s
     r_area = np.empty(n_bins, np.float64)
     r_cnt = np.empty(n_bins, np.int64)
     tmp = np.empty(12, np.float32)
+    cb = np.empty(6, np.float32)
+    cb_l = np.empty(6, np.float32)
+    cb_r = np.empty(6, np.float32)
+    scales = np.zeros(3)
     cap = 64
     st_i = np.empty((cap, 4), np.int64)
     st_c = np.empty((cap, 6), np.float32)
@@ -99,7 +187,8 @@ def _build_subtree(boxes, idx, root, start, end, depth0, cb_root, nb, ni, next_s
         s = st_i[sp, 1]
         e = st_i[sp, 2]
         depth = st_i[sp, 3]
-        cb = st_c[sp].copy()
+        for q in range(6):
+            cb[q] = st_c[sp, q]
         n = e - s
         if depth > max_depth:
             max_depth = depth
@@ -115,19 +204,24 @@ def _build_subtree(boxes, idx, root, start, end, depth0, cb_root, nb, ni, next_s
             frontier_cb[n_front, :] = cb
             n_front += 1
             continue
-        # Binning pass over all three axes at once.
+        # Binning pass over all three axes at once, on at most ~_BIN_SAMPLES evenly spaced
+        # triangles: the split of a big node is as good from a sample, and the children's exact
+        # bounds come from the partition pass below.
+        step = max(1, n // _BIN_SAMPLES)
+        # Small nodes get fewer bins: the sweep below costs O(bins) per node.
+        n_bins = min(N_BINS, n)
         cnt[:, :] = 0
         for k in range(3):
             for b in range(n_bins):
                 for q in range(3):
                     bb[k, b, q] = np.inf
                     bb[k, b, q + 3] = -np.inf
-        scales = np.zeros(3)
         for k in range(3):
+            scales[k] = 0.0
             ext = np.float64(cb[k + 3]) - np.float64(cb[k])
             if ext > 0.0:
                 scales[k] = n_bins * (1.0 - 1e-6) / ext
-        for i in range(s, e):
+        for i in range(s, e, step):
             for k in range(3):
                 if scales[k] == 0.0:
                     continue
@@ -186,52 +280,11 @@ def _build_subtree(boxes, idx, root, start, end, depth0, cb_root, nb, ni, next_s
             nb[left, :] = tmp[0:6]
             _range_bounds(boxes, mid, e, tmp)
             nb[left + 1, :] = tmp[0:6]
-            cb_l = cb.copy()
-            cb_r = cb.copy()
+            cb_l[:] = cb
+            cb_r[:] = cb
         else:
-            k = best_k
-            c_min = np.float64(cb[k])
-            scale = scales[k]
-            cb_l = np.empty(6, np.float32)
-            cb_r = np.empty(6, np.float32)
-            for q in range(3):
-                cb_l[q] = np.inf
-                cb_r[q] = np.inf
-                cb_l[q + 3] = -np.inf
-                cb_r[q + 3] = -np.inf
-            i = s
-            j = e - 1
-            while i <= j:
-                if _bin_of(boxes, i, k, c_min, scale, n_bins) <= best_s:
-                    for q in range(3):
-                        c2 = boxes[i, q] + boxes[i, q + 3]
-                        cb_l[q] = min(cb_l[q], c2)
-                        cb_l[q + 3] = max(cb_l[q + 3], c2)
-                    i += 1
-                else:
-                    for q in range(6):
-                        tv = boxes[i, q]
-                        boxes[i, q] = boxes[j, q]
-                        boxes[j, q] = tv
-                    ti = idx[i]
-                    idx[i] = idx[j]
-                    idx[j] = ti
-                    for q in range(3):
-                        c2 = boxes[j, q] + boxes[j, q + 3]
-                        cb_r[q] = min(cb_r[q], c2)
-                        cb_r[q + 3] = max(cb_r[q + 3], c2)
-                    j -= 1
-            mid = i
-            for q in range(3):
-                nb[left, q] = np.inf
-                nb[left, q + 3] = -np.inf
-                nb[left + 1, q] = np.inf
-                nb[left + 1, q + 3] = -np.inf
-            for b in range(n_bins):
-                side = left if b <= best_s else left + 1
-                for q in range(3):
-                    nb[side, q] = min(nb[side, q], bb[k, b, q])
-                    nb[side, q + 3] = max(nb[side, q + 3], bb[k, b, q + 3])
+            mid = _partition(boxes, idx, s, e, best_k, np.float64(cb[best_k]), scales[best_k],
+                             best_s, n_bins, nb, left, cb_l, cb_r)
         if sp + 2 > cap:
             cap *= 2
             st_i2 = np.empty((cap, 4), np.int64)
@@ -355,12 +408,23 @@ def prepare_triangles(tris, boxes, status):
             hi = max(tris[t, 0, k], tris[t, 1, k], tris[t, 2, k])
             lo32 = np.float32(lo)
             hi32 = np.float32(hi)
+            # Round outward; nextafter (a libm call) only where rounding went the wrong way.
             if np.float64(lo32) > lo:
                 lo32 = np.nextafter(lo32, np.float32(-np.inf))
             if np.float64(hi32) < hi:
                 hi32 = np.nextafter(hi32, np.float32(np.inf))
             boxes[t, k] = lo32
             boxes[t, k + 3] = hi32
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def _gather(tris, source, out):
+    """out[j] = tris[source[j]] for (T, 3, 3) float64 triangles."""
+    for j in prange(source.shape[0]):
+        src = source[j]
+        for v in range(3):
+            for k in range(3):
+                out[j, v, k] = tris[src, v, k]
 
 
 def _node_storage(count: int) -> np.ndarray:
@@ -406,9 +470,10 @@ class BVH:
 
 
 def build_bvh(triangles: np.ndarray, boxes: np.ndarray, input_index: np.ndarray) -> BVH:
-    """Build over ``triangles`` float64 (P, 3, 3) scene frame with their outward-rounded float32
-    ``boxes`` (P, 6) (consumed: reordered in place) and ``input_index`` int32 (P,), the caller's
-    index of each triangle."""
+    """Build over the triangles ``triangles[input_index]`` (float64 (T, 3, 3) scene frame;
+    ``input_index`` int32 (P,), the caller's index of each triangle to include) whose
+    outward-rounded float32 ``boxes`` (P, 6) are given in the same order (consumed: reordered in
+    place)."""
     n = int(boxes.shape[0])
     if n == 0:
         return BVH(np.zeros((0, 8), np.float32), np.zeros((0, 3, 3)), np.zeros(0, np.int32), 0)
@@ -427,7 +492,7 @@ def build_bvh(triangles: np.ndarray, boxes: np.ndarray, input_index: np.ndarray)
         slot_limit = slots
         max_front = 1
     nb = np.empty((slots, 6), np.float32)
-    ni = np.zeros((slots, 2), np.int32)
+    ni = np.empty((slots, 2), np.int32)
     nb[0] = tmp[0:6]
     frontier = np.empty((max_front, 4), np.int64)
     frontier_cb = np.empty((max_front, 6), np.float32)
@@ -443,11 +508,13 @@ def build_bvh(triangles: np.ndarray, boxes: np.ndarray, input_index: np.ndarray)
         node_bounds, node_info = _pack(nb, ni, top_used, frontier, n_front, _TOP_SLOTS, used)
         depth = max(depth, int(depths.max()))
     else:
-        node_bounds = nb[:top_used].copy()
-        node_info = ni[:top_used].copy()
-    del nb, ni
+        node_bounds = nb[:top_used]
+        node_info = ni[:top_used]
     nodes = _node_storage(node_bounds.shape[0])
     nodes[:, :6] = node_bounds
     nodes.view(np.int32)[:, 6:8] = node_info
-    ordered = np.ascontiguousarray(triangles[idx])
-    return BVH(nodes, ordered, input_index[idx].astype(np.int32), int(depth))
+    del nb, ni, node_bounds, node_info
+    source = input_index[idx]
+    ordered = np.empty((n, 3, 3), np.float64)
+    _gather(triangles, source, ordered)
+    return BVH(nodes, ordered, source.astype(np.int32, copy=False), int(depth))

@@ -173,8 +173,14 @@ class BothCollider:
     """Moves with the exact ray collider and checks the ID-buffer probe against it every step.
 
     A disagreement is a step where one sees an obstacle in the motion box and the other does
-    not, where both see one but their distances differ by more than ``tolerance_m``, or where
-    they name different objects at the nearest point.  Counts are in ``stats``."""
+    not, or where both see one but their distances differ by more than ``tolerance_m``;
+    different objects at equal distance (coincident faces) are counted apart as
+    ``object_mismatches``.  Counts are in ``stats``.
+
+    Where the ID-buffer collider can work asynchronously (``submit`` / ``collect`` /
+    ``drain``, as `archwalk.render.idprobe.IdProbeCollider`), the comparison does not stall:
+    each step's probe is submitted with the ray answer attached and compared when it is read
+    back, the probe's latency later; `finish` compares the ones still in flight."""
 
     exact = True
     name = "both"
@@ -197,13 +203,26 @@ class BothCollider:
 
     def observe(self, feet, direction, box: SweepBox) -> None:
         exact = self.ray.sweep(box)
-        probe = self.idbuffer.sweep(box)
+        if hasattr(self.idbuffer, "submit"):
+            self.idbuffer.submit(box, (exact, box.far_m))
+            for probe, (ray_hit, far) in self.idbuffer.collect():
+                self._compare(ray_hit, probe, far)
+        else:
+            self._compare(exact, self.idbuffer.sweep(box), box.far_m)
+
+    def finish(self) -> None:
+        """Compare the probes still in flight (reads them back: call at the end of a walk)."""
+        if hasattr(self.idbuffer, "drain"):
+            for probe, (ray_hit, far) in self.idbuffer.drain():
+                self._compare(ray_hit, probe, far)
+
+    def _compare(self, exact, probe, far_m: float) -> None:
         self.stats["compared"] += 1
         disagree = False
         if (exact is None) != (probe is None):
             # A grazing hit right at the box's far edge is seen by one and not the other.
             near = (exact or probe).distance_m
-            disagree = near < box.far_m - self.tolerance_m
+            disagree = near < far_m - self.tolerance_m
         elif exact is not None:
             err = abs(exact.distance_m - probe.distance_m)
             self.stats["max_distance_error_m"] = max(self.stats["max_distance_error_m"], err)

@@ -83,10 +83,9 @@ class RayCaster:
         self.skipped_nonfinite = int(np.count_nonzero(status == 1))
         self.skipped_degenerate = int(np.count_nonzero(status == 2))
         keep = np.flatnonzero(status == 0).astype(np.int32)
-        if keep.size == count:
-            bvh = build_bvh(tris, boxes, keep)
-        else:
-            bvh = build_bvh(tris[keep], np.ascontiguousarray(boxes[keep]), keep)
+        if keep.size != count:
+            boxes = np.ascontiguousarray(boxes[keep])
+        bvh = build_bvh(tris, boxes, keep)
         self.bvh = bvh
         self._object_ids = ids
         self._nb = bvh.nodes

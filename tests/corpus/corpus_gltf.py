@@ -255,6 +255,10 @@ def gltf_cases(root: str) -> list[Case]:
     put("gltf/bomb.png", png_bomb(100000, 100000))
     doc_case("gltf/image_bomb.glb", lambda d: _textured(d, {"uri": "bomb.png"}), "warn",
              "IHDR claims 100000x100000 (3e10 bytes): refused before decoding", "100000", True)
+    put("gltf/bomb_100m.png", png_bomb(10000, 10000))
+    doc_case("gltf/image_bomb_100m.glb", lambda d: _textured(d, {"uri": "bomb_100m.png"}),
+             "warn", "1e8 pixels: over archwalk's 8192^2 limit but under PIL's error limit (PIL "
+             "only warns there): refused by archwalk's own check", "10000x10000")
     put("gltf/not_image.png", b"GIF89a but not really an image at all")
     doc_case("gltf/image_not_image.glb", lambda d: _textured(d, {"uri": "not_image.png"}),
              "warn", "the image bytes cannot be decoded", "not_image.png")

@@ -59,6 +59,8 @@ def _obj_cases(root: str) -> list[Case]:
         "NaN positions poison bounds, ray casts and the camera: refused by the normaliser", "nan")
     add("obj/inf_coordinate.obj", "v 0 0 0\nv inf 0 0\nv 0 1 0\nf 1 2 3\n", "error",
         "infinite positions: same as NaN", None)
+    add("obj/inf_quad.obj", "v 0 0 0\nv 1 0 0\nv 1 inf 0\nv 0 1 0\nf 1 2 3 4\n", "error",
+        "inf in a quad: refused, and no numpy warning from splitting the quad", "nan")
     add("obj/huge_count_comment.obj", "# 10000000 vertices, 20000000 faces\n" + TRI_OBJ, "ok",
         "a claim in a comment allocates nothing; the one real triangle loads", None, True)
     add("obj/only_vertices.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n", "error",
@@ -149,7 +151,12 @@ def _other_cases(root: str) -> list[Case]:
     body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"
     add("ply/lying_vertex_count.ply",
         _ply(["format ascii 1.0", "element vertex 1000000"] + PLY_VERTEX[1:] + PLY_FACE, body),
-        "error", "the header claims a million vertices; the file holds three", None)
+        "error", "the header claims a million vertices; the file holds three (trimesh read "
+        "the face line as a vertex and reported 'no triangles')", "truncated")
+    add("ply/lying_face_count_ascii.ply",
+        _ply(["format ascii 1.0"] + PLY_VERTEX + ["element face 2000000000", PLY_FACE[1]], body),
+        "error", "2e9 faces declared, one present: trimesh silently loaded the one; a truncated "
+        "file is refused like a truncated GLB", "truncated", True)
     add("ply/lying_face_count_binary.ply",
         _ply(["format binary_little_endian 1.0"] + PLY_VERTEX
              + ["element face 100000000", PLY_FACE[1]],
@@ -180,6 +187,9 @@ def _other_cases(root: str) -> list[Case]:
         "a broken ASCII STL", None)
     add("stl/nan_binary.stl", _stl_binary([((0, 0, 0), (float("nan"), 0, 0), (0, 1, 0))]),
         "error", "NaN positions are refused by the normaliser", None)
+    add("stl/inf_ascii.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex inf 0 0\n"
+        "vertex 1 0 0\nvertex 0 1e39 0\nendloop\nendfacet\nendsolid x\n", "error",
+        "inf and a float32 overflow in an ASCII STL: non-finite positions", "nan")
     add("stl/degenerate_only.stl", _stl_binary([((0, 0, 0), (1, 0, 0), (2, 0, 0))] * 2), "warn",
         "zero-area triangles are kept with a warning", "zero area")
     add("other/not_zip.3mf", b"PK\x03\x04 this is not really a zip", "error",

@@ -1,0 +1,120 @@
+"""Camera motion blur by depth reprojection (GPU Gems 3 ch. 27).  GLSL: motion_blur.frag.glsl.
+
+The pass keeps the previous frame's camera (`remember`, called by the renderer after every
+frame, or `previous_camera` set directly for an offscreen still).  It is *inactive* — skipped,
+and the image is exactly the un-blurred one — when there is no previous camera or the camera
+did not move (same position, angles and field of view).
+
+Precision: the reprojection matrix takes offsets from the *current* eye (what the depth
+reconstruction gives, world axes) to the previous frame's clip space:
+``P_prev @ R_prev @ T(eye_now - eye_prev)``, with ``eye_now - eye_prev`` taken in float64 on
+the CPU, so the large absolute coordinates of a georeferenced model cancel before float32.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+
+from archwalk.camera import perspective
+from archwalk.render.frame import mat_bytes
+from archwalk.render.framegraph import ResourceDesc
+from archwalk.render.passes.base import FullscreenProgram, RenderPass
+
+
+def camera_pose(camera) -> tuple:
+    """What decides the image of a static scene: position (m), yaw, pitch, fov (degrees)."""
+    return (tuple(float(c) for c in camera.position_m), float(camera.yaw_deg),
+            float(camera.pitch_deg), float(camera.fov_y_deg))
+
+
+def reprojection_matrix(camera, previous, aspect: float) -> np.ndarray:
+    """float64 4x4: offset from ``camera``'s eye (world axes, metres) -> ``previous``'s clip
+    space (standard GL projection; only x/w and y/w are used).  ``aspect`` = width / height."""
+    t = np.eye(4)
+    t[:3, 3] = np.asarray(camera.position_m, np.float64) - np.asarray(previous.position_m, np.float64)
+    near = max(float(previous.near_m), 1e-4)
+    proj = perspective(previous.fov_y_deg, aspect, near, near * 1e4)
+    return proj @ previous.rotation_matrix() @ t
+
+
+def velocity_px(camera, previous, size, offsets: np.ndarray, uv: np.ndarray,
+                shutter: float = 1.0) -> np.ndarray:
+    """numpy model of the shader's velocity (pixels, x right, y up) for points at ``offsets``
+    ((N, 3) from the current eye, world axes, or (N, 4) with w = 0 for directions) seen at
+    ``uv`` ((N, 2) in [0, 1], origin bottom-left).  Used by tests and benchmarks."""
+    w, h = size
+    m = reprojection_matrix(camera, previous, w / h)
+    offsets = np.asarray(offsets, np.float64)
+    if offsets.shape[-1] == 3:
+        offsets = np.concatenate([offsets, np.ones(offsets.shape[:-1] + (1,))], axis=-1)
+    clip = offsets @ m.T
+    prev_uv = clip[:, :2] / clip[:, 3:4] * 0.5 + 0.5
+    return (np.asarray(uv, np.float64) - prev_uv) * np.array([w, h], np.float64) * shutter
+
+
+class MotionBlurPass(RenderPass):
+    name = "motion_blur"
+    chain_output = "ldr_mb"
+
+    def __init__(self, ctx, velocity_out: bool = False):
+        """``velocity_out``: write the velocity (pixels, RGBA32F: x, y, length) instead of the
+        blurred image — a debug/test variant."""
+        super().__init__(ctx)
+        self.enabled = False               # off by default: it makes some users sick
+        self.samples = 20
+        self.shutter = 0.5
+        self.max_blur_px = 32.0
+        self.previous_camera = None
+        self._previous_size = None
+        self.velocity_out = velocity_out
+        fmt = "rgba32f" if velocity_out else "rgba8"
+        self._format = fmt
+        self.reads = ("ldr", "depth")
+        self.writes = (ResourceDesc(self.chain_output, fmt),)
+        self.fullscreen = FullscreenProgram(ctx, "motion_blur.frag.glsl",
+                                            {"VELOCITY_OUT": 1} if velocity_out else None)
+
+    def set_io(self, source: str, target: str) -> None:
+        self.reads = (source, "depth")
+        self.writes = (ResourceDesc(target, self._format),)
+
+    def configure(self, samples: int, shutter: float, max_blur_px: float) -> None:
+        self.samples = max(2, int(samples))
+        self.shutter = float(shutter)
+        self.max_blur_px = float(max_blur_px)
+
+    def active(self, frame) -> bool:
+        prev = self.previous_camera
+        if prev is None or self.shutter <= 0.0 or self.max_blur_px <= 0.0:
+            return False
+        if self._previous_size is not None and tuple(self._previous_size) != tuple(frame.size):
+            return False        # a resize is not a camera motion
+        return camera_pose(prev) != camera_pose(frame.camera)
+
+    def remember(self, frame) -> None:
+        """Keep this frame's camera as the next frame's previous one."""
+        self.previous_camera = copy.deepcopy(frame.camera)
+        self._previous_size = tuple(frame.size)
+
+    def render(self, frame, graph) -> None:
+        source = graph.texture(self.reads[0])
+        fbo = graph.framebuffer([self.writes[0].name])
+        w, h = frame.size
+        values = frame.common_uniforms()
+        values.update({
+            "u_prev_view_proj": mat_bytes(reprojection_matrix(frame.camera, self.previous_camera, w / h)),
+            "u_size": (float(w), float(h)),
+            "u_shutter": self.shutter,
+            "u_max_blur_px": self.max_blur_px,
+            "u_samples": self.samples,
+        })
+        source.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
+        try:
+            self.fullscreen.draw(fbo, {"u_source": source, "u_depth": graph.texture("depth")}, values)
+        finally:
+            source.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+
+    def release(self) -> None:
+        self.fullscreen.release()

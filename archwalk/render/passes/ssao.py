@@ -1,0 +1,142 @@
+"""SSAO pass: screen-space ambient occlusion with a normal-oriented hemisphere (after John
+Chapman's tutorial, the method of the thesis this viewer follows), into ``ao_raw`` (R8, 1 =
+unoccluded).  The depth-aware blur (`archwalk.render.passes.ao_blur`) turns it into ``ao``.
+
+Per pixel: the view-space position from the depth buffer and the G-buffer normal; N kernel points
+in the hemisphere around the normal (denser near the point), rotated about the normal by a 4x4
+noise tile; each point is projected, and it counts as occluded when the surface seen at its pixel
+is in front of it (minus ``bias``) *and* above the pixel's tangent plane, weighted by a range
+check that fades occluders whose depth differs from the pixel's by more than the radius.
+Sky pixels (nothing drawn) get 1 without sampling.
+
+Options (`RenderOptions`): ``ssao``, ``ssao_samples`` (4..64), ``ssao_radius_m``,
+``ssao_bias_m``, ``ssao_intensity`` (an exponent on the visibility), ``ssao_half_res``,
+``ssao_blur``.  The renderer calls `configure` before each frame's plan, since what the pass
+writes depends on them (half resolution; with the blur off at full resolution it also writes
+``ao`` itself, through a second colour attachment, so no pass is spent on a copy).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from archwalk.render.framegraph import ResourceDesc
+from archwalk.render.passes.base import FullscreenProgram, RenderPass
+
+MIN_SAMPLES, MAX_SAMPLES = 4, 64
+KERNEL_SEED = 20240607      # fixed: the same image on every run and machine
+NOISE_SEED = 7
+NOISE_TILE = 4              # the blur's footprint matches this tile (see ao_blur.py)
+
+
+def ssao_kernel(samples: int, seed: int = KERNEL_SEED) -> np.ndarray:
+    """(samples, 3) float32 points in the unit hemisphere, tangent frame (z = along the normal).
+
+    Point i is a random direction in the hemisphere at length ``lerp(0.1, 1, (i / N)^2)``, so
+    more points lie near the surface point, where occluders matter most.  (Chapman also
+    multiplies by a random length in [0, 1]; with 16 samples that leaves only two beyond a
+    quarter of the radius and the AO a thin line along creases, so lengths here are the scale
+    alone.)  Multiply by the radius (metres) to use them."""
+    if not MIN_SAMPLES <= int(samples) <= MAX_SAMPLES:
+        raise ValueError(f"ssao samples {samples} outside {MIN_SAMPLES}..{MAX_SAMPLES}")
+    n = int(samples)
+    rng = np.random.default_rng(seed)
+    out = np.empty((n, 3), np.float64)
+    for i in range(n):
+        while True:   # rejection keeps directions uniform (a normalised cube point is not)
+            v = rng.uniform((-1.0, -1.0, 0.0), (1.0, 1.0, 1.0))
+            length = float(np.linalg.norm(v))
+            if 1e-3 < length <= 1.0:
+                break
+        v /= length
+        t = i / n
+        v *= 0.1 + 0.9 * t * t
+        out[i] = v
+    return out.astype(np.float32)
+
+
+def noise_angles(seed: int = NOISE_SEED) -> np.ndarray:
+    """(4, 4) float32 rotation angles (radians) about the normal, one per pixel of the tile.
+
+    The 16 angles are evenly spaced over the circle and shuffled with a fixed seed, so every
+    4x4 window of pixels sees each rotation exactly once and the 4x4 blur averages the kernel
+    over 16 evenly spread orientations (Chapman uses independent random vectors)."""
+    rng = np.random.default_rng(seed)
+    k = NOISE_TILE * NOISE_TILE
+    angles = (np.arange(k) + 0.5) * (2.0 * math.pi / k)
+    return rng.permutation(angles).reshape(NOISE_TILE, NOISE_TILE).astype(np.float32)
+
+
+def read_ao_texture(texture) -> np.ndarray:
+    """An R8 AO texture as (H, W) float32 in [0, 1] (1 = unoccluded), rows top-first."""
+    w, h = texture.size
+    data = np.frombuffer(texture.read(alignment=1), np.uint8).reshape(h, w)
+    return np.ascontiguousarray((data[::-1].astype(np.float32)) / 255.0)
+
+
+class SSAOPass(RenderPass):
+    """``depth`` + ``normal`` -> ``ao_raw`` (full or half size, R8)."""
+
+    name = "ssao"
+    reads = ("depth", "normal")
+
+    def __init__(self, ctx):
+        super().__init__(ctx)
+        self.samples = 16
+        self.radius_m = 0.5
+        self.bias_m = 0.025
+        self.intensity = 1.0
+        self.half_res = False
+        self.blur = True
+        self.fullscreen = FullscreenProgram(ctx, "ssao.frag.glsl")
+        angles = noise_angles()
+        rot = np.stack([np.cos(angles), np.sin(angles)], axis=-1).astype(np.float32)
+        # texture rows go bottom-up; the tile's orientation does not matter
+        self.noise = ctx.texture((NOISE_TILE, NOISE_TILE), 2, rot.tobytes(), dtype="f4")
+        self.noise.filter = (ctx.NEAREST, ctx.NEAREST)
+        self._kernel_cache: dict[int, bytes] = {}
+
+    def configure(self, options) -> None:
+        """Take the ``ssao*`` fields of a `RenderOptions` (called before each frame's plan)."""
+        self.enabled = bool(getattr(options, "ssao", True))
+        samples = int(getattr(options, "ssao_samples", 16))
+        self.samples = min(MAX_SAMPLES, max(MIN_SAMPLES, samples))
+        self.radius_m = max(1e-4, float(getattr(options, "ssao_radius_m", 0.5)))
+        self.bias_m = max(0.0, float(getattr(options, "ssao_bias_m", 0.025)))
+        self.intensity = max(0.0, float(getattr(options, "ssao_intensity", 1.0)))
+        self.half_res = bool(getattr(options, "ssao_half_res", False))
+        self.blur = bool(getattr(options, "ssao_blur", True))
+
+    @property
+    def writes(self) -> tuple:
+        size = "half" if self.half_res else "full"
+        out = (ResourceDesc("ao_raw", "r8", size),)
+        if not self.blur and not self.half_res:
+            out += (ResourceDesc("ao", "r8", "full"),)   # the blur pass is off: write it here
+        return out
+
+    def _kernel_bytes(self) -> bytes:
+        data = self._kernel_cache.get(self.samples)
+        if data is None:
+            kernel = np.zeros((MAX_SAMPLES, 3), np.float32)
+            kernel[: self.samples] = ssao_kernel(self.samples)
+            data = self._kernel_cache[self.samples] = kernel.tobytes()
+        return data
+
+    def render(self, frame, graph) -> None:
+        fbo = graph.framebuffer([d.name for d in self.writes])
+        values = frame.common_uniforms()
+        values.update({
+            "u_kernel": self._kernel_bytes(), "u_samples": self.samples,
+            "u_radius": self.radius_m, "u_bias": self.bias_m, "u_intensity": self.intensity,
+            "u_step": 2 if self.half_res else 1,
+        })
+        textures = {"u_depth": graph.texture("depth"), "u_normal": graph.texture("normal"),
+                    "u_noise": self.noise}
+        self.fullscreen.draw(fbo, textures, values)
+
+    def release(self) -> None:
+        self.fullscreen.release()
+        self.noise.release()

@@ -1,0 +1,57 @@
+// Camera motion blur by depth reprojection (GPU Gems 3, ch. 27): the surface seen at this
+// pixel is rebuilt from depth (camera-relative, inc_depth.glsl), projected with the previous
+// frame's view-projection, and the image is averaged along the screen-space path between the
+// two positions.  Sky pixels reproject as directions (w = 0), so a turn blurs the sky as well.
+// The previous matrix is expressed relative to the *current* eye on the CPU in float64, so a
+// model at 1e6 m reprojects as well as one at the origin.
+// With VELOCITY_OUT the pass writes the velocity (pixels, x right / y up) instead (tests).
+#include "inc_depth.glsl"
+
+in vec2 v_uv;
+uniform sampler2D u_source;       // LDR image; LINEAR-filtered during this pass
+uniform sampler2D u_depth;
+uniform mat4 u_prev_view_proj;    // current camera-relative offset -> previous clip space
+uniform vec2 u_size;              // frame size, pixels
+uniform float u_shutter;          // fraction of the frame interval the shutter is open
+uniform float u_max_blur_px;      // clamp on the blur length, pixels
+uniform int u_samples;            // taps along the path (>= 2)
+out vec4 out_color;
+
+void main() {
+    ivec2 px = ivec2(gl_FragCoord.xy);
+    float d = texelFetch(u_depth, px, 0).r;
+    vec4 p = is_sky_depth(d) ? vec4(world_ray(v_uv), 0.0) : vec4(world_offset(v_uv, d), 1.0);
+    vec4 prev = u_prev_view_proj * p;
+    vec2 vel_px;
+    if (prev.w <= 1e-6) {
+        vel_px = vec2(0.0);      // behind the previous camera: no meaningful path
+    } else {
+        vec2 prev_uv = prev.xy / prev.w * 0.5 + 0.5;
+        // (current - previous) position: the point came from prev_uv, so the trail lies in the
+        // direction (current - previous) ahead of the sample point (see the gather below)
+        vel_px = (v_uv - prev_uv) * u_size * u_shutter;
+    }
+    float len = length(vel_px);
+    if (len > u_max_blur_px) {
+        vel_px *= u_max_blur_px / len;
+        len = u_max_blur_px;
+    }
+#ifdef VELOCITY_OUT
+    out_color = vec4(vel_px, len, 1.0);
+#else
+    vec4 centre = texelFetch(u_source, px, 0);
+    if (len < 0.5) {
+        out_color = centre;      // under half a pixel: leave the pixel exactly as it was
+        return;
+    }
+    // Over the exposure the image at time t shows at x what the final image shows at
+    // x + (1 - t) * velocity: average the final image along [x, x + velocity].
+    vec2 step_uv = vel_px / u_size / float(u_samples - 1);
+    vec2 uv = (vec2(px) + 0.5) / u_size;
+    vec3 sum = centre.rgb;
+    for (int i = 1; i < u_samples; ++i) {
+        sum += textureLod(u_source, uv + step_uv * float(i), 0.0).rgb;
+    }
+    out_color = vec4(sum / float(u_samples), centre.a);
+#endif
+}

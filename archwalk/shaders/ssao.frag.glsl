@@ -1,0 +1,89 @@
+// SSAO with a normal-oriented hemisphere (Chapman): the fraction of kernel points around the
+// surface point that lie inside geometry, as seen by the depth buffer.  Output: visibility
+// (1 = unoccluded) ^ intensity.  Runs at full size (u_step 1) or half size (u_step 2: each output
+// pixel stands for the full-size texel 2 * q, which the blur's depth-aware upsampling assumes).
+#include "inc_depth.glsl"
+
+uniform sampler2D u_depth;     // full size
+uniform sampler2D u_normal;    // full size, world-space unit normal (facing the viewer)
+uniform sampler2D u_noise;     // 4x4 (cos, sin) of the rotation about the normal
+uniform vec3 u_kernel[64];     // tangent frame, z along the normal, unit radius
+uniform int u_samples;
+uniform float u_radius;        // metres
+uniform float u_bias;          // metres
+uniform float u_intensity;     // exponent on the visibility
+uniform int u_step;            // full-size texels per output pixel: 1 or 2
+
+layout(location = 0) out float out_ao;
+layout(location = 1) out float out_ao_copy;   // bound only when the blur is off (same value)
+
+// Orthonormal basis around unit n without branches on its direction (Duff et al. 2017).
+void basis(vec3 n, out vec3 b1, out vec3 b2) {
+    float sgn = n.z >= 0.0 ? 1.0 : -1.0;
+    float a = -1.0 / (sgn + n.z);
+    float b = n.x * n.y * a;
+    b1 = vec3(1.0 + sgn * n.x * n.x * a, sgn * b, -sgn * n.x);
+    b2 = vec3(b, sgn + n.y * n.y * a, -n.y);
+}
+
+void write(float ao) {
+    out_ao = ao;
+    out_ao_copy = ao;
+}
+
+void main() {
+    ivec2 q = ivec2(gl_FragCoord.xy);
+    ivec2 px = q * u_step;
+    ivec2 full = textureSize(u_depth, 0);
+    px = min(px, full - 1);
+    float d = texelFetch(u_depth, px, 0).r;
+    if (is_sky_depth(d)) {
+        write(1.0);
+        return;
+    }
+    vec2 inv_full = 1.0 / vec2(full);
+    vec3 p = view_position((vec2(px) + 0.5) * inv_full, d);
+    float p_dist = -p.z;
+    // world -> view is the transpose of the camera rotation
+    vec3 n = texelFetch(u_normal, px, 0).xyz * u_view_to_world;
+    n = dot(n, n) > 1e-8 ? normalize(n) : vec3(0.0, 0.0, 1.0);
+
+    vec3 b1, b2;
+    basis(n, b1, b2);
+    vec2 rot = texelFetch(u_noise, q & 3, 0).xy;
+    vec3 t = rot.x * b1 + rot.y * b2;
+    vec3 b = -rot.y * b1 + rot.x * b2;
+
+    float occlusion = 0.0;
+    float near_m = u_proj_params.z;
+    for (int i = 0; i < u_samples; ++i) {
+        vec3 k = u_kernel[i];
+        vec3 s = p + (t * k.x + b * k.y + n * k.z) * u_radius;
+        float s_dist = -s.z;
+        if (s_dist <= near_m) {
+            continue;               // behind the near plane: nothing in the buffer can hide it
+        }
+        vec2 ndc = vec2(s.x / (s_dist * u_proj_params.x), s.y / (s_dist * u_proj_params.y));
+        vec2 suv = ndc * 0.5 + 0.5;
+        if (any(lessThan(suv, vec2(0.0))) || any(greaterThanEqual(suv, vec2(1.0)))) {
+            continue;               // off screen: unknown, counted as open
+        }
+        ivec2 spx = ivec2(suv * vec2(full));
+        float sd = texelFetch(u_depth, spx, 0).r;
+        if (is_sky_depth(sd)) {
+            continue;
+        }
+        float scene_dist = linear_depth(sd);
+        // The surface seen at the sample's pixel (its texel centre).  Requiring it to be above
+        // the tangent plane as well as in front of the sample keeps a flat floor at grazing
+        // angles unoccluded even though one texel there spans metres of depth.
+        vec3 scene_p = view_ray((vec2(spx) + 0.5) * inv_full) * scene_dist;
+        bool hidden = scene_dist <= s_dist - u_bias && dot(scene_p - p, n) > u_bias;
+        // Range check: geometry whose depth differs by more than the radius (a wall far behind
+        // a silhouette, a door frame far in front) fades out instead of darkening the edge.
+        float range = 1.0 - smoothstep(u_radius, 2.0 * u_radius, abs(scene_dist - p_dist));
+        occlusion += hidden ? range : 0.0;
+    }
+    float visibility = clamp(1.0 - occlusion / float(u_samples), 0.0, 1.0);
+    write(pow(visibility, u_intensity));
+}

@@ -1,0 +1,319 @@
+"""Benchmark of the BVH ray caster (`archwalk.walk.raycast.RayCaster`).
+
+For closed noisy geodesic spheres of about 50k, 500k and 2M triangles (and assets/house.glb when it
+exists) it measures: build seconds, microseconds per 9-ray collision query (one cast_batch of 9,
+and 9 cast() calls), batch rays/s, bytes per triangle, and the leak count of the watertightness
+test (rays from inside aimed exactly at vertices and edge points).  Baselines measured in the same
+run: trimesh's pure-numpy ray module (trimesh.ray.ray_triangle, needs rtree; small batches), a
+brute-force numpy Möller–Trumbore (small sizes), and Embree through embreex when importable.
+Also the JIT cost: first run with a fresh numba cache, then import + first calls with it warm.
+
+    PYTHONPATH=. python benchmarks/bench_raycast.py [--quick] [--json OUT]
+
+Timings are the best of a few repeats; on a shared machine expect +-30 % noise.  The `cores`
+line says how much a 2-thread numba loop actually gained over one thread during the run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from archwalk.walk.raycast import RayCaster  # noqa: E402
+
+
+# ---------------------------------------------------------------- scenes
+def geodesic_sphere(m: int, seed: int = 0, noise: float = 0.02):
+    """A closed sphere: each icosahedron face split into m*m triangles (20*m*m in all), vertices
+    shared between faces, radius 1 with radial noise.  Returns (vertices (V, 3), faces (F, 3))."""
+    import trimesh
+    ico = trimesh.creation.icosahedron()
+    iv, jv = np.meshgrid(np.arange(m + 1), np.arange(m + 1), indexing="ij")
+    keep = iv + jv <= m
+    iv, jv = iv[keep], jv[keep]
+    local = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(iv, jv))}
+    tri_local = []
+    for a in range(m):
+        for b in range(m - a):
+            tri_local.append((local[a, b], local[a + 1, b], local[a, b + 1]))
+            if a + b < m - 1:
+                tri_local.append((local[a + 1, b], local[a + 1, b + 1], local[a, b + 1]))
+    tri_local = np.array(tri_local)
+    w = np.stack([iv, jv, m - iv - jv], axis=1) / m
+    pts, faces = [], []
+    for f, (p, q, r) in enumerate(ico.faces):
+        corners = ico.vertices[[q, r, p]]
+        pts.append(w @ corners)
+        faces.append(tri_local + f * len(w))
+    pts = np.concatenate(pts)
+    faces = np.concatenate(faces)
+    pts /= np.linalg.norm(pts, axis=1, keepdims=True)
+    _, first, inverse = np.unique(np.round(pts * 1e9).astype(np.int64), axis=0,
+                                  return_index=True, return_inverse=True)
+    verts = pts[first]
+    faces = inverse.reshape(-1)[faces]
+    rng = np.random.default_rng(seed)
+    verts = verts * (1.0 + noise * rng.standard_normal((len(verts), 1)))
+    return verts, faces
+
+
+def aimed_rays(verts, faces, n, seed):
+    """Rays from inside (within 0.3 of the centre) aimed exactly at vertices / edge points."""
+    rng = np.random.default_rng(seed)
+    o = rng.uniform(-0.3, 0.3, size=(n, 3))
+    target = np.empty((n, 3))
+    half = n // 2
+    target[:half] = verts[rng.integers(0, len(verts), half)]
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    pick = e[rng.integers(0, len(e), n - half)]
+    s = rng.uniform(0, 1, size=(n - half, 1))
+    target[half:] = verts[pick[:, 0]] + s * (verts[pick[:, 1]] - verts[pick[:, 0]])
+    return o, target - o
+
+
+def best_of(fn, repeats=3):
+    best = np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+# ---------------------------------------------------------------- baselines
+def brute_force_numpy(tris, o, d):
+    """Nearest hits by vectorised Möller–Trumbore over every triangle (chunks of rays)."""
+    v0, e1, e2 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
+    out = np.full(len(o), np.inf)
+    for i in range(len(o)):
+        p = np.cross(d[i], e2)
+        det = np.einsum("tk,tk->t", p, e1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / det
+            s = o[i] - v0
+            u = np.einsum("tk,tk->t", s, p) * inv
+            q = np.cross(s, e1)
+            v = (q @ d[i]) * inv
+            t = np.einsum("tk,tk->t", q, e2) * inv
+        ok = (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0)
+        if ok.any():
+            out[i] = t[ok].min()
+    return out
+
+
+def trimesh_caster(verts, faces):
+    try:
+        import rtree  # noqa: F401  trimesh's ray_triangle needs it for its broad phase
+        import trimesh
+        from trimesh.ray.ray_triangle import RayMeshIntersector
+    except ImportError:
+        return None
+    mesh = trimesh.Trimesh(verts, faces, process=False)
+    return RayMeshIntersector(mesh)
+
+
+def embree_caster(verts, faces):
+    try:
+        import embreex  # noqa: F401
+        import trimesh
+        from trimesh.ray.ray_pyembree import RayMeshIntersector
+    except ImportError:
+        return None
+    return RayMeshIntersector(trimesh.Trimesh(verts, faces, process=False))
+
+
+def effective_cores() -> float:
+    from numba import njit, prange
+
+    @njit(parallel=True)
+    def work(n, parts):
+        s = np.zeros(parts)
+        for w in prange(parts):
+            x = 0.0
+            for i in range(n):
+                x += np.sqrt(i + w + 1.0)
+            s[w] = x
+        return s
+
+    work(10, 2)
+    one = best_of(lambda: work(20_000_000, 1))
+    two = best_of(lambda: work(20_000_000, 2))
+    return 2.0 * one / two
+
+
+# ---------------------------------------------------------------- measurements
+def measure(name, tris, verts, faces, args, rng):
+    row = {"scene": name, "triangles": int(len(tris))}
+    build = []
+    for _ in range(2):
+        t = time.perf_counter()
+        caster = RayCaster(tris)
+        build.append(time.perf_counter() - t)
+    row["build_s"] = min(build)
+    row["bytes_per_triangle"] = caster.bvh.nbytes / max(1, len(tris))
+    lo, hi = tris.reshape(-1, 3).min(0), tris.reshape(-1, 3).max(0)
+    centre, half = (lo + hi) / 2, (hi - lo) / 2
+    # 9-ray collision query: a 3x3 patch of parallel rays 0.1 m apart, one random direction, from
+    # a random interior point (like the controller's ground and wall probes).
+    n_q = 500
+    q_o = centre + rng.uniform(-0.3, 0.3, size=(n_q, 1, 3)) * half
+    q_o = q_o + (np.stack(np.meshgrid([-0.1, 0, 0.1], [-0.1, 0, 0.1], [0.0]), -1).reshape(9, 3))
+    q_d = np.repeat(rng.normal(size=(n_q, 1, 3)), 9, axis=1)
+    q_o, q_d = np.ascontiguousarray(q_o), np.ascontiguousarray(q_d)
+    caster.cast_batch(q_o[0], q_d[0])
+    row["query9_batch_us"] = best_of(
+        lambda: [caster.cast_batch(q_o[i], q_d[i]) for i in range(n_q)]) / n_q * 1e6
+    row["query9_cast_us"] = best_of(
+        lambda: [caster.cast(q_o[i, k], q_d[i, k]) for i in range(n_q) for k in range(9)]) \
+        / n_q * 1e6
+    n = args.batch
+    o = centre + rng.uniform(-0.3, 0.3, size=(n, 3)) * half
+    d = rng.normal(size=(n, 3))
+    dist, tri, _ = caster.cast_batch(o, d)
+    row["batch_rays_per_s"] = n / best_of(lambda: caster.cast_batch(o, d))
+    row["batch_hit_fraction"] = float(np.mean(tri >= 0))
+    if verts is not None:
+        lo_, ld = aimed_rays(verts, faces, args.leak_rays, 5)
+        row["leaks"] = int(np.count_nonzero(caster.cast_batch(lo_, ld)[1] < 0))
+        row["leak_rays"] = args.leak_rays
+    # Baselines on small batches.
+    small = 20 if len(tris) > 100_000 else 200
+    tm = trimesh_caster(verts, faces) if verts is not None else None
+    if tm is not None:
+        tm.intersects_location(o[:2], d[:2], multiple_hits=False)
+        dt = best_of(lambda: tm.intersects_location(o[:small], d[:small], multiple_hits=False), 1)
+        row["trimesh_rays_per_s"] = small / dt
+        row["trimesh_query9_us"] = best_of(
+            lambda: tm.intersects_location(q_o[0], q_d[0], multiple_hits=False), 1) * 1e6
+        n_l = 2000 if len(tris) <= 100_000 else 200
+        idx, ray_idx, _ = tm.intersects_id(lo_[:n_l], ld[:n_l], multiple_hits=False,
+                                           return_locations=True)
+        row["trimesh_leaks"] = int(n_l - len(np.unique(ray_idx)))
+        row["trimesh_leak_rays"] = n_l
+    if len(tris) <= 100_000:
+        du = d[:small] / np.linalg.norm(d[:small], axis=1, keepdims=True)
+        t = time.perf_counter()
+        ref = brute_force_numpy(tris, o[:small], du)
+        row["numpy_brute_rays_per_s"] = small / (time.perf_counter() - t)
+        both = np.isfinite(ref)
+        row["max_rel_distance_error_vs_brute"] = float(np.max(
+            np.abs(dist[:small][both] - ref[both]) / ref[both])) if both.any() else 0.0
+    em = embree_caster(verts, faces) if verts is not None else None
+    if em is not None:
+        em.intersects_first(o[:10], d[:10])
+        row["embree_rays_per_s"] = n / best_of(lambda: em.intersects_first(o, d))
+    return row
+
+
+def jit_cost() -> dict:
+    """First-run JIT (fresh numba cache) and warm import + first calls, in child processes."""
+    code = (
+        "import time; t0 = time.perf_counter()\n"
+        "import numpy as np\n"
+        "from archwalk.walk.raycast import RayCaster\n"
+        "t1 = time.perf_counter()\n"
+        "rng = np.random.default_rng(0)\n"
+        "small = rng.normal(size=(1000, 3, 3))\n"
+        "big = rng.normal(size=(70000, 3, 3))\n"
+        "c = RayCaster(small); RayCaster(big)\n"
+        "c.cast([0, 0, 0], [1, 0, 0]); c.cast_batch(np.zeros((4, 3)), np.ones((4, 3)))\n"
+        "c.cast_batch(np.zeros((100, 3)), np.ones((100, 3)))\n"
+        "c.occluded_batch(np.zeros((4, 3)), np.ones((4, 3)), 1.0)\n"
+        "c.occluded_batch(np.zeros((100, 3)), np.ones((100, 3)), 1.0)\n"
+        "c.capsule_contacts([0, 0, 0], [0, 1, 0], 0.5)\n"
+        "print(t1 - t0, time.perf_counter() - t1)\n")
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache,
+                   PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+        for label in ("fresh_cache", "warm_cache"):
+            t = time.perf_counter()
+            res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                                 text=True, check=True)
+            total = time.perf_counter() - t
+            imp, calls = (float(x) for x in res.stdout.split())
+            out[label] = {"process_s": total, "import_s": imp, "first_calls_s": calls}
+    return out
+
+
+def fmt(v, spec):
+    return "-" if v is None else format(v, spec)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="50k and 500k only, fewer rays")
+    ap.add_argument("--batch", type=int, default=1_000_000, help="rays per batch measurement")
+    ap.add_argument("--leak-rays", type=int, default=100_000)
+    ap.add_argument("--no-jit", action="store_true", help="skip the JIT cost measurement")
+    ap.add_argument("--json", metavar="OUT", help="also write the results as JSON")
+    args = ap.parse_args()
+    if args.quick:
+        args.batch = min(args.batch, 200_000)
+    rng = np.random.default_rng(1)
+    results = {"cores": effective_cores(), "rows": []}
+    sizes = [("sphere 50k", 50), ("sphere 500k", 158), ("sphere 2M", 316)]
+    if args.quick:
+        sizes = sizes[:2]
+    RayCaster(np.random.default_rng(0).normal(size=(100_000, 3, 3)))  # compile outside timings
+    for name, m in sizes:
+        verts, faces = geodesic_sphere(m)
+        results["rows"].append(measure(name, verts[faces], verts, faces, args, rng))
+        print(f"done {name}", file=sys.stderr)
+    house = ROOT / "assets" / "house.glb"
+    if house.exists():
+        try:
+            from archwalk.loaders import load_scene
+            scene = load_scene(house)
+            tris, _, _ = scene.triangle_soup()
+            results["rows"].append(measure("house.glb", tris, None, None, args, rng))
+        except Exception as exc:  # the loader is someone else's code: report, don't die
+            print(f"house.glb skipped: {exc}", file=sys.stderr)
+    if not args.no_jit:
+        results["jit"] = jit_cost()
+    print(f"\ncores: a 2-thread numba loop ran {results['cores']:.2f}x one thread\n")
+    print("| scene | tris | build s | B/tri | 9-ray batch us | 9x cast us | batch Mrays/s "
+          "| leaks | trimesh rays/s | trimesh 9-ray us | trimesh leaks | numpy brute rays/s "
+          "| embree Mrays/s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in results["rows"]:
+        leaks = f"{r['leaks']}/{r['leak_rays']}" if "leaks" in r else "-"
+        tleaks = (f"{r['trimesh_leaks']}/{r['trimesh_leak_rays']}" if "trimesh_leaks" in r
+                  else "-")
+        emb = r.get("embree_rays_per_s")
+        print(f"| {r['scene']} | {r['triangles']} | {r['build_s']:.3f} "
+              f"| {r['bytes_per_triangle']:.0f} | {r['query9_batch_us']:.1f} "
+              f"| {r['query9_cast_us']:.1f} | {r['batch_rays_per_s'] / 1e6:.2f} | {leaks} "
+              f"| {fmt(r.get('trimesh_rays_per_s'), '.0f')} "
+              f"| {fmt(r.get('trimesh_query9_us'), '.0f')} | {tleaks} "
+              f"| {fmt(r.get('numpy_brute_rays_per_s'), '.0f')} "
+              f"| {fmt(None if emb is None else emb / 1e6, '.2f')} |")
+    for r in results["rows"]:
+        if "max_rel_distance_error_vs_brute" in r:
+            print(f"\n{r['scene']}: max relative distance error vs numpy brute force "
+                  f"{r['max_rel_distance_error_vs_brute']:.1e}")
+    if "jit" in results:
+        j = results["jit"]
+        print(f"\nJIT: fresh cache {j['fresh_cache']['process_s']:.1f} s per process "
+              f"(import {j['fresh_cache']['import_s']:.1f} s + first calls "
+              f"{j['fresh_cache']['first_calls_s']:.1f} s); warm cache "
+              f"{j['warm_cache']['process_s']:.2f} s (import {j['warm_cache']['import_s']:.2f} s"
+              f" + first calls {j['warm_cache']['first_calls_s']:.2f} s)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
