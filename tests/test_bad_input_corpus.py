@@ -115,29 +115,47 @@ def test_unreadable_file_is_refused(corpus, isolated, capsys, monkeypatch):
     assert err.splitlines() == [f"archwalk: error: {path}: permission denied (cannot read the file)"]
 
 
-def test_open_failing_with_permission_error_is_refused(corpus, isolated, capsys, monkeypatch):
-    """A file that os.access allows but open() refuses (ACLs, network file systems, a race
-    with chmod): still one line and exit 2, for each reader."""
+DENIED_OPENS = [
+    # (model, the file whose open() fails, outcome)
+    ("gltf/valid_reference.glb", "gltf/valid_reference.glb", "error"),
+    ("obj/huge_count_comment.obj", "obj/huge_count_comment.obj", "error"),
+    ("stl/degenerate_only.stl", "stl/degenerate_only.stl", "error"),
+    ("gltf/valid_external.gltf", "gltf/tri.bin", "error"),       # the geometry is gone
+    ("gltf/image_ok_reference.glb", "gltf/real.png", "warn"),    # only the texture is gone
+    ("obj/mtllib_twice.obj", "obj/loop_b.mtl", "warn"),          # only the colours are gone
+]
+
+
+@pytest.mark.parametrize("model, denied, expect", DENIED_OPENS,
+                         ids=[f"{m}-denies-{d.split('/')[-1]}" for m, d, _ in DENIED_OPENS])
+def test_permission_error_on_open(model, denied, expect, corpus, isolated, capsys, monkeypatch):
+    """A file that os.access allows but open() refuses (ACLs, network file systems, a race with
+    chmod; as root the only way to get one): the model itself or its .bin -> one line, exit 2;
+    a texture or MTL -> a warning naming the problem."""
     import builtins
 
     folder, _ = corpus
+    path = os.path.join(str(folder), model)
+    denied_path = os.path.join(str(folder), denied)
     real_open = builtins.open
-    for rel in ("gltf/valid_reference.glb", "obj/huge_count_comment.obj",
-                "threejs/valid_reference.json", "gltf/valid_external.gltf"):
-        path = os.path.join(str(folder), rel)
 
-        def guarded(file, *args, **kwargs):
-            if isinstance(file, (str, os.PathLike)) and os.path.abspath(file) == path:
-                raise PermissionError(13, "Permission denied", file)
-            return real_open(file, *args, **kwargs)
+    def guarded(file, *args, **kwargs):
+        if isinstance(file, (str, os.PathLike)) and os.path.abspath(file) == denied_path:
+            raise PermissionError(13, "Permission denied", os.fspath(file))
+        return real_open(file, *args, **kwargs)
 
-        monkeypatch.setattr(builtins, "open", guarded)
-        rc, out, err = run_info(path, capsys)
-        monkeypatch.setattr(builtins, "open", real_open)
+    monkeypatch.setattr(builtins, "open", guarded)
+    rc, out, err = run_info(path, capsys)
+    monkeypatch.setattr(builtins, "open", real_open)
+    if expect == "error":
         lines = err.splitlines()
-        assert rc == 2 and len(lines) == 1, (rel, rc, err)
+        assert rc == 2 and len(lines) == 1, (rc, err)
         assert lines[0].startswith(f"archwalk: error: {path}: ")
         assert "permission denied" in lines[0].lower()
+    else:
+        assert rc == 0 and err == "", err
+        warnings_ = json.loads(out)["warnings"]
+        assert any("permission denied" in w.lower() for w in warnings_), warnings_
 
 
 @pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0,

@@ -89,8 +89,13 @@ class Frame:
 
 @dataclass
 class FrameStats:
-    """What `Renderer.render` did.  ``pass_ms`` is filled only with ``profile=True`` and
-    ``timing_method`` says how it was measured."""
+    """What `Renderer.render` did.
+
+    passes_run / passes_skipped (name -> why); draw_calls and triangles submitted; objects
+    visible / culled by the frustum test; cpu_ms: wall time of the call (without ``profile`` the
+    GPU may still be working on the frame when it returns); pass_ms: per-pass milliseconds, only
+    with ``profile=True``, measured as ``timing_method`` says (ctx.finish() bracketing:
+    ctx.query(time=True) reads ~0 on llvmpipe); reversed_z, near_m, far_m: the depth setup."""
 
     size: tuple[int, int]
     output: str

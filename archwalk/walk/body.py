@@ -74,6 +74,7 @@ class Body:
         self.substeps = 0
         self._flying = False
         self._dt = 1.0 / 120.0  # the current fixed step, seconds (set by step_walk)
+        self.last_motion = np.zeros(3)  # displacement of the last fixed step, metres
 
     # -- geometry -------------------------------------------------------------------------
     @property
@@ -99,10 +100,12 @@ class Body:
         self._flying = True
         self.grounded = False
         self.vy = 0.0
+        before = self.feet.copy()
         if self.collider is None:
             self.feet = self.feet + move
-            return
-        self._move(move, airborne=True)
+        else:
+            self._move(move, airborne=True)
+        self.last_motion = self.feet - before
 
     def step_walk(self, move_h, jump: bool, dt: float) -> None:
         """One fixed step of walking: ``move_h`` (3,) the horizontal displacement wanted."""
@@ -121,7 +124,9 @@ class Body:
         move = np.array([move_h[0], dy, move_h[2]], dtype=np.float64)
         if np.linalg.norm(move_h) > 0:
             self._observe(move_h)
+        before = self.feet.copy()
         self._move(move, airborne=not self.grounded)
+        self.last_motion = self.feet - before
 
     def settle(self) -> None:
         """Find the floor under a freshly placed body (teleport, spawn) without moving it
@@ -332,8 +337,9 @@ class Body:
             allowed = max(0.0, travel)
             self.feet = self.feet + direction * allowed
             self.min_clearance_m = min(self.min_clearance_m, travel - allowed + SKIN_M)
-            self.blocked_by = hit.object_index
-            self.blocked_at = self.feet.copy()
+            if hit.object_index >= 0:  # -1: an ID-buffer "hold", not an object
+                self.blocked_by = hit.object_index
+                self.blocked_at = self.feet.copy()
             nrm = np.array([hit.normal[0], 0.0, hit.normal[2]])
             ln = float(np.linalg.norm(nrm))
             nrm = -direction if ln < 1e-9 else nrm / ln

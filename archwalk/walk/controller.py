@@ -168,6 +168,13 @@ class Controller:
         due = int(math.floor(self._accum_s / dt + _STEP_EPS))
         forward, right, up = _axis(frame.forward), _axis(frame.right), _axis(frame.up)
         speed = float(o.walk_speed_m_s) * (float(o.run_factor) if frame.run else 1.0)
+        begin = getattr(self.collider, "begin_frame", None)
+        if begin is not None and self.mode != "noclip":
+            # Asynchronous colliders probe ahead now for the steps of frames to come.
+            y = math.radians(yaw0 + dyaw)
+            wish = np.array([math.sin(y) * forward + math.cos(y) * right, 0.0,
+                             -math.cos(y) * forward + math.sin(y) * right])
+            begin(self.body, wish, frame_s, speed, self.mode)
         for i in range(due):
             t = (i + 1) / due
             self._step(wrap_yaw_deg(yaw0 + t * dyaw), pitch0 + t * (pitch1 - pitch0),

@@ -31,6 +31,7 @@ from archwalk.walk.collide import GroundHit, SweepBox, SweepHit
 
 HOLD = "hold"
 EPS_M = 1e-6
+GRAZE_M = 0.005
 
 
 def _frame(box: SweepBox):
@@ -132,7 +133,10 @@ class ProbeCache:
         lat = rel_p @ r
         ver = rel_p @ u
         fwd = rel_p @ f
-        inside = (np.abs(lat) < R) & (np.abs(ver) <= q.half_height_m)
+        # Samples grazing the cross-section's side (within GRAZE_M) are left out: a wall the
+        # body slides along is sampled at lateral ~R, and counting it would brake the slide.
+        # The body can then drift at most GRAZE_M (< the 1 cm skin) towards such a wall.
+        inside = (np.abs(lat) < R - GRAZE_M) & (np.abs(ver) <= q.half_height_m)
         hit = e.hit.reshape(-1)
         # Rays ending before the query's near face, with their end inside its cross-section:
         # what lies behind them is unknown.
