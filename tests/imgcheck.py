@@ -120,7 +120,8 @@ ZENITH = {"day": np.array([0.12, 0.28, 0.72]), "dusk": np.array([0.10, 0.12, 0.3
 HORIZON = {"day": np.array([0.62, 0.76, 0.95]), "dusk": np.array([0.95, 0.50, 0.28]),
            "night": np.array([0.015, 0.020, 0.040])}
 AMBIENT_FLOOR = np.array([0.020, 0.025, 0.040])
-GROUND_BOUNCE = 0.3
+GROUND_ALBEDO = np.array([0.30, 0.28, 0.24])
+GROUND_BOUNCE = 0.5
 SKY_AMBIENT = 0.6
 
 
@@ -164,7 +165,8 @@ def ambient(n, s):
     zen, hor = sky_colours(s)
     sky = SKY_AMBIENT * 0.5 * (zen + hor)
     k = 0.5 + 0.5 * np.clip(n[1], -1.0, 1.0)
-    return np.maximum(GROUND_BOUNCE * sky * (1 - k) + sky * k, AMBIENT_FLOOR)
+    ground = GROUND_BOUNCE * GROUND_ALBEDO * (sky + sun_radiance(s) * max(s, 0.0))
+    return np.maximum(ground * (1 - k) + sky * k, AMBIENT_FLOOR)
 
 
 def shade(albedo_linear, n, sun_dir):

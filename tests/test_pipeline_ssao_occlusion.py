@@ -97,26 +97,27 @@ def corner_room():
 
 
 @pytest.mark.parametrize("half_res", [False, True])
-def test_room_corner_is_darker_than_the_room_centre(ctx, half_res):
-    cam = Camera.look_at([0.5, 1.6, 0.5], [-2.2, 0.4, -2.2])
+def test_room_corner_is_darker_than_the_room_middle(ctx, half_res):
+    cam = Camera.look_at([-0.8, 2.2, -0.8], [-2.6, 0.2, -2.6])    # looking down into the corner
     ao, raw, ids, _ = render_ao(ctx, corner_room(), cam, ssao_half_res=half_res)
-    # 10 cm from both walls on the floor: about a third of the hemisphere is inside a wall
-    cx, cy = pixel_of(cam, (-2.9, 0.0, -2.9))
+    # on the floor 5 cm from both walls: a third of the kernel or more is inside a wall
+    cx, cy = pixel_of(cam, (-2.95, 0.0, -2.95))
     near_corner = ao[cy - 1:cy + 2, cx - 1:cx + 2]
-    # the room's centre: 3 m from every wall
-    mx, my = pixel_of(cam, (0.0, 0.0, -0.5))
-    centre = ao[my - 2:my + 3, mx - 2:mx + 3]
+    # on the floor 1.5 m (three radii) from both walls
+    mx, my = pixel_of(cam, (-1.5, 0.0, -1.5))
+    middle = ao[my - 2:my + 3, mx - 2:mx + 3]
     assert ids[cy, cx] == 1 and ids[my, mx] == 1
     imgcheck.assert_true(bool(near_corner.mean() < 0.8),
                          f"AO near the corner {near_corner.mean():.3f} is not < 0.8",
                          f"ssao_corner_{half_res}", ao)
-    imgcheck.assert_true(bool(centre.min() > 0.95),
-                         f"AO at the room centre {centre.min():.3f} is not > 0.95",
-                         f"ssao_centre_{half_res}", ao)
-    # along the floor diagonal towards the corner AO does not get lighter (within noise)
+    imgcheck.assert_true(bool(middle.min() > 0.95),
+                         f"AO in the room's middle {middle.min():.3f} is not > 0.95",
+                         f"ssao_middle_{half_res}", ao)
+    # along the floor diagonal AO darkens towards the corner
     profile = [float(ao[y - 1:y + 2, x - 1:x + 2].mean()) for x, y in
-               (pixel_of(cam, (-d, 0.0, -d)) for d in (1.5, 2.5, 2.8, 2.9))]
+               (pixel_of(cam, (-d, 0.0, -d)) for d in (1.5, 2.5, 2.8, 2.95))]
     assert profile[0] > 0.97 and profile[-1] < profile[0] - 0.15, profile
+    assert profile[2] < profile[0] - 0.05, profile
 
 
 # -- range check: a wall 3 m behind an edge is not darkened by it -----------------------------

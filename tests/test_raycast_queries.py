@@ -120,19 +120,20 @@ def test_occluded_matches_nearest_hit():
     tris = _random_scene(400, 5)
     caster = RayCaster(tris)
     rng = np.random.default_rng(6)
-    o = rng.uniform(-3, 3, size=(5000, 3))
-    d = rng.normal(size=(5000, 3))
-    t_max = rng.uniform(0, 6, size=5000)
+    o = rng.uniform(-3, 3, size=(10000, 3))
+    d = rng.normal(size=(10000, 3))
+    t_max = rng.uniform(0, 6, size=10000)
     dist, _, _ = caster.cast_batch(o, d)
     occ = caster.occluded_batch(o, d, t_max)
     assert np.array_equal(occ, dist <= t_max)
-    assert 0 < occ.sum() < 5000
+    assert 0 < occ.sum() < 10000
+    # Batches this big are traced in a sorted order; answers still land on their own rays.
     # The small-batch (serial) and large-batch (parallel) paths agree.
     small = np.concatenate([caster.occluded_batch(o[i:i + 50], d[i:i + 50], t_max[i:i + 50])
-                            for i in range(0, 5000, 50)])
+                            for i in range(0, 10000, 50)])
     assert np.array_equal(small, occ)
     d_small = np.concatenate([caster.cast_batch(o[i:i + 10], d[i:i + 10])[0]
-                              for i in range(0, 5000, 10)])
+                              for i in range(0, 10000, 10)])
     assert np.array_equal(d_small, dist)
 
 

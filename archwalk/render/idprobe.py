@@ -345,13 +345,14 @@ class IdProbeCollider:
         self.probe.release()
 
 
-PROBES_PER_FRAME = 4  # at most: along the wish, along the last motion, down, up
+PROBES_PER_FRAME = 5  # at most: along the wish, the last motion and the last slide; down; up
 
 
 class AsyncIdProbeCollider:
     """An ID-buffer collider that never waits for the GPU: probes are submitted each frame
     (`begin_frame`, called by the `Controller`) ahead of the body — along the wanted and the
-    last actual direction of motion, down under the feet and, when rising, up — wide and deep
+    last actual direction of motion and along the last slide (so a body stopped against a wall
+    learns what lies along it), down under the feet and, when rising, up — wide and deep
     enough for the motion until they are read back ``latency_frames`` frames later (default
     2), into a `ProbeCache` the physics steps query.  Where no read-back probe covers a
     query the body holds still (``stats["holds"]`` counts them), so it never moves into space
@@ -389,7 +390,7 @@ class AsyncIdProbeCollider:
         look = max(speed, 0.1) * max(frame_s, 1.0 / 120.0) * frames + 0.1
         fall = abs(body.vy) * max(frame_s, 1.0 / 120.0) * frames + 0.5
         dirs = []
-        for v in (wish, getattr(body, "last_motion", None)):
+        for v in (wish, getattr(body, "last_motion", None), getattr(body, "slide_hint", None)):
             if v is None:
                 continue
             h = np.array([v[0], 0.0, v[2]], dtype=float)

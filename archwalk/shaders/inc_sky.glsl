@@ -16,7 +16,10 @@ const vec3 HORIZON_DUSK = vec3(0.95, 0.50, 0.28);
 const vec3 ZENITH_NIGHT = vec3(0.006, 0.009, 0.025);
 const vec3 HORIZON_NIGHT = vec3(0.015, 0.020, 0.040);
 const vec3 AMBIENT_FLOOR = vec3(0.020, 0.025, 0.040);
-const float GROUND_BOUNCE = 0.3;   // share of the sky's light the ground sends back up
+// Light sent back up by the ground (and floors): a neutral warm grey lit by sun and sky.  A
+// blue bounce (a share of the sky colour) made every ceiling navy, which no room looks like.
+const vec3 GROUND_ALBEDO = vec3(0.30, 0.28, 0.24);
+const float GROUND_BOUNCE = 0.5;
 const float SKY_AMBIENT = 0.6;     // sky irradiance relative to the mean sky radiance (keeps
                                    // the blue sky from washing out sunlit colours)
 
@@ -37,10 +40,10 @@ vec3 sun_radiance(float s) {
     return tint * SUN_INTENSITY * smoothstep(-0.02, 0.05, s);
 }
 
-// Hemisphere ambient: sky colour from above, a darker ground bounce from below.
+// Hemisphere ambient: sky colour from above, the ground's bounce of sun and sky from below.
 vec3 ambient_irradiance(vec3 n, float s) {
     vec3 sky = SKY_AMBIENT * 0.5 * (sky_zenith(s) + sky_horizon(s));
-    vec3 ground = GROUND_BOUNCE * sky;
+    vec3 ground = GROUND_BOUNCE * GROUND_ALBEDO * (sky + sun_radiance(s) * max(s, 0.0));
     vec3 amb = mix(ground, sky, 0.5 + 0.5 * clamp(n.y, -1.0, 1.0));
     return max(amb, AMBIENT_FLOOR);
 }

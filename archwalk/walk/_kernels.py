@@ -354,8 +354,9 @@ def cast_rays_serial(nb, ni, tris, perm, depth, o, d, t_max, out_t, out_tri, out
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def cast_rays_parallel(nb, ni, tris, perm, depth, o, d, t_max, out_t, out_tri, out_n):
-    """As `cast_rays_serial`, over all cores in chunks of 256 rays."""
+def cast_rays_parallel(nb, ni, tris, perm, depth, o, d, t_max, order, out_t, out_tri, out_n):
+    """As `cast_rays_serial`, over all cores in chunks of 256 rays taken in ``order`` (see
+    `ray_order`: neighbouring rays touch the same nodes, which keeps them in cache)."""
     n = o.shape[0]
     chunk = 256
     n_chunks = (n + chunk - 1) // chunk
@@ -363,9 +364,71 @@ def cast_rays_parallel(nb, ni, tris, perm, depth, o, d, t_max, out_t, out_tri, o
     for c in prange(n_chunks):
         stack_n = np.empty(depth + 2, np.int32)
         stack_t = np.empty(depth + 2, np.float64)
-        for i in range(c * chunk, min(n, (c + 1) * chunk)):
+        for q in range(c * chunk, min(n, (c + 1) * chunk)):
+            i = order[q]
             tm = t_max[i] if per_ray else t_max[0]
             _one_ray(nb, ni, tris, perm, stack_n, stack_t, o, d, i, tm, out_t, out_tri, out_n)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _spread3(x):
+    """Bits 0-2 of x moved to bits 0, 3, 6 (a 3-bit Morton interleave)."""
+    return (x & 1) | ((x & 2) << 2) | ((x & 4) << 4)
+
+
+@njit(cache=True, error_model="numpy")
+def ray_order(o, d):
+    """A permutation of the rays grouping similar ones: a counting sort on a 15-bit key made of
+    the direction's octahedral cell (8 x 8) and the origin's Morton cell (8 x 8 x 8 within the
+    origins' bounds).  Coherent rays share nodes and triangles in cache: batches run about 2x
+    faster on big scenes than in a random order."""
+    n = o.shape[0]
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for i in range(n):
+        for k in range(3):
+            v = o[i, k]
+            if v < lo[k]:
+                lo[k] = v
+            if v > hi[k]:
+                hi[k] = v
+    scale = np.zeros(3)
+    for k in range(3):
+        ext = hi[k] - lo[k]
+        if ext > 0.0 and ext < np.inf:
+            scale[k] = 8.0 / ext
+    keys = np.empty(n, np.int32)
+    counts = np.zeros(32769, np.int64)
+    for i in range(n):
+        dx = d[i, 0]
+        dy = d[i, 1]
+        dz = d[i, 2]
+        s = abs(dx) + abs(dy) + abs(dz)
+        key = 0
+        if s > 0.0 and s < np.inf:
+            u = dx / s
+            v = dy / s
+            if dz < 0.0:
+                u, v = ((1.0 - abs(v)) * (1.0 if u >= 0.0 else -1.0),
+                        (1.0 - abs(u)) * (1.0 if v >= 0.0 else -1.0))
+            cu = min(7, max(0, int((u + 1.0) * 4.0)))
+            cv = min(7, max(0, int((v + 1.0) * 4.0)))
+            m = 0
+            for k in range(3):
+                c = (o[i, k] - lo[k]) * scale[k]
+                cell = min(7, max(0, int(c))) if c >= 0.0 and c < np.inf else 0
+                m |= _spread3(cell) << k
+            key = (((cu << 3) | cv) << 9) | m
+        keys[i] = key
+        counts[key + 1] += 1
+    for b in range(1, 32769):
+        counts[b] += counts[b - 1]
+    order = np.empty(n, np.int32)
+    for i in range(n):
+        k = keys[i]
+        order[counts[k]] = i
+        counts[k] += 1
+    return order
 
 
 @njit(cache=True, error_model="numpy")
@@ -417,13 +480,14 @@ def occluded_serial(nb, ni, tris, depth, o, d, t_max, out):
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def occluded_parallel(nb, ni, tris, depth, o, d, t_max, out):
+def occluded_parallel(nb, ni, tris, depth, o, d, t_max, order, out):
     n = o.shape[0]
     chunk = 256
     n_chunks = (n + chunk - 1) // chunk
     per_ray = t_max.shape[0] > 1
     for c in prange(n_chunks):
         stack_n = np.empty(depth + 2, np.int32)
-        for i in range(c * chunk, min(n, (c + 1) * chunk)):
+        for q in range(c * chunk, min(n, (c + 1) * chunk)):
+            i = order[q]
             tm = t_max[i] if per_ray else t_max[0]
             out[i] = _one_occluded(nb, ni, tris, stack_n, o, d, i, tm)

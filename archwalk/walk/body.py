@@ -75,6 +75,7 @@ class Body:
         self._flying = False
         self._dt = 1.0 / 120.0  # the current fixed step, seconds (set by step_walk)
         self.last_motion = np.zeros(3)  # displacement of the last fixed step, metres
+        self.slide_hint = np.zeros(3)   # unit direction of the last slide along a surface
 
     # -- geometry -------------------------------------------------------------------------
     @property
@@ -348,4 +349,7 @@ class Body:
             into = float(rest @ nrm)
             if into < 0:
                 rest = rest - into * nrm
+                ln_rest = float(np.linalg.norm(rest))
+                if ln_rest > 1e-12:
+                    self.slide_hint = rest / ln_rest  # where an asynchronous probe should look
         return normals

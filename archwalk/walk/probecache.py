@@ -79,11 +79,13 @@ class _Entry:
 
     def _normals(self, d, f, r, u, n):
         """Per-pixel normal from the depth gradient (central differences where the neighbours
-        are on the same object and near in depth), else -forward."""
+        are on the same object and within 15 pixels of depth per pixel: walls down to ~4 degrees
+        of grazing incidence), else -forward."""
         box = self.box
         px = 2.0 * box.half_width_m / n
         py = 2.0 * box.half_height_m / n
         normals = np.tile(-f, (n, n, 1))
+        self.valid = np.zeros((n, n), bool)
         if n < 3:
             return normals
         gx = np.zeros((n, n))
@@ -92,17 +94,18 @@ class _Entry:
         oky = np.zeros((n, n), bool)
         same_x = (self.ids[:, 2:] == self.ids[:, :-2]) & self.hit[:, 2:] & self.hit[:, :-2]
         dx = d[:, 2:] - d[:, :-2]
-        okx[:, 1:-1] = same_x & (np.abs(dx) <= 6.0 * px)
+        okx[:, 1:-1] = same_x & (np.abs(dx) <= 30.0 * px)
         gx[:, 1:-1] = dx / (2.0 * px)
         same_y = (self.ids[2:, :] == self.ids[:-2, :]) & self.hit[2:, :] & self.hit[:-2, :]
         dy = d[2:, :] - d[:-2, :]
-        oky[1:-1, :] = same_y & (np.abs(dy) <= 6.0 * py)
+        oky[1:-1, :] = same_y & (np.abs(dy) <= 30.0 * py)
         gy[1:-1, :] = dy / (2.0 * py)
         ok = okx & oky & self.hit
         # The surface d(x, y): its normal facing back along the probe is (gx r + gy u - f).
         nrm = gx[..., None] * r + gy[..., None] * u - f
         nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
         normals[ok] = nrm[ok]
+        self.valid = ok
         return normals
 
 
@@ -153,7 +156,15 @@ class ProbeCache:
         travel = np.where(obstacle, travel, np.inf)
         k = int(np.argmin(travel))
         nearest = int(np.argmin(np.where(obstacle, fwd, np.inf)))
-        n = e.normals.reshape(-1, 3)[k]
+        # The slide normal: the mean of the valid normals where the body touches first (within
+        # 1 cm of it), since the very first sample often sits on an edge (a sill, a jamb)
+        # whose depth gradient is not defined.
+        near = (travel <= travel[k] + 0.01) & e.valid.reshape(-1)
+        if near.any():
+            n = e.normals.reshape(-1, 3)[near].mean(axis=0)
+            n = n / max(float(np.linalg.norm(n)), 1e-12)
+        else:
+            n = -f
         return SweepHit(float(fwd[nearest]), int(e.ids.reshape(-1)[nearest]), n, float(travel[k]))
 
     def ground(self, feet, half_m: float, up_m: float, down_m: float, min_normal_y: float):

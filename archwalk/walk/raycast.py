@@ -18,6 +18,13 @@ from . import _contacts, _kernels
 from .bvh import build_bvh, prepare_triangles
 
 _SERIAL_MAX = 64  # batches up to this size skip the thread pool (its start-up costs ~10 us)
+_SORT_MIN = 8192  # batches from this size are traced in a coherent order (see ray_order)
+
+
+def _order(o: np.ndarray, d: np.ndarray) -> np.ndarray:
+    if o.shape[0] >= _SORT_MIN:
+        return _kernels.ray_order(o, d)
+    return np.arange(o.shape[0], dtype=np.int32)
 
 
 @dataclass
@@ -163,9 +170,12 @@ class RayCaster:
         out_t = np.empty(n, np.float64)
         out_tri = np.empty(n, np.int64)
         out_n = np.empty((n, 3), np.float64)
-        kernel = _kernels.cast_rays_serial if n <= _SERIAL_MAX else _kernels.cast_rays_parallel
-        kernel(self._nb, self._ni, self._tris, self._perm, self._depth, o, d, tm, out_t, out_tri,
-               out_n)
+        if n <= _SERIAL_MAX:
+            _kernels.cast_rays_serial(self._nb, self._ni, self._tris, self._perm, self._depth, o,
+                                      d, tm, out_t, out_tri, out_n)
+        else:
+            _kernels.cast_rays_parallel(self._nb, self._ni, self._tris, self._perm, self._depth,
+                                        o, d, tm, _order(o, d), out_t, out_tri, out_n)
         return out_t, out_tri, out_n
 
     def occluded_batch(self, origins, directions, t_max=np.inf) -> np.ndarray:
@@ -175,8 +185,11 @@ class RayCaster:
         n = o.shape[0]
         tm = self._t_max_array(t_max, n)
         out = np.empty(n, np.bool_)
-        kernel = _kernels.occluded_serial if n <= _SERIAL_MAX else _kernels.occluded_parallel
-        kernel(self._nb, self._ni, self._tris, self._depth, o, d, tm, out)
+        if n <= _SERIAL_MAX:
+            _kernels.occluded_serial(self._nb, self._ni, self._tris, self._depth, o, d, tm, out)
+        else:
+            _kernels.occluded_parallel(self._nb, self._ni, self._tris, self._depth, o, d, tm,
+                                       _order(o, d), out)
         return out
 
     # ------------------------------------------------------------------ contacts
