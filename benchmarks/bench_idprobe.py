@@ -100,7 +100,43 @@ def main():
     print(f"latency of the asynchronous read-back: {latency} frames (ring of {latency + 1} "
           "pixel-pack buffers); the synchronous sweep used for collision has 0 frames of latency "
           "and stalls until the GPU is done")
+    walk_costs(ctx, scene, caster)
     ctx.release()
+
+
+def walk_costs(ctx, scene, caster):
+    """Controller cost per 60 fps frame, 4 s along the hall and up the stairs, per collider."""
+    from archwalk.render.idprobe import IdProbeCollider
+    from archwalk.render.idprobe_async import AsyncIdProbeCollider
+    from archwalk.walk.collide import BothCollider
+    from archwalk.walk.controller import Controller
+    from archwalk.walk.input import FrameInput
+    from archwalk.walk.options import WalkOptions
+
+    results = {}
+    for name in ("ray", "idbuffer (sync)", "idbuffer (async)", "both"):
+        probe = None
+        if name == "ray":
+            collider = RayCollider(caster)
+        elif name == "idbuffer (async)":
+            collider = AsyncIdProbeCollider(ctx, scene)
+        else:
+            probe = IdProbe(ctx, scene)
+            collider = IdProbeCollider(probe)
+            if name == "both":
+                collider = BothCollider(RayCollider(caster), collider)
+        c = Controller(WalkOptions(), collider, eye_m=(1.2, 1.7, 3.6), origin_m=scene.origin_m)
+        t = time.perf_counter()
+        for _ in range(240):
+            c.update(FrameInput(frame_s=1 / 60, forward=1.0))
+        results[name] = (time.perf_counter() - t) / 240
+        end = c.eye_m
+        if probe is not None:
+            probe.release()
+        elif hasattr(collider, "release"):
+            collider.release()
+        print(f"walk, {name:<17} {results[name] * 1e3:7.3f} ms/frame  "
+              f"({results[name] / results['ray']:.2f} x ray)  end {np.round(end, 3).tolist()}")
 
 
 if __name__ == "__main__":

@@ -31,7 +31,7 @@ from archwalk.scene import Scene
 from corpus.corpus_gltf import BIN, glb, png_rgb, triangle_doc
 from corpus.harness import NetworkGuard
 
-FUZZ = settings(max_examples=1500, deadline=None, derandomize=False, database=None,
+FUZZ = settings(max_examples=3000, deadline=None, derandomize=False, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 PNG = png_rgb(2, 2)
 

@@ -63,6 +63,7 @@ def expected_floor(sun_dir, lit: bool):
 
 def render_beauty(ctx, scene, cam, **opts):
     opts.setdefault("fxaa", False)
+    opts.setdefault("ssao", False)    # AO darkens contacts: not what these tests look at
     r = Renderer(ctx, RenderOptions(**opts))
     try:
         r.set_scene(scene)
@@ -94,7 +95,8 @@ def test_wall_shadows_the_floor_behind_it_and_not_the_floor_in_the_sun(ctx):
     foot = np.array([3.0, 0.0, -2.0])
     shadowed = foot + np.r_[horizontal[0], 0, horizontal[1]] * 0.5 * reach
     lit = foot + np.r_[horizontal[0], 0, horizontal[1]] * 1.5 * reach
-    for point, is_lit in ((shadowed, False), (lit, True)):
+    at_foot = foot + np.r_[horizontal[0], 0, horizontal[1]] * 0.03   # no peter-panning: 3 cm
+    for point, is_lit in ((shadowed, False), (lit, True), (at_foot, False)):
         x, y = project(cam, (W, H), point).astype(int)
         assert ids[y, x] == 1, f"pixel {x},{y} is not the floor"
         imgcheck.assert_close(img[y, x, 1], expected_floor(sun, is_lit), 1.5,
@@ -158,6 +160,10 @@ def test_no_acne_on_a_lit_floor_ramp_and_wall(ctx, elevation):
     assert "shadow_map" in stats.passes_run
     for object_id, normal in ((1, [0, 1, 0]), (2, [0, c, s]), (3, [0, 0, 1])):
         mask = ids == object_id
+        if object_id == 1:
+            # the floor south of the ramp and the wall (their shadows fall north, to -Z)
+            near_rows = int(np.ceil(project(cam, (W, H), [0.0, 0.0, -2.4])[1]))
+            mask[:near_rows] = False
         # stay 2 px inside the object: its silhouette edges are not the question here
         inner = mask.copy()
         for axis in (0, 1):
@@ -172,7 +178,7 @@ def test_no_acne_on_a_lit_floor_ramp_and_wall(ctx, elevation):
 
 
 def test_shadow_map_is_cached_until_the_sun_or_the_scene_changes(ctx):
-    r = Renderer(ctx, RenderOptions(sun_azimuth_deg=AZ, sun_elevation_deg=EL))
+    r = Renderer(ctx, RenderOptions(sun_azimuth_deg=AZ, sun_elevation_deg=EL, ssao=False))
     try:
         r.set_scene(window_scene())
         cam = Camera.look_at([0.5, 5.0, 5.0], [0.0, 0.0, 0.0])

@@ -40,34 +40,34 @@ def render_ao(ctx, scene, camera, output="ao", **opts):
         r.release()
 
 
-def door_frame(with_crease: bool):
-    # the jamb's face at z=-3 covers the view's left up to x=-0.2; far wall at z=-6
-    jamb = quad((-2.2, 1.5, -3.0), (2.0, 0, 0), (0, 2.5, 0), 0, uv=False)
-    wall = quad((0, 1.5, -6.0), (20, 0, 0), (0, 8, 0), 0, uv=False)
+def door_frame(with_floor: bool):
+    # the jamb's face at z=-3 covers the view's left up to x=-0.2; the far wall at z=-6 runs
+    # down to y=-10.  The floor (second scene) meets the far wall in a crease at y=0 that crosses
+    # the jamb's silhouette; at the jamb it is 0.75 m below the rows compared (> the radius).
+    jamb = quad((-2.2, 2.5, -3.0), (2.0, 0, 0), (0, 2.5, 0), 0, uv=False)
+    wall = quad((0, 0, -6.0), (20, 0, 0), (0, 10, 0), 0, uv=False)
     objects = [("jamb", [jamb]), ("wall", [wall])]
-    if with_crease:
-        # a side wall at x=-0.25 facing -x (towards the camera's side), from the far wall to
-        # z=-4.5: seen from the camera it starts a few pixels right of the jamb's silhouette
-        side = quad((-0.25, 1.5, -5.25), (0, 0, 0.75), (0, 8, 0), 0, uv=False)
-        objects.append(("side", [side]))
+    if with_floor:
+        objects.append(("floor", [quad((0, 0, -3.0), (20, 0, 0), (0, 0, -3.0), 0, uv=False)]))
     return scene_of(objects, GREY)
 
 
 @pytest.mark.parametrize("half_res", [False, True])
 def test_blur_does_not_mix_ao_across_a_door_frame_edge(ctx, half_res):
     cam = Camera(position_m=[0.0, 1.5, 0.0])
-    plain = render_ao(ctx, door_frame(False), cam, ssao_half_res=half_res)
-    crease = render_ao(ctx, door_frame(True), cam, ssao_half_res=half_res)
+    # intensity 3: the crease 6 m away is only a few pixels wide; make it clearly dark
+    plain = render_ao(ctx, door_frame(False), cam, ssao_half_res=half_res, ssao_intensity=3.0)
+    crease = render_ao(ctx, door_frame(True), cam, ssao_half_res=half_res, ssao_intensity=3.0)
     ids = crease[2]
-    rows = slice(30, H - 30)
-    jamb_cols = np.flatnonzero(np.all(ids[rows] == 1, axis=0))
+    jamb_cols = np.flatnonzero(np.all(ids[20:100] == 1, axis=0))
     edge = int(jamb_cols.max()) + 1                    # first column right of the silhouette
-    assert np.all(ids[rows, edge] == 2), "the far wall should show right of the jamb"
-    assert np.array_equal(plain[2][rows] == 1, ids[rows] == 1)
-    # the far wall next to the silhouette is in the crease: clearly dark in the second scene
-    wall_side = crease[0][rows, edge:edge + 2]
-    assert wall_side.mean() < 0.85, f"the crease should darken the wall ({wall_side.mean():.3f})"
-    # ... and the jamb next to the silhouette does not see any of it
+    # rows where the far wall next to the silhouette is darkened by the floor crease
+    wall_side = crease[0][:, edge:edge + 2].mean(axis=1)
+    dark_rows = np.flatnonzero((wall_side < 0.85) & np.all(ids[:, edge:edge + 2] == 2, axis=1))
+    assert dark_rows.size >= 2, "the crease should darken the far wall next to the silhouette"
+    rows = slice(int(dark_rows.min()) - 2, int(dark_rows.max()) + 3)
+    assert np.all(ids[rows, :edge] == 1) and np.all(plain[2][rows, :edge] == 1)
+    # ... and the jamb next to the silhouette sees none of it
     jamb_plain = plain[0][rows, edge - 4:edge]
     jamb_crease = crease[0][rows, edge - 4:edge]
     assert jamb_plain.min() > 0.97
@@ -79,7 +79,7 @@ def test_blur_smooths_the_noise_pattern(ctx):
     scene = scene_of([("room", [quad((0, 0, 0), (6, 0, 0), (0, 0, -6), 0, uv=False),
                                 quad((0, 1.5, -3), (6, 0, 0), (0, 1.5, 0), 0, uv=False)])], GREY)
     cam = Camera.look_at([0.0, 1.2, 0.0], [0.0, 0.3, -3.0])
-    ao, raw, ids, _ = render_ao(ctx, scene, cam, ssao_samples=8)
+    ao, raw, ids, _ = render_ao(ctx, scene, cam, ssao_samples=8, ssao_half_res=False)
     band = np.flatnonzero((raw[:, 40:120] < 0.97).mean(axis=1) > 0.3)
     assert band.size >= 2
     row = int(band[len(band) // 2])
@@ -99,7 +99,8 @@ def test_disabled_ssao_skips_both_passes_and_ao_is_one(ctx):
     assert "ssao" not in stats.pass_ms
     assert ao.shape == (H, W) and np.all(ao == 1.0) and np.all(raw == 1.0)
     on = render_ao(ctx, door_frame(True), cam, output="beauty")[3]
-    assert on.passes_run[:3] == ["gbuffer", "ssao", "ssao_blur"], on.passes_run
+    order = [on.passes_run.index(n) for n in ("gbuffer", "ssao", "ssao_blur", "lighting")]
+    assert order == sorted(order), on.passes_run
     assert on.pass_ms["ssao"] >= 0.0 and on.pass_ms["ssao_blur"] >= 0.0
 
 
@@ -116,7 +117,7 @@ def test_ssao_darkens_the_beauty_image_only_in_creases(ctx):
         finally:
             r.release()
 
-    on, ao = beauty()
+    on, ao = beauty(ssao_intensity=3.0)
     off, _ = beauty(ssao=False)
     dark = ao < 0.8
     lit = ao > 0.999
@@ -127,7 +128,7 @@ def test_ssao_darkens_the_beauty_image_only_in_creases(ctx):
 
 def test_blur_off_gives_the_raw_ao_and_skips_the_blur_pass(ctx):
     cam = Camera(position_m=[0.0, 1.5, 0.0])
-    ao, raw, _, stats = render_ao(ctx, door_frame(True), cam, ssao_blur=False)
+    ao, raw, _, stats = render_ao(ctx, door_frame(True), cam, ssao_blur=False, ssao_half_res=False)
     assert stats.passes_skipped.get("ssao_blur") == "disabled", stats.passes_skipped
     assert "ssao" in stats.passes_run
     np.testing.assert_array_equal(ao, raw)

@@ -74,10 +74,14 @@ def test_replay_a_recording(repo_root, subprocess_env, tmp_path):
     (["--fps", "0"], "--fps"),
     (["--collision", "laser"], "invalid choice"),
 ])
-def test_bad_arguments_one_line_exit_2(repo_root, subprocess_env, args, needle):
-    p = walk(repo_root, subprocess_env, "assets/house.glb", *args)
-    assert p.returncode == 2
-    lines = p.stderr.strip().splitlines()
+def test_bad_arguments_one_line_exit_2(repo_root, args, needle, capsys, monkeypatch, tmp_path):
+    # In-process (the same `main` the console script runs) to keep the suite quick.
+    from archwalk.cli import main
+
+    monkeypatch.setenv("ARCHWALK_CACHE_DIR", str(tmp_path))
+    code = main(["walk", str(repo_root / "assets" / "house.glb"), *args])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
     assert len(lines) == 1 and lines[0].startswith("archwalk: error:") and needle in lines[0]
 
 

@@ -10,11 +10,19 @@ One frame (`Viewer.step`):
    frame, ``renderer.render``; then ``renderer.present`` copies the last image to the window —
    a still frame costs only that copy.  Anything drawn over the scene (a UI panel) goes right
    after the present, before the swap;
-5. screenshots (F12 or ``screenshot_frames``), swap, title with FPS.
+5. the panel (F1, `archwalk.app.panel`) and help overlay (H) are drawn by ImGui over the
+   presented image — after FXAA and motion blur, so text stays crisp — and changing the panel
+   alone never re-renders the scene;
+6. screenshots (F12 or ``screenshot_frames``: the window as shown, panel included), swap,
+   title with FPS.
+
+Panel actions, drops and picks are recordable events (`archwalk.app.events`), handled by
+`archwalk.app.actions.ViewerActions`; models open in the background (`archwalk.app.loading`).
 """
 
 from __future__ import annotations
 
+import collections
 import sys
 import time
 from dataclasses import dataclass, field
@@ -23,7 +31,10 @@ from typing import TextIO
 
 import numpy as np
 
+from archwalk.app.actions import ViewerActions, load_recent
 from archwalk.app.input_state import InputCollector
+from archwalk.app.options import SunOptions
+from archwalk.app.routing import InputRouter
 from archwalk.app.screenshot import take_screenshot
 from archwalk.app.stats import LoopStats
 from archwalk.app.window import GlfwSurface, GlfwWindow
@@ -36,6 +47,7 @@ from archwalk.walk.input import FrameInput
 _IDLE_WAIT_S = 1.0 / 30.0
 _MINIMISED_WAIT_S = 0.1
 _TITLE_INTERVAL_S = 0.5
+_FRAME_HISTORY = 300     # frame times kept for the Stats graph (about 5-10 s)
 
 
 @dataclass
@@ -47,12 +59,21 @@ class RunOptions:
     screenshot_frames:  frame numbers (1 = the first frame) after which to save a screenshot.
     max_frames:         exit after this many frames; None = until the window closes (or the
                         replay ends).
+    panel_visible:      show the panel (F1) from the first frame.
+    ui:                 create the ImGui layer at all (False: a bare view, F1 does nothing).
+    gamepad:            read glfw gamepads (never during a replay).
+    panel_sections:     panel sections opened at the start ("file", "sun", "view", "walk",
+                        "stats", "inspect").
     """
 
     record_path: Path | None = None
     replay_path: Path | None = None
     screenshot_frames: frozenset[int] = field(default_factory=frozenset)
     max_frames: int | None = None
+    panel_visible: bool = False
+    ui: bool = True
+    gamepad: bool = True
+    panel_sections: frozenset[str] = field(default_factory=frozenset)
 
 
 def _camera_key(camera) -> tuple:
@@ -62,15 +83,17 @@ def _camera_key(camera) -> tuple:
             float(camera.fov_y_deg), float(camera.near_m), float(camera.far_m))
 
 
-class Viewer:
-    """A window showing ``scene``, walked through with ``settings``.
+class Viewer(ViewerActions):
+    """A window showing ``scene``, walked through with ``settings``; ``sun`` (SunOptions, or
+    ``settings.sun`` when the settings tree has one) places the sun.
 
     Use as a context manager or call `close`; `run` loops until the window closes, Ctrl+Q,
     ``max_frames`` or the end of a replay, and returns the `LoopStats`."""
 
     def __init__(self, scene, settings: Settings, run: RunOptions | None = None, *,
-                 title_name: str = "", out: TextIO | None = None):
+                 title_name: str = "", out: TextIO | None = None, sun: SunOptions | None = None):
         from archwalk.render.renderer import Renderer
+        from archwalk.walk.raycast import RayCaster
 
         self.scene = scene
         self.settings = settings
@@ -78,7 +101,22 @@ class Viewer:
         self.title_name = title_name
         self.out = out or sys.stdout
         self.stats = LoopStats()
-        self.window = self.surface = self.renderer = None
+        self.window = self.surface = self.renderer = self.ui = None
+        self.sun = sun or getattr(settings, "sun", None) or SunOptions()
+        self.current_path = scene.source_path or ""
+        self.recent_files = load_recent()
+        self.load_job = None
+        self.load_error = self.collision_error = self.pick_message = ""
+        self.panel_visible = bool(self.run_options.panel_visible)
+        self.help_visible = False
+        self.pick_mode: str | None = None     # "teleport" or "tape" while waiting for a click
+        self.tape_points: list = []
+        self.inspect_wanted = False
+        self.inspected: dict | None = None
+        self.profile = False
+        self.last_frame_stats = None
+        self.frame_times_ms: collections.deque = collections.deque(maxlen=_FRAME_HISTORY)
+        self._collision_resources: list = []
         self._recorder = self._replayer = None
         v = settings.viewer
         if self.run_options.replay_path is not None:
@@ -89,7 +127,8 @@ class Viewer:
             self._replay_frames = iter(self._replayer)
         # Collision structures and the spawn search are CPU work: done before the window opens
         # so it never sits there blank.
-        self.controller = make_controller(scene, settings, self._replayer)
+        self.caster = RayCaster.from_scene(scene)
+        self.controller = make_controller(scene, settings, self._replayer, caster=self.caster)
         try:
             self.window = GlfwWindow(self._title(), v.width, v.height, vsync=v.vsync,
                                      fullscreen=v.fullscreen)
@@ -97,7 +136,27 @@ class Viewer:
             self.renderer = Renderer(self.surface.ctx, settings.render)
             self.renderer.set_scene(scene)
             self.collector = InputCollector(self.window.set_cursor_captured)
-            self.window.connect(self.collector)
+            if self.run_options.ui:
+                from archwalk.app.imgui_gl import ImGuiLayer
+                from archwalk.app.panel import Panel
+
+                self.ui = ImGuiLayer(self.surface.ctx)
+                self.panel = Panel(self)
+            self.router = InputRouter(
+                self.collector, self.ui, visible=lambda: self.panel_visible or self.help_visible,
+                pick=self.pick_at, drop=lambda paths: paths and self.push("drop:" + paths[0]))
+            self.window.connect(self.router)
+            self._gamepads = None
+            if self.run_options.gamepad and self._replayer is None:
+                from archwalk.app.gamepad import Gamepads
+
+                self._gamepads = Gamepads(self.window.glfw)
+            if self.sun.enabled:
+                self._update_sun()
+            else:
+                from archwalk.app.sun_control import compute
+
+                self.sun_state = compute(self.sun)
             if self.run_options.record_path is not None:
                 from archwalk.walk.recording import Recorder
 
@@ -156,10 +215,20 @@ class Viewer:
         frame = self._next_input(frame_s)
         if frame is None:
             return False
+        if self._gamepads is not None:
+            self._gamepads.apply(frame, self.controller.look_deg_per_px)
         if self._recorder is not None:
             self._recorder.write(frame)
+        self._app_events(frame)
+        self._poll_load()
+        if self.sun.animate:
+            from archwalk.app.sun_control import advance
+
+            advance(self.sun, frame.frame_s)
+            self._update_sun()
         self.controller.update(frame)
         self.stats.frames += 1
+        self.frame_times_ms.append(frame_s * 1000.0)
         size = self.surface.size()
         if size[0] <= 0 or size[1] <= 0:
             self.stats.skipped += 1  # minimised: nothing to draw, never a 0-size target
@@ -181,7 +250,8 @@ class Viewer:
         size = self.surface.size()
         if size[0] <= 0 or size[1] <= 0:
             return _MINIMISED_WAIT_S
-        still = not self._last_rendered and not self.collector.held
+        still = (not self._last_rendered and not self.collector.held
+                 and not self.sun.animate and self.load_job is None)
         return _IDLE_WAIT_S if still else 0.0
 
     def _next_input(self, frame_s: float) -> FrameInput | None:
@@ -205,8 +275,11 @@ class Viewer:
         key = (_camera_key(camera), size)
         last = self._rendered_key
         if key != last or self._dirty or self._settle:
-            self.renderer.render(camera, size)
+            extra = ("id",) if self.inspect_wanted else ()
+            self.last_frame_stats = self.renderer.render(camera, size, extra_outputs=extra,
+                                                         profile=self.profile)
             self.stats.rendered += 1
+            self._update_inspect(size)
             # The camera moved since the last image: that image may carry motion blur, so the
             # first still frame after it is rendered once more (sharp) before re-presenting.
             self._settle = last is not None and key[0] != last[0]
@@ -216,7 +289,24 @@ class Viewer:
         else:
             self._last_rendered = False
         self.renderer.present(self.surface.framebuffer(), (0, 0, size[0], size[1]))
+        self._draw_ui(size)
         self.stats.count_presented()
+
+    def _draw_ui(self, size: tuple[int, int]) -> None:
+        """The panel and help overlay, over the presented image, in the window's pixels."""
+        if self.ui is None or not (self.panel_visible or self.help_visible):
+            return
+        from archwalk.app.panel_tools import draw_help
+
+        ww, wh = self.window.window_size()
+        self.ui.new_frame((ww, wh), size, self.frame_times_ms[-1] / 1000.0
+                          if self.frame_times_ms else 1 / 60)
+        if self.panel_visible:
+            self.panel.draw(wh)
+        if self.help_visible:
+            draw_help(self.ui.imgui, ww, wh)
+        self.surface.framebuffer().use()
+        self.ui.render(size)
 
     def _screenshot_wanted(self, frame: FrameInput) -> bool:
         return ("screenshot" in frame.events
@@ -225,9 +315,17 @@ class Viewer:
     def _screenshots(self, frame: FrameInput) -> None:
         if not self._screenshot_wanted(frame):
             return
-        path = take_screenshot(self.renderer.read_aov("beauty"))
+        path = take_screenshot(self._window_pixels())
         self.stats.screenshots.append(str(path))
         print(path, file=self.out, flush=True)
+
+    def _window_pixels(self) -> np.ndarray:
+        """What the window shows (panel included), (H, W, 3) uint8, row 0 at the top; read
+        from the back buffer before the swap."""
+        fbo = self.surface.framebuffer()
+        w, h = self.surface.size()
+        raw = fbo.read(viewport=(0, 0, w, h), components=3, alignment=1)
+        return np.frombuffer(raw, np.uint8).reshape(h, w, 3)[::-1].copy()
 
     def _update_title(self, now_s: float) -> None:
         if now_s - self._last_title_s >= _TITLE_INTERVAL_S:
@@ -240,6 +338,10 @@ class Viewer:
         if self._recorder is not None:
             self._recorder.close()
             self._recorder = None
+        self._release_collision()
+        if self.ui is not None:
+            self.ui.release()
+            self.ui = None
         if self.renderer is not None:
             self.renderer.release()
             self.renderer = None

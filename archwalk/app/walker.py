@@ -7,7 +7,7 @@ import dataclasses
 from archwalk.settings import Settings
 
 
-def make_controller(scene, settings: Settings, replayer=None):
+def make_controller(scene, settings: Settings, replayer=None, caster=None, spawn=None):
     """A `archwalk.walk.controller.Controller` colliding with the scene through the exact CPU
     ray caster, turning by ``settings.viewer.mouse_sensitivity_deg_px`` degrees per pixel.
 
@@ -20,8 +20,9 @@ def make_controller(scene, settings: Settings, replayer=None):
     from archwalk.walk.spawn import spawn_pose
 
     walk = dataclasses.replace(settings.walk)
-    caster = RayCaster.from_scene(scene)  # scene frame; shared by the spawn search and walking
-    eye_m, yaw_deg = spawn_pose(scene, walk, caster)
+    if caster is None:
+        caster = RayCaster.from_scene(scene)  # scene frame; shared by the spawn search and walking
+    eye_m, yaw_deg = spawn if spawn is not None else spawn_pose(scene, walk, caster)
     if replayer is not None and replayer.header.get("start_eye_m") is not None:
         controller = replayer.make_controller(caster, origin_m=scene.origin_m)
     else:
@@ -30,3 +31,38 @@ def make_controller(scene, settings: Settings, replayer=None):
                                 invert_y=settings.viewer.invert_y, origin_m=scene.origin_m)
     controller.set_spawn(eye_m, yaw_deg, 0.0)
     return controller
+
+
+def make_collider(kind: str, scene, caster, walk_options, ctx=None):
+    """(collider, GL objects to release) for collision method ``kind``: "ray" (the exact CPU
+    caster), "idbuffer" (an object-ID probe rendered with ``ctx``, the window's context) or
+    "both" (moves with the rays, compares the ID buffer every step and counts disagreements).
+    ValueError for another kind or an ID-buffer method without a context."""
+    from archwalk.walk.collide import BothCollider, RayCollider
+
+    ray = RayCollider(caster, max_slope_deg=walk_options.max_slope_deg)
+    if kind == "ray":
+        return ray, []
+    if kind not in ("idbuffer", "both"):
+        raise ValueError(f"unknown collision method {kind!r} (ray, idbuffer or both)")
+    if ctx is None:
+        raise ValueError(f"collision {kind!r} needs a GL context")
+    from archwalk.render.idprobe import IdProbe, IdProbeCollider
+
+    probe = IdProbe(ctx, scene, resolution=min(max(int(walk_options.idprobe_resolution), 4), 512))
+    idc = IdProbeCollider(probe, max_slope_deg=walk_options.max_slope_deg)
+    return (idc if kind == "idbuffer" else BothCollider(ray, idc)), [probe]
+
+
+def with_collider(controller, collider):
+    """A new `Controller` like ``controller`` (options, exact pose, mode, spawn, mouse settings)
+    that collides with ``collider``."""
+    from archwalk.walk.controller import Controller
+
+    state = controller.snapshot()
+    new = Controller(controller.options, collider, eye_m=controller.eye_m,
+                     yaw_deg=controller.yaw_deg, pitch_deg=controller.pitch_deg,
+                     look_deg_per_px=controller.look_deg_per_px, invert_y=controller.invert_y,
+                     origin_m=controller.origin_m)
+    new.restore(state)
+    return new

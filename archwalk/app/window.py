@@ -156,6 +156,42 @@ class GlfwWindow:
             glfw.set_window_focus_callback(h, lambda _w, focused:
                                            collector.on_focus(bool(focused))),
         )
+        # Optional extras of an `archwalk.app.routing.InputRouter`: text, wheel, dropped files.
+        extra = []
+        if hasattr(collector, "on_char"):
+            extra.append(glfw.set_char_callback(h, lambda _w, cp: collector.on_char(cp)))
+        if hasattr(collector, "on_scroll"):
+            extra.append(glfw.set_scroll_callback(h, lambda _w, dx, dy:
+                                                  collector.on_scroll(dx, dy)))
+        if hasattr(collector, "on_drop"):
+            extra.append(glfw.set_drop_callback(h, lambda _w, paths: collector.on_drop(paths)))
+        self._callbacks += tuple(extra)
+
+    def window_size(self) -> tuple[int, int]:
+        """Window size in screen coordinates (what ImGui and cursor positions use)."""
+        w, h = self.glfw.get_window_size(self.handle)
+        return max(0, int(w)), max(0, int(h))
+
+    def is_fullscreen(self) -> bool:
+        return self.glfw.get_window_monitor(self.handle) is not None
+
+    def toggle_fullscreen(self) -> bool:
+        """Switch between full screen on the primary monitor (its current video mode) and the
+        window size and place it had before; returns True when now full screen.  Without a
+        monitor to use (some virtual displays) nothing changes."""
+        glfw, h = self.glfw, self.handle
+        if self.is_fullscreen():
+            x, y, w, hh = getattr(self, "_windowed", (64, 64, 1280, 720))
+            glfw.set_window_monitor(h, None, x, y, w, hh, 0)
+            return False
+        monitor = glfw.get_primary_monitor()
+        mode = glfw.get_video_mode(monitor) if monitor else None
+        if mode is None:
+            return False
+        self._windowed = (*glfw.get_window_pos(h), *glfw.get_window_size(h))
+        glfw.set_window_monitor(h, monitor, 0, 0, mode.size.width, mode.size.height,
+                                mode.refresh_rate)
+        return True
 
     def poll(self, wait_s: float = 0.0) -> None:
         """Process pending window events; with ``wait_s`` > 0, sleep until an event arrives or

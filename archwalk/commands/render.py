@@ -16,6 +16,16 @@ What the file holds, by ``--aov``:
 * ``id``: 16-bit greyscale PNG of object index + 1 (0 = sky; ids above 65535 are written as
   65535); a table ``id<TAB>name`` of the objects in the image goes to stdout (in the
   ``--stats`` JSON as ``ids`` instead).
+* ``ao``: 8-bit greyscale PNG of the blurred ambient occlusion, 255 = unoccluded (all 255 with
+  ``--no-ssao``).  ``ao-raw``: the same before the blur — at half width and height unless
+  full-resolution SSAO is set.
+
+SSAO flags (`archwalk.commands.ssao_flags`): ``--no-ssao``, ``--ssao-samples N`` (4..64),
+``--ssao-radius M`` (metres).
+Effect flags (`archwalk.commands.effects`): ``--preset low|medium|high|ultra`` (the other flags
+override it), ``--no-shadows``, ``--shadow-map-size N``, ``--no-fxaa``, ``--motion-blur``,
+``--motion-blur-samples N``; ``--prev-eye X,Y,Z`` / ``--prev-target X,Y,Z`` give the previous
+frame's camera (defaults: ``--eye`` / ``--target``) and turn motion blur on for a blurred still.
 
 ``--stats`` prints the frame's `FrameStats` as one JSON object on stdout (per-pass times measured
 with ctx.finish() bracketing), plus ``camera`` (eye, forward direction, fov) and ``image`` (the path written).
@@ -32,9 +42,12 @@ import re
 import numpy as np
 
 from archwalk.commands.common import add_load_arguments, load_scene_for_cli
+from archwalk.commands.effects import add_effect_arguments, add_previous_camera_arguments
+from archwalk.commands.effects import effect_options_from_args
+from archwalk.commands.ssao_flags import add_ssao_arguments, apply_ssao_arguments
 from archwalk.errors import InputError
 
-AOV_CHOICES = ("beauty", "albedo", "normal", "depth", "id")
+AOV_CHOICES = ("beauty", "albedo", "normal", "depth", "id", "ao", "ao-raw")
 MAX_SIDE = 8192
 MAX_PIXELS = 4096 * 4096   # the G-buffer takes ~36 bytes a pixel: 0.6 GB at this size
 IMAGE_EXTENSIONS = (".png", ".tif", ".tiff")
@@ -59,6 +72,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sun-elevation", type=str, default=None, metavar="DEG",
                         help="sun height above the horizon, -90..90 degrees (default 40)")
     parser.add_argument("--stats", action="store_true", help="print frame statistics as JSON")
+    add_ssao_arguments(parser)
+    add_effect_arguments(parser)
+    add_previous_camera_arguments(parser)
     add_load_arguments(parser)
 
 
@@ -155,6 +171,8 @@ def encode_aov(name: str, data: np.ndarray, ext: str):
         mm = np.round(np.where(np.isfinite(data), data, 0.0) * 1000.0)
         mm = np.where((mm > 65535) | (mm < 0), 0, mm).astype(np.uint16)
         return Image.fromarray(mm)
+    if name in ("ao", "ao-raw"):
+        return Image.fromarray(np.clip(np.round(data * 255.0), 0, 255).astype(np.uint8), "L")
     ids = np.minimum(data, 65535).astype(np.uint16)
     return Image.fromarray(ids)
 
@@ -181,11 +199,21 @@ def run(args: argparse.Namespace) -> int:
     if eye is not None and target is not None and np.linalg.norm(target - eye) < 1e-6:
         raise InputError("--target", "must differ from --eye")
     ext = check_output(args.output)
+    effect_options_from_args(args, defaults)      # bad effect flags fail before the load
+    prev_eye = parse_point(args.prev_eye, "--prev-eye")
+    prev_target = parse_point(args.prev_target, "--prev-target")
 
     scene = load_scene_for_cli(args.file, args)
     camera = build_camera(scene, eye, target, fov)
     options = RenderOptions(fov_y_deg=fov, exposure=exposure, sun_azimuth_deg=azimuth,
                             sun_elevation_deg=elevation)
+    options = effect_options_from_args(args, options)    # --preset first: flags override it
+    options = apply_ssao_arguments(args, options)
+    previous = None
+    if prev_eye is not None or prev_target is not None:
+        previous = build_camera(scene, prev_eye if prev_eye is not None else eye,
+                                prev_target if prev_target is not None else target, fov)
+        options.motion_blur = True        # a previous camera asks for a blurred still
 
     from archwalk.render.context import create_offscreen_context
     from archwalk.render.renderer import Renderer
@@ -194,8 +222,11 @@ def run(args: argparse.Namespace) -> int:
     renderer = Renderer(ctx, options)
     try:
         renderer.set_scene(scene)
-        stats = renderer.render(camera, size, output=args.aov, profile=args.stats)
-        data = renderer.read_aov(args.aov)
+        if previous is not None:
+            renderer.pass_named("motion_blur").previous_camera = previous
+        aov = args.aov.replace("-", "_")      # the renderer's name: ao-raw -> ao_raw
+        stats = renderer.render(camera, size, output=aov, profile=args.stats)
+        data = renderer.read_aov(aov)
     finally:
         renderer.release()
         ctx.release()

@@ -1,8 +1,12 @@
 """``archwalk [FILE]``: open the desktop viewer (a glfw window) on a model.
 
-With no FILE it opens the bundled sample house.  Besides the window options, it has flags for
-scripting and tests: ``--record``/``--replay`` an input recording, ``--frames N`` to exit after
-N frames, ``--screenshot-at`` to save screenshots at given frames.
+With no FILE it opens the bundled sample house with the panel (F1) showing.  Besides the window
+options, it has flags for scripting and tests: ``--record``/``--replay`` an input recording,
+``--frames N`` to exit after N frames, ``--screenshot-at`` to save screenshots at given frames;
+and ``--install-desktop`` / ``--uninstall-desktop`` (Linux: double-click support).
+
+Settings are loaded at start and saved at exit (`archwalk.settings`, ``ARCHWALK_CONFIG_DIR``
+overrides the folder); values given only as command-line flags are not saved.
 """
 
 from __future__ import annotations
@@ -17,8 +21,11 @@ from archwalk.errors import InputError
 
 _SCRIPTING_HELP = """\
 keys: W/A/S/D or arrows move, Shift runs, Space/C up/down in fly mode (Space jumps when
-walking), Tab walk/fly, N noclip, Home back to the start, F12 screenshot; left click captures
-the mouse for looking around, Esc releases it; Ctrl+Q (Cmd+Q) or closing the window quits.
+walking), Tab walk/fly, N noclip, Home back to the start, F1 panel, H help, F11 full screen,
+F12 screenshot; left click captures the mouse for looking around, Esc releases it; Ctrl+Q
+(Cmd+Q) or closing the window quits.  Drop a model file onto the window to open it.
+Recordings may carry panel events such as set:render.ssao=false, toggle_panel, drop:PATH
+(see archwalk/app/events.py).
 Screenshots are saved as archwalk-YYYYmmdd-HHMMSS.png in your Pictures folder (or the current
 folder; ARCHWALK_SCREENSHOT_DIR overrides) and their paths printed on stdout."""
 
@@ -58,6 +65,17 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _sections(text: str) -> frozenset[str]:
+    from archwalk.app.panel_tools import SECTIONS
+
+    names = frozenset(p.strip().lower() for p in text.split(",") if p.strip())
+    unknown = sorted(names - set(SECTIONS))
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown panel section(s) {', '.join(unknown) or text!r}; "
+                                         f"expected some of {', '.join(SECTIONS)}")
+    return names
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from archwalk.commands.common import add_load_arguments
 
@@ -72,6 +90,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="open full-screen on the primary monitor")
     win.add_argument("--no-vsync", dest="vsync", action="store_false", default=None,
                      help="do not wait for the display refresh")
+    win.add_argument("--panel", dest="panel", action="store_true", default=None,
+                     help="show the panel (F1) from the start (default: only with no FILE)")
+    win.add_argument("--no-panel", dest="panel", action="store_false",
+                     help="start with a clean view even with no FILE")
+    win.add_argument("--panel-open", type=_sections, metavar="S[,S...]", default=frozenset(),
+                     help="panel sections to open at the start: file, sun, view, walk, stats, "
+                     "inspect (implies --panel)")
+    desk = parser.add_argument_group("desktop integration (Linux)")
+    desk.add_argument("--install-desktop", action="store_true",
+                      help="add archwalk to the desktop's applications with an icon and open "
+                      ".glb/.gltf/.obj files with it on a double-click (in $XDG_DATA_HOME, "
+                      "default ~/.local/share)")
+    desk.add_argument("--uninstall-desktop", action="store_true",
+                      help="remove what --install-desktop added")
     image = parser.add_argument_group("image (as for 'archwalk render')")
     image.add_argument("--fov", metavar="DEG", default=None,
                        help="vertical field of view, 1..170 degrees (default 60)")
@@ -95,9 +127,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "numbers (the first frame is 1); paths are printed on stdout")
     script.add_argument("--print-stats", action="store_true",
                         help="at exit, print one JSON line with frame counts (frames, "
-                        "rendered, presented, skipped), the screenshots, and the camera at the "
+                        "rendered, presented, skipped), the screenshots, the camera at the "
                         "start and the end (camera_start, camera: position_m in the file "
-                        "frame, yaw_deg, pitch_deg, mode)")
+                        "frame, yaw_deg, pitch_deg, mode), and the model, panel_visible, "
+                        "load_error and render options at exit")
     if parser.epilog:
         parser.epilog = _SCRIPTING_HELP + "\n\n" + parser.epilog
     else:
@@ -138,9 +171,43 @@ def settings_from_args(args):
     return settings
 
 
+def persistable(current, loaded, from_cli):
+    """The settings to save: ``current`` except options the command line set (``from_cli``
+    differs from ``loaded``) and nothing changed since, which keep their ``loaded`` value."""
+    import copy
+    import dataclasses
+
+    out = copy.deepcopy(current)
+    for section in dataclasses.fields(out):
+        cur, old, cli = (getattr(x, section.name) for x in (out, loaded, from_cli))
+        for f in dataclasses.fields(cur):
+            flag_value = getattr(cli, f.name)
+            if flag_value != getattr(old, f.name) and getattr(cur, f.name) == flag_value:
+                setattr(cur, f.name, getattr(old, f.name))
+    return out
+
+
+def _desktop(args) -> int:
+    from archwalk.app import desktop
+
+    if not sys.platform.startswith("linux"):
+        raise InputError("--install-desktop", "only for Linux desktops; see the README for "
+                         "Windows and macOS")
+    if args.install_desktop:
+        desktop.install()
+    else:
+        desktop.uninstall()
+    return 0
+
+
 def run(args) -> int:
+    import copy
+
+    from archwalk import settings as settings_mod
     from archwalk.app.window import check_display
 
+    if args.install_desktop or args.uninstall_desktop:
+        return _desktop(args)
     check_display()  # fail in a second, not after loading a large model
 
     from archwalk.app.assets import sample_house_path
@@ -149,16 +216,28 @@ def run(args) -> int:
 
     path = Path(args.file) if args.file else sample_house_path()
     _check_paths(args)
+    loaded = settings_mod.load()
     settings = settings_from_args(args)
+    from_cli = copy.deepcopy(settings)
     scene = load_scene_for_cli(os.fspath(path), args, settings.load)
     for warning in scene.warnings:
         print(f"archwalk: warning: {warning}", file=sys.stderr)
+    panel = args.panel if args.panel is not None else (not args.file or bool(args.panel_open))
     run_options = RunOptions(record_path=args.record, replay_path=args.replay,
-                             screenshot_frames=args.screenshot_at, max_frames=args.frames)
+                             screenshot_frames=args.screenshot_at, max_frames=args.frames,
+                             panel_visible=panel, panel_sections=args.panel_open)
     with Viewer(scene, settings, run_options, title_name=path.name) as viewer:
         summary = viewer.run().summary()
         summary["camera_start"] = viewer.camera_start
         summary["camera"] = viewer.pose()
+        summary["model"] = viewer.current_path
+        summary["panel_visible"] = viewer.panel_visible
+        summary["load_error"] = viewer.load_error
+        summary["render"] = settings_mod.to_dict(settings.render)
+    try:
+        settings_mod.save(persistable(settings, loaded, from_cli))
+    except OSError as exc:
+        print(f"archwalk: warning: cannot save the settings: {exc}", file=sys.stderr)
     if args.print_stats:
         print(json.dumps(summary), flush=True)
     return 0

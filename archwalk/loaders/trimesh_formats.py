@@ -103,7 +103,7 @@ def _check_ascii_ply_rows(path: str, head: bytes) -> None:
         words = line.split()
         if words[:2] == ["format", "ascii"]:
             ascii_format = True
-        elif len(words) == 3 and words[0] == "element" and words[2].isdigit():
+        elif len(words) == 3 and words[0] == "element" and re.fullmatch(r"[0-9]+", words[2]):
             declared[words[1]] = declared.get(words[1], 0) + int(words[2])
     if not ascii_format or not declared:
         return

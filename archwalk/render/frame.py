@@ -52,6 +52,9 @@ class Frame:
     blend_draws: list = field(default_factory=list)    # BLEND, back to front
     draw_calls: int = 0
     triangles: int = 0
+    shadow_draw_calls: int = 0
+    shadow_triangles: int = 0
+    shadow: object = None             # ShadowLookup of the sun's map (passes/shadow_map.py) or None
 
     @classmethod
     def build(cls, size, camera, gpu_scene, options, reversed_z, near_m, far_m):
@@ -111,6 +114,8 @@ class FrameStats:
     reversed_z: bool
     near_m: float
     far_m: float
+    shadow_draw_calls: int = 0        # draws into the sun's shadow map (0 when it was cached)
+    shadow_triangles: int = 0
 
     def to_dict(self) -> dict:
         d = asdict(self)

@@ -20,6 +20,28 @@ class RenderOptions:
     frustum_culling:    skip objects whose bounds are outside the view.  Default True.
     anisotropy:         maximum anisotropic texture filtering (1 = off); ignored on llvmpipe,
                         where it blurs magnified textures.  Default 8.
+    ssao:               screen-space ambient occlusion: darkens the sky (ambient) light in
+                        creases and corners.  Default True.
+    ssao_samples:       SSAO kernel points per pixel, 4..64.  Default 16.
+    ssao_radius_m:      SSAO hemisphere radius in metres; occluders whose depth differs from
+                        the pixel's by more than this fade out (range check).  Default 0.5.
+    ssao_bias_m:        SSAO depth bias in metres against self-occlusion.  Default 0.025.
+    ssao_intensity:     exponent on the SSAO visibility (1 = as measured, 2 = darker).
+                        Default 1.0.
+    ssao_half_res:      compute SSAO at half width and height (about 4x cheaper on llvmpipe),
+                        upsampled by depth.  Default True.
+    ssao_blur:          depth-aware 4x4 blur of SSAO's noise pattern.  Default True.
+    shadows:            sun shadows from a shadow map of the whole building, re-drawn only
+                        when the sun or the scene changes.  Default True.
+    shadow_map_size:    the shadow map's side in texels: 512, 1024, 2048 or 4096 (texel =
+                        building size / this).  Default 2048.
+    fxaa:               FXAA 3.11 anti-aliasing of the tone-mapped image.  Default True.
+    motion_blur:        camera motion blur by depth reprojection; off by default (it makes
+                        some users sick).  Default False.
+    motion_blur_samples: taps along each pixel's motion path, 2..64.  Default 20.
+    motion_blur_shutter: fraction of the frame interval the shutter is open (scales the blur
+                        length; 0.5 = a 180-degree shutter).  Default 0.5.
+    motion_blur_max_px: longest blur in pixels (fast turns are clamped).  Default 32.
     """
 
     fov_y_deg: float = 60.0
@@ -29,3 +51,17 @@ class RenderOptions:
     reversed_z: bool = True
     frustum_culling: bool = True
     anisotropy: float = 8.0
+    ssao: bool = True
+    ssao_samples: int = 16
+    ssao_radius_m: float = 0.5
+    ssao_bias_m: float = 0.025
+    ssao_intensity: float = 1.0
+    ssao_half_res: bool = True
+    ssao_blur: bool = True
+    shadows: bool = True
+    shadow_map_size: int = 2048
+    fxaa: bool = True
+    motion_blur: bool = False
+    motion_blur_samples: int = 20
+    motion_blur_shutter: float = 0.5
+    motion_blur_max_px: float = 32.0

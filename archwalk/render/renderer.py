@@ -27,15 +27,23 @@ from archwalk.render.gl_extras import GLExtras
 from archwalk.render.gpu_scene import GpuScene
 from archwalk.render.options import RenderOptions
 from archwalk.render.passes import FullscreenProgram, GBufferPass, GlassPass, LightingPass, TonemapPass
+from archwalk.render.passes import AOBlurPass, SSAOPass
+from archwalk.render.passes import FxaaPass, MotionBlurPass, ShadowMapPass
+from archwalk.render.postchain import wire_post_chain
+from archwalk.render.passes.ssao import read_ao_texture
 from archwalk.render.projection import boxes_outside_frustum, depth_to_distance
 from archwalk.render.projection import projection_matrix
 from archwalk.scene import AlphaMode
 from archwalk.views import far_plane_for_bounds
 
-AOVS = ("beauty", "albedo", "normal", "depth", "id")
+AOVS = ("beauty", "albedo", "normal", "depth", "id", "ao", "ao_raw")
+AO_AOVS = ("ao", "ao_raw")     # all 1 when SSAO is off (no pass runs for them)
 # The passes in execution order; the frame graph runs those the requested output needs.
 # A new pass (SSAO, blur, shadows, FXAA, motion blur) is one class + its GLSL, listed here.
-PIPELINE = (GBufferPass, LightingPass, GlassPass, TonemapPass)
+PIPELINE = (GBufferPass, SSAOPass, AOBlurPass, LightingPass, GlassPass, TonemapPass, FxaaPass,
+            MotionBlurPass)
+# The LDR chain: whichever of these runs last writes "beauty" (archwalk.render.postchain).
+POST_CHAIN = ("tonemap", "fxaa", "motion_blur")
 MAX_SIZE = 8192
 
 
@@ -51,6 +59,8 @@ class Renderer:
         for cls in PIPELINE:
             self.graph.add_pass(cls(ctx))
         self._present = FullscreenProgram(ctx, "present.frag.glsl")
+        # the sun's shadow map: a fixed-size texture cached across frames, so not in the graph
+        self.shadow_pass = ShadowMapPass(ctx, getattr(self.options, "shadow_map_size", 2048))
         self.gpu_scene: GpuScene | None = None
         self._last: tuple | None = None      # (camera copy, size, reversed_z, near, far, sinks)
         self._graph_reversed_z = self._uses_reversed_z()
@@ -139,11 +149,24 @@ class Renderer:
         if reversed_z != self._graph_reversed_z:
             self.graph.invalidate()    # the depth texture's storage differs: reallocate
             self._graph_reversed_z = reversed_z
+        for p in self.graph.passes:     # passes whose resources follow the options (SSAO)
+            if hasattr(p, "configure"):
+                p.configure(self.options)
+        if not self.options.ssao:       # no pass produces AO: read_aov gives all-1 images
+            sinks = tuple(s for s in sinks if s not in AO_AOVS) or ("beauty",)
         self.graph.set_size((w, h))
         near, far = self.near_far(camera)
         frame = Frame.build((w, h), camera, self.gpu_scene, self.options, reversed_z, near, far)
         n_visible, n_culled = self._cull(frame)
+        wire_post_chain([self.pass_named(n) for n in POST_CHAIN], frame)
         plan = self.graph.compile(sinks, frame)
+        # before clip control changes: the shadow map's projection uses GL's default clip z
+        self.shadow_pass.enabled = bool(getattr(self.options, "shadows", True))
+        self.shadow_pass.size_px = int(getattr(self.options, "shadow_map_size", 2048))
+        if any(p.name == "lighting" for p in plan.run):
+            shadow_skipped, shadow_ms = self.shadow_pass.run(frame, profile=profile)
+        else:
+            shadow_skipped, shadow_ms = "output not needed", None
         if reversed_z:
             self._extras.clip_zero_to_one(True)
         try:
@@ -151,15 +174,25 @@ class Renderer:
         finally:
             if reversed_z:
                 self._extras.clip_zero_to_one(False)
+        self.pass_named("motion_blur").remember(frame)
+        passes_run = [p.name for p in plan.run]
+        skipped = dict(plan.skipped)
+        if shadow_skipped is None:
+            passes_run.insert(0, "shadow_map")
+            if shadow_ms is not None:
+                timings = {"shadow_map": shadow_ms, **timings}
+        else:
+            skipped = {"shadow_map": shadow_skipped, **skipped}
         self._last = (_copy_camera(camera), (w, h), reversed_z, near, far, sinks)
         return FrameStats(
-            size=(w, h), output=output, passes_run=[p.name for p in plan.run],
-            passes_skipped=plan.skipped, draw_calls=frame.draw_calls, triangles=frame.triangles,
+            size=(w, h), output=output, passes_run=passes_run,
+            passes_skipped=skipped, draw_calls=frame.draw_calls, triangles=frame.triangles,
             objects_visible=n_visible, objects_culled=n_culled,
             cpu_ms=(time.perf_counter() - t0) * 1000.0, pass_ms=timings,
             timing_method=("ctx.finish() before and after each pass + time.perf_counter()"
                            if profile else "not measured (profile=False)"),
-            reversed_z=reversed_z, near_m=near, far_m=far)
+            reversed_z=reversed_z, near_m=near, far_m=far,
+            shadow_draw_calls=frame.shadow_draw_calls, shadow_triangles=frame.shadow_triangles)
 
     def _ensure(self, name: str) -> None:
         """Make sure resource ``name`` holds the last frame's value (re-render if it was culled)."""
@@ -167,6 +200,7 @@ class Renderer:
             raise RuntimeError("nothing rendered yet")
         if name not in self.graph.produced:
             camera, size, _, _, _, sinks = self._last
+            self.pass_named("motion_blur").rewind()    # the same frame again, same blur
             self.render(camera, size, output=name, extra_outputs=sinks)
 
     # -- output --------------------------------------------------------------------------
@@ -185,10 +219,19 @@ class Renderer:
         """The last frame's AOV, rows top-first:
         beauty (H,W,3) uint8 sRGB; albedo (H,W,3) uint8 sRGB-encoded base colour (0 = sky);
         normal (H,W,3) float32 world-space unit normals (0 = sky); depth (H,W) float32 metres
-        along the view axis (inf = sky); id (H,W) uint32 object index + 1 (0 = sky)."""
+        along the view axis (inf = sky); id (H,W) uint32 object index + 1 (0 = sky);
+        ao (H,W) float32 blurred ambient occlusion in [0, 1], 1 = unoccluded (all 1 with SSAO
+        off); ao_raw the same before the blur, at half width and height with ssao_half_res."""
         if name not in AOVS:
             raise ValueError(f"unknown AOV {name!r} (one of {', '.join(AOVS)})")
+        if name in AO_AOVS and not self.options.ssao:
+            if self._last is None:
+                raise RuntimeError("nothing rendered yet")
+            w, h = self._last[1]
+            return np.ones((h, w), np.float32)
         self._ensure(name)
+        if name in AO_AOVS:
+            return read_ao_texture(self.graph.texture(name))
         w, h = self._last[1]
         tex = self.graph.texture(name)
         if name in ("beauty", "albedo"):
@@ -221,6 +264,9 @@ class Renderer:
             self.gpu_scene.release()
             self.gpu_scene = None
         self.graph.release()
+        if self.shadow_pass is not None:
+            self.shadow_pass.release()
+            self.shadow_pass = None
         if self._present is not None:
             self._present.release()
             self._present = None

@@ -54,6 +54,14 @@ vec3 shade_surface(vec3 albedo, vec3 n, vec3 sun_dir) {
     return albedo * (sun_radiance(s) * max(dot(n, sun_dir), 0.0) + ambient_irradiance(n, s));
 }
 
+// The same with the sun's term scaled by sun_vis (shadowing, 1 = lit) and the sky's by ao
+// (ambient occlusion, 1 = open): the lighting pass.
+vec3 shade_surface_occluded(vec3 albedo, vec3 n, vec3 sun_dir, float sun_vis, float ao) {
+    float s = sun_dir.y;
+    return albedo * (sun_radiance(s) * max(dot(n, sun_dir), 0.0) * sun_vis
+                     + ambient_irradiance(n, s) * ao);
+}
+
 // Background seen along unit direction d: zenith..horizon gradient (brighter toward the
 // horizon), a darker haze below it, a glow around the sun and the sun's disc.
 vec3 sky_radiance(vec3 d, vec3 sun_dir) {

@@ -1,13 +1,17 @@
 // Deferred sun + sky lighting into a linear HDR target; the sky where nothing was drawn.
+// With HAS_SHADOWS the sun term is scaled by the shadow map's visibility (inc_shadow.glsl).
 #include "inc_color.glsl"
 #include "inc_sky.glsl"
 #include "inc_depth.glsl"
+#include "inc_shadow.glsl"
 
 in vec2 v_uv;
 uniform sampler2D u_albedo;
 uniform sampler2D u_normal;
 uniform sampler2D u_depth;
 uniform vec3 u_sun_dir;      // unit, towards the sun, world axes
+uniform sampler2D u_ao;      // ambient occlusion (1 = open), bound when u_has_ao == 1
+uniform int u_has_ao;
 out vec4 out_hdr;
 
 void main() {
@@ -19,5 +23,10 @@ void main() {
     }
     vec3 albedo = texelFetch(u_albedo, px, 0).rgb;   // sRGB texture: decoded on fetch
     vec3 n = texelFetch(u_normal, px, 0).xyz;
-    out_hdr = vec4(shade_surface(albedo, n, u_sun_dir), 1.0);
+    float ao = u_has_ao == 1 ? texelFetch(u_ao, px, 0).r : 1.0;
+    float sun_vis = 1.0;
+#ifdef HAS_SHADOWS
+    sun_vis = sun_visibility(world_offset(v_uv, d), n, u_sun_dir);
+#endif
+    out_hdr = vec4(shade_surface_occluded(albedo, n, u_sun_dir, sun_vis, ao), 1.0);
 }

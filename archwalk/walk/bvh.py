@@ -30,7 +30,7 @@ _PARALLEL_MIN = 65536      # smaller inputs are built on one thread
 _BIN_SAMPLES = 4096        # triangles binned per node at most (a strided sample of bigger nodes)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _half_area(x0, y0, z0, x1, y1, z1):
     dx = x1 - x0
     dy = y1 - y0
@@ -38,7 +38,7 @@ def _half_area(x0, y0, z0, x1, y1, z1):
     return dx * dy + dy * dz + dz * dx
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _bin_of(boxes, i, k, c_min, scale, n_bins):
     b = int(((boxes[i, k] + boxes[i, k + 3]) - c_min) * scale)
     if b < 0:
@@ -153,6 +153,80 @@ def _partition(boxes, idx, s, e, k, c_min, scale, split, n_bins, nb, left, cb_l,
 
 
 @njit(cache=True, error_model="numpy")
+def _best_split(boxes, s, e, cb, cnt, bb, r_area, r_cnt, scales):
+    """Binned SAH over the three axes for boxes[s:e] with doubled-centroid bounds cb.  Returns
+    (axis, last bin of the left side, bins used); axis -1 when no split separates anything.
+    ``scales`` receives each axis's bin scale (0 for an axis with no centroid extent)."""
+    n = e - s
+    # Binning pass over all three axes at once, on at most ~_BIN_SAMPLES evenly spaced
+    # triangles: the split of a big node is as good from a sample, and the children's exact
+    # bounds come from the partition pass below.
+    step = max(1, n // _BIN_SAMPLES)
+    # Small nodes get fewer bins: the sweep below costs O(bins) per node.
+    n_bins = min(N_BINS, n)
+    for k in range(3):
+        for b in range(n_bins):
+            cnt[k, b] = 0
+            for q in range(3):
+                bb[k, b, q] = np.inf
+                bb[k, b, q + 3] = -np.inf
+    for k in range(3):
+        scales[k] = 0.0
+        ext = np.float64(cb[k + 3]) - np.float64(cb[k])
+        if ext > 0.0:
+            scales[k] = n_bins * (1.0 - 1e-6) / ext
+    for i in range(s, e, step):
+        for k in range(3):
+            if scales[k] == 0.0:
+                continue
+            b = _bin_of(boxes, i, k, np.float64(cb[k]), scales[k], n_bins)
+            cnt[k, b] += 1
+            for q in range(3):
+                if boxes[i, q] < bb[k, b, q]:
+                    bb[k, b, q] = boxes[i, q]
+                if boxes[i, q + 3] > bb[k, b, q + 3]:
+                    bb[k, b, q + 3] = boxes[i, q + 3]
+    best_cost = np.inf
+    best_k = -1
+    best_s = -1
+    for k in range(3):
+        if scales[k] == 0.0:
+            continue
+        x0 = y0 = z0 = np.inf
+        x1 = y1 = z1 = -np.inf
+        c = 0
+        for b in range(n_bins - 1, -1, -1):
+            x0 = min(x0, bb[k, b, 0])
+            y0 = min(y0, bb[k, b, 1])
+            z0 = min(z0, bb[k, b, 2])
+            x1 = max(x1, bb[k, b, 3])
+            y1 = max(y1, bb[k, b, 4])
+            z1 = max(z1, bb[k, b, 5])
+            c += cnt[k, b]
+            r_cnt[b] = c
+            r_area[b] = _half_area(x0, y0, z0, x1, y1, z1) if c > 0 else 0.0
+        x0 = y0 = z0 = np.inf
+        x1 = y1 = z1 = -np.inf
+        c = 0
+        for b in range(n_bins - 1):
+            x0 = min(x0, bb[k, b, 0])
+            y0 = min(y0, bb[k, b, 1])
+            z0 = min(z0, bb[k, b, 2])
+            x1 = max(x1, bb[k, b, 3])
+            y1 = max(y1, bb[k, b, 4])
+            z1 = max(z1, bb[k, b, 5])
+            c += cnt[k, b]
+            if c == 0 or r_cnt[b + 1] == 0:
+                continue
+            cost = _half_area(x0, y0, z0, x1, y1, z1) * c + r_area[b + 1] * r_cnt[b + 1]
+            if cost < best_cost:
+                best_cost = cost
+                best_k = k
+                best_s = b
+    return best_k, best_s, n_bins
+
+
+@njit(cache=True, error_model="numpy")
 def _build_subtree(boxes, idx, root, start, end, depth0, cb_root, nb, ni, next_slot, slot_limit,
                    defer_below, frontier, frontier_cb):
     """Build the subtree under node ``root`` (whose bounds are already in nb[root]) over
@@ -177,7 +251,8 @@ def _build_subtree(boxes, idx, root, start, end, depth0, cb_root, nb, ni, next_s
     st_i[0, 1] = start
     st_i[0, 2] = end
     st_i[0, 3] = depth0
-    st_c[0, :] = cb_root
+    for q in range(6):
+        st_c[0, q] = cb_root[q]
     sp = 1
     max_depth = depth0
     n_front = 0
@@ -201,74 +276,11 @@ def _build_subtree(boxes, idx, root, start, end, depth0, cb_root, nb, ni, next_s
             frontier[n_front, 1] = s
             frontier[n_front, 2] = e
             frontier[n_front, 3] = depth
-            frontier_cb[n_front, :] = cb
+            for q in range(6):
+                frontier_cb[n_front, q] = cb[q]
             n_front += 1
             continue
-        # Binning pass over all three axes at once, on at most ~_BIN_SAMPLES evenly spaced
-        # triangles: the split of a big node is as good from a sample, and the children's exact
-        # bounds come from the partition pass below.
-        step = max(1, n // _BIN_SAMPLES)
-        # Small nodes get fewer bins: the sweep below costs O(bins) per node.
-        n_bins = min(N_BINS, n)
-        cnt[:, :] = 0
-        for k in range(3):
-            for b in range(n_bins):
-                for q in range(3):
-                    bb[k, b, q] = np.inf
-                    bb[k, b, q + 3] = -np.inf
-        for k in range(3):
-            scales[k] = 0.0
-            ext = np.float64(cb[k + 3]) - np.float64(cb[k])
-            if ext > 0.0:
-                scales[k] = n_bins * (1.0 - 1e-6) / ext
-        for i in range(s, e, step):
-            for k in range(3):
-                if scales[k] == 0.0:
-                    continue
-                b = _bin_of(boxes, i, k, np.float64(cb[k]), scales[k], n_bins)
-                cnt[k, b] += 1
-                for q in range(3):
-                    if boxes[i, q] < bb[k, b, q]:
-                        bb[k, b, q] = boxes[i, q]
-                    if boxes[i, q + 3] > bb[k, b, q + 3]:
-                        bb[k, b, q + 3] = boxes[i, q + 3]
-        best_cost = np.inf
-        best_k = -1
-        best_s = -1
-        for k in range(3):
-            if scales[k] == 0.0:
-                continue
-            x0 = y0 = z0 = np.inf
-            x1 = y1 = z1 = -np.inf
-            c = 0
-            for b in range(n_bins - 1, -1, -1):
-                x0 = min(x0, bb[k, b, 0])
-                y0 = min(y0, bb[k, b, 1])
-                z0 = min(z0, bb[k, b, 2])
-                x1 = max(x1, bb[k, b, 3])
-                y1 = max(y1, bb[k, b, 4])
-                z1 = max(z1, bb[k, b, 5])
-                c += cnt[k, b]
-                r_cnt[b] = c
-                r_area[b] = _half_area(x0, y0, z0, x1, y1, z1) if c > 0 else 0.0
-            x0 = y0 = z0 = np.inf
-            x1 = y1 = z1 = -np.inf
-            c = 0
-            for b in range(n_bins - 1):
-                x0 = min(x0, bb[k, b, 0])
-                y0 = min(y0, bb[k, b, 1])
-                z0 = min(z0, bb[k, b, 2])
-                x1 = max(x1, bb[k, b, 3])
-                y1 = max(y1, bb[k, b, 4])
-                z1 = max(z1, bb[k, b, 5])
-                c += cnt[k, b]
-                if c == 0 or r_cnt[b + 1] == 0:
-                    continue
-                cost = _half_area(x0, y0, z0, x1, y1, z1) * c + r_area[b + 1] * r_cnt[b + 1]
-                if cost < best_cost:
-                    best_cost = cost
-                    best_k = k
-                    best_s = b
+        best_k, best_s, n_bins = _best_split(boxes, s, e, cb, cnt, bb, r_area, r_cnt, scales)
         left = next_slot
         next_slot += 2
         ni[node, 0] = left
@@ -277,11 +289,13 @@ def _build_subtree(boxes, idx, root, start, end, depth0, cb_root, nb, ni, next_s
             # Every centroid coincides: split by count; both halves keep the same centroid box.
             mid = s + n // 2
             _range_bounds(boxes, s, mid, tmp)
-            nb[left, :] = tmp[0:6]
+            for q in range(6):
+                nb[left, q] = tmp[q]
             _range_bounds(boxes, mid, e, tmp)
-            nb[left + 1, :] = tmp[0:6]
-            cb_l[:] = cb
-            cb_r[:] = cb
+            for q in range(6):
+                nb[left + 1, q] = tmp[q]
+                cb_l[q] = cb[q]
+                cb_r[q] = cb[q]
         else:
             mid = _partition(boxes, idx, s, e, best_k, np.float64(cb[best_k]), scales[best_k],
                              best_s, n_bins, nb, left, cb_l, cb_r)
@@ -289,8 +303,11 @@ def _build_subtree(boxes, idx, root, start, end, depth0, cb_root, nb, ni, next_s
             cap *= 2
             st_i2 = np.empty((cap, 4), np.int64)
             st_c2 = np.empty((cap, 6), np.float32)
-            st_i2[:sp] = st_i[:sp]
-            st_c2[:sp] = st_c[:sp]
+            for m in range(sp):
+                for q in range(4):
+                    st_i2[m, q] = st_i[m, q]
+                for q in range(6):
+                    st_c2[m, q] = st_c[m, q]
             st_i = st_i2
             st_c = st_c2
         # Push right first so the left subtree is built (and laid out) next.
@@ -298,13 +315,15 @@ def _build_subtree(boxes, idx, root, start, end, depth0, cb_root, nb, ni, next_s
         st_i[sp, 1] = mid
         st_i[sp, 2] = e
         st_i[sp, 3] = depth + 1
-        st_c[sp, :] = cb_r
+        for q in range(6):
+            st_c[sp, q] = cb_r[q]
         sp += 1
         st_i[sp, 0] = left
         st_i[sp, 1] = s
         st_i[sp, 2] = mid
         st_i[sp, 3] = depth + 1
-        st_c[sp, :] = cb_l
+        for q in range(6):
+            st_c[sp, q] = cb_l[q]
         sp += 1
     return next_slot, max_depth, n_front
 
@@ -354,8 +373,11 @@ def _pack(nb, ni, top_used, frontier, n_front, region_base, used):
         total += used[f]
     out_b = np.empty((total, 6), np.float32)
     out_i = np.empty((total, 2), np.int32)
-    out_b[:top_used] = nb[:top_used]
-    out_i[:top_used] = ni[:top_used]
+    for m in range(top_used):
+        for q in range(6):
+            out_b[m, q] = nb[m, q]
+        out_i[m, 0] = ni[m, 0]
+        out_i[m, 1] = ni[m, 1]
     pos = top_used
     for f in range(n_front):
         base = region_base + 2 * frontier[f, 1]
@@ -364,7 +386,8 @@ def _pack(nb, ni, top_used, frontier, n_front, region_base, used):
         if ni[root, 1] == 0:
             out_i[root, 0] = ni[root, 0] - shift
         for m in range(used[f]):
-            out_b[pos + m] = nb[base + m]
+            for q in range(6):
+                out_b[pos + m, q] = nb[base + m, q]
             out_i[pos + m, 1] = ni[base + m, 1]
             if ni[base + m, 1] == 0:
                 out_i[pos + m, 0] = ni[base + m, 0] - shift

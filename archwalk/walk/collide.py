@@ -12,10 +12,14 @@ A collider answers, in the scene frame (metres, float64):
   are no exact contacts (the ID-buffer collider); `BothCollider` uses it to compare the two.
 * ``observe(feet, direction, box)`` — called once per fixed step with the intended horizontal
   motion; `BothCollider` compares the ray and ID-buffer answers here.
+* optional ``begin_frame(body, wish, frame_s, speed, mode)`` — called by the `Controller` once
+  per frame before its steps; asynchronous colliders
+  (`archwalk.render.idprobe.AsyncIdProbeCollider`) submit their probes ahead of the body here.
 
 `RayCollider` wraps the BVH `RayCaster` (or the brute-force `SoupCaster`); the ID-buffer
-collider lives with the renderer (`archwalk.render.idprobe.IdProbeCollider`) because it owns GL
-objects, and this package stays free of GL imports.
+colliders live with the renderer (`archwalk.render.idprobe.IdProbeCollider`, synchronous, and
+`AsyncIdProbeCollider`, read back frames late through `archwalk.walk.probecache`) because they
+own GL objects, and this package stays free of GL imports.
 """
 
 from __future__ import annotations

@@ -15,6 +15,9 @@
   fly), "toggle_noclip" (noclip <-> the previous mode), "teleport_spawn".  Without a collider
   there is nothing to collide with or stand on: walk keeps its height, fly and noclip are free.
 
+* **Asynchronous colliders** get ``begin_frame(body, wish, frame_s, speed, mode)`` before the
+  frame's steps, to probe ahead (the ID-buffer collider that never waits for the GPU).
+
 Frames: ``eye_m`` and everything public is in the **file frame** (metres, +Y up); the body
 works in the scene frame (file frame minus ``origin_m``), float64.
 """

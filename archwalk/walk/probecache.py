@@ -75,6 +75,7 @@ class _Entry:
         self.points = base + d[..., None] * f           # first hit, or the far end (free)
         self.origins = base
         self.ids = ids.astype(np.int64) - 1             # object index, -1 none
+        self.spacing_m = 2.0 * max(box.half_width_m, box.half_height_m) / n
         self.normals = self._normals(d, f, r, u, n)
 
     def _normals(self, d, f, r, u, n):
@@ -126,12 +127,16 @@ class ProbeCache:
         """`SweepHit` (distance = travel + radius), None (free) or `HOLD`."""
         for e in self._entries["sweep"]:
             if contains(e.box, query):
-                return self._sweep_in(e, query)
+                answer = self._sweep_in(e, query)
+                if answer is not HOLD:
+                    return answer
         return HOLD
 
     def _sweep_in(self, e: _Entry, q: SweepBox):
         f, u, r = _frame(q)
         R = q.half_width_m
+        if e.spacing_m > 0.5 * R:
+            return HOLD  # too coarse: something thin could sit between its samples
         rel_p = (e.points - q.centre).reshape(-1, 3)
         lat = rel_p @ r
         ver = rel_p @ u
@@ -174,6 +179,8 @@ class ProbeCache:
                          half_m, half_m, up_m + down_m)
         for e in self._entries["ground"]:
             if contains(e.box, query):
+                if e.spacing_m > half_m:
+                    return HOLD  # fewer than ~4 samples would fall in the footprint
                 rel = (e.points - centre).reshape(-1, 3)
                 inside = (e.hit.reshape(-1) & (np.abs(rel[:, 0]) <= half_m)
                           & (np.abs(rel[:, 2]) <= half_m) & (rel[:, 1] <= EPS_M)

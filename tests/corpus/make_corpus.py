@@ -172,6 +172,9 @@ def _other_cases(root: str) -> list[Case]:
     add("ply/non_numeric.ply",
         _ply(["format ascii 1.0"] + PLY_VERTEX + PLY_FACE, "0 0 0\n1 x 0\n0 1 0\n3 0 1 2\n"),
         "error", "not a number", None)
+    add("ply/superscript_count.ply",
+        _ply(["format ascii 1.0", "element vertex \u00b2"] + PLY_VERTEX[1:] + PLY_FACE, body),
+        "error", "'²' passes str.isdigit() but is no count (found by the fuzzer)", None)
     add("ply/no_end_header.ply", "ply\nformat ascii 1.0\nelement vertex 3\n", "error",
         "header never ends", None)
     add("ply/vertices_only.ply",

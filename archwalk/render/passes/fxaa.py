@@ -22,6 +22,10 @@ class FxaaPass(RenderPass):
         self.writes = (ResourceDesc(self.chain_output, "rgba8"),)
         self.fullscreen = FullscreenProgram(ctx, "fxaa.frag.glsl")
 
+    def configure(self, options) -> None:
+        """Follow `RenderOptions.fxaa` (called by the renderer before each frame)."""
+        self.enabled = bool(getattr(options, "fxaa", True))
+
     def set_io(self, source: str, target: str) -> None:
         """Read LDR image ``source``, write ``target`` (both RGBA8 frame-sized resources)."""
         self.reads = (source,)

@@ -68,6 +68,7 @@ class MotionBlurPass(RenderPass):
         self.max_blur_px = 32.0
         self.previous_camera = None
         self._previous_size = None
+        self._used = None
         self.velocity_out = velocity_out
         fmt = "rgba32f" if velocity_out else "rgba8"
         self._format = fmt
@@ -80,10 +81,13 @@ class MotionBlurPass(RenderPass):
         self.reads = (source, "depth")
         self.writes = (ResourceDesc(target, self._format),)
 
-    def configure(self, samples: int, shutter: float, max_blur_px: float) -> None:
-        self.samples = max(2, int(samples))
-        self.shutter = float(shutter)
-        self.max_blur_px = float(max_blur_px)
+    def configure(self, options) -> None:
+        """Follow `RenderOptions` (motion_blur, motion_blur_samples, motion_blur_shutter,
+        motion_blur_max_px); called by the renderer before each frame."""
+        self.enabled = bool(getattr(options, "motion_blur", False))
+        self.samples = max(2, int(getattr(options, "motion_blur_samples", 20)))
+        self.shutter = float(getattr(options, "motion_blur_shutter", 0.5))
+        self.max_blur_px = float(getattr(options, "motion_blur_max_px", 32.0))
 
     def active(self, frame) -> bool:
         prev = self.previous_camera
@@ -95,8 +99,15 @@ class MotionBlurPass(RenderPass):
 
     def remember(self, frame) -> None:
         """Keep this frame's camera as the next frame's previous one."""
+        self._used = (self.previous_camera, self._previous_size)
         self.previous_camera = copy.deepcopy(frame.camera)
         self._previous_size = tuple(frame.size)
+
+    def rewind(self) -> None:
+        """Undo the last `remember` (before rendering the same frame again, e.g. for an AOV)."""
+        if self._used is not None:
+            self.previous_camera, self._previous_size = self._used
+            self._used = None
 
     def render(self, frame, graph) -> None:
         source = graph.texture(self.reads[0])

@@ -174,8 +174,8 @@ class ShadowMapPass(RenderPass):
         vao = scene.vertex_array(program, textured=False)
         for first, count, triangles in self._ranges:
             vao.render(ctx.TRIANGLES, vertices=count, first=first)
-            frame.draw_calls += 1
-            frame.triangles += triangles
+            frame.shadow_draw_calls += 1
+            frame.shadow_triangles += triangles
         if self._masked:
             program = self.programs[True]
             program["u_light_mvp"].write(mvp)
@@ -187,8 +187,8 @@ class ShadowMapPass(RenderPass):
                 program["u_base_alpha"].value = float(m.base_color[3])
                 program["u_alpha_cutoff"].value = float(m.alpha_cutoff)
                 vao.render(ctx.TRIANGLES, vertices=d.count, first=d.first)
-                frame.draw_calls += 1
-                frame.triangles += d.triangles
+                frame.shadow_draw_calls += 1
+                frame.shadow_triangles += d.triangles
         ctx.disable(ctx.DEPTH_TEST)
 
     def lookup(self, frame) -> ShadowLookup | None:

@@ -113,8 +113,11 @@ class SSAOPass(RenderPass):
     def writes(self) -> tuple:
         size = "half" if self.half_res else "full"
         out = (ResourceDesc("ao_raw", "r8", size),)
-        if not self.blur and not self.half_res:
-            out += (ResourceDesc("ao", "r8", "full"),)   # the blur pass is off: write it here
+        # With the blur pass off at full size this pass writes "ao" too.  So it does while
+        # disabled (nothing runs then): the frame graph then reports it "disabled" rather than
+        # "output not needed" when lighting asks for "ao".
+        if (not self.blur and not self.half_res) or not self.enabled:
+            out += (ResourceDesc("ao", "r8", "full"),)
         return out
 
     def _kernel_bytes(self) -> bytes:

@@ -1,0 +1,274 @@
+"""What the viewer does for the panel's (recordable) events, drops, picks and background loads —
+the application side of `archwalk.app.viewer.Viewer`, kept apart from its frame loop.
+
+Frames: picked points and ``teleport:`` targets are in the file frame (metres, +Y up); the ray
+caster works in the scene frame (file frame minus ``Scene.origin_m``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import sys
+
+import numpy as np
+
+from archwalk.app import events as ev
+from archwalk.errors import InputError
+
+RECENT_MAX = 8
+
+
+def recent_path():
+    from archwalk.settings import default_path
+
+    return default_path().parent / "recent.json"
+
+
+def load_recent() -> list[str]:
+    """The recent-files list (newest first) saved next to the settings file."""
+    try:
+        data = json.loads(recent_path().read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return []
+    return [p for p in data if isinstance(p, str)][:RECENT_MAX] if isinstance(data, list) else []
+
+
+def save_recent(paths: list[str]) -> None:
+    path = recent_path()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(paths[:RECENT_MAX], indent=1), encoding="utf-8")
+    except OSError as exc:
+        print(f"archwalk: warning: cannot save the recent files list: {exc}", file=sys.stderr)
+
+
+class ViewerActions:
+    """Mixin for `Viewer`: needs ``settings``, ``sun``, ``controller``, ``caster``, ``scene``,
+    ``renderer``, ``surface``, ``window``, ``collector`` and the panel state it sets up."""
+
+    # -- events -------------------------------------------------------------------------------
+    def push(self, event: str) -> None:
+        """Queue ``event`` for the next frame (it is recorded with that frame's input)."""
+        self.collector.push_event(event)
+
+    def _app_events(self, frame) -> None:
+        """Handle the frame's application events (the controller handles its own)."""
+        for event in list(frame.events):
+            try:
+                self._app_event(event)
+            except InputError as exc:
+                self.load_error = exc.one_line()
+                print(f"archwalk: warning: {exc.one_line()}", file=sys.stderr)
+
+    def _app_event(self, event: str) -> None:
+        if event == "toggle_panel":
+            self.panel_visible = not self.panel_visible
+            if self.panel_visible:
+                self.collector.capture(False)   # the panel is for the mouse: free it
+        elif event == "toggle_help":
+            self.help_visible = not self.help_visible
+        elif event == "toggle_fullscreen":
+            self.window.toggle_fullscreen()
+        elif event.startswith("set:"):
+            self._apply_set(event)
+        elif event.startswith(("open:", "drop:")):
+            self.open_model(event.split(":", 1)[1])
+        elif event == "reload" and self.current_path:
+            self.open_model(self.current_path)
+        elif event.startswith("teleport:"):
+            x, y, z = ev.parse_point(event[len("teleport:"):])
+            self.controller.teleport((x, y, z))
+        elif event == "reset_settings":
+            self.reset_settings()
+
+    def _sections(self) -> dict:
+        s = self.settings
+        return {"render": s.render, "walk": s.walk, "viewer": s.viewer, "sun": self.sun}
+
+    def _apply_set(self, event: str) -> None:
+        section, name, value = ev.apply_set(event, self._sections())
+        ctrl = self.controller
+        if section == "render":
+            if name == "preset":
+                self._apply_preset(value)
+            self.invalidate()
+        elif section == "sun":
+            self._update_sun()
+        elif section == "viewer":
+            if name == "mouse_sensitivity_deg_px":
+                ctrl.look_deg_per_px = float(value)
+            elif name == "invert_y":
+                ctrl.invert_y = bool(value)
+        elif section == "walk":
+            if name == "mode":
+                ctrl.set_mode(str(value))
+            elif name == "collision":
+                self.set_collision(str(value))
+            else:
+                setattr(ctrl.options, name, value)
+
+    def _apply_preset(self, name: str) -> None:
+        """Apply the renderer's quality preset ``name`` if it defines how (a function
+        ``apply_preset(options, name)`` or a PRESETS table of field values)."""
+        from archwalk.render import options as ro
+
+        apply = getattr(ro, "apply_preset", None)
+        if callable(apply):
+            apply(self.settings.render, name)
+            return
+        table = getattr(ro, "PRESETS", None) or getattr(ro, "QUALITY_PRESETS", None) or {}
+        values = table.get(name)
+        if isinstance(values, dict):
+            for key, value in values.items():
+                if hasattr(self.settings.render, key):
+                    setattr(self.settings.render, key, value)
+
+    def _update_sun(self) -> None:
+        from archwalk.app.sun_control import apply_to_render
+
+        self.sun_state = apply_to_render(self.sun, self.settings.render)
+        self.invalidate()
+
+    def reset_settings(self) -> None:
+        """Every option back to its default; the window keeps its size and the visitor its
+        place (mode and collision go back to walk / ray)."""
+        from archwalk.app.options import SunOptions
+        from archwalk.settings import Settings
+
+        fresh = Settings()
+        fresh.viewer.width, fresh.viewer.height = self.settings.viewer.width, self.settings.viewer.height
+        for f in dataclasses.fields(fresh):
+            target, source = getattr(self.settings, f.name), getattr(fresh, f.name)
+            for g in dataclasses.fields(source):
+                setattr(target, g.name, getattr(source, g.name))
+        for g in dataclasses.fields(SunOptions):
+            setattr(self.sun, g.name, getattr(SunOptions(), g.name))
+        ctrl = self.controller
+        for g in dataclasses.fields(self.settings.walk):
+            if g.name not in ("mode", "collision"):
+                setattr(ctrl.options, g.name, getattr(self.settings.walk, g.name))
+        ctrl.look_deg_per_px = self.settings.viewer.mouse_sensitivity_deg_px
+        ctrl.invert_y = self.settings.viewer.invert_y
+        ctrl.set_mode("walk")
+        self.set_collision("ray")
+        self._update_sun()
+
+    # -- collision ----------------------------------------------------------------------------
+    def set_collision(self, kind: str) -> None:
+        """Switch the collision method, keeping the visitor's exact state."""
+        from archwalk.app.walker import make_collider, with_collider
+
+        self.collision_error = ""
+        try:
+            collider, resources = make_collider(kind, self.scene, self.caster,
+                                                self.controller.options, self.surface.ctx)
+        except ValueError as exc:
+            self.collision_error = str(exc)
+            return
+        self._release_collision()
+        self.controller = with_collider(self.controller, collider)
+        self.controller.options.collision = kind
+        self.settings.walk.collision = kind
+        self._collision_resources = resources
+
+    def _release_collision(self) -> None:
+        for res in getattr(self, "_collision_resources", []):
+            res.release()
+        self._collision_resources = []
+
+    # -- loading ------------------------------------------------------------------------------
+    def open_model(self, path: str) -> None:
+        """Start loading ``path`` in the background.  A newer request supersedes one still
+        running (that one's result is dropped when it ends)."""
+        from archwalk.app.loading import start_load
+
+        self.load_error = ""
+        self.load_job = start_load(os.path.expanduser(path), self.settings.load,
+                                   dataclasses.replace(self.settings.walk))
+
+    def _poll_load(self) -> None:
+        job = self.load_job
+        if job is None or not job.done:
+            return
+        self.load_job = None
+        if job.error:
+            self.load_error = job.error           # the current model stays
+            print(f"archwalk: error: {job.error}", file=sys.stderr)
+            return
+        self._swap_model(job.result)
+
+    def _swap_model(self, model) -> None:
+        """Show ``model`` (a `LoadedModel`): GPU upload here, on the main thread."""
+        from archwalk.app.walker import make_controller
+
+        self.renderer.set_scene(model.scene)      # releases the previous scene's GL objects
+        self._release_collision()
+        self.scene, self.caster = model.scene, model.caster
+        self.controller = make_controller(model.scene, self.settings, caster=model.caster,
+                                          spawn=(model.eye_m, model.yaw_deg))
+        self.settings.walk.collision = "ray"
+        self.current_path = model.path
+        self.title_name = os.path.basename(model.path)
+        self.tape_points = []
+        path = os.path.abspath(model.path)
+        self.recent_files = [path] + [p for p in self.recent_files if p != path]
+        del self.recent_files[RECENT_MAX:]
+        save_recent(self.recent_files)
+        for warning in model.scene.warnings:
+            print(f"archwalk: warning: {warning}", file=sys.stderr)
+        self.invalidate()
+
+    # -- picking ------------------------------------------------------------------------------
+    def ray_through(self, x: float, y: float):
+        """(origin, unit direction) in the scene frame of the view ray through window point
+        (x, y) (screen coordinates, origin top-left)."""
+        ww, wh = self.window.window_size()
+        camera = self.controller.camera(self.settings.render.fov_y_deg)
+        t = math.tan(math.radians(camera.fov_y_deg) / 2.0)
+        nx = (2.0 * (x + 0.5) / max(ww, 1) - 1.0) * t * (ww / max(wh, 1))
+        ny = (1.0 - 2.0 * (y + 0.5) / max(wh, 1)) * t
+        fwd, right = np.asarray(camera.forward()), np.asarray(camera.right())
+        up = np.cross(right, fwd)
+        d = fwd + nx * right + ny * up
+        return np.asarray(camera.position_m) - self.scene.origin_m, d / np.linalg.norm(d)
+
+    def pick_at(self, x: float, y: float) -> bool:
+        """A click in the view while a pick mode is on; True when it was used."""
+        if self.pick_mode is None:
+            return False
+        origin, direction = self.ray_through(x, y)
+        hit = self.caster.cast(origin, direction)
+        if hit is None:
+            self.pick_message = "nothing there (sky)"
+            return True
+        point = hit.point + self.scene.origin_m           # file frame
+        if self.pick_mode == "teleport":
+            max_slope = math.radians(self.controller.options.max_slope_deg)
+            if hit.normal[1] < math.cos(max_slope) - 1e-9:
+                self.pick_message = "that is not a floor: click a floor"
+                return True
+            eye = point + np.array([0.0, self.controller.options.eye_height_m + 0.01, 0.0])
+            self.push("teleport:" + ",".join(repr(float(v)) for v in eye))
+            self.pick_message = f"teleported onto {self.scene.objects[hit.object_index].name}"
+            self.pick_mode = None
+        else:
+            if len(self.tape_points) >= 2:
+                self.tape_points = []
+            self.tape_points.append(point)
+        return True
+
+    def _update_inspect(self, size) -> None:
+        """Name and material of the object under the crosshair (from the last ID target)."""
+        if not self.inspect_wanted:
+            return
+        index = self.renderer.object_at(size[0] // 2, size[1] // 2)
+        if index is None or not (0 <= index < len(self.scene.objects)):
+            self.inspected = None
+            return
+        obj = self.scene.objects[index]
+        mats = sorted({self.scene.materials[p.material].name for p in obj.primitives
+                       if 0 <= p.material < len(self.scene.materials)})
+        self.inspected = {"name": obj.name, "material": ", ".join(mats) or "(none)"}

@@ -1,0 +1,178 @@
+"""The panel's Walk, Stats and Inspect sections, and the H help overlay (see `archwalk.app.panel`).
+
+Clicks into the view for "teleport to a clicked floor point" and the measuring tape are picked
+with the exact CPU ray caster by the viewer (`Viewer.pick_at`); this module only switches the
+pick mode and shows the answers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from archwalk.app.events import set_event
+
+HELP_LINES = (
+    ("W A S D / arrows", "walk (Shift: run)"),
+    ("mouse (after a click)", "look around; Esc frees the mouse"),
+    ("Space / C", "jump; up / down when flying"),
+    ("Tab", "walk / fly"),
+    ("N", "no-clip (through walls)"),
+    ("Home", "back to the start"),
+    ("F1", "panel"),
+    ("H", "this help"),
+    ("F11", "full screen"),
+    ("F12", "screenshot (Pictures folder)"),
+    ("Ctrl+Q", "quit"),
+    ("gamepad", "left stick walks, right stick looks, A jumps, Y walk/fly"),
+)
+MODES = ("walk", "fly", "noclip")
+SECTIONS = ("file", "sun", "view", "walk", "stats", "inspect")
+
+
+def header(imgui, app, label: str, default_open: bool = False) -> bool:
+    """A collapsing section header; sections named in ``app.run_options.panel_sections`` are
+    opened on the first frame (``--panel-open``, for screenshots and tests)."""
+    if label.lower() in app.run_options.panel_sections and app.stats.frames <= 1:
+        imgui.set_next_item_open(True, imgui.Cond_.always)
+    flags = imgui.TreeNodeFlags_.default_open if default_open else 0
+    return imgui.collapsing_header(label, flags)
+COLLISIONS = ("ray", "idbuffer", "both")
+
+
+def memory_mb() -> float:
+    """Resident memory of this process in MiB (/proc/self/statm; elsewhere the peak from
+    getrusage)."""
+    try:
+        import os
+
+        with open("/proc/self/statm", encoding="ascii") as f:
+            pages = int(f.read().split()[1])
+        return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except (OSError, ValueError, IndexError, AttributeError):
+        import resource
+        import sys
+
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        return peak / 2**20 if sys.platform == "darwin" else peak / 1024.0
+
+
+class Tools:
+    def __init__(self, app):
+        self.app = app
+        self._bounds: tuple | None = None   # (scene, size in metres): computed once per scene
+
+    # -- Walk ---------------------------------------------------------------------------------
+    def walk(self, imgui) -> None:
+        app = self.app
+        if not header(imgui, app, "Walk"):
+            return
+        ctrl, w = app.controller, app.settings.walk
+        mode = MODES.index(ctrl.mode) if ctrl.mode in MODES else 0
+        changed, mode = imgui.combo("Mode", mode, list(MODES))
+        if changed:
+            app.push(set_event("walk", "mode", MODES[mode]))
+        method = COLLISIONS.index(w.collision) if w.collision in COLLISIONS else 0
+        changed, method = imgui.combo("Collision", method, list(COLLISIONS))
+        if changed:
+            app.push(set_event("walk", "collision", COLLISIONS[method]))
+        s = ctrl.stats
+        imgui.text(f"disagreements ray/idbuffer: {s.get('disagreements', 0)}"
+                   + (f" of {s['compared']}" if "compared" in s else ""))
+        if app.collision_error:
+            imgui.text_colored(imgui.ImVec4(1.0, 0.45, 0.4, 1.0), app.collision_error)
+        changed, eye = imgui.slider_float("Eye height", w.eye_height_m, 0.5, 2.5, "%.2f m")
+        if changed:
+            app.push(set_event("walk", "eye_height_m", eye))
+        if imgui.button("Teleport to start"):
+            app.push("teleport_spawn")
+        imgui.same_line()
+        picking = app.pick_mode == "teleport"
+        if imgui.button("Cancel click" if picking else "Teleport to a clicked floor"):
+            app.pick_mode = None if picking else "teleport"
+        if picking:
+            imgui.text_disabled("click a floor in the view")
+        if app.pick_message:
+            imgui.text_wrapped(app.pick_message)
+        p = ctrl.eye_m
+        imgui.text(f"eye {p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f} m  yaw {ctrl.yaw_deg:.0f}")
+
+    # -- Stats --------------------------------------------------------------------------------
+    def stats(self, imgui) -> None:
+        from imgui_bundle import implot
+
+        app = self.app
+        if not header(imgui, app, "Stats"):
+            return
+        times = np.asarray(app.frame_times_ms, dtype=np.float64)
+        imgui.text(f"{app.stats.fps:.1f} fps  (frame {times[-1]:.1f} ms)" if len(times)
+                   else f"{app.stats.fps:.1f} fps")
+        if len(times) > 1 and implot.begin_plot("##frames", imgui.ImVec2(-1, 110)):
+            implot.setup_axes("frames (last seconds)", "ms",
+                              implot.AxisFlags_.no_tick_labels, implot.AxisFlags_.auto_fit)
+            implot.plot_line("frame ms", times)
+            implot.end_plot()
+        changed, on = imgui.checkbox("Time each pass (slower)", app.profile)
+        if changed:
+            app.profile = on
+            app.invalidate()
+        fs = app.last_frame_stats
+        if fs is not None:
+            imgui.text(f"draw calls {fs.draw_calls}, triangles {fs.triangles:,}")
+            imgui.text(f"objects visible {fs.objects_visible}, culled {fs.objects_culled}")
+            for name in fs.passes_run:
+                ms = fs.pass_ms.get(name)
+                imgui.text(f"  {name:<14} " + (f"{ms:6.2f} ms" if ms is not None else "ran"))
+            for name, why in fs.passes_skipped.items():
+                imgui.text_disabled(f"  {name:<14} skipped: {why}")
+            imgui.text(f"rendered {app.stats.rendered} of {app.stats.frames} frames")
+        scene = app.scene
+        imgui.text(f"scene: {len(scene.objects)} objects, {scene.triangle_count:,} triangles, "
+                   f"{len(scene.materials)} materials")
+        if self._bounds is None or self._bounds[0] is not scene:
+            lo, hi = scene.bounds_file()
+            self._bounds = (scene, np.asarray(hi) - np.asarray(lo))
+        size = self._bounds[1]
+        if np.all(np.isfinite(size)):
+            imgui.text(f"size {size[0]:.1f} x {size[1]:.1f} x {size[2]:.1f} m")
+        imgui.text(f"memory {memory_mb():.0f} MiB")
+
+    # -- Inspect ------------------------------------------------------------------------------
+    def inspect(self, imgui) -> None:
+        app = self.app
+        opened = header(imgui, app, "Inspect")
+        if opened != app.inspect_wanted:
+            app.inspect_wanted = opened
+            app.invalidate()     # the next render also writes the object-ID target
+        if not opened:
+            return
+        found = app.inspected
+        if found is None:
+            imgui.text("crosshair: sky / nothing")
+        else:
+            imgui.text_wrapped(f"crosshair: {found['name']}")
+            imgui.text_wrapped(f"material: {found['material']}")
+        measuring = app.pick_mode == "tape"
+        if imgui.button("Stop measuring" if measuring else "Measure (click two points)"):
+            app.pick_mode = None if measuring else "tape"
+            app.tape_points = []
+        pts = app.tape_points
+        if measuring and len(pts) < 2:
+            imgui.text_disabled(f"click point {len(pts) + 1} of 2 in the view")
+        if len(pts) == 2:
+            d = float(np.linalg.norm(np.subtract(pts[1], pts[0])))
+            imgui.text(f"distance {d:.3f} m")
+
+
+def draw_help(imgui, window_w: int, window_h: int) -> None:
+    """The key list, centred in the window (H toggles it)."""
+    imgui.set_next_window_pos(imgui.ImVec2(window_w * 0.5, window_h * 0.5),
+                              imgui.Cond_.always, imgui.ImVec2(0.5, 0.5))
+    imgui.set_next_window_bg_alpha(0.85)
+    flags = (imgui.WindowFlags_.always_auto_resize | imgui.WindowFlags_.no_collapse
+             | imgui.WindowFlags_.no_saved_settings)
+    imgui.begin("Keys  (H closes)", None, flags)
+    for keys, what in HELP_LINES:
+        imgui.text(keys)
+        imgui.same_line(190)
+        imgui.text(what)
+    imgui.end()
