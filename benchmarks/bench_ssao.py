@@ -13,7 +13,8 @@ eaves from the garden.
   AO = the fraction that escapes.  SSAO estimates the same quantity from the depth buffer.
 * **Error**: mean |SSAO - reference|, its 95th percentile, and the mean near depth edges
   (pixels within 2 px of a relative depth jump > 10 %), at 4, 8, 16, 32, 64 samples, with and
-  without the blur, at full and half resolution.  Sky pixels are left out.
+  without the blur, at full and half resolution, and by ``ssao_intensity`` at 16 samples.
+  Sky pixels are left out.
 * **Time**: medians of ``--repeats`` frames with ``profile=True`` (ctx.finish() before and
   after each pass) at 640x360 and 1280x720, printed with the ratio to the G-buffer pass of the
   same frames (the baseline measured in the same run).
@@ -43,10 +44,11 @@ from archwalk.walk.raycast import RayCaster  # noqa: E402
 
 VIEWS = {   # name: (eye, target), file frame, metres
     "interior_corner": ((-2.0, 1.6, 3.2), (-5.2, 0.3, 0.1)),
-    "doorway": ((1.2, 1.5, 2.6), (-3.0, 1.0, 1.8)),
+    "doorway": ((0.3, 1.5, 2.2), (-4.0, 1.1, 1.9)),
     "exterior_eaves": ((3.0, 1.7, 10.0), (2.0, 5.3, 4.5)),
 }
 SAMPLES = (4, 8, 16, 32, 64)
+INTENSITIES = (1.0, 1.5, 2.0, 3.0, 4.0)
 TIME_SIZES = ((640, 360), (1280, 720))
 SEED = 12345
 
@@ -149,7 +151,8 @@ def accuracy(ctx, scene, size, rays, images):
         if images:
             save_grey(images / f"{name}_reference.png", ao)
     print(f"\nAO error vs ray-traced reference ({size[0]}x{size[1]}, radius "
-          f"{defaults.ssao_radius_m} m, intensity 1), mean abs / p95 / mean near depth edges:")
+          f"{defaults.ssao_radius_m} m, intensity {defaults.ssao_intensity:g}), "
+          "mean abs / p95 / mean near depth edges:")
     header = f"{'samples':>7} {'res':>4} {'blur':>4} | " + " | ".join(f"{n:^24}" for n in VIEWS)
     print(header)
     print("-" * len(header))
@@ -169,6 +172,17 @@ def accuracy(ctx, scene, size, rays, images):
                                   f"{'blur' if blur else 'raw'}.png", got[name][1]["ao"])
                 print(f"{n:>7} {'half' if half else 'full':>4} {'on' if blur else 'off':>4} | "
                       + " | ".join(f"{c:^24}" for c in cells))
+    print("\nThe same at 16 samples, half resolution, blur on, by ssao_intensity (exponent):")
+    for intensity in INTENSITIES:
+        opts = RenderOptions(ssao_samples=16, ssao_intensity=intensity)
+        got = render_views(ctx, scene, size, opts, ("ao",))
+        cells = []
+        for name in VIEWS:
+            ref, surf, edges = refs[name]
+            err = np.abs(got[name][1]["ao"] - ref)
+            cells.append(f"{err[surf].mean():.3f} {np.percentile(err[surf], 95):.3f} "
+                         f"{err[edges].mean() if edges.any() else float('nan'):.3f}")
+        print(f"{'x' + format(intensity, 'g'):>17} | " + " | ".join(f"{c:^24}" for c in cells))
 
 
 def timing(ctx, scene, repeats):
@@ -176,8 +190,9 @@ def timing(ctx, scene, repeats):
     cam = Camera.look_at(np.array(eye), np.array(target))
     print(f"\nPass times, interior corner, medians of {repeats} frames "
           "(ctx.finish() before and after each pass); ratio = ms / G-buffer ms of the same frames")
-    print(f"{'size':>9} {'samples':>7} {'res':>4} {'blur':>4} | {'gbuffer':>8} {'ssao':>8} "
-          f"{'blur':>8} {'ssao+blur':>9} {'ratio':>6} | {'frame':>8} {'frame no-AO':>11}")
+    print(f"{'size':>9} {'samples':>7} {'res':>4} {'blur':>4} | {'gbuffer':>8} {'lighting':>8} "
+          f"{'ssao':>8} {'blur':>8} {'ssao+blur':>9} {'ratio':>6} | {'frame':>8} "
+          f"{'frame no-AO':>11}")
     for size in TIME_SIZES:
         off = _times(ctx, scene, cam, size, RenderOptions(ssao=False), repeats)
         for half in (True, False):
@@ -187,7 +202,8 @@ def timing(ctx, scene, repeats):
                         ssao_samples=n, ssao_half_res=half, ssao_blur=blur), repeats)
                     ao_ms = t["ssao"] + t.get("ssao_blur", 0.0)
                     print(f"{size[0]:>4}x{size[1]:<4} {n:>7} {'half' if half else 'full':>4} "
-                          f"{'on' if blur else 'off':>4} | {t['gbuffer']:8.2f} {t['ssao']:8.2f} "
+                          f"{'on' if blur else 'off':>4} | {t['gbuffer']:8.2f} "
+                          f"{t['lighting']:8.2f} {t['ssao']:8.2f} "
                           f"{t.get('ssao_blur', 0.0):8.2f} {ao_ms:9.2f} "
                           f"{ao_ms / t['gbuffer']:6.2f} | {t['frame']:8.2f} {off['frame']:11.2f}")
 

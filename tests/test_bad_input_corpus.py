@@ -112,7 +112,8 @@ def test_unreadable_file_is_refused(corpus, isolated, capsys, monkeypatch):
                         if os.fspath(p) == path else real_access(p, mode, *a, **k))
     rc, out, err = run_info(path, capsys)
     assert rc == 2 and out == ""
-    assert err.splitlines() == [f"archwalk: error: {path}: permission denied (cannot read the file)"]
+    assert err.splitlines() == [
+        f"archwalk: error: {path}: permission denied (cannot read the file)"]
 
 
 DENIED_OPENS = [

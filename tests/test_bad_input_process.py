@@ -29,7 +29,9 @@ INFO_IN_PROCESS = ["gltf/valid_reference.glb", "gltf/huge_count.glb", "gltf/huge
                    "ply/lying_vertex_count.ply", "ply/lying_face_count_binary.ply",
                    "stl/count_exceeds_size.stl", "other/off_lying.off", "obj/model.obj",
                    # Python warnings print on stderr only in a real process:
-                   "gltf/image_bomb_100m.glb", "stl/inf_ascii.stl", "obj/inf_quad.obj"]
+                   "gltf/image_bomb_100m.glb", "stl/inf_ascii.stl", "obj/inf_quad.obj",
+                   # a small file that expands to 3-4e7 vertices by reuse:
+                   "gltf/reuse_bomb.glb", "threejs/reuse_bomb.json", "other/reuse_bomb.3mf"]
 RENDER = [path for path, case in CASES.items() if case.render]
 
 

@@ -153,6 +153,36 @@ def is_viewer(argv: list[str]) -> bool:
     return not (rest and rest[0] in SUBCOMMANDS)
 
 
+SCRIPTING_FLAGS = {"--frames", "--record", "--replay", "--screenshot-at", "--print-stats"}
+
+
+def check_viewer_line(argv: list[str], cwd: Path, env: dict) -> str | None:
+    """Why the viewer line ``argv`` would be refused before its window opens, or None: its
+    flags parse, its values pass the same checks as at start-up, its FILE exists."""
+    from archwalk.cli import build_parser
+    from archwalk.commands import view
+    from archwalk.errors import InputError
+
+    saved = {k: os.environ.get(k) for k in ("ARCHWALK_CONFIG_DIR",)}
+    os.environ["ARCHWALK_CONFIG_DIR"] = env["ARCHWALK_CONFIG_DIR"]
+    try:
+        args = build_parser(argv[1:]).parse_args(argv[1:])
+        view.settings_from_args(args)
+    except InputError as exc:
+        return f"refused: {exc.one_line()}"
+    except SystemExit as exc:
+        return f"argument parsing exited {exc.code}"
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    if args.file is not None and not (cwd / args.file).is_file():
+        return f"{args.file} does not exist in the docs folder (house.glb, model.obj)"
+    return None
+
+
 def write_cad_obj(scene, path: Path) -> None:
     """The scene as a Z-up OBJ in centimetres (what SketchUp/3ds Max-style exports give)."""
     lines = ["# archwalk docs test: the sample house, Z up, centimetres"]
@@ -213,6 +243,14 @@ def test_doc_commands_run(doc, commands, tmp_path, model_obj, docs_cache, reques
         env_add, argv = split_command(cmd)
         env = dict(base_env)
         env.update(env_add)
+        if is_viewer(argv) and not any(a.split("=")[0] in SCRIPTING_FLAGS for a in argv):
+            # A plain "open this model" line: it needs a person at the window.  Checked by
+            # parsing it with the viewer's own parser and settings code, not by opening it
+            # (the scripted viewer lines below do open the window, under Xvfb).
+            problem = check_viewer_line(argv, tmp_path, env)
+            if problem:
+                failures.append(f"{doc}:{cmd.line}: {cmd.text!r}: {problem}")
+            continue
         if is_viewer(argv):
             env["DISPLAY"] = request.getfixturevalue("xvfb_display")
             if not any(a.startswith(("--frames", "--replay")) for a in argv):

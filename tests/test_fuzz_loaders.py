@@ -217,7 +217,9 @@ def test_valid_bases_load(fmt, folder):
 @pytest.mark.parametrize("fmt", sorted(BASES))
 def test_byte_mutations(fmt, folder):
     name, files = BASES[fmt]
-    targets = sorted(n for n in files if not n.endswith(".png")) + ["tex.png"] * ("tex.png" in files)
+    # The model and its companions (.bin, .mtl) first, then the texture if there is one.
+    targets = sorted(n for n in files if not n.endswith(".png"))
+    targets += ["tex.png"] if "tex.png" in files else []
 
     seen = set()
 

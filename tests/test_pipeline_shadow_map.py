@@ -209,3 +209,37 @@ def test_no_shadows_lights_the_shadowed_floor(ctx):
     point = np.array([3.0, 0.0, -2.0]) + np.r_[horizontal[0], 0, horizontal[1]] * 0.5 * reach
     x, y = project(cam, (W, H), point).astype(int)
     imgcheck.assert_close(img[y, x, 1], expected_floor(sun, True), 1.5, "floor_no_shadows")
+
+
+def test_fit_is_tight_texel_snapped_and_camera_independent():
+    from archwalk.render.projection import box_corners
+    from archwalk.render.shadow_fit import fit_shadow_box
+
+    rng = np.random.default_rng(3)
+    lo = rng.uniform(-10, 10, (20, 3))
+    hi = lo + rng.uniform(0.1, 3.0, (20, 3))
+    sun = sun_direction(37.0, 28.0)
+    fit = fit_shadow_box(lo, hi, sun, 1024)
+    clip = box_corners(lo, hi).reshape(-1, 3)
+    clip = np.c_[clip, np.ones(len(clip))] @ fit.scene_to_clip().T
+    assert np.all(np.abs(clip[:, :3]) <= 1.0)                    # every caster inside the box
+    # tight: the casters span the window's larger side up to the margins (1 % + 2 texels)
+    span = clip[:, :2].max(axis=0) - clip[:, :2].min(axis=0)
+    assert span.max() > 2.0 * (1 - 0.012 - 4.0 / 1024)
+    # the window centre sits on whole texels of light space
+    k = fit.offset_xy_m / fit.texel_m
+    assert np.allclose(k, np.round(k), atol=1e-6)
+
+
+def test_bad_sizes_from_a_settings_file_are_coerced(ctx):
+    cam = Camera.look_at([0.5, 5.0, 5.0], [0.0, 0.0, 0.0])
+    r = Renderer(ctx, RenderOptions(shadow_map_size=3, motion_blur=True, motion_blur_samples=10**6,
+                                    motion_blur_shutter=float("nan"), ssao=False))
+    try:
+        r.set_scene(window_scene())
+        stats = r.render(cam, (W // 4, H // 4))
+        assert "shadow_map" in stats.passes_run and r.shadow_pass.size_px == 512
+        r.render(Camera.look_at([0.6, 5.0, 5.0], [0.0, 0.0, 0.0]), (W // 4, H // 4))
+        assert r.pass_named("motion_blur").samples == 64
+    finally:
+        r.release()

@@ -86,8 +86,9 @@ def test_blur_smooths_the_noise_pattern(ctx):
     raw_var = float(np.std(raw[row, 40:120]))
     ao_var = float(np.std(ao[row, 40:120]))
     assert ao_var < 0.5 * raw_var, (ao_var, raw_var)
-    # the average darkness is kept (a blur, not a brightening)
-    assert abs(float(ao[row, 40:120].mean()) - float(raw[row, 40:120].mean())) < 0.05
+    # the average darkness around the crease is kept (a blur, not a brightening)
+    region = (slice(int(band.min()) - 4, int(band.max()) + 5), slice(40, 120))
+    assert abs(float(ao[region].mean()) - float(raw[region].mean())) < 0.03
 
 
 def test_disabled_ssao_skips_both_passes_and_ao_is_one(ctx):
@@ -131,7 +132,7 @@ def test_blur_off_gives_the_raw_ao_and_skips_the_blur_pass(ctx):
     ao, raw, _, stats = render_ao(ctx, door_frame(True), cam, ssao_blur=False, ssao_half_res=False)
     assert stats.passes_skipped.get("ssao_blur") == "disabled", stats.passes_skipped
     assert "ssao" in stats.passes_run
-    np.testing.assert_array_equal(ao, raw)
+    np.testing.assert_allclose(ao, raw, atol=0.6 / 255)    # the same value, 8-bit vs 16-bit
     assert raw.min() < 0.9        # there is AO to compare
     # at half size the blur pass still upsamples (by depth, 2x2 taps)
     ao, raw, _, stats = render_ao(ctx, door_frame(True), cam, ssao_blur=False, ssao_half_res=True)

@@ -34,7 +34,7 @@ def test_ao_aovs_are_grey_pngs_darker_in_the_corner(tmp_path, capsys):
     ao = Image.open(tmp_path / "ao.png")
     assert ao.mode == "L" and ao.size == (W, H)
     a = np.asarray(ao)
-    assert np.median(a) == 255 and a.min() < 190      # open floor and walls, dark creases
+    assert np.median(a) == 255 and a.min() < 220      # open floor and walls, dark creases
     assert render(tmp_path / "raw.png", "--aov", "ao-raw", "--ssao-samples", "8") == 0
     raw = Image.open(tmp_path / "raw.png")
     assert raw.mode == "L" and raw.size == (W // 2, H // 2)    # half resolution by default

@@ -68,6 +68,8 @@ class ViewerActions:
             self.panel_visible = not self.panel_visible
             if self.panel_visible:
                 self.collector.capture(False)   # the panel is for the mouse: free it
+                if self.ui is not None:         # where the cursor is now, for hovering
+                    self.ui.on_cursor_pos(*self.router.cursor)
         elif event == "toggle_help":
             self.help_visible = not self.help_visible
         elif event == "toggle_fullscreen":
@@ -104,7 +106,11 @@ class ViewerActions:
                 ctrl.invert_y = bool(value)
         elif section == "walk":
             if name == "mode":
-                ctrl.set_mode(str(value))
+                try:
+                    ctrl.set_mode(str(value))
+                except ValueError as exc:
+                    self.settings.walk.mode = ctrl.mode
+                    raise InputError("event", str(exc)) from None
             elif name == "collision":
                 self.set_collision(str(value))
             else:
@@ -167,6 +173,7 @@ class ViewerActions:
                                                 self.controller.options, self.surface.ctx)
         except ValueError as exc:
             self.collision_error = str(exc)
+            self.settings.walk.collision = self.controller.options.collision
             return
         self._release_collision()
         self.controller = with_collider(self.controller, collider)

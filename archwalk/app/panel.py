@@ -26,9 +26,18 @@ MODEL_FILTERS = ["Models (.glb .gltf .obj .ply .stl .dae .json)",
 _RANGES = {
     "fov_y_deg": (20.0, 120.0), "exposure": (0.05, 8.0), "anisotropy": (1.0, 16.0),
     "ssao_samples": (4, 64), "ssao_radius_m": (0.05, 3.0), "ssao_bias_m": (0.0, 0.2),
-    "ssao_intensity": (0.1, 4.0), "motion_blur_samples": (2, 32),
-    "motion_blur_strength": (0.0, 2.0), "shadow_map_size": (256, 8192),
-    "shadow_bias_m": (0.0, 0.2), "fxaa_subpix": (0.0, 1.0),
+    "ssao_intensity": (0.1, 4.0), "motion_blur_samples": (2, 64),
+    "motion_blur_shutter": (0.0, 1.0), "motion_blur_max_px": (1.0, 128.0),
+}
+# Options with a few allowed values: a drop-down.
+_CHOICES = {"shadow_map_size": (512, 1024, 2048, 4096)}
+# Quality presets used when the renderer defines none (only options it has are set).
+APP_PRESETS = {
+    "Fast": {"ssao": False, "shadows": False, "fxaa": True, "motion_blur": False},
+    "Balanced": {"ssao": True, "ssao_half_res": True, "ssao_samples": 16, "shadows": True,
+                 "shadow_map_size": 2048, "fxaa": True, "motion_blur": False},
+    "Best": {"ssao": True, "ssao_half_res": False, "ssao_samples": 32, "shadows": True,
+             "shadow_map_size": 4096, "fxaa": True, "motion_blur": True},
 }
 # Shown in the Sun section, or internal: not in View.
 _VIEW_HIDDEN = {"sun_azimuth_deg", "sun_elevation_deg", "fov_y_deg", "reversed_z"}
@@ -51,11 +60,13 @@ class Panel:
         self.dialog_error = ""
         self.path_text = ""
         self.tools = panel_tools.Tools(app)
+        self.draws = 0              # times drawn (1 during the first)
 
     # -- frame --------------------------------------------------------------------------------
     def draw(self, window_h: int) -> None:
         from imgui_bundle import imgui
 
+        self.draws += 1
         self._poll_dialog()
         imgui.set_next_window_pos(imgui.ImVec2(8, 8), imgui.Cond_.first_use_ever)
         imgui.set_next_window_size(imgui.ImVec2(PANEL_WIDTH, max(200, window_h - 16)),
@@ -217,6 +228,16 @@ class Panel:
             changed, index = imgui.combo("Quality", index, names)
             if changed and 0 <= index < len(names):
                 app.push(set_event("render", "preset", names[index]))
+        else:
+            names = list(APP_PRESETS)
+            matching = [n for n in names if all(getattr(r, k, v) == v
+                                                for k, v in APP_PRESETS[n].items())]
+            index = names.index(matching[0]) if matching else -1
+            changed, index = imgui.combo("Quality", index, names)
+            if changed and 0 <= index < len(names):
+                for key, value in APP_PRESETS[names[index]].items():
+                    if hasattr(r, key):
+                        app.push(set_event("render", key, value))
         changed, fov = imgui.slider_float("Field of view", r.fov_y_deg, 20.0, 120.0, "%.0f deg")
         if changed:
             app.push(set_event("render", "fov_y_deg", fov))
@@ -241,7 +262,12 @@ class Panel:
     def _render_field(self, imgui, name: str, value, hint) -> None:
         label = name.replace("_", " ")
         push = self.app.push
-        if isinstance(value, bool):
+        if name in _CHOICES:
+            options = list(_CHOICES[name])
+            index = options.index(value) if value in options else -1
+            changed, index = imgui.combo(label, index, [str(o) for o in options])
+            new = options[index] if 0 <= index < len(options) else value
+        elif isinstance(value, bool):
             changed, new = imgui.checkbox(label, value)
         elif isinstance(value, int):
             lo, hi = _RANGES.get(name, (0, 64))

@@ -31,8 +31,8 @@ SECTIONS = ("file", "sun", "view", "walk", "stats", "inspect")
 
 def header(imgui, app, label: str, default_open: bool = False) -> bool:
     """A collapsing section header; sections named in ``app.run_options.panel_sections`` are
-    opened on the first frame (``--panel-open``, for screenshots and tests)."""
-    if label.lower() in app.run_options.panel_sections and app.stats.frames <= 1:
+    opened the first time the panel is drawn (``--panel-open``, for screenshots and tests)."""
+    if label.lower() in app.run_options.panel_sections and app.panel.draws == 1:
         imgui.set_next_item_open(True, imgui.Cond_.always)
     flags = imgui.TreeNodeFlags_.default_open if default_open else 0
     return imgui.collapsing_header(label, flags)

@@ -3,7 +3,8 @@ pick in the view (teleport target, measuring tape).
 
 Rules:
 * While the cursor is captured for mouse-look, mouse motion and buttons go to the collector
-  only — ImGui is told the mouse is gone, so the panel can never grab it mid-look.
+  only — ImGui is told the mouse is gone, so the panel can never grab it mid-look.  Esc frees
+  the cursor, and so does opening the panel with F1 (the hidden cursor cannot aim at it).
 * Otherwise a click over the panel is the panel's; a click elsewhere in the view picks a point
   when a pick mode is on, and else captures the mouse for looking (the collector's rule).
 * While a panel text field has the keyboard focus, keys type into it and do not walk (F1 and
@@ -42,7 +43,9 @@ class InputRouter:
 
     def on_key(self, key: int, action: int, mods: int) -> None:
         down = action != glfw.RELEASE
-        if self.ui is not None:
+        # ImGui hears keys only while it is shown (a hidden panel must not pile up input),
+        # and every release, so it never keeps a key held.
+        if self.ui is not None and (self._ui_on() or not down):
             self.ui.on_key(key, down)
         typing = self._ui_on() and self.ui.wants_text
         if typing and key not in _ALWAYS_KEYS and action != glfw.RELEASE:
@@ -71,7 +74,7 @@ class InputRouter:
         self.cursor = (float(x), float(y))
         if self.collector.captured:
             self.collector.on_cursor_pos(x, y)
-        elif self.ui is not None:
+        elif self._ui_on():
             self.ui.on_cursor_pos(x, y)
 
     def on_scroll(self, dx: float, dy: float) -> None:

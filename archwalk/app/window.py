@@ -173,7 +173,7 @@ class GlfwWindow:
         return max(0, int(w)), max(0, int(h))
 
     def is_fullscreen(self) -> bool:
-        return self.glfw.get_window_monitor(self.handle) is not None
+        return bool(self.glfw.get_window_monitor(self.handle))  # NULL pointer when windowed
 
     def toggle_fullscreen(self) -> bool:
         """Switch between full screen on the primary monitor (its current video mode) and the

@@ -234,6 +234,8 @@ def run(args) -> int:
         summary["panel_visible"] = viewer.panel_visible
         summary["load_error"] = viewer.load_error
         summary["render"] = settings_mod.to_dict(settings.render)
+        if not viewer.window.is_fullscreen():    # a window resized by hand opens so next time
+            settings.viewer.width, settings.viewer.height = viewer.window.window_size()
     try:
         settings_mod.save(persistable(settings, loaded, from_cli))
     except OSError as exc:

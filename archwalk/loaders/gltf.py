@@ -40,8 +40,8 @@ from archwalk.errors import InputError
 from archwalk.loaders.gltf_accessors import AccessorReader
 from archwalk.loaders.gltf_container import GltfDocument
 from archwalk.loaders.gltf_materials import MaterialReader
-from archwalk.loaders.gltf_mesh import (MAX_INSTANCED_VERTICES, LocalPrimitive, MeshReader,
-                                        transform_geometry)
+from archwalk.loaders.gltf_mesh import (MAX_INSTANCED_VERTICES, MAX_SCENE_VERTICES,
+                                        LocalPrimitive, MeshReader, transform_geometry)
 from archwalk.loaders.raw import Progress, RawObject, RawPrimitive, RawScene
 from archwalk.scene import Material
 
@@ -65,6 +65,7 @@ def _read(path: str, progress: Progress) -> RawScene:
     meshes = MeshReader(doc, accessors, materials_reader.texcoord_sets,
                         materials_reader.uv_transforms)
     order = _scene_nodes(doc)
+    _check_scene_size(doc, accessors, meshes, order)
     objects: list[RawObject] = []
     names: set[str] = set()
     default_material: list[int] = []  # index of the default material once one is needed
@@ -102,6 +103,25 @@ def _read(path: str, progress: Progress) -> RawScene:
     _report(progress, 1.0, "glTF read")
     return RawScene(objects=objects, materials=materials, format="gltf", native_units="m",
                     native_up="y", warnings=doc.warnings, dependencies=doc.dependencies)
+
+
+def _check_scene_size(doc: GltfDocument, accessors: AccessorReader, meshes: MeshReader,
+                      order: list[tuple[int, np.ndarray]]) -> None:
+    """Refuse, before placing anything, a scene whose nodes copy more than
+    `MAX_SCENE_VERTICES` vertices in all: each node gets its own copy of its mesh, so a small
+    file with many nodes reusing one mesh would otherwise expand to gigabytes."""
+    total = 0
+    for node_index, world in order:
+        node = doc.json["nodes"][node_index]
+        if "mesh" not in node:
+            continue
+        where = f"node {node_index}"
+        locals_ = meshes.primitives(doc.req_int(node, "mesh", where), where)
+        vertices = sum(len(local.positions) for local in locals_)
+        total += vertices * len(_instances(doc, accessors, node, world, vertices, where))
+        if total > MAX_SCENE_VERTICES:
+            raise doc.error(f"{where}: the nodes place more than {MAX_SCENE_VERTICES} vertices "
+                            "in all (meshes reused by many nodes), more than archwalk can hold")
 
 
 def _report(progress: Progress, fraction: float, message: str) -> None:

@@ -21,6 +21,10 @@ INDEX_TYPES = (5121, 5123, 5125)
 # Instancing (EXT_mesh_gpu_instancing, three.js InstancedMesh) copies every vertex per instance:
 # more vertices than this in one primitive are refused instead of exhausting memory.
 MAX_INSTANCED_VERTICES = 1 << 25  # 33M vertices: ~0.8 GB of float64 positions
+# All primitives of a file together, counting a mesh once per node (object) that uses it: a
+# 500 kB file whose 30000 nodes reuse one 3000-vertex mesh would otherwise expand to 9e7
+# vertices (gigabytes) before anything could refuse it.
+MAX_SCENE_VERTICES = 1 << 25
 
 
 @dataclass
@@ -43,6 +47,8 @@ class MeshReader:
         self.uv_transforms = uv_transforms
         self.quantized = doc.extension_used("KHR_mesh_quantization")
         self._cache: dict[int, list[LocalPrimitive]] = {}
+        # Vertices decoded so far: every primitive gets its own copy, even of a shared accessor.
+        self._decoded_vertices = 0
 
     def primitives(self, mesh_index: int, referrer: str) -> list[LocalPrimitive]:
         if mesh_index in self._cache:
@@ -60,6 +66,11 @@ class MeshReader:
                 raise doc.error(f"{where} must be a JSON object")
             local = self._primitive(prim, where)
             if local is not None and len(local.indices):
+                self._decoded_vertices += len(local.positions)
+                if self._decoded_vertices > MAX_SCENE_VERTICES:
+                    raise doc.error(f"{where}: the primitives hold more than "
+                                    f"{MAX_SCENE_VERTICES} vertices in all (accessors reused by "
+                                    "many primitives), more than archwalk can hold")
                 out.append(local)
         self._cache[mesh_index] = out
         return out

@@ -242,7 +242,8 @@ def _world(transform, linear: np.ndarray) -> np.ndarray:
 def _clean_uvs(uvs, count: int, name: str, warnings: list[str]):
     if uvs is None:
         return None
-    uvs = np.asarray(uvs, dtype=np.float64)
+    with np.errstate(invalid="ignore"):  # a signalling NaN in the file warns when cast
+        uvs = np.asarray(uvs, dtype=np.float64)
     if uvs.shape != (count, 2):
         warnings.append(f"object '{name}': texture coordinates do not match its vertices; ignored")
         return None
@@ -260,12 +261,15 @@ def _clean_normals(normals, rotation, local, indices, name: str, warnings: list[
     when the file gave none (or unusable ones) and they must be computed."""
     if normals is None:
         return None
-    normals = np.asarray(normals, dtype=np.float64)
-    if normals.shape != local.shape:
-        warnings.append(f"object '{name}': normals do not match its vertices; recomputed")
-        return None
-    normals = normals @ rotation.T
-    length = np.linalg.norm(normals, axis=1)
+    # NaN/inf (even signalling NaN) normals from the file are repaired below, without numpy
+    # printing RuntimeWarnings on the way.
+    with np.errstate(invalid="ignore", over="ignore"):
+        normals = np.asarray(normals, dtype=np.float64)
+        if normals.shape != local.shape:
+            warnings.append(f"object '{name}': normals do not match its vertices; recomputed")
+            return None
+        normals = normals @ rotation.T
+        length = np.linalg.norm(normals, axis=1)
     bad = ~np.isfinite(length) | (length < 1e-12)
     out = np.zeros_like(normals)
     np.divide(normals, length[:, None], out=out, where=~bad[:, None])

@@ -35,8 +35,8 @@ import numpy as np
 
 from archwalk.errors import InputError
 from archwalk.loaders.gltf import unique_name
-from archwalk.loaders.gltf_mesh import (MAX_INSTANCED_VERTICES, compact_vertices, rows_times,
-                                        transform_geometry)
+from archwalk.loaders.gltf_mesh import (MAX_INSTANCED_VERTICES, MAX_SCENE_VERTICES,
+                                        compact_vertices, rows_times, transform_geometry)
 from archwalk.loaders.gltf_uri import UriError, describe, read_uri
 from archwalk.loaders.images import TextureError, decode_texture
 from archwalk.loaders.raw import Progress, RawObject, RawPrimitive, RawScene
@@ -251,8 +251,38 @@ class _Reader:
         return self._default, _uv_matrix({}), False
 
     # --- objects ------------------------------------------------------------------------------
+    def _check_scene_size(self, root) -> None:
+        """Refuse, before placing anything, a tree whose meshes copy more than
+        `MAX_SCENE_VERTICES` vertices in all: each mesh object gets its own copy of its
+        geometry, so a small file with many objects reusing one geometry would otherwise expand
+        to gigabytes.  Counts hidden objects too (an upper bound)."""
+        total, stack = 0, [(root, 0)]
+        while stack:
+            obj, depth = stack.pop()
+            if not isinstance(obj, dict) or depth > 10000:
+                continue  # reported by the walk in `run`
+            if str(obj.get("type")) in MESH_TYPES:  # as `run` reads it
+                spec = self.geometry_specs.get(obj.get("geometry")) if isinstance(
+                    obj.get("geometry"), str) else None
+                if spec is not None:
+                    geometry, _ = self._geometry(obj.get("geometry"), "")
+                    copies = 1
+                    matrices = obj.get("instanceMatrix")
+                    if obj.get("type") == "InstancedMesh" and isinstance(matrices, dict) and \
+                            isinstance(matrices.get("array"), list):
+                        copies = max(1, len(matrices["array"]) // 16)
+                    total += copies * (len(geometry.positions) if geometry is not None else 0)
+                    if total > MAX_SCENE_VERTICES:
+                        raise self.error(f"the meshes place more than {MAX_SCENE_VERTICES} "
+                                         "vertices in all (geometries reused by many objects), "
+                                         "more than archwalk holds")
+            children = obj.get("children", [])
+            if isinstance(children, list):
+                stack.extend((c, depth + 1) for c in children)
+
     def run(self, progress: Progress) -> RawScene:
         root = self.doc["object"]
+        self._check_scene_size(root)
         objects: list[RawObject] = []
         names: set[str] = set()
         stack = [(root, np.eye(4), True, 0)]

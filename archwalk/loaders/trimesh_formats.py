@@ -20,6 +20,7 @@ import re
 import numpy as np
 
 from archwalk.errors import InputError
+from archwalk.loaders.gltf_mesh import MAX_SCENE_VERTICES
 from archwalk.loaders.images import MAX_TEXTURE_PIXELS, MAX_TEXTURE_SIDE
 from archwalk.loaders.mtl import DEFAULT_GREY, srgb_to_linear
 from archwalk.loaders.raw import Progress, RawObject, RawPrimitive, RawScene
@@ -160,6 +161,7 @@ def _convert(path: str, fmt: str, scene) -> RawScene:
         instances = list(scene.graph.nodes_geometry)
     except Exception as exc:
         raise InputError(path, f"broken scene graph ({' '.join(str(exc).split())[:200]})") from None
+    _check_scene_size(path, scene, instances)
     for node in instances:
         try:
             transform, geom_name = scene.graph[node]
@@ -189,6 +191,24 @@ def _convert(path: str, fmt: str, scene) -> RawScene:
         raise InputError(path, "no triangles (only points, lines or empty meshes)")
     return RawScene(objects=objects, materials=materials, format=fmt, native_units=None,
                     native_up=NATIVE_UP[fmt], warnings=warnings)
+
+
+def _check_scene_size(path: str, scene, instances: list) -> None:
+    """Each node gets its own copy of its mesh: a 3MF/DAE that places one mesh many times is
+    refused before any copy is made (a 135 kB 3MF placing one 30000-vertex mesh 1200 times)."""
+    import trimesh
+
+    placed = 0
+    for node in instances:
+        try:
+            geom = scene.geometry[scene.graph[node][1]]
+        except Exception:  # noqa: BLE001 - reported with its reason by the conversion loop
+            continue
+        if isinstance(geom, trimesh.Trimesh):
+            placed += len(geom.vertices)
+    if placed > MAX_SCENE_VERTICES:
+        raise InputError(path, f"the scene places {placed} vertices (meshes reused by many "
+                               f"nodes), more than the {MAX_SCENE_VERTICES} archwalk can hold")
 
 
 def _primitive(path: str, geom, transform: np.ndarray, node) -> RawPrimitive | None:

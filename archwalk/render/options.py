@@ -26,8 +26,9 @@ class RenderOptions:
     ssao_radius_m:      SSAO hemisphere radius in metres; occluders whose depth differs from
                         the pixel's by more than this fade out (range check).  Default 0.5.
     ssao_bias_m:        SSAO depth bias in metres against self-occlusion.  Default 0.025.
-    ssao_intensity:     exponent on the SSAO visibility (1 = as measured, 2 = darker).
-                        Default 1.0.
+    ssao_intensity:     exponent on the SSAO visibility (1 = the fraction of kernel points
+                        found open; larger = darker).  2 brings SSAO closer to ray-traced AO
+                        over the same radius (benchmarks/bench_ssao.py).  Default 2.0.
     ssao_half_res:      compute SSAO at half width and height (about 4x cheaper on llvmpipe),
                         upsampled by depth.  Default True.
     ssao_blur:          depth-aware 4x4 blur of SSAO's noise pattern.  Default True.
@@ -55,7 +56,7 @@ class RenderOptions:
     ssao_samples: int = 16
     ssao_radius_m: float = 0.5
     ssao_bias_m: float = 0.025
-    ssao_intensity: float = 1.0
+    ssao_intensity: float = 2.0
     ssao_half_res: bool = True
     ssao_blur: bool = True
     shadows: bool = True

@@ -29,6 +29,7 @@ from archwalk.render.options import RenderOptions
 from archwalk.render.passes import FullscreenProgram, GBufferPass, GlassPass, LightingPass, TonemapPass
 from archwalk.render.passes import AOBlurPass, SSAOPass
 from archwalk.render.passes import FxaaPass, MotionBlurPass, ShadowMapPass
+from archwalk.render.passes.shadow_map import shadow_map_size
 from archwalk.render.postchain import wire_post_chain
 from archwalk.render.passes.ssao import read_ao_texture
 from archwalk.render.projection import boxes_outside_frustum, depth_to_distance
@@ -60,7 +61,8 @@ class Renderer:
             self.graph.add_pass(cls(ctx))
         self._present = FullscreenProgram(ctx, "present.frag.glsl")
         # the sun's shadow map: a fixed-size texture cached across frames, so not in the graph
-        self.shadow_pass = ShadowMapPass(ctx, getattr(self.options, "shadow_map_size", 2048))
+        self.shadow_pass = ShadowMapPass(
+            ctx, shadow_map_size(getattr(self.options, "shadow_map_size", 2048)))
         self.gpu_scene: GpuScene | None = None
         self._last: tuple | None = None      # (camera copy, size, reversed_z, near, far, sinks)
         self._graph_reversed_z = self._uses_reversed_z()
@@ -162,7 +164,7 @@ class Renderer:
         plan = self.graph.compile(sinks, frame)
         # before clip control changes: the shadow map's projection uses GL's default clip z
         self.shadow_pass.enabled = bool(getattr(self.options, "shadows", True))
-        self.shadow_pass.size_px = int(getattr(self.options, "shadow_map_size", 2048))
+        self.shadow_pass.size_px = shadow_map_size(getattr(self.options, "shadow_map_size", 2048))
         if any(p.name == "lighting" for p in plan.run):
             shadow_skipped, shadow_ms = self.shadow_pass.run(frame, profile=profile)
         else:

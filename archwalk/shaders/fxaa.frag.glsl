@@ -99,17 +99,17 @@ void main() {
     float end_b = luma_uv(uv_b) - edge_luma;
     bool done_a = abs(end_a) >= grad_scaled;
     bool done_b = abs(end_b) >= grad_scaled;
-    for (int i = 1; i < SEARCH_STEPS && !(done_a && done_b); ++i) {
-        if (!done_a) {
-            uv_a -= along * STEP_PX[i];
-            end_a = luma_uv(uv_a) - edge_luma;
-            done_a = abs(end_a) >= grad_scaled;
-        }
-        if (!done_b) {
-            uv_b += along * STEP_PX[i];
-            end_b = luma_uv(uv_b) - edge_luma;
-            done_b = abs(end_b) >= grad_scaled;
-        }
+    // Branch-free steps (a finished side stands still): llvmpipe shades pixels in SIMD
+    // groups, where per-side branches and an early loop exit cost more than the fetches.
+    for (int i = 1; i < SEARCH_STEPS; ++i) {
+        float move_a = done_a ? 0.0 : STEP_PX[i];
+        float move_b = done_b ? 0.0 : STEP_PX[i];
+        uv_a -= along * move_a;
+        uv_b += along * move_b;
+        end_a = done_a ? end_a : luma_uv(uv_a) - edge_luma;
+        end_b = done_b ? end_b : luma_uv(uv_b) - edge_luma;
+        done_a = done_a || abs(end_a) >= grad_scaled;
+        done_b = done_b || abs(end_b) >= grad_scaled;
     }
     float dist_a = horizontal ? (uv.x - uv_a.x) : (uv.y - uv_a.y);
     float dist_b = horizontal ? (uv_b.x - uv.x) : (uv_b.y - uv.y);

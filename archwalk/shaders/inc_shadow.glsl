@@ -15,7 +15,10 @@ uniform vec3 u_shadow_params;   // (texel_m, 1 / depth_range_m, 1 / size_px)
 // normal n (facing the viewer) and unit sun direction l.
 float sun_visibility(vec3 p, vec3 n, vec3 l) {
     float texel_m = u_shadow_params.x;
-    float cos_t = clamp(dot(n, l), 0.0, 1.0);
+    float cos_t = dot(n, l);
+    if (cos_t <= 0.0) {
+        return 0.0;       // facing away: no sun to shadow, skip the four taps
+    }
     float sin_t = sqrt(1.0 - cos_t * cos_t);
     float tan_t = min(sin_t / max(cos_t, 1e-3), 8.0);
     vec3 q = p + n * texel_m * (0.5 + sin_t);

@@ -1,7 +1,9 @@
 // SSAO with a normal-oriented hemisphere (Chapman): the fraction of kernel points around the
-// surface point that lie inside geometry, as seen by the depth buffer.  Output: visibility
-// (1 = unoccluded) ^ intensity.  Runs at full size (u_step 1) or half size (u_step 2: each output
-// pixel stands for the full-size texel 2 * q, which the blur's depth-aware upsampling assumes).
+// surface point that lie inside geometry, as seen by the depth buffer.  Runs at full size
+// (u_step 1) or half size (u_step 2: each output pixel stands for the full-size texel 2 * q).
+// Output (ao_raw, RGBA16F): visibility (1 = unoccluded) ^ intensity, and for the blur the
+// surface's 1/depth and its screen-space gradient per full-size pixel (1/depth is affine in
+// screen space on a plane), so the blur's taps need one fetch each.
 #include "inc_depth.glsl"
 
 uniform sampler2D u_depth;     // full size
@@ -14,8 +16,8 @@ uniform float u_bias;          // metres
 uniform float u_intensity;     // exponent on the visibility
 uniform int u_step;            // full-size texels per output pixel: 1 or 2
 
-layout(location = 0) out float out_ao;
-layout(location = 1) out float out_ao_copy;   // bound only when the blur is off (same value)
+layout(location = 0) out vec4 out_raw;       // (ao, 1/depth, d(1/depth)/dx, d(1/depth)/dy)
+layout(location = 1) out float out_ao;        // bound only when the blur is off
 
 // Orthonormal basis around unit n without branches on its direction (Duff et al. 2017).
 void basis(vec3 n, out vec3 b1, out vec3 b2) {
@@ -26,9 +28,17 @@ void basis(vec3 n, out vec3 b1, out vec3 b2) {
     b2 = vec3(b, sgn + n.y * n.y * a, -n.y);
 }
 
-void write(float ao) {
-    out_ao = ao;
-    out_ao_copy = ao;
+// 1/depth (1/metres) at a full-size texel, clamped to the image; 0 for the sky.
+float inv_depth_at(ivec2 px, ivec2 full) {
+    float d = texelFetch(u_depth, clamp(px, ivec2(0), full - 1), 0).r;
+    return is_sky_depth(d) ? 0.0 : 1.0 / linear_depth(d);
+}
+
+// The one-sided difference of the smaller magnitude (the side that stays on the same surface).
+float slope(float before, float centre, float after) {
+    float back = centre - before;
+    float fwd = after - centre;
+    return abs(back) < abs(fwd) ? back : fwd;
 }
 
 void main() {
@@ -38,7 +48,8 @@ void main() {
     px = min(px, full - 1);
     float d = texelFetch(u_depth, px, 0).r;
     if (is_sky_depth(d)) {
-        write(1.0);
+        out_raw = vec4(1.0, 0.0, 0.0, 0.0);
+        out_ao = 1.0;
         return;
     }
     vec2 inv_full = 1.0 / vec2(full);
@@ -85,5 +96,11 @@ void main() {
         occlusion += hidden ? range : 0.0;
     }
     float visibility = clamp(1.0 - occlusion / float(u_samples), 0.0, 1.0);
-    write(pow(visibility, u_intensity));
+    float ao = pow(visibility, u_intensity);
+    float ic = 1.0 / p_dist;
+    vec2 grad = vec2(
+        slope(inv_depth_at(px - ivec2(1, 0), full), ic, inv_depth_at(px + ivec2(1, 0), full)),
+        slope(inv_depth_at(px - ivec2(0, 1), full), ic, inv_depth_at(px + ivec2(0, 1), full)));
+    out_raw = vec4(ao, ic, grad);
+    out_ao = ao;
 }

@@ -22,7 +22,7 @@ edge functions that watertightness rests on.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 _EPS = 2.0 ** -53
 # Ize's conservative factor for the far slab distance: 1 + 2 * gamma(3).
@@ -175,7 +175,7 @@ def near_slabs(ix, iy, iz):
     return (0 if ix >= 0.0 else 3), (1 if iy >= 0.0 else 4), (2 if iz >= 0.0 else 5)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def closest_hit(nb, ni, tris, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max):
     """Nearest hit of a unit-direction ray: (t, slot) or (inf, -1)."""
     best_t = t_max
@@ -241,7 +241,7 @@ def closest_hit(nb, ni, tris, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max):
     return best_t, best_j
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def any_hit(nb, ni, tris, stack_n, ox, oy, oz, dx, dy, dz, t_max):
     """True if the unit-direction ray hits anything at 0 <= t <= t_max."""
     if nb.shape[0] == 0:
@@ -295,7 +295,7 @@ def unit_direction(dx, dy, dz):
     return dx / n, dy / n, dz / n, True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def geometric_normal(tris, j, dx, dy, dz):
     """Unit normal of slot j, flipped to face against the ray direction."""
     e1x = tris[j, 1, 0] - tris[j, 0, 0]
@@ -314,180 +314,3 @@ def geometric_normal(tris, j, dx, dy, dz):
     if nx * dx + ny * dy + nz * dz > 0.0:
         return -nx, -ny, -nz
     return nx, ny, nz
-
-
-@njit(cache=True, error_model="numpy")
-def _one_ray(nb, ni, tris, perm, stack_n, stack_t, o, d, i, t_max, out_t, out_tri, out_n):
-    dx, dy, dz, ok = unit_direction(d[i, 0], d[i, 1], d[i, 2])
-    ox = o[i, 0]
-    oy = o[i, 1]
-    oz = o[i, 2]
-    out_t[i] = np.inf
-    out_tri[i] = -1
-    out_n[i, 0] = 0.0
-    out_n[i, 1] = 0.0
-    out_n[i, 2] = 0.0
-    if not ok or not (abs(ox) < np.inf and abs(oy) < np.inf and abs(oz) < np.inf):
-        return
-    if not t_max >= 0.0:
-        return
-    t, j = closest_hit(nb, ni, tris, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max)
-    if j >= 0:
-        out_t[i] = t
-        out_tri[i] = perm[j]
-        nx, ny, nz = geometric_normal(tris, j, dx, dy, dz)
-        out_n[i, 0] = nx
-        out_n[i, 1] = ny
-        out_n[i, 2] = nz
-
-
-@njit(cache=True, error_model="numpy")
-def cast_rays_serial(nb, ni, tris, perm, depth, o, d, t_max, out_t, out_tri, out_n):
-    """Nearest hits for a few rays on one thread (no thread start-up cost).  t_max has length 1
-    (one limit for all) or N."""
-    stack_n = np.empty(depth + 2, np.int32)
-    stack_t = np.empty(depth + 2, np.float64)
-    per_ray = t_max.shape[0] > 1
-    for i in range(o.shape[0]):
-        tm = t_max[i] if per_ray else t_max[0]
-        _one_ray(nb, ni, tris, perm, stack_n, stack_t, o, d, i, tm, out_t, out_tri, out_n)
-
-
-@njit(cache=True, error_model="numpy", parallel=True)
-def cast_rays_parallel(nb, ni, tris, perm, depth, o, d, t_max, order, out_t, out_tri, out_n):
-    """As `cast_rays_serial`, over all cores in chunks of 256 rays taken in ``order`` (see
-    `ray_order`: neighbouring rays touch the same nodes, which keeps them in cache)."""
-    n = o.shape[0]
-    chunk = 256
-    n_chunks = (n + chunk - 1) // chunk
-    per_ray = t_max.shape[0] > 1
-    for c in prange(n_chunks):
-        stack_n = np.empty(depth + 2, np.int32)
-        stack_t = np.empty(depth + 2, np.float64)
-        for q in range(c * chunk, min(n, (c + 1) * chunk)):
-            i = order[q]
-            tm = t_max[i] if per_ray else t_max[0]
-            _one_ray(nb, ni, tris, perm, stack_n, stack_t, o, d, i, tm, out_t, out_tri, out_n)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _spread3(x):
-    """Bits 0-2 of x moved to bits 0, 3, 6 (a 3-bit Morton interleave)."""
-    return (x & 1) | ((x & 2) << 2) | ((x & 4) << 4)
-
-
-@njit(cache=True, error_model="numpy")
-def ray_order(o, d):
-    """A permutation of the rays grouping similar ones: a counting sort on a 15-bit key made of
-    the direction's octahedral cell (8 x 8) and the origin's Morton cell (8 x 8 x 8 within the
-    origins' bounds).  Coherent rays share nodes and triangles in cache: batches run about 2x
-    faster on big scenes than in a random order."""
-    n = o.shape[0]
-    lo = np.full(3, np.inf)
-    hi = np.full(3, -np.inf)
-    for i in range(n):
-        for k in range(3):
-            v = o[i, k]
-            if v < lo[k]:
-                lo[k] = v
-            if v > hi[k]:
-                hi[k] = v
-    scale = np.zeros(3)
-    for k in range(3):
-        ext = hi[k] - lo[k]
-        if ext > 0.0 and ext < np.inf:
-            scale[k] = 8.0 / ext
-    keys = np.empty(n, np.int32)
-    counts = np.zeros(32769, np.int64)
-    for i in range(n):
-        dx = d[i, 0]
-        dy = d[i, 1]
-        dz = d[i, 2]
-        s = abs(dx) + abs(dy) + abs(dz)
-        key = 0
-        if s > 0.0 and s < np.inf:
-            u = dx / s
-            v = dy / s
-            if dz < 0.0:
-                u, v = ((1.0 - abs(v)) * (1.0 if u >= 0.0 else -1.0),
-                        (1.0 - abs(u)) * (1.0 if v >= 0.0 else -1.0))
-            cu = min(7, max(0, int((u + 1.0) * 4.0)))
-            cv = min(7, max(0, int((v + 1.0) * 4.0)))
-            m = 0
-            for k in range(3):
-                c = (o[i, k] - lo[k]) * scale[k]
-                cell = min(7, max(0, int(c))) if c >= 0.0 and c < np.inf else 0
-                m |= _spread3(cell) << k
-            key = (((cu << 3) | cv) << 9) | m
-        keys[i] = key
-        counts[key + 1] += 1
-    for b in range(1, 32769):
-        counts[b] += counts[b - 1]
-    order = np.empty(n, np.int32)
-    for i in range(n):
-        k = keys[i]
-        order[counts[k]] = i
-        counts[k] += 1
-    return order
-
-
-@njit(cache=True, error_model="numpy")
-def cast_one(nb, ni, tris, perm, depth, ox, oy, oz, dx, dy, dz, t_max, out):
-    """One ray; writes [t, triangle, nx, ny, nz, px, py, pz] into ``out`` (t = inf on a miss)."""
-    out[0] = np.inf
-    out[1] = -1.0
-    ux, uy, uz, ok = unit_direction(dx, dy, dz)
-    if not ok or not (abs(ox) < np.inf and abs(oy) < np.inf and abs(oz) < np.inf):
-        return
-    if not t_max >= 0.0:
-        return
-    stack_n = np.empty(depth + 2, np.int32)
-    stack_t = np.empty(depth + 2, np.float64)
-    t, j = closest_hit(nb, ni, tris, stack_n, stack_t, ox, oy, oz, ux, uy, uz, t_max)
-    if j < 0:
-        return
-    nx, ny, nz = geometric_normal(tris, j, ux, uy, uz)
-    out[0] = t
-    out[1] = perm[j]
-    out[2] = nx
-    out[3] = ny
-    out[4] = nz
-    out[5] = ox + t * ux
-    out[6] = oy + t * uy
-    out[7] = oz + t * uz
-
-
-@njit(cache=True, error_model="numpy")
-def _one_occluded(nb, ni, tris, stack_n, o, d, i, t_max):
-    dx, dy, dz, ok = unit_direction(d[i, 0], d[i, 1], d[i, 2])
-    ox = o[i, 0]
-    oy = o[i, 1]
-    oz = o[i, 2]
-    if not ok or not (abs(ox) < np.inf and abs(oy) < np.inf and abs(oz) < np.inf):
-        return False
-    if not t_max >= 0.0:
-        return False
-    return any_hit(nb, ni, tris, stack_n, ox, oy, oz, dx, dy, dz, t_max)
-
-
-@njit(cache=True, error_model="numpy")
-def occluded_serial(nb, ni, tris, depth, o, d, t_max, out):
-    stack_n = np.empty(depth + 2, np.int32)
-    per_ray = t_max.shape[0] > 1
-    for i in range(o.shape[0]):
-        tm = t_max[i] if per_ray else t_max[0]
-        out[i] = _one_occluded(nb, ni, tris, stack_n, o, d, i, tm)
-
-
-@njit(cache=True, error_model="numpy", parallel=True)
-def occluded_parallel(nb, ni, tris, depth, o, d, t_max, order, out):
-    n = o.shape[0]
-    chunk = 256
-    n_chunks = (n + chunk - 1) // chunk
-    per_ray = t_max.shape[0] > 1
-    for c in prange(n_chunks):
-        stack_n = np.empty(depth + 2, np.int32)
-        for q in range(c * chunk, min(n, (c + 1) * chunk)):
-            i = order[q]
-            tm = t_max[i] if per_ray else t_max[0]
-            out[i] = _one_occluded(nb, ni, tris, stack_n, o, d, i, tm)

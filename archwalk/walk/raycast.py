@@ -14,16 +14,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _contacts, _kernels
+from . import _batches, _contacts
 from .bvh import build_bvh, prepare_triangles
 
 _SERIAL_MAX = 64  # batches up to this size skip the thread pool (its start-up costs ~10 us)
 _SORT_MIN = 8192  # batches from this size are traced in a coherent order (see ray_order)
+_NO_ORDER = np.empty(0, np.int32)  # "rays in their own order" for the range kernels
 
 
 def _order(o: np.ndarray, d: np.ndarray) -> np.ndarray:
     if o.shape[0] >= _SORT_MIN:
-        return _kernels.ray_order(o, d)
+        return _batches.ray_order(o, d)
     return np.arange(o.shape[0], dtype=np.int32)
 
 
@@ -63,8 +64,8 @@ class RayCaster:
     Triangles with a NaN or infinite coordinate are left out (``skipped_nonfinite`` counts them);
     zero-area ones are kept in the numbering but can never be hit or touched
     (``skipped_degenerate``).  Triangle indices in every answer refer to the input order.
-    Queries are thread-safe: the caster is read-only after construction, except for the small
-    scratch buffers of `cast` and the contact queries, so use one caster per thread for those.
+    Ray queries are thread-safe (the caster is read-only after construction); the contact queries
+    reuse one scratch buffer, so give each thread its own caster for those.
     """
 
     def __init__(self, triangles: np.ndarray, object_ids: np.ndarray | None = None):
@@ -100,7 +101,6 @@ class RayCaster:
         self._tris = bvh.triangles
         self._perm = bvh.slot_to_input
         self._depth = bvh.depth
-        self._one = np.empty(8, np.float64)
         self._tmax_inf = np.full(1, np.inf)
         self._contacts = _contacts.ContactBuffer()
 
@@ -136,8 +136,8 @@ class RayCaster:
     def cast(self, origin, direction, t_max: float = np.inf) -> Hit | None:
         """Nearest hit of the ray origin + t * unit(direction), 0 <= t <= t_max (metres), or
         None.  A zero or non-finite direction or origin never hits."""
-        out = self._one
-        _kernels.cast_one(self._nb, self._ni, self._tris, self._perm, self._depth,
+        out = np.empty(8)
+        _batches.cast_one(self._nb, self._ni, self._tris, self._perm, self._depth,
                           float(origin[0]), float(origin[1]), float(origin[2]),
                           float(direction[0]), float(direction[1]), float(direction[2]),
                           float(t_max), out)
@@ -171,10 +171,10 @@ class RayCaster:
         out_tri = np.empty(n, np.int64)
         out_n = np.empty((n, 3), np.float64)
         if n <= _SERIAL_MAX:
-            _kernels.cast_rays_serial(self._nb, self._ni, self._tris, self._perm, self._depth, o,
-                                      d, tm, out_t, out_tri, out_n)
+            _batches.trace_rays(self._nb, self._ni, self._tris, self._perm, self._depth, o, d, tm,
+                                _NO_ORDER, 0, n, out_t, out_tri, out_n)
         else:
-            _kernels.cast_rays_parallel(self._nb, self._ni, self._tris, self._perm, self._depth,
+            _batches.cast_rays_parallel(self._nb, self._ni, self._tris, self._perm, self._depth,
                                         o, d, tm, _order(o, d), out_t, out_tri, out_n)
         return out_t, out_tri, out_n
 
@@ -186,9 +186,10 @@ class RayCaster:
         tm = self._t_max_array(t_max, n)
         out = np.empty(n, np.bool_)
         if n <= _SERIAL_MAX:
-            _kernels.occluded_serial(self._nb, self._ni, self._tris, self._depth, o, d, tm, out)
+            _batches.occluded_rays(self._nb, self._ni, self._tris, self._depth, o, d, tm,
+                                   _NO_ORDER, 0, n, out)
         else:
-            _kernels.occluded_parallel(self._nb, self._ni, self._tris, self._depth, o, d, tm,
+            _batches.occluded_parallel(self._nb, self._ni, self._tris, self._depth, o, d, tm,
                                        _order(o, d), out)
         return out
 

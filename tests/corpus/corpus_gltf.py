@@ -145,7 +145,9 @@ def gltf_cases(root: str) -> list[Case]:
     add("gltf/gltf_1_0.glb", glb({"asset": {"version": "1.0"}}), "error",
         "glTF 1.0 JSON", "1.0")
     # bit flips of the valid file at fixed places: header magic, JSON text, BIN data
-    flip = lambda data, at, bit: data[:at] + bytes([data[at] ^ (1 << bit)]) + data[at + 1:]  # noqa: E731
+    def flip(data: bytes, at: int, bit: int) -> bytes:
+        return data[:at] + bytes([data[at] ^ (1 << bit)]) + data[at + 1:]
+
     add("gltf/bitflip_magic.glb", flip(good, 1, 3), "error", "flipped bit in the magic", "glb")
     add("gltf/bitflip_json_brace.glb", flip(good, 20, 1), "error",
         "the JSON's opening brace becomes 'y': not JSON", "json")
@@ -166,13 +168,15 @@ def gltf_cases(root: str) -> list[Case]:
     doc_case("gltf/huge_count.glb", acc(0, count=2**32 - 1), "error",
              "a 4e9-element claim in a 200-byte file must be refused before allocating",
              "accessor 0", True)
+
     def zero_filled_sparse(d):
         del d["accessors"][0]["bufferView"]
         d["accessors"][0].update(count=2**31, sparse={
             "count": 1, "indices": {"bufferView": 2, "componentType": 5123},
             "values": {"bufferView": 0}})
 
-    doc_case("gltf/huge_count_sparse.glb", zero_filled_sparse, "error", "a sparse accessor without data claiming 2^31 zero elements", "allocate")
+    doc_case("gltf/huge_count_sparse.glb", zero_filled_sparse, "error",
+             "a sparse accessor without data claiming 2^31 zero elements", "allocate")
     doc_case("gltf/view_past_buffer.glb", view(0, byteLength=4000), "error",
              "bufferView longer than its buffer", "bufferview 0")
     doc_case("gltf/buffer_longer_than_bin.glb",
@@ -292,6 +296,39 @@ def gltf_cases(root: str) -> list[Case]:
     huge["nodes"][0]["scale"] = [1e8, 1e8, 1e8]
     add("gltf/too_huge_triangle.glb", glb(huge), "error",
         "1e8 m across is past the size limit: a corrupt file or wrong units", "across")
+    # 1000 vertices, a mesh of 1000 primitives all using them, 40 nodes using that mesh:
+    # 4e7 vertices placed from an 80 kB file (each node gets its own copy of its mesh).
+    n = 1000
+    grid = [(i % 10, (i // 10) % 10, i // 100) for i in range(n)]
+    reuse_bin = b"".join(struct.pack("<3f", *v) for v in grid) + struct.pack(f"<{n - 1}I",
+                                                                           *range(n - 1))
+    reuse = {"asset": {"version": "2.0"}, "scenes": [{"nodes": list(range(40))}],
+             "nodes": [{"mesh": 0, "translation": [i * 20, 0, 0]} for i in range(40)],
+             "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}] * 1000}],
+             "accessors": [{"bufferView": 0, "componentType": 5126, "count": n, "type": "VEC3"},
+                           {"bufferView": 1, "componentType": 5125, "count": n - 1,
+                            "type": "SCALAR"}],
+             "bufferViews": [{"buffer": 0, "byteLength": 12 * n},
+                             {"buffer": 0, "byteOffset": 12 * n, "byteLength": 4 * (n - 1)}],
+             "buffers": [{"byteLength": len(reuse_bin)}]}
+    add("gltf/reuse_bomb.glb", glb(json.dumps(reuse, separators=(",", ":")).encode(), reuse_bin),
+        "error", "4e7 vertices placed from an 80 kB file by reusing one mesh: refused before "
+        "allocating (a 2 GB address space ran out / segfaulted in numpy before the fix)",
+        "more than", True)
+    snan_uv = bytearray(BIN)
+    snan_uv[44:48] = struct.pack("<I", 0x7F800001)  # a signalling NaN: warns when cast
+    add("gltf/snan_texcoord.glb", glb(triangle_doc(), bytes(snan_uv)), "warn",
+        "a NaN texture coordinate is repaired (set to 0) with a warning, found by the fuzzer: "
+        "the signalling NaN made numpy print a RuntimeWarning on stderr", "texture coordinates")
+    bad_normals = copy.deepcopy(triangle_doc())
+    bad_normals["meshes"][0]["primitives"][0]["attributes"]["NORMAL"] = 3
+    bad_normals["accessors"].append({"bufferView": 3, "componentType": 5126, "count": 3,
+                                     "type": "VEC3"})
+    bad_normals["bufferViews"].append({"buffer": 0, "byteOffset": 68, "byteLength": 36})
+    bad_normals["buffers"][0]["byteLength"] = 104
+    normals_bin = struct.pack("<9I", 0x7F800001, 0, 0, 0x7F800000, 0, 0, 0, 0, 0x3F800000)
+    add("gltf/nan_normals.glb", glb(bad_normals, BIN + normals_bin), "warn",
+        "NaN and inf normals are recomputed with a warning", "normals")
     degenerate = struct.pack("<9f", 0, 0, 0, 1, 0, 0, 2, 0, 0)
     add("gltf/degenerate_only.glb", glb(triangle_doc(), degenerate + BIN[36:]), "warn",
         "three collinear points: zero area, kept with a warning", "zero area", True)

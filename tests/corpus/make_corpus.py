@@ -3,8 +3,9 @@ archwalk must give for it.
 
     python tests/corpus/make_corpus.py OUT_DIR      # writes the files, prints one line per case
 
-`make_corpus(out_dir) -> list[Case]` writes every file (deterministic bytes, no randomness, each
-well under 100 kB) and returns the cases.  ``Case.expect`` is
+`make_corpus(out_dir) -> list[Case]` writes every file (deterministic bytes, no randomness; most
+under 1 kB, the largest — the amplification bombs — about 230 kB) and returns the cases.
+``Case.expect`` is
 
 * ``"error"``: `archwalk info` exits 2 with one line ``archwalk: error: <file>: <problem>``
   (``match``, if set, is a lower-case substring of the problem);
@@ -18,14 +19,20 @@ folder; they are never committed.
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import struct
 import sys
+import zipfile
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import corpus_gltf  # noqa: E402  (sibling module; this folder is not a package)
-from corpus_gltf import Case, png_bomb, png_rgb  # noqa: E402,F401
+if __package__:  # imported as corpus.make_corpus (tests/ on sys.path)
+    from . import corpus_gltf
+else:  # run as a script: this folder is not a regular package
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import corpus_gltf
+
+Case, png_bomb = corpus_gltf.Case, corpus_gltf.png_bomb
 
 TRI_OBJ = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
 
@@ -141,6 +148,39 @@ PLY_VERTEX = ["element vertex 3", "property float x", "property float y", "prope
 PLY_FACE = ["element face 1", "property list uchar int vertex_indices"]
 
 
+def _3mf(vertex_count: int, item_count: int) -> bytes:
+    """A 3MF (zip, fixed timestamps: deterministic) of one mesh placed ``item_count`` times."""
+    # Vertex 3j + r: corner r of a unit right triangle j (none degenerate).
+    verts = "".join(f'<vertex x="{2 * (i // 3 % 10) + (i % 3 == 1)}" y="{int(i % 3 == 2)}" '
+                    f'z="{i // 30}"/>' for i in range(vertex_count))
+    tris = "".join(f'<triangle v1="{i}" v2="{i + 1}" v3="{i + 2}"/>'
+                   for i in range(0, vertex_count - 2, 3))
+    items = "".join(f'<item objectid="1" transform="1 0 0 0 1 0 0 0 1 {i * 20} 0 0"/>'
+                    for i in range(item_count))
+    parts = {
+        "[Content_Types].xml": '<?xml version="1.0" encoding="UTF-8"?><Types xmlns="http://'
+        'schemas.openxmlformats.org/package/2006/content-types"><Default Extension="rels" '
+        'ContentType="application/vnd.openxmlformats-package.relationships+xml"/><Default '
+        'Extension="model" ContentType="application/vnd.ms-package.3dmanufacturing-3dmodel+xml"'
+        '/></Types>',
+        "_rels/.rels": '<?xml version="1.0" encoding="UTF-8"?><Relationships xmlns="http://'
+        'schemas.openxmlformats.org/package/2006/relationships"><Relationship Target="/3D/'
+        '3dmodel.model" Id="rel0" Type="http://schemas.microsoft.com/3dmanufacturing/2013/01/'
+        '3dmodel"/></Relationships>',
+        "3D/3dmodel.model": '<?xml version="1.0" encoding="UTF-8"?><model unit="millimeter" '
+        'xmlns="http://schemas.microsoft.com/3dmanufacturing/core/2015/02"><resources>'
+        f'<object id="1" type="model"><mesh><vertices>{verts}</vertices><triangles>{tris}'
+        f'</triangles></mesh></object></resources><build>{items}</build></model>',
+    }
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w") as archive:
+        for name, text in parts.items():
+            info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            archive.writestr(info, text)
+    return out.getvalue()
+
+
 def _other_cases(root: str) -> list[Case]:
     cases = []
 
@@ -195,6 +235,11 @@ def _other_cases(root: str) -> list[Case]:
         "inf and a float32 overflow in an ASCII STL: non-finite positions", "nan")
     add("stl/degenerate_only.stl", _stl_binary([((0, 0, 0), (1, 0, 0), (2, 0, 0))] * 2), "warn",
         "zero-area triangles are kept with a warning", "zero area")
+    add("other/valid_reference.3mf", _3mf(30, 3), "ok",
+        "the 3MF writer below makes readable files", None)
+    add("other/reuse_bomb.3mf", _3mf(30000, 1200), "error",
+        "a 135 kB 3MF placing one 30000-vertex mesh 1200 times (3.6e7 vertices): refused before "
+        "copying (segfaulted / ran out of a 2 GB address space before the fix)", "more than")
     add("other/not_zip.3mf", b"PK\x03\x04 this is not really a zip", "error",
         "3MF is a zip; this is not", None)
     add("other/not_xml.dae", "<COLLADA><library_geometries><geometry>", "error",
@@ -243,6 +288,17 @@ def _other_cases(root: str) -> list[Case]:
                              materials=[{"uuid": "m", "type": "MeshBasicMaterial", "map": "t"}]),
           "warn", "image paths leaving the folder are refused: base colour with a warning",
           "passwd")
+    reuse = json.loads(json.dumps(scene))
+    reuse["geometries"][0]["data"]["attributes"]["position"]["array"] = [
+        v for i in range(9999) for v in (i % 10, (i // 10) % 10, i // 100)]
+    reuse["object"] = {"uuid": "s", "type": "Scene", "children": [
+        {"type": "Mesh", "geometry": "g", "material": "m"}] * 3400}
+    add("threejs/reuse_bomb.json", json.dumps(reuse, separators=(",", ":")), "error",
+        "3.4e7 vertices placed from a 170 kB file by 3400 objects reusing one geometry: refused "
+        "before allocating", "more than")
+    add("threejs/deep_nesting.json", '{"metadata":{"version":4.5,"type":"Object"},"object":'
+        + '{"type":"Group","children":[' * 3000 + "{}" + "]}" * 3000 + "}", "error",
+        "3000 nested groups: past the JSON parser's recursion limit", "nested")
     add("threejs/not_json.json", "{\"metadata\": {\"type\": \"Object\", ", "error",
         "truncated JSON", None)
     # --- generic --------------------------------------------------------------------------

@@ -26,25 +26,29 @@ class AOBlurPass(RenderPass):
 
     def __init__(self, ctx):
         super().__init__(ctx)
-        self.half_res = False
+        self.half_res = True
         self.blur = True
-        self.fullscreen = FullscreenProgram(ctx, "ssao_blur.frag.glsl")
+        # the 4x4 blur and the 2x2 upsample-only variant (constant loops unroll on llvmpipe)
+        self.programs = {
+            True: FullscreenProgram(ctx, "ssao_blur.frag.glsl", {"TAP_LO": -1, "TAP_HI": 2}),
+            False: FullscreenProgram(ctx, "ssao_blur.frag.glsl", {"TAP_LO": 0, "TAP_HI": 1}),
+        }
 
     def configure(self, options) -> None:
         """Take ``ssao``, ``ssao_half_res`` and ``ssao_blur`` from a `RenderOptions`."""
         ssao = bool(getattr(options, "ssao", True))
-        self.half_res = bool(getattr(options, "ssao_half_res", False))
+        self.half_res = bool(getattr(options, "ssao_half_res", True))
         self.blur = bool(getattr(options, "ssao_blur", True))
         self.enabled = ssao and (self.blur or self.half_res)
 
     def render(self, frame, graph) -> None:
         fbo = graph.framebuffer(["ao"])
         values = frame.common_uniforms()
-        lo, hi = (-1, 2) if self.blur else (0, 1)
-        values.update({"u_step": 2 if self.half_res else 1, "u_tap_lo": lo, "u_tap_hi": hi,
-                       "u_tolerance": DEPTH_TOLERANCE})
+        values.update({"u_step": 2 if self.half_res else 1, "u_tolerance": DEPTH_TOLERANCE})
         textures = {"u_ao_raw": graph.texture("ao_raw"), "u_depth": graph.texture("depth")}
-        self.fullscreen.draw(fbo, textures, values)
+        self.programs[self.blur].draw(fbo, textures, values)
 
     def release(self) -> None:
-        self.fullscreen.release()
+        for program in self.programs.values():
+            program.release()
+        self.programs = {}

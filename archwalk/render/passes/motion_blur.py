@@ -14,6 +14,7 @@ the CPU, so the large absolute coordinates of a georeferenced model cancel befor
 from __future__ import annotations
 
 import copy
+import math
 
 import numpy as np
 
@@ -21,6 +22,14 @@ from archwalk.camera import perspective
 from archwalk.render.frame import mat_bytes
 from archwalk.render.framegraph import ResourceDesc
 from archwalk.render.passes.base import FullscreenProgram, RenderPass
+
+
+def _clamped(value, lo: float, hi: float, default: float) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return default
+    return default if not math.isfinite(v) else min(hi, max(lo, v))
 
 
 def camera_pose(camera) -> tuple:
@@ -85,9 +94,10 @@ class MotionBlurPass(RenderPass):
         """Follow `RenderOptions` (motion_blur, motion_blur_samples, motion_blur_shutter,
         motion_blur_max_px); called by the renderer before each frame."""
         self.enabled = bool(getattr(options, "motion_blur", False))
-        self.samples = max(2, int(getattr(options, "motion_blur_samples", 20)))
-        self.shutter = float(getattr(options, "motion_blur_shutter", 0.5))
-        self.max_blur_px = float(getattr(options, "motion_blur_max_px", 32.0))
+        # values from a settings file are clamped into range (a bad file must not crash)
+        self.samples = int(_clamped(getattr(options, "motion_blur_samples", 20), 2, 64, 20))
+        self.shutter = _clamped(getattr(options, "motion_blur_shutter", 0.5), 0.0, 1.0, 0.5)
+        self.max_blur_px = _clamped(getattr(options, "motion_blur_max_px", 32.0), 0.0, 256.0, 32.0)
 
     def active(self, frame) -> bool:
         prev = self.previous_camera

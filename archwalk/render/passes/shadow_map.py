@@ -33,6 +33,18 @@ SHADOW_MAP_SIZES = (512, 1024, 2048, 4096)
 SUN_SET_SIN = -0.02
 
 
+def shadow_map_size(value) -> int:
+    """The supported map side nearest to ``value`` (texels); 2048 for nonsense (a bad settings
+    file must not crash or allocate a gigabyte)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return 2048
+    if not np.isfinite(v):
+        return 2048
+    return min(SHADOW_MAP_SIZES, key=lambda s: abs(np.log2(s) - np.log2(max(v, 1.0))))
+
+
 @dataclass
 class ShadowLookup:
     """What the lighting pass needs to sample the map for this frame.

@@ -1,6 +1,8 @@
 """SSAO pass: screen-space ambient occlusion with a normal-oriented hemisphere (after John
-Chapman's tutorial, the method of the thesis this viewer follows), into ``ao_raw`` (R8, 1 =
-unoccluded).  The depth-aware blur (`archwalk.render.passes.ao_blur`) turns it into ``ao``.
+Chapman's tutorial, the method of the thesis this viewer follows), into ``ao_raw`` (RGBA16F:
+AO with 1 = unoccluded, plus the surface's 1/depth and its screen-space gradient, which the
+depth-aware blur `archwalk.render.passes.ao_blur` uses to turn it into ``ao`` with one fetch
+per tap).
 
 Per pixel: the view-space position from the depth buffer and the G-buffer normal; N kernel points
 in the hemisphere around the normal (denser near the point), rotated about the normal by a 4x4
@@ -70,14 +72,21 @@ def noise_angles(seed: int = NOISE_SEED) -> np.ndarray:
 
 
 def read_ao_texture(texture) -> np.ndarray:
-    """An R8 AO texture as (H, W) float32 in [0, 1] (1 = unoccluded), rows top-first."""
+    """The AO of ``ao`` (R8) or ``ao_raw`` (RGBA16F, channel 0) as (H, W) float32 in [0, 1]
+    (1 = unoccluded), rows top-first."""
     w, h = texture.size
-    data = np.frombuffer(texture.read(alignment=1), np.uint8).reshape(h, w)
-    return np.ascontiguousarray((data[::-1].astype(np.float32)) / 255.0)
+    c = texture.components
+    if texture.dtype == "f1":
+        data = np.frombuffer(texture.read(alignment=1), np.uint8).reshape(h, w, c)[..., 0]
+        data = data.astype(np.float32) / 255.0
+    else:
+        data = np.frombuffer(texture.read(), np.float16).reshape(h, w, c)[..., 0]
+        data = np.clip(data.astype(np.float32), 0.0, 1.0)
+    return np.ascontiguousarray(data[::-1])
 
 
 class SSAOPass(RenderPass):
-    """``depth`` + ``normal`` -> ``ao_raw`` (full or half size, R8)."""
+    """``depth`` + ``normal`` -> ``ao_raw`` (full or half size, RGBA16F)."""
 
     name = "ssao"
     reads = ("depth", "normal")
@@ -87,8 +96,8 @@ class SSAOPass(RenderPass):
         self.samples = 16
         self.radius_m = 0.5
         self.bias_m = 0.025
-        self.intensity = 1.0
-        self.half_res = False
+        self.intensity = 2.0
+        self.half_res = True
         self.blur = True
         self.fullscreen = FullscreenProgram(ctx, "ssao.frag.glsl")
         angles = noise_angles()
@@ -105,14 +114,14 @@ class SSAOPass(RenderPass):
         self.samples = min(MAX_SAMPLES, max(MIN_SAMPLES, samples))
         self.radius_m = max(1e-4, float(getattr(options, "ssao_radius_m", 0.5)))
         self.bias_m = max(0.0, float(getattr(options, "ssao_bias_m", 0.025)))
-        self.intensity = max(0.0, float(getattr(options, "ssao_intensity", 1.0)))
-        self.half_res = bool(getattr(options, "ssao_half_res", False))
+        self.intensity = max(0.0, float(getattr(options, "ssao_intensity", 2.0)))
+        self.half_res = bool(getattr(options, "ssao_half_res", True))
         self.blur = bool(getattr(options, "ssao_blur", True))
 
     @property
     def writes(self) -> tuple:
         size = "half" if self.half_res else "full"
-        out = (ResourceDesc("ao_raw", "r8", size),)
+        out = (ResourceDesc("ao_raw", "rgba16f", size),)
         # With the blur pass off at full size this pass writes "ao" too.  So it does while
         # disabled (nothing runs then): the frame graph then reports it "disabled" rather than
         # "output not needed" when lighting asks for "ao".

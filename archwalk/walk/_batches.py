@@ -1,0 +1,186 @@
+"""Entry-point kernels for ray queries: ranges of rays on one thread, the same over all cores,
+single rays, and the coherent ray order used for big batches.  The per-ray work is the
+traversal in `archwalk.walk._kernels`; each kernel here handles a whole range of rays per call
+because every call between numba functions that passes arrays pays reference counting on each
+of them.  Scene frame, metres, float64.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ._kernels import any_hit, closest_hit, geometric_normal, unit_direction
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _spread3(x):
+    """Bits 0-2 of x moved to bits 0, 3, 6 (a 3-bit Morton interleave)."""
+    return (x & 1) | ((x & 2) << 2) | ((x & 4) << 4)
+
+
+@njit(cache=True, error_model="numpy")
+def ray_order(o, d):
+    """A permutation of the rays grouping similar ones: a counting sort on a 15-bit key made of
+    the direction's octahedral cell (8 x 8) and the origin's Morton cell (8 x 8 x 8 within the
+    origins' bounds).  Coherent rays share nodes and triangles in cache: batches run about 2x
+    faster on big scenes than in a random order."""
+    n = o.shape[0]
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for i in range(n):
+        for k in range(3):
+            v = o[i, k]
+            if v < lo[k]:
+                lo[k] = v
+            if v > hi[k]:
+                hi[k] = v
+    scale = np.zeros(3)
+    for k in range(3):
+        ext = hi[k] - lo[k]
+        if ext > 0.0 and ext < np.inf:
+            scale[k] = 8.0 / ext
+    keys = np.empty(n, np.int32)
+    counts = np.zeros(32769, np.int64)
+    for i in range(n):
+        dx = d[i, 0]
+        dy = d[i, 1]
+        dz = d[i, 2]
+        s = abs(dx) + abs(dy) + abs(dz)
+        key = 0
+        if s > 0.0 and s < np.inf:
+            u = dx / s
+            v = dy / s
+            if dz < 0.0:
+                u, v = ((1.0 - abs(v)) * (1.0 if u >= 0.0 else -1.0),
+                        (1.0 - abs(u)) * (1.0 if v >= 0.0 else -1.0))
+            cu = min(7, max(0, int((u + 1.0) * 4.0)))
+            cv = min(7, max(0, int((v + 1.0) * 4.0)))
+            m = 0
+            for k in range(3):
+                c = (o[i, k] - lo[k]) * scale[k]
+                cell = min(7, max(0, int(c))) if c >= 0.0 and c < np.inf else 0
+                m |= _spread3(cell) << k
+            key = (((cu << 3) | cv) << 9) | m
+        keys[i] = key
+        counts[key + 1] += 1
+    for b in range(1, 32769):
+        counts[b] += counts[b - 1]
+    order = np.empty(n, np.int32)
+    for i in range(n):
+        k = keys[i]
+        order[counts[k]] = i
+        counts[k] += 1
+    return order
+
+
+@njit(cache=True, error_model="numpy")
+def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, order, start, end, out_t, out_tri, out_n):
+    """Nearest hits of rays ``order[start:end]`` (or ``start:end`` when ``order`` is empty) on one
+    thread.  t_max has length 1 (one limit for all rays) or N.  Misses get t = inf, triangle -1,
+    normal 0.  Each call handles a whole range, so the per-call cost is paid once per range."""
+    stack_n = np.empty(depth + 2, np.int32)
+    stack_t = np.empty(depth + 2, np.float64)
+    per_ray = t_max.shape[0] > 1
+    ordered = order.shape[0] > 0
+    for q in range(start, end):
+        i = order[q] if ordered else q
+        tm = t_max[i] if per_ray else t_max[0]
+        out_t[i] = np.inf
+        out_tri[i] = -1
+        out_n[i, 0] = 0.0
+        out_n[i, 1] = 0.0
+        out_n[i, 2] = 0.0
+        dx, dy, dz, ok = unit_direction(d[i, 0], d[i, 1], d[i, 2])
+        ox = o[i, 0]
+        oy = o[i, 1]
+        oz = o[i, 2]
+        if not ok or not (abs(ox) < np.inf and abs(oy) < np.inf and abs(oz) < np.inf):
+            continue
+        if not tm >= 0.0:
+            continue
+        t, j = closest_hit(nb, ni, tris, stack_n, stack_t, ox, oy, oz, dx, dy, dz, tm)
+        if j >= 0:
+            out_t[i] = t
+            out_tri[i] = perm[j]
+            nx, ny, nz = geometric_normal(tris, j, dx, dy, dz)
+            out_n[i, 0] = nx
+            out_n[i, 1] = ny
+            out_n[i, 2] = nz
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def cast_rays_parallel(nb, ni, tris, perm, depth, o, d, t_max, order, out_t, out_tri, out_n):
+    """`trace_rays` over all cores in chunks of 256 rays taken in ``order`` (see `ray_order`:
+    neighbouring rays touch the same nodes, which keeps them in cache)."""
+    n = o.shape[0]
+    chunk = 256
+    n_chunks = (n + chunk - 1) // chunk
+    for c in prange(n_chunks):
+        trace_rays(nb, ni, tris, perm, depth, o, d, t_max, order, c * chunk,
+                   min(n, (c + 1) * chunk), out_t, out_tri, out_n)
+
+
+@njit(cache=True, error_model="numpy")
+def cast_one(nb, ni, tris, perm, depth, ox, oy, oz, dx, dy, dz, t_max, out):
+    """One ray; writes [t, triangle, nx, ny, nz, px, py, pz] into ``out`` (t = inf on a miss)."""
+    o = np.empty((1, 3))
+    d = np.empty((1, 3))
+    o[0, 0] = ox
+    o[0, 1] = oy
+    o[0, 2] = oz
+    d[0, 0] = dx
+    d[0, 1] = dy
+    d[0, 2] = dz
+    tm = np.empty(1)
+    tm[0] = t_max
+    out_t = np.empty(1)
+    out_tri = np.empty(1, np.int64)
+    out_n = np.empty((1, 3))
+    trace_rays(nb, ni, tris, perm, depth, o, d, tm, np.empty(0, np.int32), 0, 1, out_t, out_tri,
+               out_n)
+    out[0] = out_t[0]
+    out[1] = out_tri[0]
+    if out_tri[0] < 0:
+        return
+    ux, uy, uz, _ = unit_direction(dx, dy, dz)
+    out[2] = out_n[0, 0]
+    out[3] = out_n[0, 1]
+    out[4] = out_n[0, 2]
+    t = out_t[0]
+    out[5] = ox + t * ux
+    out[6] = oy + t * uy
+    out[7] = oz + t * uz
+
+
+@njit(cache=True, error_model="numpy")
+def occluded_rays(nb, ni, tris, depth, o, d, t_max, order, start, end, out):
+    """Any-hit for rays ``order[start:end]`` (or ``start:end``): out[i] is True where ray i hits
+    something at 0 <= t <= t_max."""
+    stack_n = np.empty(depth + 2, np.int32)
+    per_ray = t_max.shape[0] > 1
+    ordered = order.shape[0] > 0
+    for q in range(start, end):
+        i = order[q] if ordered else q
+        tm = t_max[i] if per_ray else t_max[0]
+        out[i] = False
+        dx, dy, dz, ok = unit_direction(d[i, 0], d[i, 1], d[i, 2])
+        ox = o[i, 0]
+        oy = o[i, 1]
+        oz = o[i, 2]
+        if not ok or not (abs(ox) < np.inf and abs(oy) < np.inf and abs(oz) < np.inf):
+            continue
+        if not tm >= 0.0:
+            continue
+        out[i] = any_hit(nb, ni, tris, stack_n, ox, oy, oz, dx, dy, dz, tm)
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def occluded_parallel(nb, ni, tris, depth, o, d, t_max, order, out):
+    """`occluded_rays` over all cores in chunks of 256 rays taken in ``order``."""
+    n = o.shape[0]
+    chunk = 256
+    n_chunks = (n + chunk - 1) // chunk
+    for c in prange(n_chunks):
+        occluded_rays(nb, ni, tris, depth, o, d, t_max, order, c * chunk,
+                      min(n, (c + 1) * chunk), out)

@@ -1,0 +1,178 @@
+"""The panel's tools in a real window under Xvfb (in-process): inspect, measuring tape, teleport
+to a clicked floor, collision switching, help overlay, full screen."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.window
+
+W, H = 400, 300
+
+
+@pytest.fixture
+def viewer(xvfb_display, monkeypatch, repo_root, tmp_path):
+    from archwalk.app.viewer import RunOptions, Viewer
+    from archwalk.loaders import load_scene
+    from archwalk.loaders.options import LoadOptions
+    from archwalk.settings import Settings
+
+    monkeypatch.setenv("DISPLAY", xvfb_display)
+    monkeypatch.setenv("ARCHWALK_CONFIG_DIR", str(tmp_path / "config"))
+    scene = load_scene(repo_root / "assets" / "house.glb", LoadOptions(use_cache=False))
+    settings = Settings()
+    settings.viewer.width, settings.viewer.height = W, H
+    settings.viewer.vsync = False
+    with Viewer(scene, settings, RunOptions(gamepad=False), title_name="house.glb") as v:
+        assert v.step()
+        yield v
+
+
+def steps(v, n=1):
+    for _ in range(n):
+        assert v.step()
+
+
+def test_inspect_names_what_the_ray_caster_sees_at_the_crosshair(viewer):
+    v = viewer
+    v.inspect_wanted = True
+    v.invalidate()
+    steps(v, 2)
+    origin, direction = v.ray_through(W / 2 - 0.5, H / 2 - 0.5)
+    hit = v.caster.cast(origin, direction)
+    assert hit is not None and v.inspected is not None
+    assert v.inspected["name"] == v.scene.objects[hit.object_index].name
+    mats = {v.scene.materials[p.material].name for p in v.scene.objects[hit.object_index].primitives}
+    assert set(v.inspected["material"].split(", ")) == mats
+
+
+def test_tape_measures_between_two_clicked_points(viewer):
+    v = viewer
+    v.pick_mode = "tape"
+    points = [(60.0, 250.0), (340.0, 280.0)]
+    for x, y in points:
+        assert v.pick_at(x, y)
+    assert len(v.tape_points) == 2
+    expected = []
+    for x, y in points:
+        origin, direction = v.ray_through(x, y)
+        hit = v.caster.cast(origin, direction)
+        expected.append(hit.point + v.scene.origin_m)
+    got = np.linalg.norm(np.subtract(v.tape_points[1], v.tape_points[0]))
+    assert got == pytest.approx(np.linalg.norm(expected[1] - expected[0]), abs=1e-9)
+    assert got > 0.5
+
+
+def test_teleport_to_a_clicked_floor_point(viewer):
+    v = viewer
+    start = v.controller.eye_m
+    v.pick_mode = "teleport"
+    # Low in the view from the spawn: the ground in front of the house, a few metres ahead.
+    assert v.pick_at(W / 2, H - 10)
+    assert v.pick_mode is None
+    steps(v)                                  # the recorded teleport event is applied
+    eye = v.controller.eye_m
+    assert eye[2] < start[2] - 0.5, (start, eye)       # moved towards the house (-Z)
+    assert eye[1] == pytest.approx(start[1], abs=0.05)  # still standing at eye height
+    # A wall is not a floor.
+    v.pick_mode = "teleport"
+    before = v.controller.eye_m
+    assert v.pick_at(W / 2 + 100, H / 2 - 40)
+    steps(v)
+    assert "not a floor" in v.pick_message or "sky" in v.pick_message
+    assert np.allclose(v.controller.eye_m, before)
+
+
+def test_collision_switch_keeps_the_pose_and_counts_comparisons(viewer):
+    import glfw
+
+    v = viewer
+    pose = v.controller.eye_m
+    v.push("set:walk.collision=both")
+    steps(v)
+    assert v.settings.walk.collision == "both" and v.collision_error == ""
+    assert np.allclose(v.controller.eye_m, pose)
+    for _ in range(10):
+        v.collector.held.add(glfw.KEY_W)      # W held: walk towards the front door
+        steps(v)
+    v.collector.held.clear()
+    assert v.controller.stats.get("compared", 0) > 0
+    v.push("set:walk.collision=ray")
+    steps(v)
+    assert "compared" not in v.controller.stats
+
+
+def test_help_overlay_and_fullscreen_toggle(viewer):
+    v = viewer
+    steps(v, 2)
+    clean = v._window_pixels()
+    v.push("toggle_help")
+    steps(v, 2)     # ImGui sizes a new auto-resizing window on its first frame, shows it next
+    helped = v._window_pixels()
+    centre = np.s_[H // 2 - 40:H // 2 + 40, W // 2 - 80:W // 2 + 80]
+    assert np.abs(clean[centre].astype(int) - helped[centre]).max(axis=2).mean() > 20
+    v.push("toggle_help")
+    v.push("toggle_fullscreen")
+    steps(v, 3)
+    assert v.window.is_fullscreen()
+    v.push("toggle_fullscreen")
+    steps(v, 3)
+    assert not v.window.is_fullscreen()
+    assert v.window.window_size() == (W, H)
+    assert math.isfinite(v.stats.fps)
+
+
+def test_panel_alone_never_re_renders_the_scene(viewer):
+    v = viewer
+    v.panel_visible = True
+    steps(v, 3)                                   # settle (the first panel frames)
+    rendered = v.stats.rendered
+    presented = v.stats.presented
+    v.router.on_cursor_pos(50.0, 50.0)            # hovering the panel
+    v.push("set:viewer.invert_y=true")            # an option that does not change the picture
+    v.push("set:walk.walk_speed_m_s=2.5")
+    steps(v, 5)
+    assert v.stats.rendered == rendered and v.stats.presented == presented + 5
+    assert v.controller.invert_y is True and v.controller.options.walk_speed_m_s == 2.5
+    v.push("set:render.exposure=1.4")             # one that does: exactly one new render
+    steps(v, 4)
+    assert v.stats.rendered == rendered + 1
+
+
+def test_animate_day_moves_the_renderers_sun(viewer):
+    from archwalk.app import sun_control
+
+    v = viewer
+    for event in ("set:sun.local_time=09:00", "set:sun.enabled=true",
+                  "set:sun.animate_hours_per_s=6.0", "set:sun.animate=true"):
+        v.push(event)
+    steps(v)
+    start_clock = sun_control.minutes_of(v.sun.local_time)
+    elevation0 = v.settings.render.sun_elevation_deg
+    rendered = v.stats.rendered
+    steps(v, 5)
+    assert sun_control.minutes_of(v.sun.local_time) > start_clock
+    assert v.settings.render.sun_elevation_deg > elevation0      # the morning sun climbs
+    assert v.stats.rendered >= rendered + 5                     # each frame shows the new sun
+    state = sun_control.compute(v.sun)
+    assert v.settings.render.sun_elevation_deg == pytest.approx(state.elevation_deg, abs=1e-9)
+    v.push("set:sun.animate=false")
+    steps(v, 2)
+    clock = v.sun.local_time
+    steps(v, 3)
+    assert v.sun.local_time == clock
+
+
+def test_bad_recorded_events_are_reported_not_fatal(viewer, capsys):
+    v = viewer
+    for event in ("set:walk.mode=swim", "set:walk.collision=sonar", "set:render.nope=1",
+                  "teleport:1,2", "set:render.exposure=-inf"):
+        v.push(event)
+    steps(v, 2)
+    assert v.controller.mode == "walk" and v.settings.walk.mode == "walk"
+    assert v.settings.walk.collision == "ray" and "sonar" in v.collision_error
+    err = capsys.readouterr().err
+    assert "swim" in err and "nope" in err and "X,Y,Z" in err and "finite" in err
