@@ -15,7 +15,7 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from archwalk.app.options import ViewerOptions
+from archwalk.app.options import SunOptions, ViewerOptions
 from archwalk.loaders.options import LoadOptions
 from archwalk.render.options import RenderOptions
 from archwalk.walk.options import WalkOptions
@@ -27,6 +27,7 @@ class Settings:
     render: RenderOptions = field(default_factory=RenderOptions)
     walk: WalkOptions = field(default_factory=WalkOptions)
     viewer: ViewerOptions = field(default_factory=ViewerOptions)
+    sun: SunOptions = field(default_factory=SunOptions)
 
 
 def to_dict(obj) -> dict:

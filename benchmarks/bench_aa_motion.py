@@ -1,6 +1,6 @@
 """Anti-aliasing and motion blur: quality against supersampled / accumulated references, and time.
 
-    PYTHONPATH=. python benchmarks/bench_aa_motion.py [--size 320x180] [--repeats 5]
+    PYTHONPATH=. python benchmarks/bench_aa_motion.py [--size 320x180] [--mb-size 640x360] [--repeats 5]
 
 Anti-aliasing, on the sample house (textured floors, fences, a roof edge; default exterior view
 and an interior view) and on a tilted white square before a dark wall:
@@ -161,10 +161,12 @@ def motion_case(ctx, name, scene, previous, camera, size, repeats):
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--size", default="320x180")
+    parser.add_argument("--size", default="320x180", help="AA frame size (the reference is 8x)")
+    parser.add_argument("--mb-size", default="640x360", help="motion blur frame size")
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
     size = tuple(int(v) for v in args.size.lower().split("x"))
+    mb_size = tuple(int(v) for v in args.mb_size.lower().split("x"))
     from archwalk.loaders import load_scene
     from archwalk.loaders.options import LoadOptions
 
@@ -178,14 +180,14 @@ def main(argv=None) -> int:
     aa_case(ctx, "house interior", house, interior, size, args.repeats)
     turned = Camera(position_m=exterior.position_m.copy(), yaw_deg=exterior.yaw_deg + 3.0,
                     pitch_deg=exterior.pitch_deg, fov_y_deg=exterior.fov_y_deg)
-    motion_case(ctx, "turn 3 deg", house, turned, exterior, size, args.repeats)
+    motion_case(ctx, "turn 3 deg", house, turned, exterior, mb_size, args.repeats)
     walked = Camera(position_m=exterior.position_m - 0.4 * exterior.forward_flat(),
                     yaw_deg=exterior.yaw_deg, pitch_deg=exterior.pitch_deg, fov_y_deg=exterior.fov_y_deg)
     fwd_int = Camera.look_at([-1.7, 1.6, 2.8], [-1.7, 1.2, 0.0], fov_y_deg=75)
     back_int = Camera(position_m=fwd_int.position_m - 0.4 * fwd_int.forward_flat(),
                       yaw_deg=fwd_int.yaw_deg, pitch_deg=fwd_int.pitch_deg, fov_y_deg=75)
-    motion_case(ctx, "walk 0.4 m (exterior)", house, walked, exterior, size, args.repeats)
-    motion_case(ctx, "walk 0.4 m (interior)", house, back_int, fwd_int, size, args.repeats)
+    motion_case(ctx, "walk 0.4 m (exterior)", house, walked, exterior, mb_size, args.repeats)
+    motion_case(ctx, "walk 0.4 m (interior)", house, back_int, fwd_int, mb_size, args.repeats)
     ctx.release()
     return 0
 

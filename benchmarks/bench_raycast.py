@@ -1,8 +1,11 @@
 """Benchmark of the BVH ray caster (`archwalk.walk.raycast.RayCaster`).
 
 For closed noisy geodesic spheres of about 50k, 500k and 2M triangles (and assets/house.glb when it
-exists) it measures: build seconds, microseconds per 9-ray collision query (one cast_batch of 9,
-and 9 cast() calls), batch rays/s, bytes per triangle, and the leak count of the watertightness
+exists) it measures: build seconds, microseconds per 9-ray collision query (a 3x3 patch of
+parallel rays: one cast_batch of 9 at random places ("cold": every query misses the caches), the
+same patch moving 1 cm per query as the controller moves ("path"), and 9 cast() calls), batch
+rays/s (random interior origins and directions), bytes per triangle, and the leak count of the
+watertightness
 test (rays from inside aimed exactly at vertices and edge points).  Baselines measured in the same
 run: trimesh's pure-numpy ray module (trimesh.ray.ray_triangle, needs rtree; small batches), a
 brute-force numpy Möller–Trumbore (small sizes), and Embree through embreex when importable.
@@ -82,7 +85,11 @@ def aimed_rays(verts, faces, n, seed):
     return o, target - o
 
 
-def best_of(fn, repeats=3):
+def _unit(v):
+    return v / np.linalg.norm(v)
+
+
+def best_of(fn, repeats=5):
     best = np.inf
     for _ in range(repeats):
         t = time.perf_counter()
@@ -177,6 +184,14 @@ def measure(name, tris, verts, faces, args, rng):
     row["query9_cast_us"] = best_of(
         lambda: [caster.cast(q_o[i, k], q_d[i, k]) for i in range(n_q) for k in range(9)]) \
         / n_q * 1e6
+    # The same query as the controller issues it: the patch moves 1 cm per physics step along a
+    # path (1.2 m/s at 120 Hz), so consecutive queries find the nodes they need in cache.
+    path = centre + rng.uniform(-0.2, 0.2, size=3) * half \
+        + np.linspace(0, 0.01 * n_q, n_q)[:, None] * _unit(rng.normal(size=3))
+    p_o = np.ascontiguousarray(path[:, None, :] + q_o[0] - q_o[0].mean(axis=0))
+    p_d = np.ascontiguousarray(np.repeat(q_d[:1], n_q, axis=0))
+    row["query9_path_us"] = best_of(
+        lambda: [caster.cast_batch(p_o[i], p_d[i]) for i in range(n_q)]) / n_q * 1e6
     n = args.batch
     o = centre + rng.uniform(-0.3, 0.3, size=(n, 3)) * half
     d = rng.normal(size=(n, 3))
@@ -283,10 +298,10 @@ def main() -> int:
     if not args.no_jit:
         results["jit"] = jit_cost()
     print(f"\ncores: a 2-thread numba loop ran {results['cores']:.2f}x one thread\n")
-    print("| scene | tris | build s | B/tri | 9-ray batch us | 9x cast us | batch Mrays/s "
-          "| leaks | trimesh rays/s | trimesh 9-ray us | trimesh leaks | numpy brute rays/s "
-          "| embree Mrays/s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| scene | tris | build s | B/tri | 9-ray us (cold) | 9-ray us (path) | 9x cast us "
+          "| batch Mrays/s | leaks | trimesh rays/s | trimesh 9-ray us | trimesh leaks "
+          "| numpy brute rays/s | embree Mrays/s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in results["rows"]:
         leaks = f"{r['leaks']}/{r['leak_rays']}" if "leaks" in r else "-"
         tleaks = (f"{r['trimesh_leaks']}/{r['trimesh_leak_rays']}" if "trimesh_leaks" in r
@@ -294,6 +309,7 @@ def main() -> int:
         emb = r.get("embree_rays_per_s")
         print(f"| {r['scene']} | {r['triangles']} | {r['build_s']:.3f} "
               f"| {r['bytes_per_triangle']:.0f} | {r['query9_batch_us']:.1f} "
+              f"| {r['query9_path_us']:.1f} "
               f"| {r['query9_cast_us']:.1f} | {r['batch_rays_per_s'] / 1e6:.2f} | {leaks} "
               f"| {fmt(r.get('trimesh_rays_per_s'), '.0f')} "
               f"| {fmt(r.get('trimesh_query9_us'), '.0f')} | {tleaks} "
