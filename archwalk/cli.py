@@ -22,6 +22,7 @@ SUBCOMMANDS = {
     "info": "describe a model: objects, triangles, materials, textures, bounds, units",
     "render": "render one frame offscreen (EGL, no display needed) to a PNG",
     "walk": "simulate a walk through a model and report where it ended and what blocked it",
+    "bench": "measure run time against error of every approximation (offscreen benchmark report)",
 }
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
 

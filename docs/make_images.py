@@ -1,6 +1,7 @@
 """Regenerate the documentation's pictures and generated sections from the code.
 
     PYTHONPATH=. python docs/make_images.py [--size 480x270] [--sections-only]
+                                            [--plots-from DIR | --run-benchmarks DIR]
 
 What it writes (all from the project's own offscreen renderer, EGL, no display needed):
 
@@ -15,6 +16,9 @@ What it writes (all from the project's own offscreen renderer, EGL, no display n
   image (so a switch that is not wired yet produces no picture).  FXAA is shown as a 4x
   enlarged crop, motion blur between two camera poses 0.25 m and 6 degrees apart.
 * ``docs/images/pass_times.png`` — per-pass milliseconds of one profiled frame at two sizes.
+* ``docs/images/plot_idprobe.png``, ``plot_ssao.png`` — time/error plots, with
+  ``--plots-from DIR`` from the saved output of benchmarks/bench_idprobe.py and bench_ssao.py
+  (``--run-benchmarks DIR`` runs them first; minutes);
 * ``docs/images/panel.png`` — the real viewer window with the panel, under xvfb-run (taken by
   ``benchmarks/bench_window.py --screenshots``; skipped where xvfb-run is missing).
 * the block between ``<!-- generated:framegraph -->`` markers in docs/architecture.md: the
@@ -293,6 +297,122 @@ def make_pass_times(session: Session) -> None:
                                                  for k, ms in rows.items()})
 
 
+# -- time/error plots from the benchmarks' output -------------------------------------------
+BENCH_RUNS = {
+    "idprobe.txt": ["bench_idprobe.py", "--poses", "15"],
+    "ssao.txt": ["bench_ssao.py", "--rays", "64", "--repeats", "3"],
+}
+
+
+def run_benchmarks(out_dir: Path) -> None:
+    """Run the benchmarks the plots need (minutes), writing their output into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for name, cmd in BENCH_RUNS.items():
+        print(f"running benchmarks/{cmd[0]} ...")
+        proc = subprocess.run([sys.executable, str(REPO / "benchmarks" / cmd[0])] + cmd[1:],
+                              env=_env(), capture_output=True, text=True, timeout=1200)
+        (out_dir / name).write_text(proc.stdout, encoding="utf-8")
+
+
+def parse_idprobe(text: str) -> dict[int, dict[str, float]]:
+    """resolution -> sampling error median/p95 (mm), async and CPU-ray ms."""
+    out = {}
+    for line in text.splitlines():
+        m = re.match(r"\s*(\d+)²\s+([\d.]+) / ([\d.]+)\s+([\d.]+) / ([\d.]+) / ([\d.]+)\s+"
+                     r"([\d.]+) / ([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)", line)
+        if m:
+            v = [float(x) for x in m.groups()]
+            out[int(v[0])] = {"sampling_med": v[3], "sampling_p95": v[4], "sync_ms": v[8],
+                              "async_ms": v[9], "rays_ms": v[10]}
+    return out
+
+
+def parse_ssao(text: str):
+    """({(samples, res, blur): corner mean error}, {(size, samples, res, blur): ssao+blur ms})."""
+    err, cost = {}, {}
+    for line in text.splitlines():
+        m = re.match(r"\s*(\d+) (full|half)\s+(on|off) \|\s+([\d.]+)", line)
+        if m:
+            err[(int(m.group(1)), m.group(2), m.group(3))] = float(m.group(4))
+        m = re.match(r"\s*(\d+x\d+)\s+(\d+) (full|half)\s+(on|off) \|\s+[\d.]+\s+[\d.]+\s+"
+                     r"[\d.]+\s+([\d.]+)", line)
+        if m:
+            cost[(m.group(1), int(m.group(2)), m.group(3), m.group(4))] = float(m.group(5))
+    return err, cost
+
+
+def line_plot(path: Path, title: str, xs: list, xlabel: str, left: list, left_label: str,
+              right: list, right_label: str) -> None:
+    """A small two-axis line plot with PIL: ``left``/``right`` are [(label, ys)], x on a log2
+    scale (sample counts, resolutions)."""
+    from PIL import Image, ImageDraw
+
+    W, H, L, R, T, B = 640, 300, 60, 60, 40, 50
+    img = Image.new("RGB", (W, H), "white")
+    d = ImageDraw.Draw(img)
+    d.text((L, 10), title, fill="black")
+    lx = [np.log2(x) for x in xs]
+    px = lambda x: L + (np.log2(x) - min(lx)) / max(max(lx) - min(lx), 1e-9) * (W - L - R)  # noqa: E731
+    d.rectangle([L, T, W - R, H - B], outline=(120, 120, 120))
+    for x in xs:
+        d.line([px(x), H - B, px(x), H - B + 4], fill="black")
+        d.text((px(x) - 8, H - B + 6), str(x), fill="black")
+    d.text(((W - L - R) // 2, H - 18), xlabel, fill="black")
+
+    def axis(series, side, colours, label):
+        top = max(max(ys) for _, ys in series) * 1.1 or 1.0
+        py = lambda y: H - B - y / top * (H - B - T)  # noqa: E731
+        for k in range(5):
+            y = top * k / 4
+            xpos = L - 44 if side == "left" else W - R + 6
+            d.text((xpos, py(y) - 6), f"{y:.3g}", fill="black")
+        d.text((4 if side == "left" else W - R - 10, T - 16), label, fill=colours[0])
+        for (name, ys), colour in zip(series, colours):
+            pts = [(px(x), py(y)) for x, y in zip(xs, ys)]
+            d.line(pts, fill=colour, width=2)
+            for p in pts:
+                d.ellipse([p[0] - 3, p[1] - 3, p[0] + 3, p[1] + 3], fill=colour)
+            legend.append((f"{name} ({label})", colour))
+
+    legend: list = []
+    axis(left, "left", [(40, 90, 200), (110, 170, 240)], left_label)
+    axis(right, "right", [(220, 110, 40), (240, 180, 100)], right_label)
+    x = L + 6
+    for text, colour in legend:          # a legend inside the plot's top edge
+        d.line([x, T + 10, x + 16, T + 10], fill=colour, width=3)
+        d.text((x + 20, T + 4), text, fill="black")
+        x += 30 + int(d.textlength(text))
+    IMAGES.mkdir(parents=True, exist_ok=True)
+    img.save(path, optimize=True)
+    print(f"wrote {path.relative_to(REPO)}")
+
+
+def make_plots(bench_dir: Path) -> None:
+    probe_file, ssao_file = bench_dir / "idprobe.txt", bench_dir / "ssao.txt"
+    if probe_file.is_file():
+        t = parse_idprobe(probe_file.read_text(encoding="utf-8"))
+        if t:
+            xs = sorted(t)
+            line_plot(IMAGES / "plot_idprobe.png",
+                      "ID-buffer probe: sampling error (blue, mm) and cost (orange, ms) vs resolution",
+                      xs, "probe resolution (pixels per side)",
+                      [("p95", [t[x]["sampling_p95"] for x in xs]),
+                       ("median", [t[x]["sampling_med"] for x in xs])], "error mm",
+                      [("CPU rays", [t[x]["rays_ms"] for x in xs]),
+                       ("probe, async", [t[x]["async_ms"] for x in xs])], "ms")
+    if ssao_file.is_file():
+        err, cost = parse_ssao(ssao_file.read_text(encoding="utf-8"))
+        xs = sorted({k[0] for k in err})
+        if xs and all((x, "half", "on") in err and ("640x360", x, "half", "on") in cost for x in xs):
+            line_plot(IMAGES / "plot_ssao.png",
+                      "SSAO: mean error vs ray-traced AO (blue) and ssao+blur ms at 640x360 (orange)",
+                      xs, "samples per pixel",
+                      [("full res", [err[(x, "full", "on")] for x in xs]),
+                       ("half res", [err[(x, "half", "on")] for x in xs])], "mean |error|",
+                      [("full res", [cost.get(("640x360", x, "full", "on"), 0.0) for x in xs]),
+                       ("half res", [cost[("640x360", x, "half", "on")] for x in xs])], "ms")
+
+
 # -- generated text sections -----------------------------------------------------------------
 def _replace_block(path: Path, tag: str, body: str) -> None:
     text = path.read_text(encoding="utf-8")
@@ -332,7 +452,7 @@ def settings_table() -> str:
         default = cls()
         for f in dataclasses.fields(cls):
             text = docs.get(f.name, "").replace("|", "\\|")
-            text = re.sub(r"\s*Default [^.]*\.?\s*$", "", text)
+            text = re.sub(r"\s*Default\s+\S+?\.(?=\s|$)", "", text).strip() or "—"
             value = getattr(default, f.name)
             lines.append(f"| `{section.name}` | `{f.name}` | `{value!r}` | {text} |")
     return "\n".join(lines) + "\n"
@@ -378,8 +498,18 @@ def main(argv=None) -> int:
     parser.add_argument("--size", default="480x270", help="AOV and effect image size (WxH)")
     parser.add_argument("--sections-only", action="store_true",
                         help="regenerate the text blocks only, no pictures")
+    parser.add_argument("--plots-from", type=Path, default=None, metavar="DIR",
+                        help="draw the time/error plots from benchmark output saved in DIR "
+                        "(idprobe.txt, ssao.txt)")
+    parser.add_argument("--run-benchmarks", type=Path, default=None, metavar="DIR",
+                        help="first run the benchmarks the plots need (minutes) into DIR")
     args = parser.parse_args(argv)
     w, h = (int(v) for v in args.size.lower().split("x"))
+    if args.run_benchmarks is not None:
+        run_benchmarks(args.run_benchmarks)
+        args.plots_from = args.plots_from or args.run_benchmarks
+    if args.plots_from is not None:
+        make_plots(args.plots_from)
     _replace_block(DOCS / "user-guide.md", "settings", settings_table())
     session = Session()
     try:

@@ -26,6 +26,24 @@ try:
 except ImportError:
     sys.path.insert(0, str(REPO_ROOT))
 
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _private_user_dirs(tmp_path_factory):
+    """Keep the user's real settings, recent files and scene cache out of every test: in-process
+    tests that save settings or cache a scene write under a session temp folder instead."""
+    base = tmp_path_factory.mktemp("user-dirs")
+    saved = {k: os.environ.get(k) for k in ("ARCHWALK_CONFIG_DIR", "ARCHWALK_CACHE_DIR")}
+    os.environ.setdefault("ARCHWALK_CONFIG_DIR", str(base / "config"))
+    os.environ.setdefault("ARCHWALK_CACHE_DIR", str(base / "cache"))
+    yield
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
+
+
 # Display numbers tried in turn; high enough to stay clear of a desktop session's :0/:1.
 _XVFB_DISPLAYS = range(87, 120)
 _XVFB_START_TIMEOUT_S = 10.0

@@ -109,9 +109,6 @@ def test_render_in_a_limited_process(rel, corpus, subprocess_env, tmp_path):
         assert img.size == (160, 120)
 
 
-@pytest.mark.xfail(strict=True, reason="archwalk render does not print the load warnings "
-                   "(archwalk view prints 'archwalk: warning: ...'); reported to the renderer "
-                   "engineer — remove this mark when render.py prints them")
 def test_render_prints_load_warnings(corpus, subprocess_env, tmp_path):
     path = os.path.join(str(corpus), "obj/missing_mtl.obj")
     proc = run_archwalk(["render", path, "-o", str(tmp_path / "o.png"), "--size", "160x120",

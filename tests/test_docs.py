@@ -5,11 +5,15 @@ code is checked against the code.
   and docs/*.md is parsed (console: lines starting with ``$ `` are commands, the rest is
   output; sh: every non-comment line).  Each command must be an ``archwalk ...`` line; it is
   run as ``python -m archwalk ...`` (PYTHONPATH = this checkout) in a fresh folder per document
-  that holds the sample house as ``house.glb`` and, as ``model.obj``, the same house written
-  the way a Z-up CAD tool in centimetres would write it (for the ``--up``/``--units``
-  examples).  Each must exit 0, or the code written after it as ``# exits N``.  The viewer
-  (``archwalk`` without a sub-command, not ``--help``) runs under the Xvfb fixture with
-  ``--frames 3`` added when the line sets no ``--frames``/``--replay``.  A block that is not
+  that holds the sample house as ``house.glb``, as ``model.obj`` the same house written the
+  way a Z-up CAD tool in centimetres would write it (for the ``--up``/``--units`` examples),
+  and ``table.obj`` + ``table.mtl``, one quad whose texture is missing.  Each must exit 0, or the code written after it as ``# exits N``.  Viewer lines
+  (``archwalk`` without a sub-command) with a scripting flag (``--frames``, ``--record``,
+  ``--replay``, ``--screenshot-at``, ``--print-stats``) run under the Xvfb fixture; plain ones
+  (``archwalk house.glb --fov 70``), which would wait for a person, are checked by parsing them
+  with the viewer's own argument and settings code.  ``--install-desktop`` and
+  ``--uninstall-desktop`` run for real on Linux, with ``XDG_DATA_HOME`` and ``XDG_CONFIG_HOME``
+  in the test's folder.  A block that is not
   meant to run (installing, long benchmarks) is marked by ``<!-- not-run: reason -->`` on the
   line before its fence; anything else in a runnable block is an error, so an unmarked
   ``pip install`` cannot slip past.
@@ -153,6 +157,22 @@ def is_viewer(argv: list[str]) -> bool:
     return not (rest and rest[0] in SUBCOMMANDS)
 
 
+# A one-quad OBJ whose MTL names a texture that is not there (the troubleshooting example).
+TABLE_OBJ = """mtllib table.mtl
+o Table
+v 0 0 0
+v 1 0 0
+v 1 0 1
+v 0 0 1
+vt 0 0
+vt 1 0
+vt 1 1
+vt 0 1
+usemtl Wood
+f 1/1 2/2 3/3 4/4
+"""
+TABLE_MTL = "newmtl Wood\nmap_Kd textures/wood.jpg\n"
+
 SCRIPTING_FLAGS = {"--frames", "--record", "--replay", "--screenshot-at", "--print-stats"}
 
 
@@ -179,7 +199,7 @@ def check_viewer_line(argv: list[str], cwd: Path, env: dict) -> str | None:
             else:
                 os.environ[k] = v
     if args.file is not None and not (cwd / args.file).is_file():
-        return f"{args.file} does not exist in the docs folder (house.glb, model.obj)"
+        return f"{args.file} does not exist in the docs folder (house.glb, model.obj, table.obj)"
     return None
 
 
@@ -230,6 +250,8 @@ def test_doc_commands_run(doc, commands, tmp_path, model_obj, docs_cache, reques
 
     shutil.copyfile(REPO / "assets" / "house.glb", tmp_path / "house.glb")
     shutil.copyfile(model_obj, tmp_path / "model.obj")
+    (tmp_path / "table.obj").write_text(TABLE_OBJ, encoding="utf-8")
+    (tmp_path / "table.mtl").write_text(TABLE_MTL, encoding="utf-8")
     base_env = dict(os.environ)
     base_env["PYTHONPATH"] = os.pathsep.join([str(REPO)] + (
         [base_env["PYTHONPATH"]] if base_env.get("PYTHONPATH") else []))
@@ -243,7 +265,13 @@ def test_doc_commands_run(doc, commands, tmp_path, model_obj, docs_cache, reques
         env_add, argv = split_command(cmd)
         env = dict(base_env)
         env.update(env_add)
-        if is_viewer(argv) and not any(a.split("=")[0] in SCRIPTING_FLAGS for a in argv):
+        desktop = any(a in ("--install-desktop", "--uninstall-desktop") for a in argv)
+        if desktop and sys.platform.startswith("linux"):
+            # Writes a desktop entry, icons and MIME types: into this test's folder, never
+            # into the real ~/.local/share or ~/.config.
+            env["XDG_DATA_HOME"] = str(tmp_path / "xdg-data")
+            env["XDG_CONFIG_HOME"] = str(tmp_path / "xdg-config")
+        elif is_viewer(argv) and not any(a.split("=")[0] in SCRIPTING_FLAGS for a in argv):
             # A plain "open this model" line: it needs a person at the window.  Checked by
             # parsing it with the viewer's own parser and settings code, not by opening it
             # (the scripted viewer lines below do open the window, under Xvfb).
@@ -251,7 +279,7 @@ def test_doc_commands_run(doc, commands, tmp_path, model_obj, docs_cache, reques
             if problem:
                 failures.append(f"{doc}:{cmd.line}: {cmd.text!r}: {problem}")
             continue
-        if is_viewer(argv):
+        if is_viewer(argv) and not desktop:
             env["DISPLAY"] = request.getfixturevalue("xvfb_display")
             if not any(a.startswith(("--frames", "--replay")) for a in argv):
                 argv = argv + ["--frames", "3"]
@@ -352,6 +380,9 @@ def test_every_render_pass_is_documented():
     try:
         renderer = Renderer(ctx)
         names = [p.name for p in renderer.graph.passes]
+        extra = getattr(renderer, "shadow_pass", None)     # owned outside the graph
+        if extra is not None:
+            names.append(extra.name)
         renderer.release()
     finally:
         ctx.release()
@@ -370,7 +401,8 @@ def _parser_flags(argv0: str) -> set[str]:
 
 
 def test_documented_flags_exist():
-    """A flag written in the docs as ``archwalk <sub> ... --flag`` (in code or a table) exists."""
+    """Every ``--flag`` of a documented command exists in that command's parser (fast, and
+    names the flag, where a failing command would only show its exit code)."""
     from archwalk.cli import SUBCOMMANDS
 
     flags = {name: _parser_flags(name) for name in SUBCOMMANDS}

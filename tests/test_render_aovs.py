@@ -161,8 +161,11 @@ def test_stats_present_and_outputs(ctx):
     surface = OffscreenSurface(ctx, W // 2, H // 2)
     try:
         stats = r.render(Camera(position_m=[0, 2, 0]), (W, H), profile=True)
-        assert stats.passes_run == ["gbuffer", "lighting", "tonemap"]
-        assert stats.passes_skipped == {"glass": "nothing to do this frame"}
+        assert stats.passes_run == ["shadow_map", "gbuffer", "ssao", "ssao_blur", "lighting",
+                                    "tonemap", "fxaa"]
+        # no glass in the scene, motion blur off by default
+        assert stats.passes_skipped == {"glass": "nothing to do this frame",
+                                        "motion_blur": "disabled"}
         assert set(stats.pass_ms) == set(stats.passes_run) and "ctx.finish()" in stats.timing_method
         beauty = r.read_aov("beauty")
         r.present(surface.framebuffer())
@@ -173,7 +176,9 @@ def test_stats_present_and_outputs(ctx):
         # a depth-only frame runs just the G-buffer; asking for beauty afterwards re-renders
         stats = r.render(Camera(position_m=[0, 2, 0]), (W, H), output="depth")
         assert stats.passes_run == ["gbuffer"]
-        assert set(stats.passes_skipped) == {"lighting", "glass", "tonemap"}
+        assert set(stats.passes_skipped) == {"shadow_map", "ssao", "ssao_blur", "lighting",
+                                             "glass", "tonemap", "fxaa", "motion_blur"}
+        assert set(stats.passes_skipped.values()) == {"output not needed"}
         imgcheck.assert_close(r.read_aov("beauty"), beauty, 0, "beauty_after_depth")
         with pytest.raises(ValueError):
             r.render(Camera(), (0, 10))

@@ -14,6 +14,7 @@ from archwalk.camera import Camera
 from archwalk.render.frame import sun_direction
 from archwalk.render.options import RenderOptions
 from archwalk.render.renderer import Renderer
+from archwalk.walk.raycast import RayCaster
 
 W, H = 160, 120
 
@@ -62,10 +63,19 @@ def test_head_on_wall_shows_its_material_and_id(house, renderer, view):
     patch = (slice(cy - 3, cy + 3), slice(cx - 3, cx + 3))
     imgcheck.assert_close(albedo[patch], imgcheck.srgb_encode(colour) * 255, 1.0,
                           f"house_{view['object']}_albedo")
-    # lit colour: the wall faces the camera, no shadows yet -> the analytic sun + sky term
+    # lit colour: the wall faces the camera -> the analytic sun + sky term, with the sun term
+    # only where an exact ray from the wall towards the sun reaches the sky (interior walls lie
+    # in the shadow of the house); a flat wall's centre is unoccluded, so AO is 1 there
     normal = (eye - target) / np.linalg.norm(eye - target)
     sun = sun_direction(RenderOptions().sun_azimuth_deg, RenderOptions().sun_elevation_deg)
-    expected = imgcheck.to_display(imgcheck.shade(imgcheck.gbuffer_albedo(colour), normal, sun))
+    wall_point = scene.to_scene_frame(eye) + (target - eye) / np.linalg.norm(target - eye) * (
+        float(renderer.read_aov("depth")[cy, cx]) / max(1e-9, float(
+            np.dot((target - eye) / np.linalg.norm(target - eye), cam.forward()))))
+    sunlit = RayCaster.from_scene(scene).cast(wall_point + normal * 1e-3, sun) is None
+    albedo_lin = imgcheck.gbuffer_albedo(colour)
+    radiance = albedo_lin * (imgcheck.sun_radiance(sun[1]) * sunlit * max(float(normal @ sun), 0.0)
+                             + imgcheck.ambient(normal, sun[1]))
+    expected = imgcheck.to_display(radiance)
     imgcheck.assert_close(beauty[patch], expected, 2.0, f"house_{view['object']}_beauty")
     depth = renderer.read_aov("depth")[cy, cx]
     assert abs(depth - np.linalg.norm(target - eye)) < 0.02
@@ -77,7 +87,11 @@ def test_default_view_sees_the_house_front(house, renderer):
     scene, facts = house
     cam = default_exterior_camera(scene)
     stats = renderer.render(cam, (W, H))
-    assert stats.passes_run == ["gbuffer", "lighting", "glass", "tonemap"]   # the house has glass
+    # the house has glass; the shadow map may be cached from an earlier frame of this renderer
+    assert [p for p in stats.passes_run if p != "shadow_map"] == [
+        "gbuffer", "ssao", "ssao_blur", "lighting", "glass", "tonemap", "fxaa"]
+    assert "shadow_map" in stats.passes_run or \
+        stats.passes_skipped["shadow_map"].startswith("cached")
     ids = renderer.read_aov("id")
     names = {scene.objects[i - 1].name for i in np.unique(ids) if i > 0}
     # standing in the garden south of the house, looking level at the south facade and roof

@@ -38,11 +38,20 @@ def load_options_from_args(args: argparse.Namespace, base: LoadOptions | None = 
     return options
 
 
-def load_scene_for_cli(path, args: argparse.Namespace, base: LoadOptions | None = None):
+def load_scene_for_cli(path, args: argparse.Namespace, base: LoadOptions | None = None,
+                       print_warnings: bool = True):
     """Load ``path`` with the flags in ``args``, showing a progress bar on stderr for big files
-    when stderr is a terminal.  Raises `archwalk.errors.InputError` for bad input."""
+    when stderr is a terminal, and each load warning as ``archwalk: warning: ...`` on stderr
+    (unless the command reports them itself).  Raises `archwalk.errors.InputError` for bad
+    input."""
+    import sys
+
     from archwalk.loaders import load_scene
     from archwalk.loaders.progress import progress_for_file
 
     with progress_for_file(path) as bar:
-        return load_scene(path, load_options_from_args(args, base), progress=bar)
+        scene = load_scene(path, load_options_from_args(args, base), progress=bar)
+    if print_warnings:
+        for warning in scene.warnings:
+            print(f"archwalk: warning: {warning}", file=sys.stderr)
+    return scene

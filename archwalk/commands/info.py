@@ -43,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    scene = load_scene_for_cli(args.file, args)
+    scene = load_scene_for_cli(args.file, args, print_warnings=False)  # listed in the report
     info = describe(scene, args.file)
     if args.json:
         json.dump(info, sys.stdout, indent=2)

@@ -42,9 +42,8 @@ import re
 import numpy as np
 
 from archwalk.commands.common import add_load_arguments, load_scene_for_cli
-from archwalk.commands.effects import add_effect_arguments, add_previous_camera_arguments
-from archwalk.commands.effects import effect_options_from_args
-from archwalk.commands.ssao_flags import add_ssao_arguments, apply_ssao_arguments
+from archwalk.commands.effects import add_previous_camera_arguments
+from archwalk.commands.image_flags import add_image_arguments, image_options_from_args
 from archwalk.errors import InputError
 
 AOV_CHOICES = ("beauty", "albedo", "normal", "depth", "id", "ao", "ao-raw")
@@ -61,19 +60,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"image size in pixels, each side 1..{MAX_SIDE} (default 1280x720)")
     parser.add_argument("--eye", metavar="X,Y,Z", help="eye position, metres, file frame")
     parser.add_argument("--target", metavar="X,Y,Z", help="point looked at, metres, file frame")
-    parser.add_argument("--fov", type=str, default=None, metavar="DEG",
-                        help="vertical field of view in degrees (default 60)")
     parser.add_argument("--aov", choices=AOV_CHOICES, default="beauty",
                         help="what to write (default beauty)")
-    parser.add_argument("--exposure", type=str, default=None, metavar="E",
-                        help="linear exposure multiplier before tone mapping (default 1)")
-    parser.add_argument("--sun-azimuth", type=str, default=None, metavar="DEG",
-                        help="sun direction, degrees clockwise from north (-Z) (default 135)")
-    parser.add_argument("--sun-elevation", type=str, default=None, metavar="DEG",
-                        help="sun height above the horizon, -90..90 degrees (default 40)")
     parser.add_argument("--stats", action="store_true", help="print frame statistics as JSON")
-    add_ssao_arguments(parser)
-    add_effect_arguments(parser)
+    add_image_arguments(parser)
     add_previous_camera_arguments(parser)
     add_load_arguments(parser)
 
@@ -188,27 +178,18 @@ def run(args: argparse.Namespace) -> int:
     from archwalk.render.options import RenderOptions
 
     size = parse_size(args.size)
-    defaults = RenderOptions()
-    fov = parse_number(args.fov, "--fov", defaults.fov_y_deg, lo=1.0, hi=170.0)
-    exposure = parse_number(args.exposure, "--exposure", defaults.exposure, lo=0.0, open_lo=True)
-    azimuth = parse_number(args.sun_azimuth, "--sun-azimuth", defaults.sun_azimuth_deg)
-    elevation = parse_number(args.sun_elevation, "--sun-elevation", defaults.sun_elevation_deg,
-                             lo=-90.0, hi=90.0)
+    options = image_options_from_args(args, RenderOptions())   # bad flags fail before the load
+    fov = options.fov_y_deg
     eye = parse_point(args.eye, "--eye")
     target = parse_point(args.target, "--target")
     if eye is not None and target is not None and np.linalg.norm(target - eye) < 1e-6:
         raise InputError("--target", "must differ from --eye")
     ext = check_output(args.output)
-    effect_options_from_args(args, defaults)      # bad effect flags fail before the load
     prev_eye = parse_point(args.prev_eye, "--prev-eye")
     prev_target = parse_point(args.prev_target, "--prev-target")
 
     scene = load_scene_for_cli(args.file, args)
     camera = build_camera(scene, eye, target, fov)
-    options = RenderOptions(fov_y_deg=fov, exposure=exposure, sun_azimuth_deg=azimuth,
-                            sun_elevation_deg=elevation)
-    options = effect_options_from_args(args, options)    # --preset first: flags override it
-    options = apply_ssao_arguments(args, options)
     previous = None
     if prev_eye is not None or prev_target is not None:
         previous = build_camera(scene, prev_eye if prev_eye is not None else eye,

@@ -17,6 +17,7 @@ import os
 import sys
 from pathlib import Path
 
+from archwalk.commands.image_flags import add_image_arguments, image_options_from_args
 from archwalk.errors import InputError
 
 _SCRIPTING_HELP = """\
@@ -104,15 +105,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                       "default ~/.local/share)")
     desk.add_argument("--uninstall-desktop", action="store_true",
                       help="remove what --install-desktop added")
-    image = parser.add_argument_group("image (as for 'archwalk render')")
-    image.add_argument("--fov", metavar="DEG", default=None,
-                       help="vertical field of view, 1..170 degrees (default 60)")
-    image.add_argument("--exposure", metavar="E", default=None,
-                       help="linear exposure multiplier before tone mapping (default 1)")
-    image.add_argument("--sun-azimuth", metavar="DEG", default=None,
-                       help="sun direction, degrees clockwise from north (-Z) (default 135)")
-    image.add_argument("--sun-elevation", metavar="DEG", default=None,
-                       help="sun height above the horizon, -90..90 degrees (default 40)")
+    add_image_arguments(parser)
     script = parser.add_argument_group("scripting and tests")
     script.add_argument("--record", type=Path, metavar="FILE", default=None,
                         help="write every frame's keyboard and mouse input to FILE "
@@ -150,7 +143,6 @@ def settings_from_args(args):
     """The saved settings with this command line's flags applied on top."""
     from archwalk import settings as settings_mod
     from archwalk.commands.common import load_options_from_args
-    from archwalk.commands.render import parse_number
 
     settings = settings_mod.load()
     settings.load = load_options_from_args(args, settings.load)
@@ -161,13 +153,8 @@ def settings_from_args(args):
         v.fullscreen = True
     if args.vsync is not None:
         v.vsync = args.vsync
-    # The same checks and messages as 'archwalk render'.
-    r = settings.render
-    r.fov_y_deg = parse_number(args.fov, "--fov", r.fov_y_deg, lo=1.0, hi=170.0)
-    r.exposure = parse_number(args.exposure, "--exposure", r.exposure, lo=0.0, open_lo=True)
-    r.sun_azimuth_deg = parse_number(args.sun_azimuth, "--sun-azimuth", r.sun_azimuth_deg)
-    r.sun_elevation_deg = parse_number(args.sun_elevation, "--sun-elevation",
-                                       r.sun_elevation_deg, lo=-90.0, hi=90.0)
+    # The same flags, checks and messages as 'archwalk render'.
+    settings.render = image_options_from_args(args, settings.render)
     return settings
 
 
@@ -220,8 +207,6 @@ def run(args) -> int:
     settings = settings_from_args(args)
     from_cli = copy.deepcopy(settings)
     scene = load_scene_for_cli(os.fspath(path), args, settings.load)
-    for warning in scene.warnings:
-        print(f"archwalk: warning: {warning}", file=sys.stderr)
     panel = args.panel if args.panel is not None else (not args.file or bool(args.panel_open))
     run_options = RunOptions(record_path=args.record, replay_path=args.replay,
                              screenshot_frames=args.screenshot_at, max_frames=args.frames,

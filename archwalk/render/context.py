@@ -13,6 +13,10 @@ from archwalk.errors import EnvironmentProblem
 
 REQUIRED_GL = 330
 _MESA_HINT = "install Mesa (apt-get install libegl-mesa0 libegl1 libgl1-mesa-dri)"
+# glcontext's texts when EGL itself is missing (no libEGL, no vendor library, no device) versus
+# when EGL works but refuses an OpenGL 3.3 core context (the driver is too old):
+# "eglCreateContext failed (0x3009)" = EGL_BAD_MATCH, the version asked for is not offered.
+_CONTEXT_REFUSED = "eglCreateContext"
 
 
 def _check_version(ctx, what: str):
@@ -38,9 +42,22 @@ def create_offscreen_context():
         ctx = moderngl.create_standalone_context(backend="egl", require=REQUIRED_GL)
     except Exception as exc:  # glcontext raises plain Exceptions with the EGL error text
         detail = " ".join(str(exc).split()) or type(exc).__name__
+        if _CONTEXT_REFUSED in detail:
+            _raise_if_older(moderngl)
         raise EnvironmentProblem(
             "EGL", f"no EGL/OpenGL 3.3 driver found ({detail}): {_MESA_HINT}") from None
     return _check_version(ctx, "EGL")
+
+
+def _raise_if_older(moderngl) -> None:
+    """EGL refused a 3.3 core context: if it gives an older one, raise naming that version
+    (the message a user can act on); otherwise return and let the caller report the refusal."""
+    try:
+        old = moderngl.create_standalone_context(backend="egl", require=300)
+    except Exception:  # noqa: BLE001 - no context at all: the caller's message stands
+        return
+    _check_version(old, "EGL")     # raises when older than 3.3 (and releases it)
+    old.release()
 
 
 def wrap_current_context():

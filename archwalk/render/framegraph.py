@@ -13,12 +13,18 @@ culls what the requested output does not need, allocates the textures, and runs 
   its texture across frames (no per-frame allocation) until the frame size or its description
   changes; framebuffers are cached by their attachments.  There is no aliasing between
   resources, so every texture of the last frame can be read back afterwards (AOVs).
+* **Debug** (``ARCHWALK_DEBUG=1``, read once when the graph is made): the GL error flags are read
+  before the first pass and after every pass, and a set flag raises `gldebug.GLError` naming the
+  pass (`archwalk.render.gldebug`).  Off, nothing is checked.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+
+from archwalk.render.gldebug import check_gl_error, debug_enabled, default_framebuffer
+from archwalk.render.gldebug import release_framebuffer, unbind_released_framebuffer
 
 # name -> (components, moderngl dtype, GL internal format or None for moderngl's default);
 # "depth" is a depth texture (float32 where supported).  "srgba8" stores sRGB-encoded bytes:
@@ -76,6 +82,9 @@ class FrameGraph:
         self._textures: dict[str, tuple[ResourceDesc, object]] = {}
         self._fbos: dict[tuple, object] = {}
         self.produced: set[str] = set()   # resources written by the last `execute`
+        self.debug = debug_enabled()      # once: no environment lookup per frame
+        # bound while a framebuffer is released (see gldebug.release_framebuffer)
+        self._default_fbo = default_framebuffer(ctx)
 
     # -- building ------------------------------------------------------------------------
     def add_pass(self, render_pass) -> None:
@@ -185,18 +194,19 @@ class FrameGraph:
         cached = self._fbos.get(key)
         if cached is None or cached[0] != glos:
             if cached is not None:
-                cached[1].release()
+                release_framebuffer(self.ctx, cached[1], self._default_fbo)
+            unbind_released_framebuffer(self.ctx, self._default_fbo)
             fbo = self.ctx.framebuffer(color_attachments=textures, depth_attachment=depth_tex)
             self._fbos[key] = (glos, fbo, set(glos))
         return self._fbos[key][1]
 
     def _forget_fbos(self, texture) -> None:
         for key in [k for k, v in self._fbos.items() if texture.glo in v[2]]:
-            self._fbos.pop(key)[1].release()
+            release_framebuffer(self.ctx, self._fbos.pop(key)[1], self._default_fbo)
 
     def _drop_resources(self) -> None:
         for _, fbo, _ in self._fbos.values():
-            fbo.release()
+            release_framebuffer(self.ctx, fbo, self._default_fbo)
         self._fbos.clear()
         for _, tex in self._textures.values():
             tex.release()
@@ -209,11 +219,15 @@ class FrameGraph:
         ctx.finish() before and after it (GPU timer queries do not measure on llvmpipe)."""
         timings: dict[str, float] = {}
         self.produced = set()
+        if self.debug:    # an error left by earlier work (the shadow map) is not a pass's
+            check_gl_error(self.ctx, "the work before the frame graph (shadow map, uploads)")
         for p in plan.run:
             if profile:
                 self.ctx.finish()
                 t0 = time.perf_counter()
             p.render(frame, self)
+            if self.debug:
+                check_gl_error(self.ctx, f"render pass {p.name!r}")
             if profile:
                 self.ctx.finish()
                 timings[p.name] = (time.perf_counter() - t0) * 1000.0

@@ -8,13 +8,14 @@
 #include "inc_depth.glsl"
 
 in vec2 v_uv;
-uniform sampler2D u_source;       // LDR image; LINEAR-filtered during this pass
+uniform sampler2D u_source;       // LDR image
 uniform sampler2D u_depth;
 uniform mat4 u_prev_view_proj;    // current camera-relative offset -> previous clip space
 uniform vec2 u_size;              // frame size, pixels
 uniform float u_shutter;          // fraction of the frame interval the shutter is open
 uniform float u_max_blur_px;      // clamp on the blur length, pixels
-uniform int u_samples;            // taps along the path (>= 2)
+// SAMPLES (taps along the path, >= 2) is a compile-time constant: llvmpipe unrolls a
+// constant loop, which a uniform bound would prevent (several times slower there).
 out vec4 out_color;
 
 void main() {
@@ -46,12 +47,16 @@ void main() {
     }
     // Over the exposure the image at time t shows at x what the final image shows at
     // x + (1 - t) * velocity: average the final image along [x, x + velocity].
-    vec2 step_uv = vel_px / u_size / float(u_samples - 1);
-    vec2 uv = (vec2(px) + 0.5) / u_size;
+    // Nearest texels (texelFetch, clamped to the frame): on llvmpipe twice as fast as bilinear
+    // taps, and with taps about a pixel apart the average is the same to a few 1/255.
+    vec2 step_px = vel_px / float(SAMPLES - 1);
+    vec2 pos = vec2(px) + 0.5;
+    ivec2 last = ivec2(u_size) - 1;
     vec3 sum = centre.rgb;
-    for (int i = 1; i < u_samples; ++i) {
-        sum += textureLod(u_source, uv + step_uv * float(i), 0.0).rgb;
+    for (int i = 1; i < SAMPLES; ++i) {
+        ivec2 q = clamp(ivec2(floor(pos + step_px * float(i))), ivec2(0), last);
+        sum += texelFetch(u_source, q, 0).rgb;
     }
-    out_color = vec4(sum / float(u_samples), centre.a);
+    out_color = vec4(sum / float(SAMPLES), centre.a);
 #endif
 }

@@ -15,6 +15,10 @@ The box test is the slab test with Ize's correction ("Robust BVH Ray Traversal",
 far distance is scaled by 1 + 2*gamma(3) so rounding can never cull a box the ray really enters;
 the node boxes themselves are float32 rounded outward, so they always contain their triangles.
 
+The functions here are inlined (``inline="always"``) into the range kernels of
+`archwalk.walk._batches`, once each: a numba call that passes arrays pays reference counting on
+every array, which would cost more than a triangle test.
+
 No kernel uses fastmath: fused or reassociated arithmetic would break the exact antisymmetry of the
 edge functions that watertightness rests on.
 """

@@ -83,8 +83,7 @@ class MotionBlurPass(RenderPass):
         self._format = fmt
         self.reads = ("ldr", "depth")
         self.writes = (ResourceDesc(self.chain_output, fmt),)
-        self.fullscreen = FullscreenProgram(ctx, "motion_blur.frag.glsl",
-                                            {"VELOCITY_OUT": 1} if velocity_out else None)
+        self._programs: dict[int, FullscreenProgram] = {}   # one per sample count (a constant)
 
     def set_io(self, source: str, target: str) -> None:
         self.reads = (source, "depth")
@@ -129,13 +128,20 @@ class MotionBlurPass(RenderPass):
             "u_size": (float(w), float(h)),
             "u_shutter": self.shutter,
             "u_max_blur_px": self.max_blur_px,
-            "u_samples": self.samples,
         })
-        source.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
-        try:
-            self.fullscreen.draw(fbo, {"u_source": source, "u_depth": graph.texture("depth")}, values)
-        finally:
-            source.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+        self._program(self.samples).draw(
+            fbo, {"u_source": source, "u_depth": graph.texture("depth")}, values)
+
+    def _program(self, samples: int) -> FullscreenProgram:
+        """The program for ``samples`` taps, compiled on first use and kept."""
+        if samples not in self._programs:
+            defines = {"SAMPLES": int(samples)}
+            if self.velocity_out:
+                defines["VELOCITY_OUT"] = 1
+            self._programs[samples] = FullscreenProgram(self.ctx, "motion_blur.frag.glsl", defines)
+        return self._programs[samples]
 
     def release(self) -> None:
-        self.fullscreen.release()
+        for program in self._programs.values():
+            program.release()
+        self._programs = {}

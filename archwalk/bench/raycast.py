@@ -1,0 +1,215 @@
+"""`archwalk bench` section ``raycast``: the project's BVH (`archwalk.walk.raycast.RayCaster`)
+against brute force, trimesh's ray module and (when importable) Embree through embreex.
+
+Scenes: closed noisy geodesic spheres of about 50k / 500k / 2M triangles (``--quick``: 50k).
+Per method: build seconds, single-ray query time (µs, spread over different rays), batch rays/s,
+and the leak count of the watertightness test (rays from inside aimed exactly at vertices and
+edge points that report no hit) beside each; the distance error is the largest relative
+difference from brute force on the rays brute force evaluated.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from archwalk.bench.measure import row, spread
+
+SECTION = "raycast"
+REFERENCE = ("nearest hit by brute-force float64 Möller–Trumbore over every triangle "
+             "(distance error = max relative difference to it); leaks = aimed rays from inside "
+             "the closed mesh (at vertices and edge points) that report no hit")
+SIZES = (("sphere 50k", 50), ("sphere 500k", 158), ("sphere 2M", 316))
+
+
+def geodesic_sphere(m: int, seed: int = 0, noise: float = 0.02):
+    """A closed sphere: each icosahedron face split into m*m triangles (20*m*m in all), vertices
+    shared between faces, radius 1 with radial noise.  Returns (vertices (V, 3), faces (F, 3))."""
+    import trimesh
+
+    ico = trimesh.creation.icosahedron()
+    iv, jv = np.meshgrid(np.arange(m + 1), np.arange(m + 1), indexing="ij")
+    keep = iv + jv <= m
+    iv, jv = iv[keep], jv[keep]
+    local = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(iv, jv))}
+    tri_local = []
+    for a in range(m):
+        for b in range(m - a):
+            tri_local.append((local[a, b], local[a + 1, b], local[a, b + 1]))
+            if a + b < m - 1:
+                tri_local.append((local[a + 1, b], local[a + 1, b + 1], local[a, b + 1]))
+    tri_local = np.array(tri_local)
+    w = np.stack([iv, jv, m - iv - jv], axis=1) / m
+    pts, faces = [], []
+    for f, (p, q, r) in enumerate(ico.faces):
+        pts.append(w @ ico.vertices[[q, r, p]])
+        faces.append(tri_local + f * len(w))
+    pts = np.concatenate(pts)
+    faces = np.concatenate(faces)
+    pts /= np.linalg.norm(pts, axis=1, keepdims=True)
+    # weld the copies of shared edge vertices so the mesh is closed (watertight by index)
+    _, first, inverse = np.unique(np.round(pts * 1e9).astype(np.int64), axis=0,
+                                  return_index=True, return_inverse=True)
+    verts = pts[first]
+    faces = inverse.reshape(-1)[faces]
+    rng = np.random.default_rng(seed)
+    return verts * (1.0 + noise * rng.standard_normal((len(verts), 1))), faces
+
+
+def aimed_rays(verts, faces, n: int, seed: int):
+    """n rays from inside (within 0.3 of the centre), half aimed exactly at vertices, half at
+    points on edges.  Returns (origins, directions), unnormalised directions."""
+    rng = np.random.default_rng(seed)
+    o = rng.uniform(-0.3, 0.3, size=(n, 3))
+    target = np.empty((n, 3))
+    half = n // 2
+    target[:half] = verts[rng.integers(0, len(verts), half)]
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    pick = e[rng.integers(0, len(e), n - half)]
+    s = rng.uniform(0, 1, size=(n - half, 1))
+    target[half:] = verts[pick[:, 0]] + s * (verts[pick[:, 1]] - verts[pick[:, 0]])
+    return o, target - o
+
+
+def brute_force(tris: np.ndarray, o: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """(N,) nearest hit distance (inf = miss) of each ray by vectorised float64 Möller–Trumbore
+    over every triangle; ``d`` need not be unit (distances are in units of |d|)."""
+    v0, e1, e2 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
+    out = np.full(len(o), np.inf)
+    for i in range(len(o)):
+        p = np.cross(d[i], e2)
+        det = np.einsum("tk,tk->t", p, e1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / det
+            s = o[i] - v0
+            u = np.einsum("tk,tk->t", s, p) * inv
+            q = np.cross(s, e1)
+            v = (q @ d[i]) * inv
+            t = np.einsum("tk,tk->t", q, e2) * inv
+        ok = (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0)
+        if ok.any():
+            out[i] = t[ok].min()
+    return out
+
+
+def _per_call_us(fn, items) -> dict:
+    samples = []
+    for item in items:
+        t0 = time.perf_counter()
+        fn(item)
+        samples.append((time.perf_counter() - t0) * 1e6)
+    return spread(samples)
+
+
+def _rel_error(got, ref) -> float:
+    both = np.isfinite(ref) & np.isfinite(got)
+    if not both.any():
+        return math.nan
+    return float(np.max(np.abs(got[both] - ref[both]) / ref[both]))
+
+
+def _trimesh_intersector(verts, faces, embree: bool):
+    try:
+        import trimesh
+        if embree:
+            import embreex  # noqa: F401
+            from trimesh.ray.ray_pyembree import RayMeshIntersector
+        else:
+            import rtree  # noqa: F401  ray_triangle's broad phase
+            from trimesh.ray.ray_triangle import RayMeshIntersector
+    except ImportError:
+        return None, math.nan
+    t0 = time.perf_counter()
+    caster = RayMeshIntersector(trimesh.Trimesh(verts, faces, process=False))
+    caster.intersects_location(np.zeros((1, 3)), np.ones((1, 3)), multiple_hits=False)
+    return caster, time.perf_counter() - t0        # the first query builds its tree
+
+
+def _trimesh_first(caster, o, d) -> np.ndarray:
+    """(N,) distance of each ray's first hit through trimesh's API (inf = miss)."""
+    locs, ray_idx, _ = caster.intersects_location(o, d, multiple_hits=False)
+    out = np.full(len(o), np.inf)
+    if len(ray_idx):
+        dn = np.linalg.norm(d[ray_idx], axis=1)
+        out[ray_idx] = np.linalg.norm(locs - o[ray_idx], axis=1) / dn
+    return out
+
+
+def run(quick: bool, log=print) -> tuple[list[dict], list[str]]:
+    from archwalk.walk.raycast import RayCaster
+
+    rows = []
+    RayCaster(np.random.default_rng(0).normal(size=(20_000, 3, 3)))   # JIT outside timings
+    sizes = SIZES[:1] if quick else SIZES
+    for name, m in sizes:
+        verts, faces = geodesic_sphere(m)
+        tris = verts[faces]
+        n_tris = len(tris)
+        rng = np.random.default_rng(1)
+        n_batch = 100_000 if quick else 1_000_000
+        n_leak = 20_000 if quick else 100_000
+        o = rng.uniform(-0.3, 0.3, size=(n_batch, 3))
+        d = rng.normal(size=(n_batch, 3))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        lo, ld = aimed_rays(verts, faces, n_leak, 5)
+        n_small = 20 if n_tris > 100_000 else 100        # brute force / trimesh rays
+        n_small_leak = 200 if n_tris > 100_000 else 2000
+        # -- brute force: the reference and the baseline of the time ratio
+        t0 = time.perf_counter()
+        ref = brute_force(tris, o[:n_small], d[:n_small])
+        brute_us = spread([(time.perf_counter() - t0) / n_small * 1e6])
+        brute_t = _per_call_us(lambda i: brute_force(tris, o[i:i + 1], d[i:i + 1]),
+                               range(min(n_small, 10)))
+        brute_leaks = int(np.count_nonzero(~np.isfinite(brute_force(
+            tris, lo[:n_small_leak // 10], ld[:n_small_leak // 10]))))
+        base = brute_t["median"]
+        rows.append(row(SECTION, name, "brute force (numpy)", brute_t, "us", {
+            "leaks": brute_leaks, "max_rel_dist_err": 0.0}, REFERENCE, "brute force (numpy)",
+            base, triangles=n_tris, build_s=0.0,
+            batch_rays_per_s=1e6 / brute_us["median"], leak_rays=n_small_leak // 10))
+        # -- this project's BVH
+        builds = []
+        for _ in range(2):
+            t0 = time.perf_counter()
+            caster = RayCaster(tris)
+            builds.append(time.perf_counter() - t0)
+        caster.cast(o[0], d[0])
+        single = _per_call_us(lambda i: caster.cast(o[i], d[i]), range(500))
+        t0 = time.perf_counter()
+        dist, _, _ = caster.cast_batch(o, d)
+        rays_s = n_batch / (time.perf_counter() - t0)
+        leaks = int(np.count_nonzero(caster.cast_batch(lo, ld)[1] < 0))
+        rows.append(row(SECTION, name, "archwalk BVH", single, "us", {
+            "leaks": leaks, "max_rel_dist_err": _rel_error(dist[:n_small], ref)}, REFERENCE,
+            "brute force (numpy)", base, triangles=n_tris, build_s=min(builds),
+            batch_rays_per_s=rays_s, leak_rays=n_leak))
+        # -- trimesh's pure-numpy ray module, then Embree where installed
+        for label, embree in (("trimesh ray_triangle", False), ("embreex (Embree)", True)):
+            tm, build_s = _trimesh_intersector(verts, faces, embree)
+            if tm is None:
+                log(f"  {name}: {label} not importable, skipped")
+                continue
+            count = n_batch if embree else n_small
+            single_t = _per_call_us(lambda i: _trimesh_first(tm, o[i:i + 1], d[i:i + 1]),
+                                    range(n_small))
+            t0 = time.perf_counter()
+            got = _trimesh_first(tm, o[:count], d[:count])
+            rs = count / (time.perf_counter() - t0)
+            nl = n_leak if embree else n_small_leak
+            tl = int(np.count_nonzero(~np.isfinite(_trimesh_first(tm, lo[:nl], ld[:nl]))))
+            rows.append(row(SECTION, name, label, single_t, "us", {
+                "leaks": tl, "max_rel_dist_err": _rel_error(got[:n_small], ref)}, REFERENCE,
+                "brute force (numpy)", base, triangles=n_tris, build_s=build_s,
+                batch_rays_per_s=rs, leak_rays=nl))
+        log(f"  raycast {name}: done")
+    notes = ["single-query time: one ray per call (cast() for the BVH, a 1-ray call through "
+             "trimesh's API for trimesh/Embree); brute force and trimesh evaluate few rays "
+             "(20..100) and few leak rays, so their leak counts are of fewer rays (leak rays "
+             "column)"]
+    try:
+        import embreex  # noqa: F401
+    except ImportError:
+        notes.append("embreex is not installed here: no Embree rows (pip install embreex)")
+    return rows, notes
