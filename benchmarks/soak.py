@@ -84,7 +84,6 @@ def _parse_size(text: str) -> tuple[int, int]:
 
 def soak(frames: int = 10_000, size=(160, 120), every: int = 500, out=print) -> dict:
     """Run the soak; returns the report (also written line by line through ``out``)."""
-    from archwalk.camera import Camera  # noqa: F401 - the controller's camera type
     from archwalk.loaders import load_scene
     from archwalk.loaders.options import LoadOptions
     from archwalk.render import gldebug

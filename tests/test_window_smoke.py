@@ -176,7 +176,8 @@ def test_no_display_is_a_one_line_error(subprocess_env, repo_root, house):
     assert result.returncode == 2
     assert result.stderr.splitlines() == [
         "archwalk: error: no display found (DISPLAY is not set): use 'archwalk render FILE "
-        "-o out.png' to render without a window"]
+        "-o out.png' to render without a window, or run the viewer on a virtual screen "
+        "(apt-get install xvfb; xvfb-run archwalk FILE)"]
     assert result.stdout == ""
 
 

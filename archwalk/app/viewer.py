@@ -7,9 +7,12 @@ One frame (`Viewer.step`):
    append it to the recording if one is being written;
 3. ``controller.update(frame)`` moves the visitor;
 4. `_draw`: if the camera, the framebuffer size or the scene changed since the last rendered
-   frame, ``renderer.render``; then ``renderer.present`` copies the last image to the window —
-   a still frame costs only that copy.  Anything drawn over the scene (a UI panel) goes right
-   after the present, before the swap;
+   frame, ``renderer.render``; then ``renderer.present`` copies the last image to the window.
+   Anything drawn over the scene (a UI panel) goes right after the present, before the swap.
+   A still frame with no panel or help overlay shown (or just hidden), no expose/refresh event
+   from the window system (glfw's window-refresh callback) and no screenshot does no GL work
+   at all: no present, no swap — the window keeps showing its last image — and the loop sleeps
+   in ``glfw.wait_events_timeout`` until an event arrives;
 5. the panel (F1, `archwalk.app.panel`) and help overlay (H) are drawn by ImGui over the
    presented image — after FXAA and motion blur, so text stays crisp — and changing the panel
    alone never re-renders the scene;
@@ -174,6 +177,17 @@ class Viewer(ViewerActions):
         self._dirty = True    # the scene or render settings changed: render next frame
         self._last_rendered = True
         self._replay_done = False
+        # Still frames that did no GL work (no render, present or swap), and frames that did.
+        self.kept_frames = 0
+        self.gl_frames = 0
+        self._drew_last = False       # whether the back buffer holds the last frame's picture
+        self._ui_shown = False        # whether the last drawn frame showed the panel or help
+        self._needs_present = True    # expose/refresh from the window system, or un-minimised
+        # True: present and swap every frame as before (benchmarks compare the two)
+        self.present_every_frame = False
+        # The window system asks for a redraw (expose, un-hide): glfw's refresh callback.
+        self._refresh_callback = lambda _window: self._on_refresh()
+        self.window.glfw.set_window_refresh_callback(self.window.handle, self._refresh_callback)
 
     # -- setup --------------------------------------------------------------------------------
     def _title(self, fps: float | None = None, mode: str | None = None) -> str:
@@ -198,6 +212,10 @@ class Viewer(ViewerActions):
     def invalidate(self) -> None:
         """Force a render on the next frame (after changing the scene or render options)."""
         self._dirty = True
+
+    def _on_refresh(self) -> None:
+        """The window's content was damaged (expose) or must be drawn again: present next frame."""
+        self._needs_present = True
 
     # -- the loop -----------------------------------------------------------------------------
     def run(self) -> LoopStats:
@@ -233,13 +251,16 @@ class Viewer(ViewerActions):
         if size[0] <= 0 or size[1] <= 0:
             self.stats.skipped += 1  # minimised: nothing to draw, never a 0-size target
             self._last_rendered = False
+            self._needs_present = True   # the restored window's content may be gone
+            self._drew_last = False
             if self._screenshot_wanted(frame):
                 print(f"archwalk: warning: no screenshot at frame {self.stats.frames}: the "
                       "window is minimised", file=sys.stderr)
         else:
-            self._draw(size)
+            drew = self._draw(size, force=self._screenshot_wanted(frame))
             self._screenshots(frame)
-            self.window.swap()
+            if drew:
+                self.window.swap()
         self._update_title(now)
         limit = self.run_options.max_frames
         return limit is None or self.stats.frames < limit
@@ -269,8 +290,10 @@ class Viewer(ViewerActions):
             return None
         return FrameInput(frame_s=frame_s)
 
-    def _draw(self, size: tuple[int, int]) -> None:
-        """Render if anything that shows changed, then present the image to the window."""
+    def _draw(self, size: tuple[int, int], force: bool = False) -> bool:
+        """Render if anything that shows changed, then present the image to the window; a
+        still frame with nothing new to show does no GL work.  True when the back buffer was
+        drawn (and must be swapped); ``force`` draws it anyway (a screenshot reads it)."""
         camera = self.controller.camera(self.settings.render.fov_y_deg)
         key = (_camera_key(camera), size)
         last = self._rendered_key
@@ -288,9 +311,22 @@ class Viewer(ViewerActions):
             self._last_rendered = True
         else:
             self._last_rendered = False
+        ui = self.ui is not None and (self.panel_visible or self.help_visible)
+        if not (self._last_rendered or ui or self._ui_shown or force or self._needs_present
+                or self.present_every_frame):
+            # Nothing changed: the window still shows the last image (counted as shown).
+            self.kept_frames += 1
+            self._drew_last = False
+            self.stats.count_presented()
+            return False
         self.renderer.present(self.surface.framebuffer(), (0, 0, size[0], size[1]))
         self._draw_ui(size)
+        self._ui_shown = ui
+        self._needs_present = False
+        self._drew_last = True
+        self.gl_frames += 1
         self.stats.count_presented()
+        return True
 
     def _draw_ui(self, size: tuple[int, int]) -> None:
         """The panel and help overlay, over the presented image, in the window's pixels."""
@@ -321,9 +357,14 @@ class Viewer(ViewerActions):
 
     def _window_pixels(self) -> np.ndarray:
         """What the window shows (panel included), (H, W, 3) uint8, row 0 at the top; read
-        from the back buffer before the swap."""
+        from the back buffer before the swap (drawn again first if this frame kept the last
+        image without drawing, since a swapped back buffer's content is undefined)."""
         fbo = self.surface.framebuffer()
         w, h = self.surface.size()
+        if not self._drew_last and w > 0 and h > 0:
+            self.renderer.present(fbo, (0, 0, w, h))
+            self._draw_ui((w, h))
+            self._drew_last = True
         raw = fbo.read(viewport=(0, 0, w, h), components=3, alignment=1)
         return np.frombuffer(raw, np.uint8).reshape(h, w, 3)[::-1].copy()
 

@@ -16,6 +16,10 @@ from archwalk.app.egl_guard import EglBinding
 from archwalk.errors import EnvironmentProblem
 
 NO_WINDOW_HINT = "use 'archwalk render FILE -o out.png' to render without a window"
+NO_DISPLAY_HINT = (f"{NO_WINDOW_HINT}, or run the viewer on a virtual screen "
+                   "(apt-get install xvfb; xvfb-run archwalk FILE)")
+OLD_GL_HINT = ("install Mesa (apt-get install libgl1-mesa-dri libglx-mesa0) or update the "
+               f"graphics driver; or {NO_WINDOW_HINT}")
 
 
 def check_display() -> None:
@@ -23,7 +27,7 @@ def check_display() -> None:
     X11 or Wayland), before any time is spent loading a model."""
     if sys.platform.startswith(("linux", "freebsd", "openbsd", "netbsd")):
         if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-            raise EnvironmentProblem(None, f"no display found (DISPLAY is not set): {NO_WINDOW_HINT}")
+            raise EnvironmentProblem(None, f"no display found (DISPLAY is not set): {NO_DISPLAY_HINT}")
 
 
 def _import_glfw():
@@ -95,7 +99,7 @@ class GlfwWindow:
         if not self.handle:
             raise EnvironmentProblem(
                 None, "cannot create an OpenGL 3.3 core window "
-                f"({self._last_error('no reason given')}): {NO_WINDOW_HINT}")
+                f"({self._last_error('no reason given')}): {OLD_GL_HINT}")
         glfw.make_context_current(self.handle)
 
     # -- queries ------------------------------------------------------------------------------

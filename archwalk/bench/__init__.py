@@ -81,6 +81,13 @@ def run_bench(sections=SECTIONS, quick: bool = False, log=print) -> dict:
             else:
                 from archwalk.bench import frame
                 rows, notes = frame.run(ctx, house, quick, log)
+            if ctx is not None:
+                # read (and so clear) a GL error flag left by the code under test, so that it
+                # is reported here and not pinned on the next section's first pass
+                error = ctx.error
+                if error != "GL_NO_ERROR":
+                    notes = list(notes) + [f"the GL error flag was set after this section: {error}"]
+                    log(f"  warning: {error} left set after section {name}")
             results["sections"][name] = {"rows": rows, "notes": notes,
                                          "seconds": time.perf_counter() - t0,
                                          "load_average_after": load_average()}

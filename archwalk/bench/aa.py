@@ -150,7 +150,7 @@ def run_aa(ctx, house, quick: bool, log=print) -> tuple[list[dict], list[str]]:
     from archwalk.views import default_exterior_camera
 
     size = (160, 90) if quick else (320, 180)
-    repeats = 3 if quick else 7
+    repeats = 5 if quick else 9
     cases = [("tilted square", panel_scene(), Camera(position_m=[0, 1.7, 0])),
              ("house exterior", house, default_exterior_camera(house))]
     if not quick:
@@ -160,8 +160,8 @@ def run_aa(ctx, house, quick: bool, log=print) -> tuple[list[dict], list[str]]:
     for name, scene, cam in cases:
         rows += _aa_case(ctx, name, scene, cam, size, repeats)
         log(f"  aa {name}: done")
-    return rows, [f"FXAA has one quality setting in RenderOptions (fxaa on/off); "
-                  f"SSAA time includes the 2x render and the CPU downsample"]
+    return rows, ["FXAA has one quality setting in RenderOptions (fxaa on/off); "
+                  "SSAA time includes the 2x render and the CPU downsample"]
 
 
 def run_motion(ctx, house, quick: bool, log=print) -> tuple[list[dict], list[str]]:
@@ -169,7 +169,7 @@ def run_motion(ctx, house, quick: bool, log=print) -> tuple[list[dict], list[str
     from archwalk.views import default_exterior_camera
 
     size = (320, 180) if quick else (640, 360)
-    repeats = 3 if quick else 7
+    repeats = 5 if quick else 9
     ext = default_exterior_camera(house)
     turned = Camera(position_m=ext.position_m.copy(), yaw_deg=ext.yaw_deg + 3.0,
                     pitch_deg=ext.pitch_deg, fov_y_deg=ext.fov_y_deg)

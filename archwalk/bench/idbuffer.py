@@ -69,6 +69,8 @@ def run(ctx, scene, house_json: Path, quick: bool, log=print) -> tuple[list[dict
     reference = RayCollider(caster, sweep_resolution=512)
     refs = [reference.sweep(b) for b in boxes]
     rows, latency = [], 0
+    # IdProbe.release deletes its framebuffer even while bound: bind a live one first
+    bound = ctx.fbo if ctx.fbo is not None else ctx.detect_framebuffer(0)
     for n in RESOLUTIONS:
         rays = RayCollider(caster, sweep_resolution=n)
         probe = IdProbe(ctx, scene, resolution=n)
@@ -87,6 +89,7 @@ def run(ctx, scene, house_json: Path, quick: bool, log=print) -> tuple[list[dict
             probe_hits = [probe.sweep(b) for b in boxes]
             latency = probe.latency_frames
         finally:
+            bound.use()
             probe.release()
         ray_hits = [rays.sweep(b) for b in boxes]
         base = f"exact rays {n}²"

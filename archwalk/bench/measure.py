@@ -86,3 +86,29 @@ def machine(ctx=None) -> dict:
         info["gl_renderer"] = ctx.info.get("GL_RENDERER")
         info["gl_version"] = ctx.info.get("GL_VERSION")
     return info
+
+
+def interleaved(samplers: dict, repeats: int, warmup: int = 1) -> dict:
+    """{name: [samples]}: each ``samplers[name]()`` returns one sample (e.g. ms); they are called
+    round-robin, ``repeats`` rounds after ``warmup`` rounds, so that a change in the machine's
+    load (it is shared) hits every setting alike instead of whichever ran at that moment."""
+    out = {name: [] for name in samplers}
+    for k in range(warmup + max(1, repeats)):
+        for name, fn in samplers.items():
+            value = fn()
+            if k >= warmup:
+                out[name].append(value)
+    return out
+
+
+def wall_ms(fn, finish=None):
+    """A sampler: the wall time of ``fn()`` (+ ``finish()``) in milliseconds."""
+    def sample() -> float:
+        if finish is not None:
+            finish()
+        t0 = time.perf_counter()
+        fn()
+        if finish is not None:
+            finish()
+        return (time.perf_counter() - t0) * 1e3
+    return sample

@@ -6,7 +6,8 @@ project's BVH (`RayCaster.occluded_batch`) up to the SSAO radius; AO = the fract
 escapes.  Errors are mean |SSAO - reference|, its 95th percentile and the mean within 2 px of a
 depth edge, each averaged over three fixed views (interior corner, doorway, exterior eaves);
 sky pixels are left out.  Time: the SSAO + blur passes (``profile=True``: ctx.finish() before
-and after each pass), ratio to the G-buffer pass of the same frames.
+and after each pass) in the interior-corner view, the settings' frames interleaved round-robin;
+ratio to the median G-buffer pass of all those frames.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import time
 
 import numpy as np
 
-from archwalk.bench.measure import row, spread
+from archwalk.bench.measure import interleaved, row, spread
 
 SECTION = "ssao"
 VIEWS = {   # name: (eye, target), file frame, metres (the sample house)
@@ -108,23 +109,26 @@ def _render_views(ctx, scene, size, options, outputs):
         r.release()
 
 
-def _pass_times(ctx, scene, size, options, repeats):
+def _pass_times(ctx, scene, size, variants, repeats) -> dict:
+    """{variant: [pass_ms dict per frame]} of the interior-corner view at ``size``, the variants'
+    frames interleaved (see `interleaved`), ``profile=True``."""
+    from archwalk.render.options import RenderOptions
     from archwalk.render.renderer import Renderer
 
     cam = _cameras()["interior_corner"]
-    r = Renderer(ctx, options)
+    renderers = {}
     try:
-        r.set_scene(scene)
-        r.render(cam, size, profile=True)          # warm-up: compile, allocate, shadow map
-        ao, gbuf, frame = [], [], []
-        for _ in range(repeats):
-            ms = r.render(cam, size, profile=True).pass_ms
-            ao.append(ms.get("ssao", 0.0) + ms.get("ssao_blur", 0.0))
-            gbuf.append(ms["gbuffer"])
-            frame.append(sum(ms.values()))
-        return spread(ao), spread(gbuf), spread(frame)
+        for v in variants:
+            n, half, blur = v
+            r = renderers[v] = Renderer(ctx, RenderOptions(ssao_samples=n, ssao_half_res=half,
+                                                           ssao_blur=blur))
+            r.set_scene(scene)
+        samplers = {v: (lambda r=r: r.render(cam, size, profile=True).pass_ms)
+                    for v, r in renderers.items()}
+        return interleaved(samplers, repeats)
     finally:
-        r.release()
+        for r in renderers.values():
+            r.release()
 
 
 def run(ctx, scene, quick: bool, log=print) -> tuple[list[dict], list[str]]:
@@ -133,28 +137,38 @@ def run(ctx, scene, quick: bool, log=print) -> tuple[list[dict], list[str]]:
 
     size = (160, 90) if quick else (320, 180)
     rays = 144 if quick else 256
-    repeats = 3 if quick else 7
+    repeats = 5 if quick else 9
     time_sizes = ((640, 360),) if quick else ((640, 360), (1280, 720))
     radius = RenderOptions().ssao_radius_m
     caster = RayCaster.from_scene(scene)
     base = _render_views(ctx, scene, size, RenderOptions(ssao=False), ("depth", "normal"))
-    refs, ref_s = {}, []
+    refs, ref_s, noise = {}, [], []
     for name, cam in _cameras().items():
         t0 = time.perf_counter()
         depth, normal = base[name]["depth"], base[name]["normal"]
         surf = np.isfinite(depth)
         points = (cam.position_m - scene.origin_m) + pixel_rays(cam, size)[surf] \
             * depth[surf][:, None]
+        normals = normal[surf].astype(np.float64)
         ao = np.ones(depth.shape)
-        ao[surf] = reference_ao(caster, points, normal[surf].astype(np.float64), radius, rays)
-        refs[name] = (ao, surf, edge_mask(depth) & surf)
+        ao[surf] = reference_ao(caster, points, normals, radius, rays)
         ref_s.append(time.perf_counter() - t0)
+        # The reference's own noise: a second estimate with another seed; the mean |a - b|
+        # of two independent estimates is sqrt(2) times each one's mean error.
+        again = reference_ao(caster, points, normals, radius, rays, seed=SEED + 1)
+        noise.append(float(np.abs(again - ao[surf]).mean() / math.sqrt(2.0)))
+        refs[name] = (ao, surf, edge_mask(depth) & surf)
     notes = [f"accuracy at {size[0]}x{size[1]}, reference {rays} rays/pixel, radius {radius} m; "
-             f"the ray-traced reference took {np.mean(ref_s):.1f} s per view on the CPU"]
-    rows: list[dict] = []
+             f"the ray-traced reference took {np.mean(ref_s):.1f} s per view on the CPU; its own "
+             f"noise (mean |error| per pixel, from a second estimate with another seed) is "
+             f"{np.mean(noise):.4f}, against which the SSAO errors below are measured",
+             "time = SSAO + blur passes; ratio = that over the median G-buffer pass time of "
+             "every frame timed in this section at the same size (one pooled baseline: the "
+             "G-buffer pass does not depend on the SSAO setting, and pooling removes its noise)"]
     variants = [(n, True, blur) for blur in (True, False) for n in SAMPLES]
     if not quick:
         variants += [(n, False, blur) for blur in (True, False) for n in (8, 16, 32, 64)]
+    errors = {}
     for n, half, blur in variants:
         opts = RenderOptions(ssao_samples=n, ssao_half_res=half, ssao_blur=blur)
         got = _render_views(ctx, scene, size, opts, ("ao",))
@@ -164,14 +178,33 @@ def run(ctx, scene, quick: bool, log=print) -> tuple[list[dict], list[str]]:
             errs["mean_abs"].append(err[surf].mean())
             errs["p95"].append(np.percentile(err[surf], 95))
             errs["edge_mean_abs"].append(err[edges].mean() if edges.any() else math.nan)
-        errors = {k: float(np.nanmean(v)) for k, v in errs.items()}
-        setting = f"{n} samples, {'half' if half else 'full'} res, blur {'on' if blur else 'off'}"
-        for ts in time_sizes:
-            ao_t, gbuf_t, frame_t = _pass_times(ctx, scene, ts, opts, repeats)
-            rows_extra = {"frame_ms": frame_t["median"], "samples": n, "half_res": half,
-                          "blur": blur, "accuracy_size": list(size), "reference_rays": rays}
-            rows.append(row(SECTION, f"timed at {ts[0]}x{ts[1]}", setting, ao_t, "ms", errors,
+        errors[n, half, blur] = {k: float(np.nanmean(v)) for k, v in errs.items()}
+        log(f"  ssao {n} samples half={half} blur={blur}: mean abs "
+            f"{errors[n, half, blur]['mean_abs']:.3f}")
+    off = {"mean_abs": [], "p95": [], "edge_mean_abs": []}
+    for ref, surf, edges in refs.values():            # no SSAO: AO = 1 everywhere
+        err = np.abs(1.0 - ref)
+        off["mean_abs"].append(err[surf].mean())
+        off["p95"].append(np.percentile(err[surf], 95))
+        off["edge_mean_abs"].append(err[edges].mean() if edges.any() else math.nan)
+    rows: list[dict] = []
+    for ts in time_sizes:
+        rows.append(row(SECTION, f"timed at {ts[0]}x{ts[1]}", "SSAO off (AO = 1)", spread([0.0]),
+                        "ms", {k: float(np.nanmean(v)) for k, v in off.items()},
+                        f"ray-traced AO ({rays} cosine-weighted BVH rays/pixel, radius "
+                        f"{radius} m)", "G-buffer pass (pooled)", None, time_size=list(ts)))
+        frames = _pass_times(ctx, scene, ts, variants, repeats)
+        base = spread([f["gbuffer"] for v in variants for f in frames[v]])["median"]
+        for v in variants:
+            n, half, blur = v
+            ao_t = spread([f.get("ssao", 0.0) + f.get("ssao_blur", 0.0) for f in frames[v]])
+            setting = f"{n} samples, {'half' if half else 'full'} res, blur {'on' if blur else 'off'}"
+            rows.append(row(SECTION, f"timed at {ts[0]}x{ts[1]}", setting, ao_t, "ms", errors[v],
                             f"ray-traced AO ({rays} cosine-weighted BVH rays/pixel, radius "
-                            f"{radius} m)", "G-buffer pass", gbuf_t["median"], **rows_extra))
-        log(f"  ssao {setting}: mean abs {errors['mean_abs']:.3f}")
+                            f"{radius} m)", "G-buffer pass (pooled)", base,
+                            frame_ms=spread([sum(f.values()) for f in frames[v]])["median"],
+                            samples=n, half_res=half, blur=blur, accuracy_size=list(size),
+                            reference_rays=rays, reference_noise=float(np.mean(noise)),
+                            time_size=list(ts)))
+        log(f"  ssao timing at {ts[0]}x{ts[1]}: done")
     return rows, notes

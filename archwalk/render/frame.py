@@ -97,8 +97,10 @@ class FrameStats:
     passes_run / passes_skipped (name -> why); draw_calls and triangles submitted; objects
     visible / culled by the frustum test; cpu_ms: wall time of the call (without ``profile`` the
     GPU may still be working on the frame when it returns); pass_ms: per-pass milliseconds, only
-    with ``profile=True``, measured as ``timing_method`` says (ctx.finish() bracketing:
-    ctx.query(time=True) reads ~0 on llvmpipe); reversed_z, near_m, far_m: the depth setup."""
+    with ``profile=True``, measured as ``timing_method`` says: GL timer queries when the
+    `gpu_timer_queries` probe (`archwalk.render.gpu_timing`) found them plausible, else
+    ctx.finish() bracketing (ctx.query(time=True) reads ~0 on llvmpipe); timer_query_probe: the
+    probe's numbers; reversed_z, near_m, far_m: the depth setup."""
 
     size: tuple[int, int]
     output: str
@@ -116,6 +118,7 @@ class FrameStats:
     far_m: float
     shadow_draw_calls: int = 0        # draws into the sun's shadow map (0 when it was cached)
     shadow_triangles: int = 0
+    timer_query_probe: str = ""     # what the gpu_timer_queries capability probe measured
 
     def to_dict(self) -> dict:
         d = asdict(self)

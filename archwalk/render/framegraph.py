@@ -214,24 +214,34 @@ class FrameGraph:
         self.produced = set()
 
     # -- running -------------------------------------------------------------------------
-    def execute(self, plan: Plan, frame, profile: bool = False) -> dict[str, float]:
+    def execute(self, plan: Plan, frame, profile: bool = False, timer=None) -> dict[str, float]:
         """Run the planned passes; with ``profile`` return each pass's milliseconds, measured by
-        ctx.finish() before and after it (GPU timer queries do not measure on llvmpipe)."""
+        ``timer`` (a `gpu_timing.PassTimer`: GL timer queries where the capability probe found
+        them working, else ctx.finish() bracketing) or, without one, by ctx.finish() before
+        and after each pass (GPU timer queries do not measure on llvmpipe)."""
         timings: dict[str, float] = {}
         self.produced = set()
         if self.debug:    # an error left by earlier work (the shadow map) is not a pass's
             check_gl_error(self.ctx, "the work before the frame graph (shadow map, uploads)")
+        if profile and timer is not None:
+            timer.start_frame()
         for p in plan.run:
-            if profile:
+            if profile and timer is not None:
+                timer.begin(p.name)
+            elif profile:
                 self.ctx.finish()
                 t0 = time.perf_counter()
             p.render(frame, self)
             if self.debug:
                 check_gl_error(self.ctx, f"render pass {p.name!r}")
-            if profile:
+            if profile and timer is not None:
+                timer.end(p.name)
+            elif profile:
                 self.ctx.finish()
                 timings[p.name] = (time.perf_counter() - t0) * 1000.0
             self.produced |= {d.name for d in p.writes}
+        if profile and timer is not None:
+            timings = timer.results()
         return timings
 
     def release(self) -> None:

@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import moderngl
 import numpy as np
 
 from archwalk.camera import perspective
@@ -236,8 +237,15 @@ class IdProbe:
         """Release every GL object this probe made (safe to call twice)."""
         if self.released:
             return
+        from archwalk.render.gldebug import default_framebuffer, release_framebuffer
+
+        default = default_framebuffer(self.ctx)
         for obj in reversed(self._objs):
-            obj.release()
+            if isinstance(obj, moderngl.Framebuffer):
+                # releasing the bound framebuffer would leave a deleted name bound
+                release_framebuffer(self.ctx, obj, default)
+            else:
+                obj.release()
         self._objs = []
         self.released = True
 

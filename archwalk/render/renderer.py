@@ -24,6 +24,7 @@ import numpy as np
 from archwalk.render.frame import Frame, FrameStats
 from archwalk.render.framegraph import FrameGraph
 from archwalk.render.gl_extras import GLExtras
+from archwalk.render.gpu_timing import METHOD_NONE, PassTimer, probe_timer_queries
 from archwalk.render.gpu_scene import GpuScene
 from archwalk.render.options import RenderOptions
 from archwalk.render.passes import FullscreenProgram, GBufferPass, GlassPass, LightingPass, TonemapPass
@@ -66,6 +67,8 @@ class Renderer:
         self.gpu_scene: GpuScene | None = None
         self._last: tuple | None = None      # (camera copy, size, reversed_z, near, far, sinks)
         self._graph_reversed_z = self._uses_reversed_z()
+        self._timer: PassTimer | None = None    # made (and probed) by the first profiled frame
+        self.timer_probe = "not probed (no profiled frame yet)"
 
     def _float_depth(self, texture) -> None:
         if self._uses_reversed_z():
@@ -160,7 +163,7 @@ class Renderer:
         near, far = self.near_far(camera)
         frame = Frame.build((w, h), camera, self.gpu_scene, self.options, reversed_z, near, far)
         n_visible, n_culled = self._cull(frame)
-        wire_post_chain([self.pass_named(n) for n in POST_CHAIN], frame)
+        folded = self._wire_post_chain(frame)
         plan = self.graph.compile(sinks, frame)
         # before clip control changes: the shadow map's projection uses GL's default clip z
         self.shadow_pass.enabled = bool(getattr(self.options, "shadows", True))
@@ -169,16 +172,19 @@ class Renderer:
             shadow_skipped, shadow_ms = self.shadow_pass.run(frame, profile=profile)
         else:
             shadow_skipped, shadow_ms = "output not needed", None
+        timer = self._pass_timer() if profile else None    # (probes GL before clip control)
         if reversed_z:
             self._extras.clip_zero_to_one(True)
         try:
-            timings = self.graph.execute(plan, frame, profile=profile)
+            timings = self.graph.execute(plan, frame, profile=profile, timer=timer)
         finally:
             if reversed_z:
                 self._extras.clip_zero_to_one(False)
         self.pass_named("motion_blur").remember(frame)
         passes_run = [p.name for p in plan.run]
         skipped = dict(plan.skipped)
+        if folded and "tonemap" in skipped:
+            skipped["tonemap"] = "folded into lighting (no transparent draws this frame)"
         if shadow_skipped is None:
             passes_run.insert(0, "shadow_map")
             if shadow_ms is not None:
@@ -191,10 +197,35 @@ class Renderer:
             passes_skipped=skipped, draw_calls=frame.draw_calls, triangles=frame.triangles,
             objects_visible=n_visible, objects_culled=n_culled,
             cpu_ms=(time.perf_counter() - t0) * 1000.0, pass_ms=timings,
-            timing_method=("ctx.finish() before and after each pass + time.perf_counter()"
-                           if profile else "not measured (profile=False)"),
+            timing_method=self._timer.method if profile else METHOD_NONE,
+            timer_query_probe=self.timer_probe,
             reversed_z=reversed_z, near_m=near, far_m=far,
             shadow_draw_calls=frame.shadow_draw_calls, shadow_triangles=frame.shadow_triangles)
+
+    def _wire_post_chain(self, frame) -> bool:
+        """Set the LDR chain's inputs and outputs for ``frame``; True when the tone map is
+        folded into the lighting pass (``options.fold_tonemap`` and no glass to blend in HDR
+        this frame: one full-screen pass boundary less, ~8 / 30 ms at 640x360 / 1280x720 on
+        llvmpipe, benchmarks/bench_frame.py)."""
+        lighting, tonemap = self.pass_named("lighting"), self.pass_named("tonemap")
+        rest = [self.pass_named(n) for n in POST_CHAIN[1:]]
+        fold = bool(getattr(self.options, "fold_tonemap", True)) and not frame.blend_draws
+        if fold:
+            wire_post_chain([lighting] + rest, frame)
+            tonemap.enabled = False
+            tonemap.writes = lighting.writes     # the same image: listed as folded, not run
+        else:
+            lighting.set_fold(None)
+            tonemap.enabled = True
+            wire_post_chain([tonemap] + rest, frame)
+        return fold
+
+    def _pass_timer(self) -> PassTimer:
+        """The per-pass timer; the first call runs the `gpu_timer_queries` capability probe."""
+        if self._timer is None:
+            ok, self.timer_probe = probe_timer_queries(self.ctx)
+            self._timer = PassTimer(self.ctx, use_queries=ok)
+        return self._timer
 
     def _ensure(self, name: str) -> None:
         """Make sure resource ``name`` holds the last frame's value (re-render if it was culled)."""
@@ -266,6 +297,9 @@ class Renderer:
             self.gpu_scene.release()
             self.gpu_scene = None
         self.graph.release()
+        if self._timer is not None:
+            self._timer.release()
+            self._timer = None
         if self.shadow_pass is not None:
             self.shadow_pass.release()
             self.shadow_pass = None

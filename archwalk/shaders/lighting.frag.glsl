@@ -14,11 +14,24 @@ uniform sampler2D u_ao;      // ambient occlusion (1 = open), bound when u_has_a
 uniform int u_has_ao;
 out vec4 out_hdr;
 
+// With TONEMAP (no glass to blend in HDR this frame) the tone map is folded in: exposure, ACES
+// and sRGB encoding as tonemap.frag.glsl, written to an RGBA8 target — one pass boundary less.
+#ifdef TONEMAP
+uniform float u_exposure;
+vec4 finish(vec3 radiance) {
+    return vec4(linear_to_srgb(tonemap_aces(radiance * u_exposure)), 1.0);
+}
+#else
+vec4 finish(vec3 radiance) {
+    return vec4(radiance, 1.0);
+}
+#endif
+
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
     float d = texelFetch(u_depth, px, 0).r;
     if (is_sky_depth(d)) {
-        out_hdr = vec4(sky_radiance(world_ray(v_uv), u_sun_dir), 1.0);
+        out_hdr = finish(sky_radiance(world_ray(v_uv), u_sun_dir));
         return;
     }
     vec3 albedo = texelFetch(u_albedo, px, 0).rgb;   // sRGB texture: decoded on fetch
@@ -28,5 +41,5 @@ void main() {
 #ifdef HAS_SHADOWS
     sun_vis = sun_visibility(world_offset(v_uv, d), n, u_sun_dir);
 #endif
-    out_hdr = vec4(shade_surface_occluded(albedo, n, u_sun_dir, sun_vis, ao), 1.0);
+    out_hdr = finish(shade_surface_occluded(albedo, n, u_sun_dir, sun_vis, ao));
 }

@@ -75,17 +75,19 @@ def ray_order(o, d):
 
 
 @njit(cache=True, error_model="numpy")
-def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, order, start, end, out_t, out_tri, out_n):
+def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end, out_t, out_tri,
+               out_n):
     """Nearest hits of rays ``order[start:end]`` (or ``start:end`` when ``order`` is empty) on one
-    thread.  t_max has length 1 (one limit for all rays) or N.  Misses get t = inf, triangle -1,
+    thread.  t_max is (N,) per-ray limits, or empty: then every ray uses the scalar ``t_all``
+    (a scalar, so a small query needs no array made for it).  Misses get t = inf, triangle -1,
     normal 0.  Each call handles a whole range, so the per-call cost is paid once per range."""
     stack_n = np.empty(depth + 2, np.int32)
     stack_t = np.empty(depth + 2, np.float64)
-    per_ray = t_max.shape[0] > 1
+    per_ray = t_max.shape[0] > 0
     ordered = order.shape[0] > 0
     for q in range(start, end):
         i = order[q] if ordered else q
-        tm = t_max[i] if per_ray else t_max[0]
+        tm = t_max[i] if per_ray else t_all
         out_t[i] = np.inf
         out_tri[i] = -1
         out_n[i, 0] = 0.0
@@ -110,59 +112,61 @@ def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, order, start, end, out_t,
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def cast_rays_parallel(nb, ni, tris, perm, depth, o, d, t_max, order, out_t, out_tri, out_n):
+def cast_rays_parallel(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, out_t, out_tri,
+                       out_n):
     """`trace_rays` over all cores in chunks of 256 rays taken in ``order`` (see `ray_order`:
     neighbouring rays touch the same nodes, which keeps them in cache)."""
     n = o.shape[0]
     chunk = 256
     n_chunks = (n + chunk - 1) // chunk
     for c in prange(n_chunks):
-        trace_rays(nb, ni, tris, perm, depth, o, d, t_max, order, c * chunk,
+        trace_rays(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, c * chunk,
                    min(n, (c + 1) * chunk), out_t, out_tri, out_n)
 
 
 @njit(cache=True, error_model="numpy")
-def cast_one(nb, ni, tris, perm, depth, ox, oy, oz, dx, dy, dz, t_max, out):
-    """One ray; writes [t, triangle, nx, ny, nz, px, py, pz] into ``out`` (t = inf on a miss)."""
-    o = np.empty((1, 3))
-    d = np.empty((1, 3))
-    o[0, 0] = ox
-    o[0, 1] = oy
-    o[0, 2] = oz
-    d[0, 0] = dx
-    d[0, 1] = dy
-    d[0, 2] = dz
-    tm = np.empty(1)
-    tm[0] = t_max
-    out_t = np.empty(1)
-    out_tri = np.empty(1, np.int64)
-    out_n = np.empty((1, 3))
-    trace_rays(nb, ni, tris, perm, depth, o, d, tm, np.empty(0, np.int32), 0, 1, out_t, out_tri,
-               out_n)
-    out[0] = out_t[0]
-    out[1] = out_tri[0]
-    if out_tri[0] < 0:
+def cast_one(nb, ni, tris, perm, obj, depth, o, d, t_max, out):
+    """One ray from the (3,) arrays o, d; writes [t, triangle, nx, ny, nz, px, py, pz, object]
+    into ``out`` (t = inf and triangle -1 on a miss).  Scalars and (3,) arrays only, so the call
+    itself is the whole per-ray overhead (no arrays are made for the ray)."""
+    out[0] = np.inf
+    out[1] = -1.0
+    ox = o[0]
+    oy = o[1]
+    oz = o[2]
+    dx, dy, dz, ok = unit_direction(d[0], d[1], d[2])
+    if not ok or not (abs(ox) < np.inf and abs(oy) < np.inf and abs(oz) < np.inf):
         return
-    ux, uy, uz, _ = unit_direction(dx, dy, dz)
-    out[2] = out_n[0, 0]
-    out[3] = out_n[0, 1]
-    out[4] = out_n[0, 2]
-    t = out_t[0]
-    out[5] = ox + t * ux
-    out[6] = oy + t * uy
-    out[7] = oz + t * uz
+    if not t_max >= 0.0:
+        return
+    stack_n = np.empty(depth + 2, np.int32)
+    stack_t = np.empty(depth + 2, np.float64)
+    t, j = closest_hit(nb, ni, tris, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max)
+    if j < 0:
+        return
+    nx, ny, nz = geometric_normal(tris, j, dx, dy, dz)
+    tri = perm[j]
+    out[0] = t
+    out[1] = tri
+    out[2] = nx
+    out[3] = ny
+    out[4] = nz
+    out[5] = ox + t * dx
+    out[6] = oy + t * dy
+    out[7] = oz + t * dz
+    out[8] = obj[tri]
 
 
 @njit(cache=True, error_model="numpy")
-def occluded_rays(nb, ni, tris, depth, o, d, t_max, order, start, end, out):
+def occluded_rays(nb, ni, tris, depth, o, d, t_max, t_all, order, start, end, out):
     """Any-hit for rays ``order[start:end]`` (or ``start:end``): out[i] is True where ray i hits
-    something at 0 <= t <= t_max."""
+    something at 0 <= t <= t_max[i] (or ``t_all`` when t_max is empty)."""
     stack_n = np.empty(depth + 2, np.int32)
-    per_ray = t_max.shape[0] > 1
+    per_ray = t_max.shape[0] > 0
     ordered = order.shape[0] > 0
     for q in range(start, end):
         i = order[q] if ordered else q
-        tm = t_max[i] if per_ray else t_max[0]
+        tm = t_max[i] if per_ray else t_all
         out[i] = False
         dx, dy, dz, ok = unit_direction(d[i, 0], d[i, 1], d[i, 2])
         ox = o[i, 0]
@@ -176,11 +180,11 @@ def occluded_rays(nb, ni, tris, depth, o, d, t_max, order, start, end, out):
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def occluded_parallel(nb, ni, tris, depth, o, d, t_max, order, out):
+def occluded_parallel(nb, ni, tris, depth, o, d, t_max, t_all, order, out):
     """`occluded_rays` over all cores in chunks of 256 rays taken in ``order``."""
     n = o.shape[0]
     chunk = 256
     n_chunks = (n + chunk - 1) // chunk
     for c in prange(n_chunks):
-        occluded_rays(nb, ni, tris, depth, o, d, t_max, order, c * chunk,
+        occluded_rays(nb, ni, tris, depth, o, d, t_max, t_all, order, c * chunk,
                       min(n, (c + 1) * chunk), out)

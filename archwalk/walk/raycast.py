@@ -46,13 +46,32 @@ class Hit:
     normal: np.ndarray
 
 
+_F64 = np.dtype(np.float64)
+_PER_RAY_NONE = np.empty(0, np.float64)  # "one scalar limit for every ray" for the kernels
+
+
 def _as_rays(values, name: str, n: int | None = None) -> np.ndarray:
+    # Fast path: an (N, 3) C-contiguous float64 array (what the controller passes) is used as is;
+    # the checks below cost more than the 9-ray query they would guard.
+    if (type(values) is np.ndarray and values.dtype is _F64 and values.ndim == 2
+            and values.shape[1] == 3 and values.flags.c_contiguous
+            and (n is None or values.shape[0] == n)):
+        return values
     arr = np.asarray(values, dtype=np.float64)
     if arr.ndim == 1 and arr.shape == (3,):
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != 3 or (n is not None and arr.shape[0] != n):
         raise ValueError(f"{name} must be (N, 3), got shape {np.shape(values)}")
     return np.ascontiguousarray(arr)
+
+
+def _as_point(values, name: str) -> np.ndarray:
+    if type(values) is np.ndarray and values.dtype is _F64 and values.shape == (3,):
+        return values
+    arr = np.asarray(values, dtype=np.float64).reshape(-1)
+    if arr.shape != (3,):
+        raise ValueError(f"{name} must have 3 coordinates, got shape {np.shape(values)}")
+    return arr
 
 
 class RayCaster:
@@ -101,7 +120,6 @@ class RayCaster:
         self._tris = bvh.triangles
         self._perm = bvh.slot_to_input
         self._depth = bvh.depth
-        self._tmax_inf = np.full(1, np.inf)
         self._contacts = _contacts.ContactBuffer()
 
     @classmethod
@@ -136,28 +154,25 @@ class RayCaster:
     def cast(self, origin, direction, t_max: float = np.inf) -> Hit | None:
         """Nearest hit of the ray origin + t * unit(direction), 0 <= t <= t_max (metres), or
         None.  A zero or non-finite direction or origin never hits."""
-        out = np.empty(8)
-        _batches.cast_one(self._nb, self._ni, self._tris, self._perm, self._depth,
-                          float(origin[0]), float(origin[1]), float(origin[2]),
-                          float(direction[0]), float(direction[1]), float(direction[2]),
-                          float(t_max), out)
+        out = np.empty(9)
+        _batches.cast_one(self._nb, self._ni, self._tris, self._perm, self._object_ids,
+                          self._depth, _as_point(origin, "origin"),
+                          _as_point(direction, "direction"), float(t_max), out)
         if out[1] < 0.0:
             return None
-        tri = int(out[1])
-        return Hit(float(out[0]), out[5:8].copy(), tri, int(self._object_ids[tri]),
-                   out[2:5].copy())
+        # Views of the fresh output buffer: no copies needed.
+        return Hit(float(out[0]), out[5:8], int(out[1]), int(out[8]), out[2:5])
 
-    def _t_max_array(self, t_max, n: int) -> np.ndarray:
-        if np.isscalar(t_max):
-            if t_max == np.inf:
-                return self._tmax_inf
-            return np.full(1, float(t_max))
+    def _t_max_array(self, t_max, n: int):
+        """(per-ray limits (N,) or empty, scalar limit used when the array is empty)."""
+        if type(t_max) is float or type(t_max) is int or np.isscalar(t_max):
+            return _PER_RAY_NONE, float(t_max)
         arr = np.ascontiguousarray(np.asarray(t_max, dtype=np.float64).reshape(-1))
         if arr.shape[0] == 1:
-            return arr
+            return _PER_RAY_NONE, float(arr[0])
         if arr.shape[0] != n:
             raise ValueError(f"t_max must be a scalar or ({n},), got shape {np.shape(t_max)}")
-        return arr
+        return arr, 0.0
 
     def cast_batch(self, origins, directions, t_max=np.inf):
         """Nearest hits of N rays.  origins, directions (N, 3) (or (3,) for one ray), t_max
@@ -166,16 +181,16 @@ class RayCaster:
         o = _as_rays(origins, "origins")
         d = _as_rays(directions, "directions", o.shape[0])
         n = o.shape[0]
-        tm = self._t_max_array(t_max, n)
+        tm, t_all = self._t_max_array(t_max, n)
         out_t = np.empty(n, np.float64)
         out_tri = np.empty(n, np.int64)
         out_n = np.empty((n, 3), np.float64)
         if n <= _SERIAL_MAX:
             _batches.trace_rays(self._nb, self._ni, self._tris, self._perm, self._depth, o, d, tm,
-                                _NO_ORDER, 0, n, out_t, out_tri, out_n)
+                                t_all, _NO_ORDER, 0, n, out_t, out_tri, out_n)
         else:
             _batches.cast_rays_parallel(self._nb, self._ni, self._tris, self._perm, self._depth,
-                                        o, d, tm, _order(o, d), out_t, out_tri, out_n)
+                                        o, d, tm, t_all, _order(o, d), out_t, out_tri, out_n)
         return out_t, out_tri, out_n
 
     def occluded_batch(self, origins, directions, t_max=np.inf) -> np.ndarray:
@@ -183,14 +198,14 @@ class RayCaster:
         o = _as_rays(origins, "origins")
         d = _as_rays(directions, "directions", o.shape[0])
         n = o.shape[0]
-        tm = self._t_max_array(t_max, n)
+        tm, t_all = self._t_max_array(t_max, n)
         out = np.empty(n, np.bool_)
         if n <= _SERIAL_MAX:
-            _batches.occluded_rays(self._nb, self._ni, self._tris, self._depth, o, d, tm,
+            _batches.occluded_rays(self._nb, self._ni, self._tris, self._depth, o, d, tm, t_all,
                                    _NO_ORDER, 0, n, out)
         else:
             _batches.occluded_parallel(self._nb, self._ni, self._tris, self._depth, o, d, tm,
-                                       _order(o, d), out)
+                                       t_all, _order(o, d), out)
         return out
 
     # ------------------------------------------------------------------ contacts
