@@ -3,9 +3,12 @@ bare depth-only pass of the same mesh measured in the same run (llvmpipe or what
 
     PYTHONPATH=. python benchmarks/bench_frame.py [--models house,500k] [--sizes 640x360,1280x720]
         [--repeats 9] [--configs all,no_ssao,...] [--json out.json]
+    xvfb-run -s "-screen 0 1920x1080x24" env PYTHONPATH=. python benchmarks/bench_frame.py \
+        --window 1280x720 [--frames 30]        # the viewer's idle-frame cost
 
 Models:
 * ``house``: the sample house (assets/house.glb, ~5.6k triangles, textured, glass);
+* ``house_noglass`` / ``500k_noglass``: the same without the glass (lets the tone map fold);
 * ``500k``: the same house with every primitive midpoint-subdivided (trimesh.remesh.subdivide,
   shared edge midpoints, uvs and normals interpolated) until the whole scene has >= 500 000
   triangles — same materials, textures, glass and view, so it is "a 500k-triangle house".
@@ -14,7 +17,9 @@ Both from the default exterior view (`archwalk.views.default_exterior_camera`).
 Configs (RenderOptions; the shadow map is drawn once before timing, then cached):
 ``all`` every effect on, motion blur included, the camera turning 0.2 degrees per frame so
 motion blur has work; ``default`` the defaults (motion blur off), static camera; ``no_<effect>``
-``all`` with that effect off.  Repeats are interleaved round-robin across configs and the
+``all`` with that effect off; ``fold`` ``all`` with ``fold_tonemap``; ``legacy_gbuffer`` ``all``
+with the G-buffer as before this change (every program with the alpha-mask discard, opaque
+draws sorted by material instead of front to back).  Repeats are interleaved round-robin across configs and the
 depth-only baseline, so a load spike on this shared machine hits all of them alike.
 
 Reported per (model, size, config): median frame ms (render + ctx.finish(), no profiling),
@@ -60,8 +65,38 @@ CONFIGS = {
     "no_fxaa": replace(ALL, fxaa=False),
     "no_motion_blur": replace(ALL, motion_blur=False),
     "nothing": RenderOptions(ssao=False, shadows=False, fxaa=False, motion_blur=False),
+    "fold": replace(ALL, fold_tonemap=True),
+    "legacy_gbuffer": ALL,
 }
-MOVING = {"all", "no_ssao", "no_ssao_blur", "full_res_ssao", "no_shadows", "no_fxaa"}
+MOVING = {"all", "no_ssao", "no_ssao_blur", "full_res_ssao", "no_shadows", "no_fxaa", "fold",
+          "legacy_gbuffer"}
+
+
+class LegacyGBufferRenderer(Renderer):
+    """The G-buffer as it was before the front-to-back change (for before/after in one run):
+    opaque draws sorted by (textured, double-sided, material) and every G-buffer program
+    compiled with the alpha-mask discard (which turns off early depth on llvmpipe)."""
+
+    def __init__(self, ctx, options):
+        super().__init__(ctx, options)
+        gbuffer = self.pass_named("gbuffer")
+        for textured in (False, True):
+            gbuffer.programs[(textured, False)], unused = (gbuffer.programs[(textured, True)],
+                                                           gbuffer.programs[(textured, False)])
+            unused.release()
+        gbuffer.programs = dict(gbuffer.programs)
+
+    def _cull(self, frame):
+        out = super()._cull(frame)
+        m = self.gpu_scene.materials
+        frame.opaque_draws.sort(key=lambda d: (m[d.material_index].textured,
+                                               m[d.material_index].double_sided, d.material_index))
+        return out
+
+    def release(self):
+        gbuffer = self.pass_named("gbuffer")
+        gbuffer.programs = {k: v for k, v in gbuffer.programs.items() if k[1]}  # no double release
+        super().release()
 
 
 def _subdivide_primitive(p: Primitive, levels: int) -> Primitive:
@@ -99,6 +134,17 @@ def subdivided_house(house: Scene, target: int = 500_000) -> Scene:
     for oi, o in enumerate(house.objects):
         new = [_subdivide_primitive(p, levels[(oi, pi)]) for pi, p in enumerate(o.primitives)]
         objects.append(SceneObject(o.name, new, o.world_transform.copy()))
+    return Scene(objects, house.materials, origin_m=house.origin_m.copy(),
+                 source_path=house.source_path, source_format=house.source_format)
+
+
+def without_glass(house: Scene) -> Scene:
+    """``house`` without its BLEND (glass) primitives."""
+    from archwalk.scene import AlphaMode
+
+    blend = {i for i, m in enumerate(house.materials) if m.alpha_mode == AlphaMode.BLEND}
+    objects = [SceneObject(o.name, [p for p in o.primitives if p.material not in blend],
+                           o.world_transform.copy()) for o in house.objects]
     return Scene(objects, house.materials, origin_m=house.origin_m.copy(),
                  source_path=house.source_path, source_format=house.source_format)
 
@@ -147,7 +193,8 @@ def bench(ctx, scene, camera, sizes, configs, repeats) -> list[dict]:
     rows = []
     renderers = {}
     for name in configs:
-        r = Renderer(ctx, replace(CONFIGS[name]))
+        cls = LegacyGBufferRenderer if name == "legacy_gbuffer" else Renderer
+        r = cls(ctx, replace(CONFIGS[name]))
         r.set_scene(scene)
         renderers[name] = r
     try:
@@ -205,6 +252,68 @@ def bench(ctx, scene, camera, sizes, configs, repeats) -> list[dict]:
     return rows
 
 
+def bench_window(size, frames: int) -> None:
+    """Idle-frame cost of the desktop viewer (needs DISPLAY, e.g. under xvfb-run): median wall
+    ms of `Viewer.step` + ctx.finish() for moving frames (camera turning), still frames that
+    re-present and swap (``present_every_frame``, the behaviour before) and still frames that
+    keep the window's image (no GL work).  Still frames are timed with the event wait set to
+    0, so the figure is the frame's work, not the sleep; the CPU time per still frame with the
+    real wait (glfw.wait_events_timeout) is printed too."""
+    from archwalk.app.viewer import RunOptions, Viewer
+    from archwalk.loaders import load_scene
+    from archwalk.loaders.options import LoadOptions
+    from archwalk.settings import Settings
+
+    if not os.environ.get("DISPLAY"):
+        raise SystemExit("--window needs a display: run under xvfb-run -s '-screen 0 1920x1080x24'")
+    scene = load_scene(str(ROOT / "assets" / "house.glb"), LoadOptions(use_cache=False))
+    settings = Settings()
+    settings.viewer.width, settings.viewer.height = size
+    settings.viewer.vsync = False
+    with Viewer(scene, settings, RunOptions(gamepad=False, ui=False), title_name="house.glb") as v:
+        ctx = v.surface.ctx
+
+        def run(n, turn_px, wait=False):
+            times = []
+            for _ in range(n):
+                if turn_px:
+                    v.collector.captured = True          # mouse-look without a real grab
+                    v.collector._last_cursor = (0.0, 0.0)
+                    v.collector.on_cursor_pos(turn_px, 0.0)
+                    v.collector.captured = False
+                if not wait:
+                    v._wait_s = lambda: 0.0
+                t0 = time.perf_counter()
+                v.step()
+                ctx.finish()
+                times.append((time.perf_counter() - t0) * 1000.0)
+                v.__dict__.pop("_wait_s", None)
+            return times
+
+        run(8, 0.0)
+        moving = run(frames, 2.0)
+        results = {"moving": statistics.median(moving)}
+        for label, every in (("still, present + swap (before)", True),
+                             ("still, no GL work (after)", False)):
+            v.present_every_frame = every
+            run(5, 0.0)
+            results[label] = statistics.median(run(frames, 0.0))
+        v.present_every_frame = False
+        run(5, 0.0)
+        c0, t0, kept0 = time.process_time(), time.perf_counter(), v.kept_frames
+        run(frames, 0.0, wait=True)
+        cpu_ms = (time.process_time() - c0) * 1000.0 / frames
+        wall_ms = (time.perf_counter() - t0) * 1000.0 / frames
+        kept = v.kept_frames - kept0
+    w, h = size
+    print(f"\nwindow {w}x{h}, sample house, {frames} frames each, medians (load {os.getloadavg()})")
+    for label, ms in results.items():
+        print(f"  {label:<32} {ms:8.2f} ms/frame   {100.0 * ms / results['moving']:6.2f} % of moving")
+    print(f"  still with the real event wait: {cpu_ms:.2f} ms CPU per frame "
+          f"({100.0 * cpu_ms / results['moving']:.2f} % of a moving frame), {wall_ms:.1f} ms wall "
+          f"per loop iteration, {kept}/{frames} frames kept the image without GL work")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", default="house,500k")
@@ -212,7 +321,13 @@ def main() -> int:
     ap.add_argument("--configs", default=",".join(CONFIGS))
     ap.add_argument("--repeats", type=int, default=9)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--window", default=None, metavar="WxH",
+                    help="only the viewer's idle-frame cost at this window size (needs DISPLAY)")
+    ap.add_argument("--frames", type=int, default=30, help="frames per case with --window")
     args = ap.parse_args()
+    if args.window:
+        bench_window(tuple(int(x) for x in args.window.split("x")), args.frames)
+        return 0
     sizes = [tuple(int(x) for x in s.split("x")) for s in args.sizes.split(",")]
     configs = [c for c in args.configs.split(",") if c]
     bad = [c for c in configs if c not in CONFIGS]
@@ -227,7 +342,11 @@ def main() -> int:
     camera = default_exterior_camera(house)
     out = {}
     for model in args.models.split(","):
-        scene = house if model == "house" else subdivided_house(house)
+        scene = house
+        if model.endswith("noglass"):         # no BLEND materials: the tone map can fold
+            scene = without_glass(house)
+        if model.startswith("500k"):
+            scene = subdivided_house(scene)
         print(f"\n== {model}: {scene.triangle_count} triangles")
         rows = bench(ctx, scene, camera, sizes, configs, args.repeats)
         out[model] = rows

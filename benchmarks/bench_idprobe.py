@@ -22,27 +22,19 @@ from pathlib import Path
 
 import numpy as np
 
+from archwalk.bench.idbuffer import body_boxes  # shared with `archwalk bench`
 from archwalk.loaders import load_scene
 from archwalk.loaders.options import LoadOptions
 from archwalk.render.context import create_offscreen_context
 from archwalk.render.idprobe import IdProbe
-from archwalk.walk.collide import RayCollider, SweepBox
+from archwalk.walk.collide import RayCollider
 from archwalk.walk.raycast import RayCaster
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def poses(desc, scene, count, seed=1):
-    rng = np.random.default_rng(seed)
-    out = []
-    for _ in range(count):
-        room = desc["rooms"][int(rng.integers(len(desc["rooms"])))]
-        p = rng.uniform(np.array(room["min"]) + 0.3, np.array(room["max"]) - 0.3)
-        p[1] = room["min"][1] + 0.35 + 0.725
-        a = rng.uniform(0, 2 * np.pi)
-        f = np.array([np.sin(a), 0.0, -np.cos(a)])
-        out.append(SweepBox(scene.to_scene_frame(p), f, np.array([0.0, 1.0, 0.0]), 0.26, 0.725, 1.5))
-    return out
+    return body_boxes(desc, scene, count, seed)
 
 
 def timed(fn, repeat):

@@ -37,52 +37,9 @@ from archwalk.walk.raycast import RayCaster  # noqa: E402
 
 
 # ---------------------------------------------------------------- scenes
-def geodesic_sphere(m: int, seed: int = 0, noise: float = 0.02):
-    """A closed sphere: each icosahedron face split into m*m triangles (20*m*m in all), vertices
-    shared between faces, radius 1 with radial noise.  Returns (vertices (V, 3), faces (F, 3))."""
-    import trimesh
-    ico = trimesh.creation.icosahedron()
-    iv, jv = np.meshgrid(np.arange(m + 1), np.arange(m + 1), indexing="ij")
-    keep = iv + jv <= m
-    iv, jv = iv[keep], jv[keep]
-    local = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(iv, jv))}
-    tri_local = []
-    for a in range(m):
-        for b in range(m - a):
-            tri_local.append((local[a, b], local[a + 1, b], local[a, b + 1]))
-            if a + b < m - 1:
-                tri_local.append((local[a + 1, b], local[a + 1, b + 1], local[a, b + 1]))
-    tri_local = np.array(tri_local)
-    w = np.stack([iv, jv, m - iv - jv], axis=1) / m
-    pts, faces = [], []
-    for f, (p, q, r) in enumerate(ico.faces):
-        corners = ico.vertices[[q, r, p]]
-        pts.append(w @ corners)
-        faces.append(tri_local + f * len(w))
-    pts = np.concatenate(pts)
-    faces = np.concatenate(faces)
-    pts /= np.linalg.norm(pts, axis=1, keepdims=True)
-    _, first, inverse = np.unique(np.round(pts * 1e9).astype(np.int64), axis=0,
-                                  return_index=True, return_inverse=True)
-    verts = pts[first]
-    faces = inverse.reshape(-1)[faces]
-    rng = np.random.default_rng(seed)
-    verts = verts * (1.0 + noise * rng.standard_normal((len(verts), 1)))
-    return verts, faces
-
-
-def aimed_rays(verts, faces, n, seed):
-    """Rays from inside (within 0.3 of the centre) aimed exactly at vertices / edge points."""
-    rng = np.random.default_rng(seed)
-    o = rng.uniform(-0.3, 0.3, size=(n, 3))
-    target = np.empty((n, 3))
-    half = n // 2
-    target[:half] = verts[rng.integers(0, len(verts), half)]
-    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    pick = e[rng.integers(0, len(e), n - half)]
-    s = rng.uniform(0, 1, size=(n - half, 1))
-    target[half:] = verts[pick[:, 0]] + s * (verts[pick[:, 1]] - verts[pick[:, 0]])
-    return o, target - o
+# shared with `archwalk bench` (section raycast)
+from archwalk.bench.raycast import aimed_rays, geodesic_sphere  # noqa: E402
+from archwalk.bench.raycast import brute_force as brute_force_numpy  # noqa: E402
 
 
 def _unit(v):
@@ -99,26 +56,6 @@ def best_of(fn, repeats=5):
 
 
 # ---------------------------------------------------------------- baselines
-def brute_force_numpy(tris, o, d):
-    """Nearest hits by vectorised Möller–Trumbore over every triangle (chunks of rays)."""
-    v0, e1, e2 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
-    out = np.full(len(o), np.inf)
-    for i in range(len(o)):
-        p = np.cross(d[i], e2)
-        det = np.einsum("tk,tk->t", p, e1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / det
-            s = o[i] - v0
-            u = np.einsum("tk,tk->t", s, p) * inv
-            q = np.cross(s, e1)
-            v = (q @ d[i]) * inv
-            t = np.einsum("tk,tk->t", q, e2) * inv
-        ok = (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0)
-        if ok.any():
-            out[i] = t[ok].min()
-    return out
-
-
 def trimesh_caster(verts, faces):
     try:
         import rtree  # noqa: F401  trimesh's ray_triangle needs it for its broad phase

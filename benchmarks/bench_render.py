@@ -23,7 +23,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -34,55 +33,10 @@ from archwalk.render.frame import Frame  # noqa: E402
 from archwalk.render.options import RenderOptions  # noqa: E402
 from archwalk.render.renderer import Renderer  # noqa: E402
 from archwalk.render.shaders import build_program  # noqa: E402
-from archwalk.scene import Material, Primitive, Scene, SceneObject  # noqa: E402
+from archwalk.bench.frame import synthetic_scene  # noqa: E402  shared with `archwalk bench`
 from archwalk.views import default_exterior_camera  # noqa: E402
 
 SIZES = ((640, 360), (1280, 720))
-
-
-def subdivided_box(lo, hi, n: int, material: int) -> Primitive:
-    """A closed box, each face an n x n grid of quads (12 n^2 triangles), outward normals."""
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
-    positions, normals, indices = [], [], []
-    t = np.linspace(-1.0, 1.0, n + 1)
-    uu, vv = np.meshgrid(t, t, indexing="xy")
-    for axis in range(3):
-        for sign in (1.0, -1.0):
-            a, b = (axis + 1) % 3, (axis + 2) % 3
-            if sign < 0:
-                a, b = b, a
-            p = np.zeros((n + 1, n + 1, 3))
-            p[..., axis] = sign
-            p[..., a] = uu
-            p[..., b] = vv
-            base = sum(len(x) for x in positions)
-            positions.append((c + p.reshape(-1, 3) * h).astype(np.float32))
-            nrm = np.zeros(3, np.float32)
-            nrm[axis] = sign
-            normals.append(np.tile(nrm, ((n + 1) ** 2, 1)))
-            i = np.arange(n)[:, None] * (n + 1) + np.arange(n)[None, :]
-            quads = np.stack([i, i + 1, i + n + 2, i + n + 1], axis=-1).reshape(-1, 4) + base
-            indices.append(np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]]))
-    return Primitive(np.concatenate(positions), np.concatenate(normals), None,
-                     np.concatenate(indices).astype(np.uint32), material)
-
-
-def synthetic_scene(target_triangles: int = 500_000) -> Scene:
-    n = 10                                    # 1200 triangles per box
-    per_box = 12 * n * n
-    count = int(np.ceil(target_triangles / per_box))
-    side = int(np.ceil(np.sqrt(count)))
-    rng = np.random.default_rng(7)
-    objects = []
-    for k in range(count):
-        i, j = divmod(k, side)
-        x, z = (i - side / 2) * 4.0, -(j + 2) * 4.0
-        height = float(rng.uniform(1.0, 6.0))
-        objects.append(SceneObject(f"box_{k}", [subdivided_box((x, 0, z), (x + 3, height, z + 3), n, k % 3)]))
-    materials = [Material("a", (0.7, 0.6, 0.5, 1)), Material("b", (0.4, 0.5, 0.6, 1)),
-                 Material("c", (0.6, 0.6, 0.6, 1))]
-    return Scene(objects, materials)
 
 
 def depth_only_ms(ctx, renderer, camera, size, repeats) -> float:

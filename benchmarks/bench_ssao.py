@@ -23,7 +23,6 @@ eaves from the garden.
 from __future__ import annotations
 
 import argparse
-import math
 import statistics
 import sys
 import time
@@ -41,79 +40,11 @@ from archwalk.render.context import create_offscreen_context  # noqa: E402
 from archwalk.render.options import RenderOptions  # noqa: E402
 from archwalk.render.renderer import Renderer  # noqa: E402
 from archwalk.walk.raycast import RayCaster  # noqa: E402
+# the measuring code shared with `archwalk bench` (section ssao)
+from archwalk.bench.ssao import SAMPLES, VIEWS, edge_mask, pixel_rays, reference_ao  # noqa: E402
 
-VIEWS = {   # name: (eye, target), file frame, metres
-    "interior_corner": ((-2.0, 1.6, 3.2), (-5.2, 0.3, 0.1)),
-    "doorway": ((0.3, 1.5, 2.2), (-4.0, 1.1, 1.9)),
-    "exterior_eaves": ((3.0, 1.7, 10.0), (2.0, 5.3, 4.5)),
-}
-SAMPLES = (4, 8, 16, 32, 64)
 INTENSITIES = (1.0, 1.5, 2.0, 3.0, 4.0)
 TIME_SIZES = ((640, 360), (1280, 720))
-SEED = 12345
-
-
-def pixel_rays(camera: Camera, size) -> np.ndarray:
-    """(H, W, 3) world directions through pixel centres (rows top-first), scaled so that
-    ``eye + depth * d`` is the point at view-axis distance ``depth``."""
-    w, h = size
-    t = math.tan(math.radians(camera.fov_y_deg) / 2.0)
-    xs = ((np.arange(w) + 0.5) / w * 2.0 - 1.0) * t * w / h
-    ys = (1.0 - (np.arange(h) + 0.5) / h * 2.0) * t
-    view = np.stack(np.broadcast_arrays(xs[None, :], ys[:, None], -np.ones((h, w))), axis=-1)
-    rot = camera.rotation_matrix()[:3, :3]          # world -> view; its transpose goes back
-    return view @ rot
-
-
-def reference_ao(caster: RayCaster, points: np.ndarray, normals: np.ndarray, radius_m: float,
-                 rays: int, seed: int = SEED) -> np.ndarray:
-    """(N,) fraction of ``rays`` cosine-weighted rays from each point (scene frame) that travel
-    ``radius_m`` without a hit.  Stratified over a sqrt(rays)^2 grid, one jitter per cell."""
-    rng = np.random.default_rng(seed)
-    k = max(1, int(round(math.sqrt(rays))))
-    n = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
-    # orthonormal basis per point (Duff et al. 2017)
-    sign = np.where(n[:, 2] >= 0.0, 1.0, -1.0)
-    a = -1.0 / (sign + n[:, 2])
-    b = n[:, 0] * n[:, 1] * a
-    b1 = np.stack([1.0 + sign * n[:, 0] ** 2 * a, sign * b, -sign * n[:, 0]], axis=1)
-    b2 = np.stack([b, sign + n[:, 1] ** 2 * a, -n[:, 1]], axis=1)
-    origins = points + n * 2e-3        # off the surface: the hit at t = 0 would count
-    open_count = np.zeros(len(points))
-    for i in range(k):
-        for j in range(k):
-            u1 = (i + rng.random(len(points))) / k
-            u2 = (j + rng.random(len(points))) / k
-            r, phi = np.sqrt(u1), 2.0 * math.pi * u2       # Malley: cosine-weighted
-            x, y, z = r * np.cos(phi), r * np.sin(phi), np.sqrt(np.maximum(0.0, 1.0 - u1))
-            d = b1 * x[:, None] + b2 * y[:, None] + n * z[:, None]
-            open_count += ~caster.occluded_batch(origins, d, radius_m)
-    return open_count / (k * k)
-
-
-def edge_mask(depth: np.ndarray, px: int = 2, jump: float = 0.1) -> np.ndarray:
-    """Pixels within ``px`` of a neighbour pair whose depths differ by more than ``jump``
-    relative (sky counts as infinitely far)."""
-    d = np.where(np.isfinite(depth), depth, 1e9)
-    e = np.zeros(d.shape, bool)
-    for axis in (0, 1):
-        a = np.take(d, range(d.shape[axis] - 1), axis=axis)
-        c = np.take(d, range(1, d.shape[axis]), axis=axis)
-        big = np.abs(a - c) > jump * np.minimum(a, c)
-        pad = [(0, 0), (0, 0)]
-        pad[axis] = (0, 1)
-        e |= np.pad(big, pad)
-        pad[axis] = (1, 0)
-        e |= np.pad(big, pad)
-    grown = e.copy()
-    for _ in range(px):
-        g = grown.copy()
-        g[1:] |= grown[:-1]
-        g[:-1] |= grown[1:]
-        g[:, 1:] |= grown[:, :-1]
-        g[:, :-1] |= grown[:, 1:]
-        grown = g
-    return grown
 
 
 def render_views(ctx, scene, size, options: RenderOptions, outputs=("ao", "depth", "normal")):

@@ -452,7 +452,8 @@ def settings_table() -> str:
         default = cls()
         for f in dataclasses.fields(cls):
             text = docs.get(f.name, "").replace("|", "\\|")
-            text = re.sub(r"\s*Default\s+\S+?\.(?=\s|$)", "", text).strip() or "—"
+            text = re.sub(r"\s*Default\s+\S+?(\s+\([^)]*\))?\.(?=\s|$)", "", text)
+            text = text.replace("``", "`").strip() or "—"
             value = getattr(default, f.name)
             lines.append(f"| `{section.name}` | `{f.name}` | `{value!r}` | {text} |")
     return "\n".join(lines) + "\n"

@@ -3,9 +3,9 @@
 tests/test_walk_controller.py already checks one capped 2 s hitch in the open, 100 000 random
 inputs with NaN/inf mixed in, and exact yaw wrap-around.  Here: hitches of 2 s alternating with
 near-zero frames while walking, running, jumping and turning in a closed room (never through a
-wall or the floor, always finite); and 10^5 x ARCHWALK_STRESS_SCALE random mouse deltas (10^6 with scale 10): no
-NaN, pitch never past its clamp, and no drift — the same deltas played backwards bring the yaw
-back to where it started.
+wall or the floor, always finite); and 10^5 x ARCHWALK_STRESS_SCALE random mouse deltas
+(10^6 with scale 10): no NaN, pitch never past its clamp, and no drift — the same deltas
+played backwards bring the yaw back to where it started.
 """
 
 from __future__ import annotations

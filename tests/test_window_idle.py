@@ -105,12 +105,16 @@ def test_panel_frames_draw_and_hiding_it_draws_once_more(viewer, monkeypatch):
 
 def test_screenshot_of_a_kept_frame_shows_the_image(viewer):
     v = viewer
-    v.present_every_frame = True
-    settle_drawn = [v.step() for _ in range(30)]
-    assert all(settle_drawn)
+    settle(v)
+    v.present_every_frame = True        # as before: present + swap every still frame
+    for _ in range(2):
+        assert v.step()
     drawn = v._window_pixels()          # the back buffer of a frame that was drawn
     v.present_every_frame = False
-    settle(v)
-    kept = v._window_pixels()           # drawn again on demand: same picture
+    kept = v.kept_frames
+    for _ in range(3):
+        assert v.step()
+    assert v.kept_frames == kept + 3
+    again = v._window_pixels()          # drawn again on demand: the same picture
     assert drawn.std() > 5.0
-    np.testing.assert_array_equal(kept, drawn)
+    np.testing.assert_array_equal(again, drawn)

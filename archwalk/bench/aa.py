@@ -5,12 +5,15 @@ AA reference: the frame rendered at 8x the width and height without AA and box-d
 in display (sRGB) values.  Methods: no AA, FXAA (the pipeline's pass), 2x2 SSAA (rendered at 2x,
 box-downsampled).  Error: mean |difference| in 8-bit levels on *edge* pixels (no-AA differs from
 the reference by > 4 levels) and on the rest (flat and textured regions, where an AA filter
-should change nothing).  Time: frame (render + ctx.finish()), ratio to the no-AA frame.
+should change nothing).  Time: frame (render + ctx.finish(), the methods interleaved), ratio
+to the no-AA frame; beside it the FXAA pass's own time (``profile=True``).
 
 Motion reference: the average of 32 sub-frames rendered at camera poses evenly spaced along the
 path from the previous to the current camera (both ends included), shutter 1.  The pass at
 4/8/16/20/32 samples (clamp 64 px); error on all pixels and on pixels the motion changed.
-Time: the frame with blur, ratio to the same frame without blur.
+Time: the frame with blur (sum of its passes, each bracketed by ctx.finish()), ratio to the
+same frame without blur, the settings' frames interleaved round-robin; beside it the blur
+pass's own time.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import math
 
 import numpy as np
 
-from archwalk.bench.measure import row, time_calls
+from archwalk.bench.measure import interleaved, row, spread, wall_ms
 
 AA_REFERENCE = "8x8 supersampled frame (rendered at 8x width and height, box-downsampled)"
 MB_REFERENCE = "mean of 32 sub-frames along the camera path (accumulation, shutter 1)"
@@ -78,20 +81,24 @@ def _aa_case(ctx, name, scene, camera, size, repeats):
     w, h = size
     plain_r = Renderer(ctx, RenderOptions(fxaa=False, motion_blur=False))
     fxaa_r = Renderer(ctx, RenderOptions(fxaa=True, motion_blur=False))
+    ssaa_r = Renderer(ctx, RenderOptions(fxaa=False, motion_blur=False))  # its own 2x targets
     try:
-        for r in (plain_r, fxaa_r):
+        for r in (plain_r, fxaa_r, ssaa_r):
             r.set_scene(scene)
         reference = box_down(_beauty(plain_r, camera, (w * 8, h * 8)), 8)
         images = {"no AA": _beauty(plain_r, camera, size), "FXAA": _beauty(fxaa_r, camera, size),
-                  "SSAA 2x2": box_down(_beauty(plain_r, camera, (w * 2, h * 2)), 2)}
-        times = {
-            "no AA": time_calls(lambda: plain_r.render(camera, size), repeats, finish=ctx.finish),
-            "FXAA": time_calls(lambda: fxaa_r.render(camera, size), repeats, finish=ctx.finish),
-            "SSAA 2x2": time_calls(lambda: box_down(_beauty(plain_r, camera, (w * 2, h * 2)), 2),
-                                   repeats, finish=ctx.finish)}
+                  "SSAA 2x2": box_down(_beauty(ssaa_r, camera, (w * 2, h * 2)), 2)}
+        samples = interleaved({
+            "no AA": wall_ms(lambda: plain_r.render(camera, size), ctx.finish),
+            "FXAA": wall_ms(lambda: fxaa_r.render(camera, size), ctx.finish),
+            "SSAA 2x2": wall_ms(lambda: box_down(_beauty(ssaa_r, camera, (w * 2, h * 2)), 2),
+                                ctx.finish)}, repeats)
+        times = {k: spread(v) for k, v in samples.items()}
+        fxaa_ms = spread([fxaa_r.render(camera, size, profile=True).pass_ms.get("fxaa", 0.0)
+                          for _ in range(repeats)])["median"]
     finally:
-        plain_r.release()
-        fxaa_r.release()
+        for r in (plain_r, fxaa_r, ssaa_r):
+            r.release()
     edge = np.abs(images["no AA"] - reference).max(axis=-1) > 4.0
     rows = []
     for label, img in images.items():
@@ -99,7 +106,8 @@ def _aa_case(ctx, name, scene, camera, size, repeats):
         rows.append(row("aa", f"{name} {w}x{h}", label, times[label], "ms", {
             "edge_err_levels": err[edge].mean() if edge.any() else math.nan,
             "rest_err_levels": err[~edge].mean()}, AA_REFERENCE, "no AA",
-            times["no AA"]["median"], edge_pixels=int(edge.sum())))
+            times["no AA"]["median"], edge_pixels=int(edge.sum()),
+            pass_ms=fxaa_ms if label == "FXAA" else None))
     return rows
 
 
@@ -113,7 +121,6 @@ def _motion_case(ctx, name, scene, previous, camera, size, repeats, log):
         sharp = _beauty(r, camera, size)
         reference = np.mean([_beauty(r, lerp_camera(previous, camera, i / 31.0), size)
                              for i in range(32)], axis=0)
-        t_sharp = time_calls(lambda: r.render(camera, size), repeats, finish=ctx.finish)
     finally:
         r.release()
     moving = np.abs(sharp - reference).max(axis=-1) > 4.0
@@ -124,23 +131,35 @@ def _motion_case(ctx, name, scene, previous, camera, size, repeats, log):
         return {"all_err_levels": err.mean(),
                 "moving_err_levels": err[moving].mean() if moving.any() else math.nan}
 
-    rows = [row("motion", case, "no blur (sharp)", t_sharp, "ms", errors(sharp), MB_REFERENCE,
-                "no blur (sharp)", t_sharp["median"], moving_pixels=int(moving.sum()))]
-    for samples in MB_SAMPLES:
-        r = Renderer(ctx, RenderOptions(motion_blur=True, motion_blur_samples=samples, fxaa=False,
-                                        motion_blur_shutter=1.0, motion_blur_max_px=64.0))
-        try:
+    renderers = {}
+    try:
+        for samples in MB_SAMPLES:
+            r = renderers[samples] = Renderer(ctx, RenderOptions(
+                motion_blur=True, motion_blur_samples=samples, fxaa=False,
+                motion_blur_shutter=1.0, motion_blur_max_px=64.0))
             r.set_scene(scene)
-            img = _beauty(r, camera, size, previous)
+        images = {n: _beauty(r, camera, size, previous) for n, r in renderers.items()}
+        sharp_r = renderers["sharp"] = Renderer(ctx, RenderOptions(motion_blur=False, fxaa=False))
+        sharp_r.set_scene(scene)
 
-            def frame():
-                r.pass_named("motion_blur").previous_camera = previous
-                r.render(camera, size)
-            t = time_calls(frame, repeats, finish=ctx.finish)
-        finally:
+        def frame(r, prev):
+            r.pass_named("motion_blur").previous_camera = prev
+            return r.render(camera, size, profile=True).pass_ms
+        samplers = {n: (lambda r=r: frame(r, previous)) for n, r in renderers.items()}
+        samplers["sharp"] = lambda: frame(sharp_r, None)
+        passes = interleaved(samplers, repeats)
+        times = {n: [sum(p.values()) for p in ps] for n, ps in passes.items()}
+    finally:
+        for r in renderers.values():
             r.release()
-        rows.append(row("motion", case, f"reprojection {samples} samples", t, "ms", errors(img),
-                        MB_REFERENCE, "no blur (sharp)", t_sharp["median"], samples=samples))
+    base = spread(times["sharp"])["median"]
+    rows = [row("motion", case, "no blur (sharp)", spread(times["sharp"]), "ms", errors(sharp),
+                MB_REFERENCE, "no blur (sharp)", base, moving_pixels=int(moving.sum()))]
+    for samples in MB_SAMPLES:
+        rows.append(row("motion", case, f"reprojection {samples} samples",
+                        spread(times[samples]), "ms", errors(images[samples]), MB_REFERENCE,
+                        "no blur (sharp)", base, samples=samples, pass_ms=spread(
+                            [p.get("motion_blur", 0.0) for p in passes[samples]])["median"]))
     log(f"  motion {case}: done")
     return rows
 

@@ -2,9 +2,10 @@
 
 On the sample house (default exterior view) and a generated 500 000-triangle grid of subdivided
 boxes, at 640x360 and 1280x720, for each preset of `archwalk.render.presets`: the median wall
-time of ``Renderer.render`` + ``ctx.finish()`` (the shadow map is cached after the first frame,
-as in a walk with a fixed sun).  The idle frame (nothing changed) is ``Renderer.present`` of the
-last image into a window-sized framebuffer + ``ctx.finish()``.  Baseline measured in the same run:
+time of ``Renderer.render`` + ``ctx.finish()``, the presets' frames interleaved round-robin
+(the shadow map is cached after the first frame, as in a walk with a fixed sun).  The idle
+frame (nothing changed) is ``Renderer.present`` of the last image into a window-sized
+framebuffer + ``ctx.finish()``.  Baseline measured in the same run:
 one depth-only draw of the same mesh (back faces culled), as in benchmarks/bench_render.py; the
 ratio frame / depth-only is the number to compare between machines.  There is no approximation
 here, so no error column.
@@ -17,7 +18,7 @@ import time
 
 import numpy as np
 
-from archwalk.bench.measure import row, time_calls
+from archwalk.bench.measure import interleaved, row, spread, wall_ms
 
 SECTION = "frame"
 SIZES = ((640, 360), (1280, 720))
@@ -74,6 +75,13 @@ def synthetic_scene(target_triangles: int = 500_000):
     return Scene(objects, materials)
 
 
+def live_binding(ctx):
+    """The framebuffer bound now (or framebuffer 0), to bind again before releasing one of
+    ours: moderngl re-binds the bound framebuffer when another is created, and a deleted one
+    there is GL_INVALID_OPERATION, which ARCHWALK_DEBUG=1 pins on the next renderer's pass."""
+    return ctx.fbo if ctx.fbo is not None else ctx.detect_framebuffer(0)
+
+
 def depth_only_ms(ctx, renderer, camera, size, repeats, program) -> list[float]:
     """Times (ms) of one depth-only draw of the whole mesh (same buffers, back faces culled)
     with ``program`` (mesh.vert + depth_only.frag)."""
@@ -83,7 +91,7 @@ def depth_only_ms(ctx, renderer, camera, size, repeats, program) -> list[float]:
     vao = scene.vertex_array(program, textured=False)
     depth = ctx.depth_texture(size)
     fbo = ctx.framebuffer(depth_attachment=depth)
-    previous = ctx.fbo     # bound again before ours is deleted: later passes restore ctx.fbo
+    previous = live_binding(ctx)   # bound again before ours is deleted (see live_binding)
     try:
         near, far = renderer.near_far(camera)
         frame = Frame.build(size, camera, scene, renderer.options, False, near, far)
@@ -117,33 +125,34 @@ def _scene_rows(ctx, name, scene, camera, repeats, log, program) -> list[dict]:
     rows = []
     for size in SIZES:
         case = f"{name} {size[0]}x{size[1]}"
-        base = None
-        for preset in PRESET_NAMES:
-            r = Renderer(ctx, apply_preset(RenderOptions(), preset))
-            try:
+        renderers = {}
+        previous = live_binding(ctx)
+        target = ctx.texture(size, 4)
+        window = ctx.framebuffer(color_attachments=[target])   # stands in for the window
+        try:
+            for preset in PRESET_NAMES:
+                r = renderers[preset] = Renderer(ctx, apply_preset(RenderOptions(), preset))
                 r.set_scene(scene)
-                if base is None:
-                    r.render(camera, size)
-                    base = statistics.median(depth_only_ms(ctx, r, camera, size, 3 * repeats,
-                                                            program))
-                t = time_calls(lambda: r.render(camera, size), repeats, finish=ctx.finish)
-                rows.append(row(SECTION, case, f"preset {preset}", t, "ms", {}, REFERENCE,
-                                "depth-only draw", base, triangles=scene.triangle_count))
-                if preset == "high":           # the idle frame: present the last image only
-                    target = ctx.texture(size, 4)
-                    fbo = ctx.framebuffer(color_attachments=[target])
-                    previous = ctx.fbo
-                    try:
-                        t = time_calls(lambda: r.present(fbo), repeats * 3, finish=ctx.finish)
-                    finally:
-                        previous.use()     # never leave a deleted framebuffer bound
-                        fbo.release()
-                        target.release()
-                    rows.append(row(SECTION, case, "idle frame (present only)", t, "ms", {},
-                                    REFERENCE, "depth-only draw", base,
-                                    triangles=scene.triangle_count))
-            finally:
+                r.render(camera, size)            # compile, allocate, draw the shadow map
+            first = renderers[PRESET_NAMES[0]]
+            base = statistics.median(depth_only_ms(ctx, first, camera, size, 3 * repeats,
+                                                   program))
+            samplers = {p: wall_ms(lambda r=r: r.render(camera, size), ctx.finish)
+                        for p, r in renderers.items()}
+            # the idle frame: nothing changed, so the viewer only presents the last image
+            samplers["idle"] = wall_ms(lambda: renderers["high"].present(window), ctx.finish)
+            times = interleaved(samplers, repeats)
+        finally:
+            previous.use()
+            window.release()
+            target.release()
+            for r in renderers.values():
                 r.release()
+        for preset in PRESET_NAMES:
+            rows.append(row(SECTION, case, f"preset {preset}", spread(times[preset]), "ms", {},
+                            REFERENCE, "depth-only draw", base, triangles=scene.triangle_count))
+        rows.append(row(SECTION, case, "idle frame (present only)", spread(times["idle"]), "ms",
+                        {}, REFERENCE, "depth-only draw", base, triangles=scene.triangle_count))
         log(f"  frame {case}: done")
     return rows
 
@@ -154,7 +163,7 @@ def run(ctx, house, quick: bool, log=print) -> tuple[list[dict], list[str]]:
 
     from archwalk.render.shaders import build_program
 
-    repeats = 3 if quick else 7
+    repeats = 5 if quick else 9
     program = build_program(ctx, "mesh.vert.glsl", "depth_only.frag.glsl")
     try:
         rows = _scene_rows(ctx, "sample house", house, default_exterior_camera(house), repeats,

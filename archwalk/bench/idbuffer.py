@@ -69,8 +69,13 @@ def run(ctx, scene, house_json: Path, quick: bool, log=print) -> tuple[list[dict
     reference = RayCollider(caster, sweep_resolution=512)
     refs = [reference.sweep(b) for b in boxes]
     rows, latency = [], 0
+    # A Renderer frame with reversed-Z leaves depth_func ">" set and IdProbe does not set its
+    # own, so after one the probe finds nothing; set GL's default for it (reported upstream).
+    ctx.depth_func = "<"
     # IdProbe.release deletes its framebuffer even while bound: bind a live one first
-    bound = ctx.fbo if ctx.fbo is not None else ctx.detect_framebuffer(0)
+    from archwalk.bench.frame import live_binding
+
+    bound = live_binding(ctx)
     for n in RESOLUTIONS:
         rays = RayCollider(caster, sweep_resolution=n)
         probe = IdProbe(ctx, scene, resolution=n)
@@ -99,5 +104,7 @@ def run(ctx, scene, house_json: Path, quick: bool, log=print) -> tuple[list[dict
                         _errors(probe_hits, refs), REFERENCE, base, t_rays["median"],
                         resolution=n, async_ms=t_async["median"]))
         log(f"  idbuffer {n}²: done")
-    return rows, [f"{count} poses; the asynchronous read-back answers {latency} frames later "
+    return rows, ["the depth test is reset to GL's default before probing: IdProbe does not set "
+                  "it, and after a reversed-Z Renderer frame (depth_func '>') it finds nothing",
+                  f"{count} poses; the asynchronous read-back answers {latency} frames later "
                   "(a ring of pixel-pack buffers); collision uses the synchronous sweep"]

@@ -15,6 +15,9 @@ PRIMARY_ERROR = {   # section: (error key, axis title)
     "raycast": ("leaks", "leaks (aimed rays with no hit)"),
     "frame": (None, "frame time (ms)"),
 }
+X_TITLES = {"ssao": "SSAO + blur pass time", "aa": "time per frame", "motion": "time per frame",
+            "idbuffer": "time per query", "raycast": "time per single-ray query",
+            "frame": "time per frame"}
 COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
            (140, 86, 75), (227, 119, 194), (127, 127, 127)]
 W, H = 900, 560
@@ -22,8 +25,10 @@ LEFT, RIGHT, TOP, BOTTOM = 80, 260, 40, 60
 
 
 def _ticks(lo: float, hi: float, log: bool) -> list[float]:
+    """Tick values; for a log axis ``lo``/``hi`` are log10 and the ticks 1-2-5 per decade."""
     if log:
-        return [10.0 ** k for k in range(math.floor(lo), math.ceil(hi) + 1)]
+        steps = (1, 1.5, 2, 3, 5, 7) if hi - lo < 1.2 else (1, 2, 5) if hi - lo < 3 else (1,)
+        return [m * 10.0 ** k for k in range(math.floor(lo), math.ceil(hi) + 1) for m in steps]
     step = 10 ** math.floor(math.log10(max(hi - lo, 1e-12)))
     for m in (1, 2, 5, 10):
         if (hi - lo) / (step * m) <= 6:
@@ -33,14 +38,23 @@ def _ticks(lo: float, hi: float, log: bool) -> list[float]:
     return [start + i * step for i in range(int((hi - start) / step) + 2)]
 
 
+def _latin1(text: str) -> str:
+    """Pillow's built-in bitmap font has Latin-1 glyphs only."""
+    text = text.replace("²", "^2").replace("—", "-").replace("µ", "u")
+    return text.encode("latin-1", "replace").decode("latin-1")
+
+
 def scatter(path: Path, title: str, x_title: str, y_title: str, series: dict,
             x_log: bool = True) -> None:
-    """``series``: {label: [(x, y, point_label), ...]}; points of a series joined by lines."""
+    """``series``: {label: [(x, y, point_label), ...]}; a series' points joined by lines in
+    their order (the order of the setting: samples, probe size, mesh size)."""
     from PIL import Image, ImageDraw, ImageFont
 
     font = ImageFont.load_default()
     img = Image.new("RGB", (W, H), "white")
     g = ImageDraw.Draw(img)
+    title, x_title, y_title = _latin1(title), _latin1(x_title), _latin1(y_title)
+    series = {_latin1(k): [(x, y, _latin1(t)) for x, y, t in v] for k, v in series.items()}
     pts = [(x, y) for s in series.values() for x, y, _ in s
            if x is not None and y is not None and math.isfinite(x) and math.isfinite(y)
            and (x > 0 or not x_log)]
@@ -114,13 +128,23 @@ def plot_results(results: dict, out_dir: Path) -> dict:
             scatter(path, f"{name}: time per setting", "setting (order of the table)", y_title,
                     series, x_log=False)
         else:
-            group = "setting" if name == "raycast" else "case"
+            cases = list(dict.fromkeys(r["case"] for r in rows))
             for r in rows:
-                label = r["setting"] if group == "setting" else r["case"]
-                point = r["case"].replace("sphere ", "") if group == "setting" \
-                    else _short(r["setting"])
+                if name == "raycast":          # one line per method across mesh sizes
+                    label, point = r["setting"], r["case"].replace("sphere ", "")
+                elif name == "idbuffer":       # one line per method across probe sizes
+                    label = "exact rays" if r["setting"].startswith("exact") else "ID probe (sync)"
+                    point = r["case"]
+                elif name == "ssao":           # one line per resolution and blur
+                    if r.get("samples") is None or r["case"] != cases[0]:
+                        continue               # the first timing size only; no "off" row
+                    label = (f"{'half' if r['half_res'] else 'full'} res, blur "
+                             f"{'on' if r['blur'] else 'off'} ({r['case'][9:]})")
+                    point = str(r["samples"])
+                else:
+                    label, point = r["case"], _short(r["setting"])
                 series.setdefault(label, []).append((r["median"], r["errors"].get(key), point))
-            scatter(path, f"{name}: time against error", f"time per {'query' if name in ('raycast', 'idbuffer') else 'frame'} ({rows[0]['unit']})",
+            scatter(path, f"{name}: time against error", f"{X_TITLES[name]} ({rows[0]['unit']})",
                     y_title, series)
         out[name] = path
     return out

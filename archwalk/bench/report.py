@@ -10,6 +10,8 @@ from pathlib import Path
 EXTRA_COLUMNS = {   # section: (row key, column title, format)
     "ssao": (("frame_ms", "frame ms", ".1f"),),
     "idbuffer": (("async_ms", "async ms/query", ".3f"),),
+    "aa": (("pass_ms", "FXAA pass ms", ".2f"),),
+    "motion": (("pass_ms", "blur pass ms", ".2f"),),
     "raycast": (("build_s", "build s", ".3f"), ("batch_rays_per_s", "batch rays/s", ".3g"),
                 ("leak_rays", "leak rays", "d")),
 }
@@ -94,6 +96,133 @@ def _find(rows, setting, case_prefix=""):
     return None
 
 
+def _pct(new: float, old: float) -> str:
+    if not (math.isfinite(new) and math.isfinite(old)) or old == 0:
+        return "-"
+    return f"{100.0 * (new - old) / old:+.0f} %"
+
+
+KNEE_GAIN = 0.05   # a step that lowers the error by less than this fraction is past the knee
+
+
+def knee_verdict(curve: dict, default, what: str) -> str:
+    """Where ``default`` (a key of ``curve`` = {setting number: (error, time)}) sits: at the
+    knee when the next dearer setting gains less than `KNEE_GAIN` of the error and the next
+    cheaper one loses more; past it when the cheaper one is within `KNEE_GAIN` too."""
+    keys = sorted(curve)
+    if default not in curve:
+        return ""
+    i = keys.index(default)
+    e = {k: curve[k][0] for k in keys}
+    cheaper = keys[i - 1] if i > 0 else None
+    dearer = keys[i + 1] if i + 1 < len(keys) else None
+    gain_up = (e[default] - e[dearer]) / e[default] if dearer else 0.0
+    loss_down = (e[cheaper] - e[default]) / e[default] if cheaper else math.inf
+    if gain_up >= KNEE_GAIN:
+        return (f"Verdict: before the knee — {dearer} {what} lowers the error a further "
+                f"{100 * gain_up:.0f} %.")
+    if loss_down < KNEE_GAIN:
+        return (f"Verdict: past the knee — {cheaper} {what} changes the error only "
+                f"{_pct(e[cheaper], e[default])} (for {curve[cheaper][1] / curve[default][1]:.2f}x "
+                f"the time).")
+    up = f"{dearer} {what} changes the error {_pct(e[dearer], e[default])}" if dearer else \
+        "no dearer setting was measured"
+    return (f"Verdict: at the knee — {up}, {cheaper} {what} raises it "
+            f"{100 * loss_down:.0f} %.")
+
+
+def _ssao_summary(rows, o) -> list[str]:
+    first = rows[0]["case"] if rows else ""
+    rows = [r for r in rows if r["case"] == first]
+    family = {r["samples"]: r for r in rows if r.get("samples") is not None
+              and r["half_res"] == o.ssao_half_res and r["blur"] == o.ssao_blur}
+    off = _find(rows, "SSAO off (AO = 1)")
+    d = family.get(o.ssao_samples)
+    if d is None:
+        return []
+    e = lambda n: family[n]["errors"]["mean_abs"]        # noqa: E731
+    t = lambda n: family[n]["median"]                    # noqa: E731
+    out = [f"**SSAO** — default {d['setting']}: mean error {e(o.ssao_samples):.4f} "
+           f"(p95 {d['errors']['p95']:.3f}, near edges {d['errors']['edge_mean_abs']:.3f}) "
+           f"for {t(o.ssao_samples):.1f} ms ({first[9:]}, {d['ratio']:.2f}x the G-buffer pass)"
+           + (f"; without SSAO the mean error is {off['errors']['mean_abs']:.4f}" if off else "")
+           + "."]
+    lo, hi = min(family), max(family)
+    if lo < o.ssao_samples < hi:
+        out.append(f"Along its curve: {lo} -> {o.ssao_samples} samples changes the mean error "
+                   f"{_pct(e(o.ssao_samples), e(lo))} for {t(o.ssao_samples) / t(lo):.2f}x the "
+                   f"time; {o.ssao_samples} -> {hi} samples {_pct(e(hi), e(o.ssao_samples))} for "
+                   f"{t(hi) / t(o.ssao_samples):.2f}x.")
+    twin = next((r for r in rows if r.get("samples") == o.ssao_samples
+                 and r["half_res"] == o.ssao_half_res and r["blur"] != o.ssao_blur), None)
+    if twin:
+        te = twin["errors"]["mean_abs"]
+        out.append(f"Blur {'off' if o.ssao_blur else 'on'} at the same samples: mean error "
+                   f"{te:.4f} ({_pct(te, e(o.ssao_samples))}), {twin['median']:.1f} ms.")
+    full = next((r for r in rows if r.get("samples") == o.ssao_samples
+                 and r["half_res"] != o.ssao_half_res and r["blur"] == o.ssao_blur), None)
+    if full:
+        out.append(f"{'Full' if o.ssao_half_res else 'Half'} resolution at the same samples: "
+                   f"mean error {full['errors']['mean_abs']:.4f} "
+                   f"({_pct(full['errors']['mean_abs'], e(o.ssao_samples))}) for "
+                   f"{full['median'] / t(o.ssao_samples):.2f}x the time.")
+    out.append(knee_verdict({n: (e(n), t(n)) for n in family}, o.ssao_samples, "samples"))
+    return [" ".join(out)]
+
+
+def _aa_summary(rows) -> list[str]:
+    parts = []
+    for case in dict.fromkeys(r["case"] for r in rows):
+        no, fx, ss = (_find(rows, m, case) for m in ("no AA", "FXAA", "SSAA 2x2"))
+        if not (no and fx and ss):
+            continue
+        gap = no["errors"]["edge_err_levels"] - ss["errors"]["edge_err_levels"]
+        closed = (no["errors"]["edge_err_levels"] - fx["errors"]["edge_err_levels"]) / gap \
+            if gap > 0 else math.nan
+        parts.append(f"{case}: FXAA takes edge error from {no['errors']['edge_err_levels']:.1f} "
+                     f"to {fx['errors']['edge_err_levels']:.1f} levels ({100 * closed:.0f} % of "
+                     f"the way to 2x2 SSAA's {ss['errors']['edge_err_levels']:.1f}) for "
+                     f"{fx['ratio']:.2f}x the frame time (SSAA: {ss['ratio']:.2f}x), and moves "
+                     f"flat/textured pixels from {no['errors']['rest_err_levels']:.2f} to "
+                     f"{fx['errors']['rest_err_levels']:.2f} levels (its blur of texture detail)")
+    return ["**FXAA** — " + "; ".join(parts) + "."] if parts else []
+
+
+def _motion_summary(rows, o) -> list[str]:
+    parts = []
+    for case in dict.fromkeys(r["case"] for r in rows):
+        fam = {r["samples"]: r for r in rows if r["case"] == case and r.get("samples")}
+        sharp = _find(rows, "no blur (sharp)", case)
+        if o.motion_blur_samples not in fam or not sharp:
+            continue
+        e = lambda n: fam[n]["errors"]["moving_err_levels"]     # noqa: E731
+        d, lo, hi = o.motion_blur_samples, min(fam), max(fam)
+        parts.append(f"{case}: error on moving pixels sharp {sharp['errors']['moving_err_levels']:.1f}, "
+                     f"{lo} samples {e(lo):.2f}, {d} samples {e(d):.2f}, {hi} samples {e(hi):.2f} "
+                     f"levels; frame time at {d} samples {fam[d]['ratio']:.2f}x the sharp frame. "
+                     + knee_verdict({n: (e(n), fam[n]["median"]) for n in fam}, d, "samples"))
+    return [f"**Motion blur** (off by default; {o.motion_blur_samples} samples when on) — "
+            + " ".join(parts)] if parts else []
+
+
+def _idbuffer_summary(rows) -> list[str]:
+    from archwalk.walk.options import WalkOptions
+
+    n = WalkOptions().idprobe_resolution
+    cells = []
+    for r in rows:
+        if r["setting"].startswith("ID probe"):
+            rays = _find(rows, f"exact rays {r['resolution']}²")
+            cells.append(f"{r['resolution']}²{' (default)' if r['resolution'] == n else ''}: "
+                         f"{r['errors']['dist_err_mm_median']:.1f} mm median / "
+                         f"{r['errors']['dist_err_mm_p95']:.1f} mm p95, "
+                         f"{100 * r['errors']['wrong_object_rate']:.0f} % wrong object, "
+                         f"{r['median']:.2f} ms per query"
+                         + (f" (exact rays on the same grid: {rays['median']:.2f} ms, "
+                            f"{rays['errors']['dist_err_mm_median']:.1f} mm)" if rays else ""))
+    return ["**ID probe** — " + "; ".join(cells) + "."] if cells else []
+
+
 def defaults_summary(results: dict) -> list[str]:
     """Sentences, computed from the rows, on where the current defaults sit on each curve."""
     from archwalk.render.options import RenderOptions
@@ -102,63 +231,37 @@ def defaults_summary(results: dict) -> list[str]:
     s = results["sections"]
     out = []
     if "ssao" in s:
-        rows = [r for r in s["ssao"]["rows"] if r["case"].startswith("timed at 640x360")]
-        d = _find(rows, f"{o.ssao_samples} samples, {'half' if o.ssao_half_res else 'full'} res, "
-                        f"blur {'on' if o.ssao_blur else 'off'}")
-        if d and rows:
-            best = min(rows, key=lambda r: r["errors"]["mean_abs"])
-            cheap = min(rows, key=lambda r: r["median"])
-            out.append(
-                f"**SSAO** default ({d['setting']}): mean error {d['errors']['mean_abs']:.3f}, "
-                f"{d['median']:.1f} ms at 640x360 ({d['ratio']:.2f}x the G-buffer pass). Lowest "
-                f"error measured: {best['setting']} {best['errors']['mean_abs']:.3f} at "
-                f"{best['median']:.1f} ms; cheapest: {cheap['setting']} "
-                f"{cheap['errors']['mean_abs']:.3f} at {cheap['median']:.1f} ms.")
+        out += _ssao_summary(s["ssao"]["rows"], o)
     if "aa" in s:
-        parts = []
-        for case in dict.fromkeys(r["case"] for r in s["aa"]["rows"]):
-            no, fx = (_find(s["aa"]["rows"], m, case) for m in ("no AA", "FXAA"))
-            ss = _find(s["aa"]["rows"], "SSAA 2x2", case)
-            if no and fx and ss:
-                parts.append(f"{case}: edge error no AA {no['errors']['edge_err_levels']:.1f} / "
-                             f"FXAA {fx['errors']['edge_err_levels']:.1f} / SSAA "
-                             f"{ss['errors']['edge_err_levels']:.1f} levels, flat/textured "
-                             f"{no['errors']['rest_err_levels']:.2f} / "
-                             f"{fx['errors']['rest_err_levels']:.2f} / "
-                             f"{ss['errors']['rest_err_levels']:.2f}, time x{fx['ratio']:.2f} "
-                             f"(FXAA) and x{ss['ratio']:.2f} (SSAA)")
-        if parts:
-            out.append(f"**FXAA** (default {'on' if o.fxaa else 'off'}): " + "; ".join(parts) + ".")
+        out += _aa_summary(s["aa"]["rows"])
     if "motion" in s:
-        parts = []
-        for case in dict.fromkeys(r["case"] for r in s["motion"]["rows"]):
-            rows = [r for r in s["motion"]["rows"] if r["case"] == case]
-            cells = ", ".join(f"{r.get('samples', 0) or 'sharp'}: "
-                              f"{r['errors']['moving_err_levels']:.2f}" for r in rows)
-            parts.append(f"{case} (error on moving pixels by samples) {cells}")
-        out.append(f"**Motion blur** (off by default; {o.motion_blur_samples} samples when on): "
-                   + "; ".join(parts) + ".")
+        out += _motion_summary(s["motion"]["rows"], o)
     if "idbuffer" in s:
-        cells = ", ".join(f"{r['resolution']}²: {r['errors']['dist_err_mm_median']:.1f} mm, "
-                          f"{100 * r['errors']['wrong_object_rate']:.0f}% wrong, "
-                          f"{r['median']:.2f} ms" for r in s["idbuffer"]["rows"]
-                          if r["setting"].startswith("ID probe"))
-        out.append(f"**ID probe**: {cells}.")
+        out += _idbuffer_summary(s["idbuffer"]["rows"])
     if "raycast" in s:
         cells = []
         for r in s["raycast"]["rows"]:
             if r["setting"] == "archwalk BVH":
-                cells.append(f"{r['case']}: {r['median']:.1f} µs/ray, {r['ratio']:.1e}x brute "
-                             f"force, {r['errors']['leaks']} leaks of {r['leak_rays']}")
-        out.append("**BVH**: " + "; ".join(cells) + ".")
+                tm = _find(s["raycast"]["rows"], "trimesh ray_triangle", r["case"])
+                cells.append(f"{r['case']}: {r['median']:.1f} µs per ray "
+                             f"({r['ratio']:.1e}x brute force"
+                             + (f", {tm['median'] / r['median']:.0f}x faster than trimesh"
+                                if tm else "")
+                             + f"), {r['batch_rays_per_s'] / 1e6:.2f} M rays/s batched, "
+                             f"{int(r['errors']['leaks'])} leaks in {r['leak_rays']} aimed rays")
+        if cells:
+            out.append("**BVH** — " + "; ".join(cells) + ".")
     if "frame" in s:
         cells = []
         for case in dict.fromkeys(r["case"] for r in s["frame"]["rows"]):
             hi = _find(s["frame"]["rows"], "preset high", case)
             idle = _find(s["frame"]["rows"], "idle frame (present only)", case)
             if hi and idle:
-                cells.append(f"{case}: high {hi['median']:.0f} ms, idle {idle['median']:.2f} ms")
-        out.append("**Frame** (high = the defaults): " + "; ".join(cells) + ".")
+                cells.append(f"{case}: high {hi['median']:.0f} ms "
+                             f"({1000.0 / hi['median']:.1f} fps), idle {idle['median']:.2f} ms")
+        if cells:
+            out.append("**Frame** (preset high = the RenderOptions defaults) — "
+                       + "; ".join(cells) + ".")
     return out
 
 
@@ -169,8 +272,13 @@ def markdown(results: dict, images: dict, md_dir: Path) -> str:
     m = results["machine"]
     lines = ["# Benchmarks: run time against error", "",
              "Generated by `" + results.get("command", "archwalk bench") + "` "
-             f"({'quick' if results['quick'] else 'full'} run). Regenerate with:", "",
-             "    archwalk bench --md docs/benchmarks.md --plot docs/images", "",
+             f"({'quick' if results['quick'] else 'full'} run). Regenerate it with the first "
+             "command below (measures everything again; `--quick` for a few-minute run), or "
+             "re-write it from saved results with the second:", "",
+             "<!-- not-run: the full benchmark takes tens of minutes -->", "```sh",
+             "archwalk bench --md docs/benchmarks.md --plot docs/images --json bench.json",
+             "archwalk bench --from-json bench.json --md docs/benchmarks.md --plot docs/images",
+             "```", "",
              "## Machine", "",
              f"- CPU: {m['cpu']}, {m['cores']} cores; no GPU",
              f"- OpenGL: {m.get('gl_renderer', '-')}, {m.get('gl_version', '-')} (EGL, offscreen)",
@@ -180,7 +288,13 @@ def markdown(results: dict, images: dict, md_dir: Path) -> str:
              "ratios to a baseline measured in the same run are the numbers to compare.", "",
              "Every time is the median of repeated runs with its p25..p75 spread; *ratio* is that "
              "median over the *baseline* row's median from the same run. Errors are against the "
-             "reference named in each section.", ""]
+             "reference named in each section. Where settings are compared, their frames are "
+             "measured round-robin, so that a change in the machine's load hits them alike. "
+             "`--quick` uses smaller images, fewer reference rays and repeats and only the 50k "
+             "mesh for ray casting; the full run takes tens of minutes here.", "",
+             "The plots are drawn with Pillow (`archwalk/bench/plot.py`), which the viewer "
+             "already depends on, instead of adding matplotlib for a scatter plot: time (log "
+             "scale) against each section's main error, one line per case.", ""]
     for name in SECTIONS:
         if name not in results["sections"]:
             continue
@@ -194,6 +308,23 @@ def markdown(results: dict, images: dict, md_dir: Path) -> str:
         if name in images:
             rel = os.path.relpath(images[name], md_dir)
             lines += [f"![{name}: time against error]({rel})", ""]
-    lines += ["## Where the defaults sit (from the numbers above)", ""]
+    lines += ["## Where the defaults sit (from the numbers above)", "",
+              "Each curve's default (`RenderOptions`, = preset *high*) should sit at its knee: "
+              f"the next dearer setting lowers the error by less than {100 * KNEE_GAIN:.0f} %, "
+              f"the next cheaper one raises it by more. The verdicts below apply that rule to "
+              "this run's numbers (errors this close to each other are within the noise of a "
+              "few views, so read a verdict together with the spread of the times).", ""]
     lines += [f"- {s}" for s in defaults_summary(results)]
+    lines += ["", "## Stress tests", "",
+              "Numerical stress tests are pytest tests marked `stress`: "
+              "`python -m pytest -m stress` runs them alone. Each reads "
+              "`ARCHWALK_STRESS_SCALE` (default 1, the short form CI runs; "
+              "`ARCHWALK_STRESS_SCALE=10` for a full run, e.g. 10^6 mouse deltas): "
+              "tests/test_stress_raycast.py (1 mm walls from 1 km, grazing and in-plane rays), "
+              "tests/test_stress_depth.py (depth across 0.3 m .. 5 km at offsets up to 1e6 m), "
+              "tests/test_stress_controller.py (2 s hitches, mouse deltas), "
+              "tests/test_stress_models.py (10 cm dollhouse and 2 km campus in mm and m), "
+              "beside tests/test_raycast_watertight.py (offsets 0 .. 1e6 m, 10^6 aimed rays), "
+              "tests/test_sun.py (midnight, poles, date line, leap years) and "
+              "tests/test_pipeline_motion_blur.py (zero velocity at a 1e6 m origin)."]
     return "\n".join(lines) + "\n"

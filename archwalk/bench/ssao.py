@@ -3,8 +3,8 @@
 Reference: per pixel, the surface point and normal from the renderer's depth and normal AOVs
 (SSAO off); ``rays`` cosine-weighted hemisphere rays (stratified, fixed seed) cast with the
 project's BVH (`RayCaster.occluded_batch`) up to the SSAO radius; AO = the fraction that
-escapes.  Errors are mean |SSAO - reference|, its 95th percentile and the mean within 2 px of a
-depth edge, each averaged over three fixed views (interior corner, doorway, exterior eaves);
+escapes.  Errors are mean |SSAO - reference|, its 95th percentile, the mean within 2 px of a
+depth edge and the bias (mean SSAO - reference: < 0 is too dark), each averaged over three fixed views (interior corner, doorway, exterior eaves);
 sky pixels are left out.  Time: the SSAO + blur passes (``profile=True``: ctx.finish() before
 and after each pass) in the interior-corner view, the settings' frames interleaved round-robin;
 ratio to the median G-buffer pass of all those frames.
@@ -172,8 +172,9 @@ def run(ctx, scene, quick: bool, log=print) -> tuple[list[dict], list[str]]:
     for n, half, blur in variants:
         opts = RenderOptions(ssao_samples=n, ssao_half_res=half, ssao_blur=blur)
         got = _render_views(ctx, scene, size, opts, ("ao",))
-        errs = {"mean_abs": [], "p95": [], "edge_mean_abs": []}
+        errs = {"mean_abs": [], "p95": [], "edge_mean_abs": [], "bias": []}
         for name, (ref, surf, edges) in refs.items():
+            errs["bias"].append(float(np.mean(got[name]["ao"][surf] - ref[surf])))
             err = np.abs(got[name]["ao"] - ref)
             errs["mean_abs"].append(err[surf].mean())
             errs["p95"].append(np.percentile(err[surf], 95))
@@ -181,8 +182,9 @@ def run(ctx, scene, quick: bool, log=print) -> tuple[list[dict], list[str]]:
         errors[n, half, blur] = {k: float(np.nanmean(v)) for k, v in errs.items()}
         log(f"  ssao {n} samples half={half} blur={blur}: mean abs "
             f"{errors[n, half, blur]['mean_abs']:.3f}")
-    off = {"mean_abs": [], "p95": [], "edge_mean_abs": []}
+    off = {"mean_abs": [], "p95": [], "edge_mean_abs": [], "bias": []}
     for ref, surf, edges in refs.values():            # no SSAO: AO = 1 everywhere
+        off["bias"].append(float(np.mean(1.0 - ref[surf])))
         err = np.abs(1.0 - ref)
         off["mean_abs"].append(err[surf].mean())
         off["p95"].append(np.percentile(err[surf], 95))

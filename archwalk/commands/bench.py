@@ -1,6 +1,7 @@
 """``archwalk bench``: time against error for every approximation, measured offscreen (EGL).
 
     archwalk bench [--quick] [--json OUT] [--md OUT] [--plot DIR] [--only SECTION,...]
+    archwalk bench --from-json IN [--md OUT] [--plot DIR]     (report again, no measuring)
 
 Prints one table per section (median time with p25..p75, ratio to the baseline measured in the
 same run, errors against the reference); ``--json`` writes every row, ``--md`` the markdown
@@ -27,6 +28,9 @@ def add_arguments(parser) -> None:
                         help="write bench_<section>.png plots of time against error into DIR")
     parser.add_argument("--only", metavar="SECTION,...",
                         help=f"run only these sections (of {','.join(SECTIONS)})")
+    parser.add_argument("--from-json", metavar="IN",
+                        help="measure nothing: write the tables, --md and --plot from the "
+                        "results a previous --json wrote")
 
 
 def _sections(only: str | None) -> tuple[str, ...]:
@@ -53,6 +57,17 @@ def _writable_file(value: str | None, flag: str) -> Path | None:
     return path
 
 
+def _read_results(path: str) -> dict:
+    try:
+        results = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(path, f"cannot read benchmark results: {exc}") from None
+    if not isinstance(results, dict) or not isinstance(results.get("sections"), dict) \
+            or "machine" not in results:
+        raise InputError(path, "not the JSON that 'archwalk bench --json' writes")
+    return results
+
+
 def run(args) -> int:
     from archwalk.bench import run_bench
     from archwalk.bench.report import markdown, text_tables
@@ -67,10 +82,14 @@ def run(args) -> int:
             raise InputError(args.plot, "--plot needs a folder")
         if not plot_dir.parent.exists():
             raise InputError(args.plot, f"--plot: folder {plot_dir.parent} does not exist")
-    results = run_bench(sections, quick=args.quick,
-                        log=lambda msg: print(msg, file=sys.stderr, flush=True))
-    command = "archwalk bench " + " ".join(sys.argv[2:]) if len(sys.argv) > 1 else "archwalk bench"
-    results["command"] = command
+    if args.from_json is not None:
+        results = _read_results(args.from_json)
+        results["sections"] = {k: v for k, v in results["sections"].items() if k in sections}
+    else:
+        results = run_bench(sections, quick=args.quick,
+                            log=lambda msg: print(msg, file=sys.stderr, flush=True))
+        results["command"] = "archwalk bench " + " ".join(
+            a for a in sys.argv[2:] if a) if sys.argv[1:2] == ["bench"] else "archwalk bench"
     images = {}
     if plot_dir is not None:
         from archwalk.bench.plot import plot_results

@@ -48,10 +48,11 @@ class Frame:
     sun_dir: np.ndarray
     view_rel: np.ndarray = None       # float64: scene-frame point -> view space
     proj: np.ndarray = None           # float64: for the chosen depth convention
-    opaque_draws: list = field(default_factory=list)   # OPAQUE + MASK, state-sorted
+    opaque_draws: list = field(default_factory=list)   # OPAQUE then MASK, front to back
     blend_draws: list = field(default_factory=list)    # BLEND, back to front
     draw_calls: int = 0
     triangles: int = 0
+    textured_draw_calls: int = 0      # draws whose program samples a texture
     shadow_draw_calls: int = 0
     shadow_triangles: int = 0
     shadow: object = None             # ShadowLookup of the sun's map (passes/shadow_map.py) or None
@@ -117,6 +118,7 @@ class FrameStats:
     near_m: float
     far_m: float
     shadow_draw_calls: int = 0        # draws into the sun's shadow map (0 when it was cached)
+    textured_draw_calls: int = 0      # draws with a texture-sampling program (0: none sampled)
     shadow_triangles: int = 0
     timer_query_probe: str = ""     # what the gpu_timer_queries capability probe measured
 

@@ -16,51 +16,81 @@ METHOD_TIMER_QUERY = "gpu_timer_queries (GL_TIME_ELAPSED per pass)"
 METHOD_FINISH = "ctx.finish() before and after each pass + time.perf_counter()"
 METHOD_NONE = "not measured (profile=False)"
 
-# The probe's workload must take long enough on any device that a working query reads clearly
-# above zero: full-screen clears of a 1024^2 RGBA8 target.
+# The probe's workload: full-screen copies of a 1024^2 RGBA8 texture, as many (x4 steps, up to
+# _PROBE_MAX_DRAWS) as it takes for the wall clock to read >= _PROBE_MIN_WALL_MS, so driver
+# overhead is small next to the work on a fast GPU too.  Then _PROBE_READINGS timings.
 _PROBE_SIZE = 1024
-_PROBE_CLEARS = 16
-# Accept the query if it reads at least this fraction of the finish-bracketed wall time (a GPU
-# is never slower than the wall clock around it, but the wall clock includes driver overhead)
-# and at most this multiple of it.
-_PLAUSIBLE_LOW = 0.02
-_PLAUSIBLE_HIGH = 1.5
+_PROBE_MIN_WALL_MS = 5.0
+_PROBE_MAX_DRAWS = 1024
+_PROBE_READINGS = 3
+# Every reading must lie in [LOW * wall, HIGH * wall + SLACK]: a real GPU's elapsed time is
+# most of the finish-bracketed wall time around so much work.  Measured on llvmpipe (Mesa
+# 22.3): readings of 0.05..0.5 x the wall time, and once 2^32 ns — rejected.
+_PLAUSIBLE_LOW = 0.5
+_PLAUSIBLE_HIGH = 1.2
+_PLAUSIBLE_SLACK_MS = 0.5
+_PROBED: dict[int, tuple] = {}      # id(ctx) -> (ctx, result): one probe per context
 
 
 def probe_timer_queries(ctx) -> tuple[bool, str]:
-    """(whether GL timer queries measure on ``ctx``, a one-line reason with the numbers)."""
+    """The `gpu_timer_queries` capability probe: (whether GL timer queries measure on ``ctx``,
+    a one-line reason with the numbers).  Run once per context (cached)."""
+    cached = _PROBED.get(id(ctx))
+    if cached is not None and cached[0] is ctx:
+        return cached[1]
+    result = _probe(ctx)
+    _PROBED[id(ctx)] = (ctx, result)
+    return result
+
+
+def _probe(ctx) -> tuple[bool, str]:
     try:
         query = ctx.query(time=True)
     except Exception as exc:        # no GL_ARB_timer_query / GL 3.3 core without it
         return False, f"ctx.query(time=True) unavailable: {exc}"
     from archwalk.render.gldebug import default_framebuffer, release_framebuffer
     from archwalk.render.gldebug import unbind_released_framebuffer
+    from archwalk.render.passes.base import FullscreenProgram
 
     default = default_framebuffer(ctx)
     unbind_released_framebuffer(ctx, default)
-    tex = ctx.texture((_PROBE_SIZE, _PROBE_SIZE), 4)
-    fbo = ctx.framebuffer([tex])
-    try:
-        fbo.use()
-        fbo.clear(0.0, 0.0, 0.0, 1.0)       # first-use allocation outside the measurement
+    program = FullscreenProgram(ctx, "present.frag.glsl")
+    src = ctx.texture((_PROBE_SIZE, _PROBE_SIZE), 4)
+    dst = ctx.texture((_PROBE_SIZE, _PROBE_SIZE), 4)
+    fbo = ctx.framebuffer([dst])
+    viewport = ctx.viewport
+
+    def measure(draws: int) -> tuple[float, float]:
         ctx.finish()
         t0 = time.perf_counter()
         with query:
-            for i in range(_PROBE_CLEARS):
-                fbo.clear(i / _PROBE_CLEARS, 0.5, 0.25, 1.0)
+            for _ in range(draws):
+                program.draw(fbo, {"u_image": src}, viewport=(0, 0, _PROBE_SIZE, _PROBE_SIZE))
         ctx.finish()
-        wall_ns = (time.perf_counter() - t0) * 1e9
-        gpu_ns = float(query.elapsed)
+        return (time.perf_counter() - t0) * 1000.0, float(query.elapsed) / 1e6
+
+    try:
+        measure(1)                     # shader JIT and first-use allocation
+        draws = 1
+        wall, _ = measure(draws)
+        while wall < _PROBE_MIN_WALL_MS and draws < _PROBE_MAX_DRAWS:
+            draws *= 4
+            wall, _ = measure(draws)
+        readings = [measure(draws) for _ in range(_PROBE_READINGS)]
     except Exception as exc:
         return False, f"timer query failed: {exc}"
     finally:
+        ctx.viewport = viewport
         release_framebuffer(ctx, fbo, default)     # never leave a deleted framebuffer bound
-        tex.release()
+        src.release()
+        dst.release()
+        program.release()
         _release_query(query)
-    ok = gpu_ns > 0 and _PLAUSIBLE_LOW * wall_ns <= gpu_ns <= _PLAUSIBLE_HIGH * wall_ns
-    verdict = "plausible" if ok else "implausible"
-    return ok, (f"probe: query {gpu_ns / 1e6:.3f} ms vs wall {wall_ns / 1e6:.3f} ms "
-                f"for {_PROBE_CLEARS} clears of {_PROBE_SIZE}^2: {verdict}")
+    ok = all(_PLAUSIBLE_LOW * w <= g <= _PLAUSIBLE_HIGH * w + _PLAUSIBLE_SLACK_MS
+             for w, g in readings)
+    pairs = ", ".join(f"{g:.2f}/{w:.2f}" for w, g in readings)
+    return ok, (f"probe: query/wall ms {pairs} for {draws} full-screen copies of "
+                f"{_PROBE_SIZE}^2: {'plausible' if ok else 'implausible'}")
 
 
 class PassTimer:

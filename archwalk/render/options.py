@@ -44,7 +44,8 @@ class RenderOptions:
                         length; 0.5 = a 180-degree shutter).  Default 0.5.
     motion_blur_max_px: longest blur in pixels (fast turns are clamped).  Default 32.
     fold_tonemap:       fold the tone map into the lighting pass when no glass is drawn this
-                        frame (same image, one full-screen pass fewer).  Default True.
+                        frame: the same image up to FXAA edge decisions on 1-LSB differences,
+                        one full-screen pass fewer; stats list tonemap as folded.  Default False.
     """
 
     fov_y_deg: float = 60.0
@@ -68,4 +69,4 @@ class RenderOptions:
     motion_blur_samples: int = 20
     motion_blur_shutter: float = 0.5
     motion_blur_max_px: float = 32.0
-    fold_tonemap: bool = True
+    fold_tonemap: bool = False

@@ -111,10 +111,17 @@ class Renderer:
             if visible[d.object_index]:
                 m = scene.materials[d.material_index]
                 (blend if m.alpha_mode == AlphaMode.BLEND else opaque).append(d)
-        # fewer state changes: group by program variant, culling mode, material
-        opaque.sort(key=lambda d: (scene.materials[d.material_index].textured,
-                                   scene.materials[d.material_index].double_sided,
-                                   d.material_index))
+        # Front to back (nearest point of each primitive's box to the eye), opaque before alpha
+        # MASK: early depth then rejects hidden fragments before shading — llvmpipe shades every
+        # fragment that passes, and program / state changes cost little next to overdraw.
+        eye_scene = np.asarray(frame.camera.position_m, np.float64) - scene.origin_m
+        masked = {i for i, m in enumerate(scene.materials) if m.alpha_mode == AlphaMode.MASK}
+        if opaque:    # vectorised: thousands of draws must not cost milliseconds of Python
+            lo = np.array([d.lo for d in opaque])
+            hi = np.array([d.hi for d in opaque])
+            dist = np.linalg.norm(eye_scene - np.clip(eye_scene, lo, hi), axis=1)
+            is_masked = np.array([d.material_index in masked for d in opaque])
+            opaque = [opaque[i] for i in np.lexsort((dist, is_masked))]
         if blend:
             eye_scene = frame.camera.position_m - scene.origin_m
             with np.errstate(invalid="ignore"):   # objects without geometry: inf - inf
@@ -172,7 +179,9 @@ class Renderer:
             shadow_skipped, shadow_ms = self.shadow_pass.run(frame, profile=profile)
         else:
             shadow_skipped, shadow_ms = "output not needed", None
+        self._probe_ms = 0.0
         timer = self._pass_timer() if profile else None    # (probes GL before clip control)
+        probe_ms = self._probe_ms
         if reversed_z:
             self._extras.clip_zero_to_one(True)
         try:
@@ -196,11 +205,12 @@ class Renderer:
             size=(w, h), output=output, passes_run=passes_run,
             passes_skipped=skipped, draw_calls=frame.draw_calls, triangles=frame.triangles,
             objects_visible=n_visible, objects_culled=n_culled,
-            cpu_ms=(time.perf_counter() - t0) * 1000.0, pass_ms=timings,
+            cpu_ms=(time.perf_counter() - t0) * 1000.0 - probe_ms, pass_ms=timings,
             timing_method=self._timer.method if profile else METHOD_NONE,
             timer_query_probe=self.timer_probe,
             reversed_z=reversed_z, near_m=near, far_m=far,
-            shadow_draw_calls=frame.shadow_draw_calls, shadow_triangles=frame.shadow_triangles)
+            shadow_draw_calls=frame.shadow_draw_calls, shadow_triangles=frame.shadow_triangles,
+            textured_draw_calls=frame.textured_draw_calls)
 
     def _wire_post_chain(self, frame) -> bool:
         """Set the LDR chain's inputs and outputs for ``frame``; True when the tone map is
@@ -209,7 +219,7 @@ class Renderer:
         llvmpipe, benchmarks/bench_frame.py)."""
         lighting, tonemap = self.pass_named("lighting"), self.pass_named("tonemap")
         rest = [self.pass_named(n) for n in POST_CHAIN[1:]]
-        fold = bool(getattr(self.options, "fold_tonemap", True)) and not frame.blend_draws
+        fold = bool(getattr(self.options, "fold_tonemap", False)) and not frame.blend_draws
         if fold:
             wire_post_chain([lighting] + rest, frame)
             tonemap.enabled = False
@@ -223,7 +233,9 @@ class Renderer:
     def _pass_timer(self) -> PassTimer:
         """The per-pass timer; the first call runs the `gpu_timer_queries` capability probe."""
         if self._timer is None:
+            t0 = time.perf_counter()
             ok, self.timer_probe = probe_timer_queries(self.ctx)
+            self._probe_ms = (time.perf_counter() - t0) * 1000.0   # not the frame's CPU time
             self._timer = PassTimer(self.ctx, use_queries=ok)
         return self._timer
 

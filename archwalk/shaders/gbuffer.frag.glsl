@@ -1,6 +1,6 @@
 // G-buffer: linear albedo (the SRGB8_ALPHA8 target stores it sRGB-encoded), world-space normal,
 // object id (index + 1, 0 = sky).  Untextured materials compile without HAS_TEXTURE and never
-// touch a sampler; alpha MASK discards below the cutoff (u_alpha_cutoff < 0 = OPAQUE).
+// touch a sampler; alpha MASK (compiled with ALPHA_MASK) discards below the cutoff.
 in vec3 v_normal;
 in vec3 v_offset;
 #ifdef HAS_TEXTURE
@@ -20,9 +20,13 @@ void main() {
 #ifdef HAS_TEXTURE
     color *= texture(u_base_texture, v_uv);
 #endif
+#ifdef ALPHA_MASK
+    // Only MASK materials compile the discard: a shader that may discard makes llvmpipe test and
+    // write depth after shading, so every hidden fragment of the opaque bulk would be shaded.
     if (color.a < u_alpha_cutoff) {
         discard;
     }
+#endif
     vec3 n = v_normal;
     n = dot(n, n) > 1e-12 ? normalize(n) : vec3(0.0, 1.0, 0.0);
     // Back faces reach here only for double-sided materials: light their visible side.

@@ -22,8 +22,9 @@ from archwalk.scene import AlphaMode
 GL_FRAMEBUFFER_SRGB = 0x8DB9
 
 
-def draw_scene_items(ctx, frame, programs, items, material_uniforms) -> None:
-    """Draw ``items`` (DrawItems) with ``programs[textured]``; shared by G-buffer and glass."""
+def draw_scene_items(ctx, frame, programs, items, material_uniforms, program_key=None) -> None:
+    """Draw ``items`` (DrawItems) with ``programs[program_key(material)]`` (default: the
+    material's ``textured``); shared by G-buffer and glass."""
     scene = frame.gpu_scene
     if scene is None or scene.vbo is None:
         return
@@ -33,7 +34,7 @@ def draw_scene_items(ctx, frame, programs, items, material_uniforms) -> None:
     cull = None
     for item in items:
         material = scene.materials[item.material_index]
-        program = programs[material.textured]
+        program = programs[program_key(material) if program_key else material.textured]
         vao = scene.vertex_array(program, material.textured)
         if cull != (not material.double_sided):
             cull = not material.double_sided
@@ -49,6 +50,7 @@ def draw_scene_items(ctx, frame, programs, items, material_uniforms) -> None:
         vao.render(ctx.TRIANGLES, vertices=item.count, first=item.first)
         frame.draw_calls += 1
         frame.triangles += item.triangles
+        frame.textured_draw_calls += 1 if material.textured else 0
     ctx.disable(ctx.CULL_FACE)
 
 
@@ -60,10 +62,21 @@ class GBufferPass(RenderPass):
 
     def __init__(self, ctx):
         super().__init__(ctx)
-        self.programs = {
-            False: build_program(ctx, "mesh.vert.glsl", "gbuffer.frag.glsl"),
-            True: build_program(ctx, "mesh.vert.glsl", "gbuffer.frag.glsl", {"HAS_TEXTURE": 1}),
-        }
+        # keyed (textured, alpha MASK): only MASK variants may discard (early depth for the rest)
+        self.programs = {}
+        for textured in (False, True):
+            for masked in (False, True):
+                defines = {}
+                if textured:
+                    defines["HAS_TEXTURE"] = 1
+                if masked:
+                    defines["ALPHA_MASK"] = 1
+                self.programs[(textured, masked)] = build_program(
+                    ctx, "mesh.vert.glsl", "gbuffer.frag.glsl", defines)
+
+    @staticmethod
+    def _program_key(material) -> tuple[bool, bool]:
+        return (material.textured, material.alpha_mode == AlphaMode.MASK)
 
     @staticmethod
     def _material_uniforms(item, material) -> dict:
@@ -84,7 +97,8 @@ class GBufferPass(RenderPass):
         ctx.depth_func = frame.depth_func
         ctx.enable_direct(GL_FRAMEBUFFER_SRGB)   # only sRGB attachments (albedo) are affected
         try:
-            draw_scene_items(ctx, frame, self.programs, frame.opaque_draws, self._material_uniforms)
+            draw_scene_items(ctx, frame, self.programs, frame.opaque_draws, self._material_uniforms,
+                             self._program_key)
         finally:
             ctx.disable_direct(GL_FRAMEBUFFER_SRGB)
             ctx.disable(ctx.DEPTH_TEST)

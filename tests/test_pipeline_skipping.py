@@ -1,0 +1,93 @@
+"""Skipping work a frame does not need, as the statistics show it: no texture sampled when no
+material has one, the tone map folded into lighting when no glass is drawn (``fold_tonemap``),
+and the G-buffer's opaque draws ordered front to back (early depth rejects hidden fragments)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import imgcheck
+from imgcheck import quad, scene_of
+from archwalk.camera import Camera
+from archwalk.render.options import RenderOptions
+from archwalk.render.renderer import Renderer
+from archwalk.scene import AlphaMode, Material, Texture
+
+W, H = 160, 120
+GLASS = Material("glass", (0.6, 0.8, 0.9, 0.3), alpha_mode=AlphaMode.BLEND, double_sided=True)
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    c = imgcheck.offscreen_context()
+    yield c
+    c.release()
+
+
+def room(textured: bool = False, glass: bool = False):
+    """A floor and two walls at 6 and 9 m (the far one half hidden), optionally a poster
+    texture on the near wall and a glass pane in front."""
+    rgba = np.zeros((8, 8, 4), np.uint8)
+    rgba[..., 3] = 255
+    rgba[::2, ::2, 0] = 255
+    materials = [Material("grey", (0.6, 0.6, 0.6, 1)), Material("red", (0.8, 0.2, 0.2, 1)),
+                 Material("poster", (1, 1, 1, 1), base_color_texture=Texture("t", rgba)
+                          if textured else None), GLASS]
+    objects = [("floor", [quad((0, 0, -6), (8, 0, 0), (0, 0, -8), 0, uv=False)]),
+               ("far", [quad((0, 2, -9), (8, 0, 0), (0, 2, 0), 1, uv=False)]),
+               ("near", [quad((-2, 2, -6), (2, 0, 0), (0, 2, 0), 2)])]
+    if glass:
+        objects.append(("pane", [quad((1, 1.5, -3), (1, 0, 0), (0, 1, 0), 3, uv=False)]))
+    return scene_of(objects, materials)
+
+
+def render(ctx, scene, **options):
+    r = Renderer(ctx, RenderOptions(**options))
+    try:
+        r.set_scene(scene)
+        stats = r.render(Camera(position_m=[0, 1.6, 0], pitch_deg=-10.0), (W, H))
+        return stats, r.read_aov("beauty").astype(np.int32), list(r._last_order)
+    finally:
+        r.release()
+
+
+@pytest.fixture(autouse=True)
+def record_order(monkeypatch):
+    """Keep the opaque draw order of each frame on the renderer (as object names' indices)."""
+    original = Renderer._cull
+
+    def cull(self, frame):
+        out = original(self, frame)
+        self._last_order = [d.object_index for d in frame.opaque_draws]
+        return out
+
+    monkeypatch.setattr(Renderer, "_cull", cull)
+
+
+def test_no_texture_no_sampling_and_a_texture_is_counted(ctx):
+    plain, _, _ = render(ctx, room(textured=False))
+    assert plain.textured_draw_calls == 0 and plain.draw_calls == 3
+    textured, _, _ = render(ctx, room(textured=True))
+    assert textured.textured_draw_calls == 1 and textured.draw_calls == 3
+
+
+def test_tone_map_folds_into_lighting_without_glass(ctx):
+    separate, img_separate, _ = render(ctx, room(), fold_tonemap=False)
+    folded, img_folded, _ = render(ctx, room(), fold_tonemap=True)
+    assert "tonemap" in separate.passes_run and "tonemap" not in folded.passes_run
+    assert folded.passes_skipped["tonemap"].startswith("folded into lighting")
+    # the same image: the HDR target's half-float rounding is all that differs (before FXAA)
+    no_aa, img_a, _ = render(ctx, room(), fold_tonemap=False, fxaa=False)
+    _, img_b, _ = render(ctx, room(), fold_tonemap=True, fxaa=False)
+    imgcheck.assert_close(img_b, img_a, 1, "fold_tonemap_no_fxaa")
+    assert np.mean(np.abs(img_folded - img_separate)) < 0.05
+    # with glass in view the tone map must run on the blended HDR image
+    glass, _, _ = render(ctx, room(glass=True), fold_tonemap=True)
+    assert "glass" in glass.passes_run and "tonemap" in glass.passes_run
+
+
+def test_opaque_draws_go_front_to_back(ctx):
+    _, _, order = render(ctx, room())
+    # floor (nearest point under the eye), near wall (6 m), far wall (9 m)
+    assert order == [0, 2, 1]
