@@ -15,6 +15,7 @@ import imgcheck
 from imgcheck import quad, scene_of
 from archwalk.camera import Camera
 from archwalk.render.frame import Frame
+from archwalk.render.gldebug import default_framebuffer, release_framebuffer
 from archwalk.render.options import RenderOptions
 from archwalk.render.passes.base import FullscreenProgram
 from archwalk.render.renderer import Renderer
@@ -34,6 +35,7 @@ def ctx():
 def reconstruct(ctx, scene, camera, reversed_z=True):
     """(scene-frame position per pixel (H, W, 3) float64, id image) from the depth buffer."""
     r = Renderer(ctx, RenderOptions(ssao=False, shadows=False, fxaa=False, reversed_z=reversed_z))
+    default_framebuffer(ctx)          # made while a live framebuffer is bound
     program = FullscreenProgram(ctx, "debug_reconstruct.frag.glsl")
     target = ctx.texture((W, H), 4, dtype="f4")
     fbo = ctx.framebuffer([target])
@@ -50,7 +52,8 @@ def reconstruct(ctx, scene, camera, reversed_z=True):
         eye_scene = np.asarray(camera.position_m, np.float64) - np.asarray(scene.origin_m)
         return out[..., :3].astype(np.float64) + eye_scene, ids
     finally:
-        fbo.release()
+        # with the default framebuffer bound: a deleted binding is an error in ARCHWALK_DEBUG
+        release_framebuffer(ctx, fbo, default_framebuffer(ctx))
         target.release()
         program.release()
         r.release()
