@@ -239,7 +239,9 @@ def test_glsl_depth_helpers_reconstruct_world_positions(ctx, reversed_z):
                               f"reconstruct_linear_rz{reversed_z}", mask=finite)
         assert np.all(out[~finite, 3] == -1.0)
     finally:
-        fbo.release()
+        from archwalk.render.gldebug import default_framebuffer, release_framebuffer
+
+        release_framebuffer(ctx, fbo, default_framebuffer(ctx))   # it is the bound one
         target.release()
         program.release()
         r.release()

@@ -12,7 +12,7 @@ PRIMARY_ERROR = {   # section: (error key, axis title)
     "aa": ("edge_err_levels", "edge error (8-bit levels) vs 8x8 SSAA"),
     "motion": ("moving_err_levels", "error on moving pixels (levels) vs accumulation"),
     "idbuffer": ("dist_err_mm_median", "median distance error (mm) vs 512² rays"),
-    "raycast": ("leaks", "leaks (aimed rays with no hit)"),
+    "raycast": ("leaks", "leaked rays (% of the rays aimed at vertices and edges)"),
     "frame": (None, "frame time (ms)"),
 }
 X_TITLES = {"ssao": "SSAO + blur pass time", "aa": "time per frame", "motion": "time per frame",
@@ -143,7 +143,10 @@ def plot_results(results: dict, out_dir: Path) -> dict:
                     point = str(r["samples"])
                 else:
                     label, point = r["case"], _short(r["setting"])
-                series.setdefault(label, []).append((r["median"], r["errors"].get(key), point))
+                y = r["errors"].get(key)
+                if name == "raycast" and y is not None:     # counts of unequal ray numbers
+                    y = 100.0 * y / max(1, r.get("leak_rays", 1))
+                series.setdefault(label, []).append((r["median"], y, point))
             scatter(path, f"{name}: time against error", f"{X_TITLES[name]} ({rows[0]['unit']})",
                     y_title, series)
         out[name] = path

@@ -45,5 +45,8 @@ class OffscreenSurface:
         return data.reshape(h, w, 3)[::-1].copy()
 
     def release(self) -> None:
-        self._fbo.release()
+        from archwalk.render.gldebug import default_framebuffer, release_framebuffer
+
+        # the surface's framebuffer is usually the bound one (present() drew into it)
+        release_framebuffer(self.ctx, self._fbo, default_framebuffer(self.ctx))
         self._color.release()
