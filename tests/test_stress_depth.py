@@ -3,10 +3,11 @@
 tests/test_render_aovs.py checks one wall 2 km away and the GLSL reconstruction helpers at a few
 points; here a head-on wall is swept over 0.3 m .. 5 km (log-spaced) at origins 0, 1e5 and 1e6 m,
 and every wall pixel's view-axis distance must match the analytic one: with reversed-Z (float32
-depth) to 1e-6 relative everywhere (measured: <= 1.3e-7), with the standard depth convention
-to 1e-3 relative (measured: 2e-4 at 5 km, 1.4e-5 at 100 m; the error grows with distance, the
-reason reversed-Z is the default).  (Zero velocity for a static
-camera far from the origin is covered by tests/test_pipeline_motion_blur.py.)
+depth) to 1e-6 relative everywhere (measured: <= 1.3e-7); with the standard convention within
+4x its precision limit, one step of a 24-bit depth buffer, d^2 / (near * 2^24) (measured: up to
+1.1 steps, 16 m at 3 km with a 5 cm near plane — the reason reversed-Z is the default).
+(Zero velocity for a static camera far from the origin is covered by
+tests/test_pipeline_motion_blur.py.)
 ARCHWALK_STRESS_SCALE (default 1) multiplies the number of distances.
 """
 
@@ -71,7 +72,8 @@ def test_reversed_z_depth_across_the_range(ctx, origin):
 def test_standard_depth_across_the_range(ctx, origin):
     worst = {}
     for d in DISTANCES:
-        depth, ids, _ = _wall_depths(ctx, float(d), origin, False)
+        depth, ids, near = _wall_depths(ctx, float(d), origin, False)
         assert np.all(ids > 0)
-        worst[float(d)] = float(np.abs(depth.astype(np.float64) - d).max() / d)
-    assert max(worst.values()) < 1e-3, worst
+        step = d * d / (near * 2.0 ** 24)           # one 24-bit depth step at distance d
+        worst[float(d)] = float(np.abs(depth.astype(np.float64) - d).max() / (step + 1e-6 * d))
+    assert max(worst.values()) < 4.0, worst        # in steps

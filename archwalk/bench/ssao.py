@@ -4,8 +4,8 @@ Reference: per pixel, the surface point and normal from the renderer's depth and
 (SSAO off); ``rays`` cosine-weighted hemisphere rays (stratified, fixed seed) cast with the
 project's BVH (`RayCaster.occluded_batch`) up to the SSAO radius; AO = the fraction that
 escapes.  Errors are mean |SSAO - reference|, its 95th percentile, the mean within 2 px of a
-depth edge and the bias (mean SSAO - reference: < 0 is too dark), each averaged over three fixed views (interior corner, doorway, exterior eaves);
-sky pixels are left out.  Time: the SSAO + blur passes (``profile=True``: ctx.finish() before
+depth edge and the bias (mean SSAO - reference: < 0 is too dark), each averaged over three
+fixed views (interior corner, doorway, exterior eaves); sky pixels are left out.  Time: the SSAO + blur passes (``profile=True``: ctx.finish() before
 and after each pass) in the interior-corner view, the settings' frames interleaved round-robin;
 ratio to the median G-buffer pass of all those frames.
 """

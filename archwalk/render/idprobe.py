@@ -129,6 +129,8 @@ class IdProbe:
         ctx.viewport = (0, 0, self.resolution, self.resolution)
         self.fbo.clear(0, 0, 0, 0, depth=1.0)
         ctx.enable(ctx.DEPTH_TEST)
+        # the renderer's reversed-Z frames leave '>' behind: the probe's standard depth needs '<'
+        ctx.depth_func = "<"
         ctx.disable(ctx.CULL_FACE | ctx.BLEND)
         # Column-vector float64 matrix -> column-major float32 for GLSL.
         self.program["u_mvp"].write(np.asarray(mvp, dtype=np.float64).T.astype(np.float32).tobytes())

@@ -26,10 +26,7 @@ edge functions that watertightness rests on.
 from __future__ import annotations
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.core import cgutils
-from numba.extending import intrinsic
+from numba import njit
 
 _EPS = 2.0 ** -53
 # Ize's conservative factor for the far slab distance: 1 + 2 * gamma(3).
@@ -38,45 +35,6 @@ _ROBUST = 1.0 + 2.0 * (3.0 * _EPS) / (1.0 - 3.0 * _EPS)
 # lies in the triangle's plane and T / det would be a meaningless number, so it is a miss.
 _NOISE = 2.0 ** -46
 _SPLIT = 134217729.0  # 2**27 + 1, Veltkamp splitting constant for float64
-
-
-@intrinsic
-def prefetch(typingctx, arr, row):
-    """Ask the CPU to start loading the cache line of ``arr[row, 0, ...]`` (x86 prefetcht0).
-    Only a hint: it never faults and never changes a result, so ``row`` need not be checked.
-    Traversal is a chain of dependent cache misses; starting the next ones early overlaps them
-    with the box and triangle arithmetic."""
-    def codegen(context, builder, signature, args):
-        aryty, rowty = signature.args
-        ary = context.make_array(aryty)(context, builder, args[0])
-        inds = [context.cast(builder, args[1], rowty, types.intp)]
-        inds += [context.get_constant(types.intp, 0)] * (aryty.ndim - 1)
-        ptr = cgutils.get_item_pointer2(context, builder, data=ary.data,
-                                        shape=cgutils.unpack_tuple(builder, ary.shape),
-                                        strides=cgutils.unpack_tuple(builder, ary.strides),
-                                        layout=aryty.layout, inds=inds, wraparound=False,
-                                        boundscheck=False)
-        i8p = ir.IntType(8).as_pointer()
-        i32 = ir.IntType(32)
-        fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
-        # (address, read, locality 3 = keep in all cache levels, data cache)
-        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])
-        return context.get_dummy_value()
-    return types.void(arr, row), codegen
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def prefetch_node(ni, tris, node):
-    """Prefetch what visiting ``node`` will read first: its children's pair of records (one cache
-    line) or its leaf triangles (72 bytes each)."""
-    count = ni[node, 7]
-    first = ni[node, 6]
-    if count > 0:
-        for j in range(first, first + count):
-            prefetch(tris, j)
-    else:
-        prefetch(ni, first)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -259,10 +217,6 @@ def closest_hit(nb, ni, tris, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max):
             t_l = box_enter(nb, left, ox, oy, oz, ix, iy, iz, nx, ny, nz, best_t)
             t_r = box_enter(nb, left + 1, ox, oy, oz, ix, iy, iz, nx, ny, nz, best_t)
             if t_l != np.inf:
-                prefetch_node(ni, tris, left)
-            if t_r != np.inf:
-                prefetch_node(ni, tris, left + 1)
-            if t_l != np.inf:
                 if t_r != np.inf:
                     if t_l <= t_r:
                         stack_n[sp] = left + 1
@@ -323,10 +277,6 @@ def any_hit(nb, ni, tris, stack_n, ox, oy, oz, dx, dy, dz, t_max):
             left = ni[node, 6]
             hit_l = box_enter(nb, left, ox, oy, oz, ix, iy, iz, nx, ny, nz, t_max) != np.inf
             hit_r = box_enter(nb, left + 1, ox, oy, oz, ix, iy, iz, nx, ny, nz, t_max) != np.inf
-            if hit_l:
-                prefetch_node(ni, tris, left)
-            if hit_r:
-                prefetch_node(ni, tris, left + 1)
             if hit_l:
                 if hit_r:
                     stack_n[sp] = left + 1
