@@ -179,7 +179,7 @@ def test_index_out_of_range_is_an_input_error():
 
 
 @pytest.mark.parametrize("coords, options", [
-    (2e9, LoadOptions()),                    # beyond 1e9 file units
+    (2e11, LoadOptions()),                   # beyond 1e11 file units
     (5e8, LoadOptions(units="m")),           # 5e8 m across: beyond 1e7 m
 ])
 def test_absurd_sizes_are_input_errors(coords, options):

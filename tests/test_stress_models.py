@@ -87,15 +87,17 @@ def test_unit_guess_and_explicit_units(tmp_path, name, boxes, unit_per_m, offset
     assert np.abs(scene.bounds_scene()[0]).max() < 2e3        # stored near the scene origin
 
 
-def test_georeferenced_millimetres_beyond_the_coordinate_limit_are_refused(tmp_path):
-    # A UTM northing of 4100 km is 4.1e9 mm: past normalize.MAX_FILE_COORD (1e9 file units) the
-    # loader refuses the file in one line (InputError) rather than risk precision; pinned here.
-    from archwalk.errors import InputError
-
+def test_georeferenced_millimetres_load_to_the_millimetre(tmp_path):
+    # A UTM northing of 4100 km is 4.1e9 mm: such files exist (CAD exports in mm, georeferenced)
+    # and must load as precisely as the same model in metres.
     path = tmp_path / "utm_mm.obj"
-    write_obj(path, CAMPUS_M, 1000.0, (512_000.0, 0.0, -4_100_000.0))
-    with pytest.raises(InputError, match="coordinates reach"):
-        load_scene(str(path), LoadOptions(use_cache=False))
+    offset = np.array([512_000.0, 0.0, -4_100_000.0])
+    write_obj(path, CAMPUS_M, 1000.0, tuple(offset))
+    scene = load_scene(str(path), LoadOptions(use_cache=False, units="mm"))
+    lo_true = np.min([b[0] for b in CAMPUS_M], axis=0) + offset
+    hi_true = np.max([b[1] for b in CAMPUS_M], axis=0) + offset
+    lo, hi = scene.bounds_file()
+    assert np.abs(lo - lo_true).max() < 1e-3 and np.abs(hi - hi_true).max() < 1e-3
 
 
 def _loaded(tmp_path, name, boxes, unit_per_m, offset, units):

@@ -4,7 +4,8 @@
 Steps, in order:
 
 1. **Validation.**  Positions with NaN/inf are an `InputError` naming the object; indices must be
-   in range; coordinates beyond ``MAX_FILE_COORD`` (1e9 file units) are refused; a model with no
+   in range; coordinates beyond ``MAX_FILE_COORD`` (1e11 file units: a UTM
+   northing in millimetres is ~5e9, and float64 still resolves 1e-5 units there) are refused; a model with no
    triangles at all is refused.  NaN/inf or zero-length normals and NaN/inf uvs are repaired
    (normals recomputed, uvs set to 0) with a warning.  Degenerate (zero-area) triangles are kept:
    the renderer draws nothing for them and the ray caster never hits them; more than
@@ -49,7 +50,7 @@ UNIT_SCALES = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 GUESSED_UNITS = ("mm", "cm", "m")  # tie-break order: first wins
 PLAUSIBLE_M = (2.0, 500.0)
 HOUSE_M = (5.0, 50.0)
-MAX_FILE_COORD = 1e9
+MAX_FILE_COORD = 1e11
 MAX_SIZE_M = 1e7
 DEGENERATE_WARN_FRACTION = 0.01
 # Formats whose specification fixes the up axis; for the others it is a convention (guessed).
