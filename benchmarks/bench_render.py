@@ -29,7 +29,6 @@ sys.path.insert(0, str(ROOT))
 
 from archwalk.camera import Camera  # noqa: E402
 from archwalk.render.context import create_offscreen_context  # noqa: E402
-from archwalk.render.frame import Frame  # noqa: E402
 from archwalk.render.options import RenderOptions  # noqa: E402
 from archwalk.render.renderer import Renderer  # noqa: E402
 from archwalk.render.shaders import build_program  # noqa: E402
@@ -41,32 +40,13 @@ SIZES = ((640, 360), (1280, 720))
 
 def depth_only_ms(ctx, renderer, camera, size, repeats) -> float:
     """Median ms of one depth-only draw of the whole mesh (same buffers, back faces culled)."""
+    from archwalk.bench.frame import depth_only_ms as depth_only_times
+
     program = build_program(ctx, "mesh.vert.glsl", "depth_only.frag.glsl")
-    scene = renderer.gpu_scene
-    vao = scene.vertex_array(program, textured=False)
-    depth = ctx.depth_texture(size)
-    fbo = ctx.framebuffer(depth_attachment=depth)
-    near, far = renderer.near_far(camera)
-    frame = Frame.build(size, camera, scene, renderer.options, False, near, far)
-    common = frame.common_uniforms()
-    program["u_view_proj_rot"].write(common["u_view_proj_rot"])
-    program["u_eye_offset"].value = common["u_eye_offset"]
-    count = sum(d.count for d in scene.draws)
-    times = []
-    for _ in range(repeats + 1):
-        ctx.finish()
-        t0 = time.perf_counter()
-        fbo.use()
-        fbo.clear(depth=1.0)
-        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
-        vao.render(ctx.TRIANGLES, vertices=count)
-        ctx.finish()
-        times.append((time.perf_counter() - t0) * 1000.0)
-        ctx.disable(ctx.DEPTH_TEST | ctx.CULL_FACE)
-    fbo.release()
-    depth.release()
-    program.release()
-    return statistics.median(times[1:])
+    try:
+        return statistics.median(depth_only_times(ctx, renderer, camera, size, repeats, program))
+    finally:
+        program.release()
 
 
 def bench_scene(ctx, name, scene, camera, repeats) -> None:
