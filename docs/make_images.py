@@ -23,8 +23,9 @@ What it writes (all from the project's own offscreen renderer, EGL, no display n
   ``benchmarks/bench_window.py --screenshots``; skipped where xvfb-run is missing).
 * the block between ``<!-- generated:framegraph -->`` markers in docs/architecture.md: the
   passes in execution order with what they read and write, from the frame graph itself;
-* the block between ``<!-- generated:settings -->`` markers in docs/user-guide.md: every
-  settings field with its default and docstring.
+* the blocks between ``<!-- generated:settings -->`` and ``<!-- generated:presets -->``
+  markers in docs/user-guide.md: every settings field with its default and docstring, and the
+  quality presets of archwalk/render/presets.py.
 
 Deterministic apart from llvmpipe's rounding; keep docs/images under 2 MB (tests/test_docs.py
 checks it).  ``--sections-only`` regenerates the two text blocks and no pictures.
@@ -459,6 +460,22 @@ def settings_table() -> str:
     return "\n".join(lines) + "\n"
 
 
+def presets_table() -> str:
+    """The quality presets of archwalk/render/presets.py as a Markdown table."""
+    from archwalk.render.options import RenderOptions
+    from archwalk.render.presets import PRESETS
+
+    keys = list(dict.fromkeys(k for values in PRESETS.values() for k in values))
+    defaults = RenderOptions()
+    lines = ["| `--preset` | " + " | ".join(f"`{k}`" for k in keys) + " |",
+             "|---" * (len(keys) + 1) + "|"]
+    for name, values in PRESETS.items():
+        same = all(getattr(defaults, k, None) == v for k, v in values.items())
+        label = f"`{name}`" + (" (= the defaults)" if same else "")
+        lines.append(f"| {label} | " + " | ".join(f"{values.get(k, '')!r}" for k in keys) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def framegraph_block(session: Session) -> str:
     """The passes of one default frame of the sample house's default view, as a text diagram."""
     from archwalk.views import default_exterior_camera
@@ -512,6 +529,7 @@ def main(argv=None) -> int:
     if args.plots_from is not None:
         make_plots(args.plots_from)
     _replace_block(DOCS / "user-guide.md", "settings", settings_table())
+    _replace_block(DOCS / "user-guide.md", "presets", presets_table())
     session = Session()
     try:
         _replace_block(DOCS / "architecture.md", "framegraph", framegraph_block(session))

@@ -119,4 +119,5 @@ def test_markdown_and_plots_from_results(tmp_path):
     assert "Verdict: before the knee — 64 samples" in md      # error 0.1/n keeps falling
     lines = section_table("ssao", results["sections"]["ssao"])
     assert len({line.count("|") for line in lines}) == 1      # every row has every column
-    assert set(SECTIONS) == {"ssao", "aa", "motion", "idbuffer", "raycast", "frame"}
+    assert set(SECTIONS) == {"ssao", "ssao-calibration", "aa", "motion", "idbuffer", "raycast",
+                             "frame"}

@@ -6,6 +6,8 @@ Each section measures an approximation against the exact method it replaces, in 
 section   approximation                          reference
 ========  ====================================  =========================================
 ssao      SSAO 4..64 samples, blur, half res     ray-traced AO with the project's BVH
+ssao-     SSAO intensity x radius, blur on/off   ray-traced AO at each radius
+calibr.   (the calibration the defaults use)
 aa        no AA, FXAA, 2x2 SSAA                  8x8 supersampled frame
 motion    reprojection blur 4..32 samples        mean of 32 sub-frames (accumulation)
 idbuffer  ID probe 16²..128²                     exact BVH rays on a 512² grid
@@ -24,8 +26,8 @@ from pathlib import Path
 
 from archwalk.bench.measure import load_average, machine
 
-SECTIONS = ("ssao", "aa", "motion", "idbuffer", "raycast", "frame")
-_GL_SECTIONS = {"ssao", "aa", "motion", "idbuffer", "frame"}
+SECTIONS = ("ssao", "ssao-calibration", "aa", "motion", "idbuffer", "raycast", "frame")
+_GL_SECTIONS = {"ssao", "ssao-calibration", "aa", "motion", "idbuffer", "frame"}
 
 
 def _asset_dir() -> Path:
@@ -66,6 +68,9 @@ def run_bench(sections=SECTIONS, quick: bool = False, log=print) -> dict:
             if name == "ssao":
                 from archwalk.bench import ssao
                 rows, notes = ssao.run(ctx, house, quick, log)
+            elif name == "ssao-calibration":
+                from archwalk.bench import ssao_calibration
+                rows, notes = ssao_calibration.run(ctx, house, quick, log)
             elif name == "aa":
                 from archwalk.bench import aa
                 rows, notes = aa.run_aa(ctx, house, quick, log)

@@ -9,6 +9,7 @@ from pathlib import Path
 
 PRIMARY_ERROR = {   # section: (error key, axis title)
     "ssao": ("mean_abs", "mean |AO - ray-traced AO|"),
+    "ssao-calibration": ("mean_abs", "mean |AO - ray-traced AO|"),
     "aa": ("edge_err_levels", "edge error (8-bit levels) vs 8x8 SSAA"),
     "motion": ("moving_err_levels", "error on moving pixels (levels) vs accumulation"),
     "idbuffer": ("dist_err_mm_median", "median distance error (mm) vs 512² rays"),
@@ -120,7 +121,14 @@ def plot_results(results: dict, out_dir: Path) -> dict:
         key, y_title = PRIMARY_ERROR.get(name, (None, "time"))
         series: dict[str, list] = {}
         path = Path(out_dir) / f"bench_{name}.png"
-        if key is None:      # timing only: time per setting, one line per case
+        if name == "ssao-calibration":     # no time: error against intensity per radius/blur
+            for r in rows:
+                if r.get("intensity") is not None:
+                    series.setdefault(r["case"], []).append(
+                        (r["intensity"], r["errors"].get(key), f"{r['intensity']:g}"))
+            scatter(path, f"{name}: error against SSAO intensity", "ssao_intensity", y_title,
+                    series, x_log=False)
+        elif key is None:    # timing only: time per setting, one line per case
             settings = list(dict.fromkeys(r["setting"] for r in rows))
             for r in rows:
                 series.setdefault(r["case"], []).append(

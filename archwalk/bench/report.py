@@ -17,6 +17,7 @@ EXTRA_COLUMNS = {   # section: (row key, column title, format)
 }
 TITLES = {
     "ssao": "SSAO against ray-traced AO",
+    "ssao-calibration": "SSAO calibration (intensity x radius) against ray-traced AO",
     "aa": "Anti-aliasing: FXAA and 2x2 SSAA against 8x8 supersampling",
     "motion": "Motion blur: reprojection against 32-sub-frame accumulation",
     "idbuffer": "ID-buffer collision probe against exact ray casts",
@@ -30,7 +31,8 @@ def section_doc(name: str) -> str:
     the title line (for ``aa``/``motion`` the paragraph of that half)."""
     import importlib
 
-    module = importlib.import_module(f"archwalk.bench.{'aa' if name == 'motion' else name}")
+    module = importlib.import_module(
+        f"archwalk.bench.{'aa' if name == 'motion' else name.replace('-', '_')}")
     paras = [" ".join(p.split()) for p in (module.__doc__ or "").split("\n\n")[1:] if p.strip()]
     if name in ("aa", "motion"):
         paras = [p for p in paras if p.startswith("AA" if name == "aa" else "Motion")]
@@ -321,7 +323,10 @@ def markdown(results: dict, images: dict, md_dir: Path) -> str:
               "this run's numbers (errors this close to each other are within the noise of a "
               "few views, so read a verdict together with the spread of the times).", ""]
     lines += [f"- {s}" for s in defaults_summary(results)]
-    lines += ["", "## Stress tests", "",
+    from archwalk.bench.defaults_doc import how_chosen
+
+    lines += [""] + how_chosen(results)
+    lines += ["## Stress tests", "",
               "Numerical stress tests are pytest tests marked `stress`: "
               "`python -m pytest -m stress` runs them alone. Each reads "
               "`ARCHWALK_STRESS_SCALE` (default 1, the short form CI runs; "

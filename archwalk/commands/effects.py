@@ -13,6 +13,7 @@ import argparse
 import dataclasses
 
 from archwalk.errors import InputError
+from archwalk.render.options import RenderOptions
 
 SHADOW_MAP_SIZES = (512, 1024, 2048, 4096)
 MOTION_BLUR_SAMPLES = (2, 64)
@@ -37,7 +38,7 @@ def add_effect_arguments(parser: argparse.ArgumentParser) -> None:
                        help="camera motion blur (off by default)")
     group.add_argument("--motion-blur-samples", metavar="N", default=None,
                        help=f"motion blur samples per pixel, {MOTION_BLUR_SAMPLES[0]}.."
-                            f"{MOTION_BLUR_SAMPLES[1]} (default 20)")
+                            f"{MOTION_BLUR_SAMPLES[1]} (default {RenderOptions.motion_blur_samples})")
 
 
 def _int_in(text: str, option: str, allowed=None, lo=None, hi=None) -> int:

@@ -27,11 +27,15 @@ class RenderOptions:
                         the pixel's by more than this fade out (range check).  Default 0.5.
     ssao_bias_m:        SSAO depth bias in metres against self-occlusion.  Default 0.025.
     ssao_intensity:     exponent on the SSAO visibility (1 = the fraction of kernel points
-                        found open; larger = darker).  2 brings SSAO closer to ray-traced AO
-                        over the same radius (benchmarks/bench_ssao.py).  Default 2.0.
+                        found open; larger = darker).  SSAO's error against ray-traced AO over
+                        the same radius is mostly bias (too light); 4 gives the lowest mean and
+                        p95 error in the interior corner at 16 samples, half res, blur on
+                        (`archwalk bench --only ssao-calibration`, docs/benchmarks.md).  Default 4.0.
     ssao_half_res:      compute SSAO at half width and height (about 4x cheaper on llvmpipe),
                         upsampled by depth.  Default True.
-    ssao_blur:          depth-aware 4x4 blur of SSAO's noise pattern.  Default True.
+    ssao_blur:          depth-aware 4x4 blur of SSAO's noise pattern (without it the 4x4
+                        rotation tile shows as a dither; with the calibrated intensity it is
+                        also the more accurate setting).  Default True.
     shadows:            sun shadows from a shadow map of the whole building, re-drawn only
                         when the sun or the scene changes.  Default True.
     shadow_map_size:    the shadow map's side in texels: 512, 1024, 2048 or 4096 (texel =
@@ -39,7 +43,8 @@ class RenderOptions:
     fxaa:               FXAA 3.11 anti-aliasing of the tone-mapped image.  Default True.
     motion_blur:        camera motion blur by depth reprojection; off by default (it makes
                         some users sick).  Default False.
-    motion_blur_samples: taps along each pixel's motion path, 2..64.  Default 20.
+    motion_blur_samples: taps along each pixel's motion path, 2..64; 16 is within 3 % of 20..32
+                        against 32-sub-frame accumulation (docs/benchmarks.md).  Default 16.
     motion_blur_shutter: fraction of the frame interval the shutter is open (scales the blur
                         length; 0.5 = a 180-degree shutter).  Default 0.5.
     motion_blur_max_px: longest blur in pixels (fast turns are clamped).  Default 32.
@@ -59,14 +64,14 @@ class RenderOptions:
     ssao_samples: int = 16
     ssao_radius_m: float = 0.5
     ssao_bias_m: float = 0.025
-    ssao_intensity: float = 2.0
+    ssao_intensity: float = 4.0
     ssao_half_res: bool = True
     ssao_blur: bool = True
     shadows: bool = True
     shadow_map_size: int = 2048
     fxaa: bool = True
     motion_blur: bool = False
-    motion_blur_samples: int = 20
+    motion_blur_samples: int = 16
     motion_blur_shutter: float = 0.5
     motion_blur_max_px: float = 32.0
     fold_tonemap: bool = False

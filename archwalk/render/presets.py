@@ -1,11 +1,16 @@
 """Quality presets: one table of `RenderOptions` values per level (low / medium / high / ultra).
 
-Why these numbers (llvmpipe, see /work/shared/FACTS.md and benchmarks/): full-resolution SSAO
-at 720p costs about as much as the G-buffer, half resolution a quarter of that, so only
-``ultra`` runs it at full resolution; a 4096^2 shadow map is re-drawn only when the sun moves,
-but then costs ~4x a 2048^2 one; FXAA is ~1 ms at 640x360, so every level but ``low`` has it;
+Why these numbers (llvmpipe; measured by `archwalk bench`, see docs/benchmarks.md, "How the
+defaults were chosen"): with SSAO calibrated (``ssao_intensity`` 4) its error is lowest at 16
+samples at half resolution -- 32 and 64 samples are no more accurate, 8 costs 23 % more error
+for ~10 % less SSAO time, so ``low``/``medium`` take 8 and ``high`` 16; full resolution at 16
+samples only lowers the near-edge error (-5 %) for ~2.5x the SSAO time, so only ``ultra`` runs
+it; the 4x4 blur stays on everywhere (it is both more accurate and hides the noise tile); a
+4096^2 shadow map is re-drawn only when the sun moves, but then costs ~4x a 2048^2 one; FXAA
+closes 35-83 % of the edge gap to 2x2 SSAA for a few ms, so every level but ``low`` has it;
 motion blur stays off in every preset (it makes some users sick: `--motion-blur` turns it on)
-and the presets only set how many samples it takes when it is on.
+and the presets only set how many samples it takes when it is on: 16 is within 3 % of 20..32
+against accumulation, 8 within ~35 % (turns) and 3 % (walks).
 
 ``high`` equals the `RenderOptions` defaults.  A preset sets only the fields listed; a field
 that `RenderOptions` does not have (yet) is ignored, so the table can name the SSAO fields
@@ -26,19 +31,19 @@ PRESETS: dict[str, dict[str, object]] = {
         "motion_blur_samples": 8,
     },
     "medium": {
-        "ssao_samples": 12, "ssao_half_res": True,
+        "ssao_samples": 8, "ssao_half_res": True,
         "shadows": True, "shadow_map_size": 2048,
         "fxaa": True,
-        "motion_blur_samples": 12,
+        "motion_blur_samples": 8,
     },
     "high": {
         "ssao_samples": 16, "ssao_half_res": True,
         "shadows": True, "shadow_map_size": 2048,
         "fxaa": True,
-        "motion_blur_samples": 20,
+        "motion_blur_samples": 16,
     },
     "ultra": {
-        "ssao_samples": 32, "ssao_half_res": False,
+        "ssao_samples": 16, "ssao_half_res": False,
         "shadows": True, "shadow_map_size": 4096,
         "fxaa": True,
         "motion_blur_samples": 32,

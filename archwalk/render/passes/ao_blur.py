@@ -36,9 +36,9 @@ class AOBlurPass(RenderPass):
 
     def configure(self, options) -> None:
         """Take ``ssao``, ``ssao_half_res`` and ``ssao_blur`` from a `RenderOptions`."""
-        ssao = bool(getattr(options, "ssao", True))
-        self.half_res = bool(getattr(options, "ssao_half_res", True))
-        self.blur = bool(getattr(options, "ssao_blur", True))
+        ssao = bool(options.ssao)
+        self.half_res = bool(options.ssao_half_res)
+        self.blur = bool(options.ssao_blur)
         self.enabled = ssao and (self.blur or self.half_res)
 
     def render(self, frame, graph) -> None:

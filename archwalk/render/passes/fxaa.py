@@ -24,7 +24,7 @@ class FxaaPass(RenderPass):
 
     def configure(self, options) -> None:
         """Follow `RenderOptions.fxaa` (called by the renderer before each frame)."""
-        self.enabled = bool(getattr(options, "fxaa", True))
+        self.enabled = bool(options.fxaa)
 
     def set_io(self, source: str, target: str) -> None:
         """Read LDR image ``source``, write ``target`` (both RGBA8 frame-sized resources)."""

@@ -21,6 +21,7 @@ import numpy as np
 from archwalk.camera import perspective
 from archwalk.render.frame import mat_bytes
 from archwalk.render.framegraph import ResourceDesc
+from archwalk.render.options import RenderOptions
 from archwalk.render.passes.base import FullscreenProgram, RenderPass
 
 
@@ -92,11 +93,12 @@ class MotionBlurPass(RenderPass):
     def configure(self, options) -> None:
         """Follow `RenderOptions` (motion_blur, motion_blur_samples, motion_blur_shutter,
         motion_blur_max_px); called by the renderer before each frame."""
-        self.enabled = bool(getattr(options, "motion_blur", False))
+        self.enabled = bool(options.motion_blur)
         # values from a settings file are clamped into range (a bad file must not crash)
-        self.samples = int(_clamped(getattr(options, "motion_blur_samples", 20), 2, 64, 20))
-        self.shutter = _clamped(getattr(options, "motion_blur_shutter", 0.5), 0.0, 1.0, 0.5)
-        self.max_blur_px = _clamped(getattr(options, "motion_blur_max_px", 32.0), 0.0, 256.0, 32.0)
+        self.samples = int(_clamped(options.motion_blur_samples, 2, 64, RenderOptions.motion_blur_samples))
+        self.shutter = _clamped(options.motion_blur_shutter, 0.0, 1.0, RenderOptions.motion_blur_shutter)
+        self.max_blur_px = _clamped(options.motion_blur_max_px, 0.0, 256.0,
+                                    RenderOptions.motion_blur_max_px)
 
     def active(self, frame) -> bool:
         prev = self.previous_camera

@@ -109,14 +109,14 @@ class SSAOPass(RenderPass):
 
     def configure(self, options) -> None:
         """Take the ``ssao*`` fields of a `RenderOptions` (called before each frame's plan)."""
-        self.enabled = bool(getattr(options, "ssao", True))
-        samples = int(getattr(options, "ssao_samples", 16))
+        self.enabled = bool(options.ssao)
+        samples = int(options.ssao_samples)
         self.samples = min(MAX_SAMPLES, max(MIN_SAMPLES, samples))
-        self.radius_m = max(1e-4, float(getattr(options, "ssao_radius_m", 0.5)))
-        self.bias_m = max(0.0, float(getattr(options, "ssao_bias_m", 0.025)))
-        self.intensity = max(0.0, float(getattr(options, "ssao_intensity", 2.0)))
-        self.half_res = bool(getattr(options, "ssao_half_res", True))
-        self.blur = bool(getattr(options, "ssao_blur", True))
+        self.radius_m = max(1e-4, float(options.ssao_radius_m))
+        self.bias_m = max(0.0, float(options.ssao_bias_m))
+        self.intensity = max(0.0, float(options.ssao_intensity))
+        self.half_res = bool(options.ssao_half_res)
+        self.blur = bool(options.ssao_blur)
 
     @property
     def writes(self) -> tuple:
