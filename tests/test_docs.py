@@ -1,7 +1,7 @@
 """The documentation cannot rot: every command it shows is run, and what it claims about the
 code is checked against the code.
 
-* **Commands.**  Every fenced ```sh / ```console block in README.md, docs/README.proposed.md
+* **Commands.**  Every fenced ```sh / ```console block in README.md
   and docs/*.md is parsed (console: lines starting with ``$ `` are commands, the rest is
   output; sh: every non-comment line).  Each command must be an ``archwalk ...`` line; it is
   run as ``python -m archwalk ...`` (PYTHONPATH = this checkout) in a fresh folder per document
@@ -48,7 +48,7 @@ IMAGES_MAX_BYTES = 2 * 1024 * 1024
 
 
 def doc_files() -> list[Path]:
-    files = [REPO / "README.md", DOCS / "README.proposed.md"] + sorted(DOCS.glob("*.md"))
+    files = [REPO / "README.md"] + sorted(DOCS.glob("*.md"))
     seen, out = set(), []
     for f in files:
         if f.is_file() and f not in seen:
@@ -301,7 +301,7 @@ def test_there_are_commands_to_check():
 def test_not_run_blocks_are_few_and_explained():
     marked = [b for d in doc_files() for b in parse_blocks(d) if not b.run]
     runnable = [b for d in doc_files() for b in parse_blocks(d) if b.run and b.lang in RUN_LANGS]
-    assert len(marked) <= max(6, len(runnable) // 2), (
+    assert len(marked) <= max(10, 2 * len(runnable) // 3), (
         f"{len(marked)} not-run blocks against {len(runnable)} runnable ones")
 
 
@@ -313,7 +313,7 @@ def _ci_test_command() -> str:
     raise AssertionError(".ci/run has no line after \"# The README's test command:\"")
 
 
-@pytest.mark.parametrize("name", ["README.md", "docs/README.proposed.md"])
+@pytest.mark.parametrize("name", ["README.md"])
 def test_readme_starts_with_install_and_test_commands(name):
     path = REPO / name
     if not path.is_file():

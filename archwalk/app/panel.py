@@ -17,6 +17,7 @@ import typing
 
 from archwalk.app import panel_tools
 from archwalk.app.events import set_event
+from archwalk.render.presets import PRESET_NAMES, preset_values
 
 PANEL_WIDTH = 380
 LABEL_WIDTH = 130   # pixels kept right of each field for its label
@@ -32,13 +33,6 @@ _RANGES = {
 # Options with a few allowed values: a drop-down.
 _CHOICES = {"shadow_map_size": (512, 1024, 2048, 4096)}
 # Quality presets used when the renderer defines none (only options it has are set).
-APP_PRESETS = {
-    "Fast": {"ssao": False, "shadows": False, "fxaa": True, "motion_blur": False},
-    "Balanced": {"ssao": True, "ssao_half_res": True, "ssao_samples": 16, "shadows": True,
-                 "shadow_map_size": 2048, "fxaa": True, "motion_blur": False},
-    "Best": {"ssao": True, "ssao_half_res": False, "ssao_samples": 32, "shadows": True,
-             "shadow_map_size": 4096, "fxaa": True, "motion_blur": True},
-}
 # Shown in the Sun section, or internal: not in View.
 _VIEW_HIDDEN = {"sun_azimuth_deg", "sun_elevation_deg", "fov_y_deg", "reversed_z"}
 
@@ -221,23 +215,15 @@ class Panel:
         if not panel_tools.header(imgui, app, "View"):
             return
         r, v, w = app.settings.render, app.settings.viewer, app.settings.walk
-        presets = _presets()
-        if presets and hasattr(r, "preset"):
-            names = list(presets)
-            index = names.index(r.preset) if r.preset in names else -1
-            changed, index = imgui.combo("Quality", index, names)
-            if changed and 0 <= index < len(names):
-                app.push(set_event("render", "preset", names[index]))
-        else:
-            names = list(APP_PRESETS)
-            matching = [n for n in names if all(getattr(r, k, v) == v
-                                                for k, v in APP_PRESETS[n].items())]
-            index = names.index(matching[0]) if matching else -1
-            changed, index = imgui.combo("Quality", index, names)
-            if changed and 0 <= index < len(names):
-                for key, value in APP_PRESETS[names[index]].items():
-                    if hasattr(r, key):
-                        app.push(set_event("render", key, value))
+        # the same presets as `archwalk render --preset`; none is selected once a setting differs
+        names = list(PRESET_NAMES)
+        matching = [n for n in names if all(getattr(r, k) == value
+                                            for k, value in preset_values(n).items())]
+        index = names.index(matching[0]) if matching else -1
+        changed, index = imgui.combo("Quality", index, names)
+        if changed and 0 <= index < len(names):
+            for key, value in preset_values(names[index]).items():
+                app.push(set_event("render", key, value))
         changed, fov = imgui.slider_float("Field of view", r.fov_y_deg, 20.0, 120.0, "%.0f deg")
         if changed:
             app.push(set_event("render", "fov_y_deg", fov))
@@ -286,12 +272,3 @@ class Panel:
             push(set_event("render", name, new))
 
 
-def _presets() -> dict:
-    """The renderer's quality presets (name -> settings), if it defines any."""
-    from archwalk.render import options as render_options
-
-    for name in ("PRESETS", "QUALITY_PRESETS"):
-        table = getattr(render_options, name, None)
-        if isinstance(table, dict) and table:
-            return table
-    return {}

@@ -117,14 +117,11 @@ def tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, t_max):
     q_w = b_y * a_x
     u = p_u - q_u
     v = p_v - q_v
+    w = p_w - q_w
     if u == 0.0:
         u = _exact_edge(c_x, b_y, c_y, b_x)
     if v == 0.0:
         v = _exact_edge(a_x, c_y, a_y, c_x)
-    # Early out on opposite signs of U and V: the same decision the full test below makes.
-    if (u < 0.0 and v > 0.0) or (u > 0.0 and v < 0.0):
-        return np.inf
-    w = p_w - q_w
     if w == 0.0:
         w = _exact_edge(b_x, a_y, b_y, a_x)
     if (u < 0.0 or v < 0.0 or w < 0.0) and (u > 0.0 or v > 0.0 or w > 0.0):

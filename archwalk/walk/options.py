@@ -16,7 +16,7 @@ class WalkOptions:
     run_factor:      speed multiplier while Shift is held.  Default 2.5.
     step_height_m:   highest step climbed without jumping.  Default 0.35.
     max_slope_deg:   steepest walkable floor.  Default 45.
-    gravity_m_s2:    Default 9.81.
+    gravity_m_s2:    downward acceleration in walk mode, m/s^2.  Default 9.81.
     jump_speed_m_s:  upward speed of a jump.  Default 4.0.
     mode:            "walk" (gravity + collisions), "fly" (collisions), "noclip".  Default "walk".
     collision:       "ray" (exact CPU ray casts), "idbuffer" (GPU object-id buffer) or "both"
