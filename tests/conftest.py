@@ -2,6 +2,7 @@
 
 * Makes ``archwalk`` importable from a checkout that is not pip-installed.
 * ``xvfb_display``: a private X server (Xvfb) for tests that open real windows.
+* ``ctx``: an offscreen GL context per test module.
 * ``repo_root`` / ``subprocess_env``: to run ``python -m archwalk ...`` in a child process that
   imports this checkout.
 """
@@ -28,20 +29,27 @@ except ImportError:
 
 
 
-@pytest.fixture(autouse=True, scope="session")
+@pytest.fixture(scope="module")
+def ctx():
+    """A fresh offscreen (EGL) GL context per test module, released after it."""
+    from archwalk.render.context import create_offscreen_context
+
+    context = create_offscreen_context()
+    yield context
+    context.release()
+
+
+@pytest.fixture(autouse=True, scope="module")
 def _private_user_dirs(tmp_path_factory):
-    """Keep the user's real settings, recent files and scene cache out of every test: in-process
-    tests that save settings or cache a scene write under a session temp folder instead."""
+    """Keep the user's real settings, recent files and scene cache out of the tests, and each
+    test module's out of the next (the viewer saves its settings at exit, and a later module's
+    viewer would start from them): every module gets config and cache folders of its own.
+    Module scope, so that module-scoped fixtures (a viewer, a loaded scene) see them too."""
     base = tmp_path_factory.mktemp("user-dirs")
-    saved = {k: os.environ.get(k) for k in ("ARCHWALK_CONFIG_DIR", "ARCHWALK_CACHE_DIR")}
-    os.environ.setdefault("ARCHWALK_CONFIG_DIR", str(base / "config"))
-    os.environ.setdefault("ARCHWALK_CACHE_DIR", str(base / "cache"))
-    yield
-    for key, value in saved.items():
-        if value is None:
-            os.environ.pop(key, None)
-        else:
-            os.environ[key] = value
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("ARCHWALK_CONFIG_DIR", str(base / "config"))
+        patch.setenv("ARCHWALK_CACHE_DIR", str(base / "cache"))
+        yield
 
 
 # Display numbers tried in turn; high enough to stay clear of a desktop session's :0/:1.

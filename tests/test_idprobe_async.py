@@ -23,14 +23,6 @@ ASYNC_TOL_M = 2 * 1.4 / FPS + 0.01
 R = WalkOptions().body_radius_m
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    from archwalk.render.context import create_offscreen_context
-
-    c = create_offscreen_context()
-    yield c
-    c.release()
-
 
 @pytest.fixture(scope="module")
 def house(repo_root):

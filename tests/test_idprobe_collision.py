@@ -27,14 +27,6 @@ EDGE_SHARE = 0.05
 WALK_TOL_M = 0.02
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    from archwalk.render.context import create_offscreen_context
-
-    c = create_offscreen_context()
-    yield c
-    c.release()
-
 
 @pytest.fixture(scope="module")
 def house(repo_root):

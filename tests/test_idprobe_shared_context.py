@@ -12,14 +12,6 @@ from archwalk.render.renderer import Renderer
 from archwalk.views import default_exterior_camera
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    from archwalk.render.context import create_offscreen_context
-
-    context = create_offscreen_context()
-    yield context
-    context.release()
-
 
 def test_probe_sees_the_same_object_before_and_after_a_rendered_frame(ctx, repo_root):
     scene = load_scene(str(repo_root / "assets" / "house.glb"))

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import pytest
 
-import imgcheck
 from archwalk.camera import Camera
 from archwalk.render import gldebug
 from archwalk.render.framegraph import FrameGraph, ResourceDesc
@@ -17,12 +16,6 @@ from test_render_resources import busy_scene
 GL_INVALID_ENUM = "GL_INVALID_ENUM"
 NOT_A_CAPABILITY = 0x1234     # glEnable of this is GL_INVALID_ENUM: no such capability
 
-
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
 
 
 class _Clean(RenderPass):

@@ -19,7 +19,6 @@ import gc
 import numpy as np
 import pytest
 
-import imgcheck
 from imgcheck import quad, scene_of
 from archwalk.camera import Camera
 from archwalk.render import gldebug
@@ -32,12 +31,6 @@ WARMUP_CYCLES = 10
 CYCLES = 100
 RSS_TOLERANCE_MB = 30.0
 
-
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
 
 
 @pytest.fixture(scope="module")

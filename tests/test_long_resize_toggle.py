@@ -12,7 +12,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-import imgcheck
 from archwalk.camera import Camera
 from archwalk.render import gldebug
 from archwalk.render.options import RenderOptions
@@ -37,12 +36,6 @@ def random_sizes(rng, n):
     order = rng.permutation(len(sizes))
     return [sizes[i] for i in order]
 
-
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
 
 
 @pytest.fixture(scope="module")

@@ -17,12 +17,6 @@ W, H = 160, 120
 SS = 8
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
-
 
 def panel_scene(angle_deg):
     """A bright square tilted by ``angle_deg`` in front of a dark wall: straight edges at

@@ -22,12 +22,6 @@ FOV = 60.0
 F_PX = (H / 2) / math.tan(math.radians(FOV / 2))      # focal length in pixels
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
-
 
 def edge_scene(origin=(0.0, 0.0, 0.0)):
     """A wall 10 m ahead (-Z): bright for x < 0, dark for x > 0 (file frame = scene + origin)."""

@@ -25,12 +25,6 @@ W, H = 96, 64
 TOLERANCE_M = {10.0: 1e-3, 100.0: 1e-2}
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
-
 
 def reconstruct(ctx, scene, camera, reversed_z=True):
     """(scene-frame position per pixel (H, W, 3) float64, id image) from the depth buffer."""

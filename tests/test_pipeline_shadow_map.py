@@ -18,12 +18,6 @@ W, H = 320, 240
 FLOOR_ALBEDO = np.array([0.7, 0.7, 0.7])
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
-
 
 def project(cam, size, p):
     """Pixel (x right, y down from the top, continuous; pixel i covers [i, i + 1)) of point p."""

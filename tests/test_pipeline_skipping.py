@@ -18,12 +18,6 @@ W, H = 160, 120
 GLASS = Material("glass", (0.6, 0.8, 0.9, 0.3), alpha_mode=AlphaMode.BLEND, double_sided=True)
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
-
 
 def room(textured: bool = False, glass: bool = False):
     """A floor and two walls at 6 and 9 m (the far one half hidden), optionally a poster

@@ -23,12 +23,6 @@ W, H = 160, 120
 GREY = [Material("grey", (0.7, 0.7, 0.7, 1.0))]
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
-
 
 def render_ao(ctx, scene, camera, **opts):
     """(blurred ao, raw ao, id, stats) for one frame (H, W) float32, 1 = unoccluded."""

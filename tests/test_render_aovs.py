@@ -20,12 +20,6 @@ MATERIALS = [Material("ground", (0.3, 0.3, 0.3, 1)), Material("red", (0.8, 0.1, 
              Material("blue", (0.1, 0.1, 0.8, 1))]
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
-
 
 def street(origin=(0.0, 0.0, 0.0)):
     """ground (id 1), a red wall 10 m north of the origin (id 2), a blue box-side behind the

@@ -18,12 +18,6 @@ from archwalk.scene import Material
 W, H = 160, 120
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
-
 
 def render(ctx, scene, camera, **opts):
     r = Renderer(ctx, RenderOptions(**opts))

@@ -57,14 +57,6 @@ def _render(ctx, scene, eye, target):
         renderer.release()
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    from archwalk.render.context import create_offscreen_context
-
-    context = create_offscreen_context()
-    yield context
-    context.release()
-
 
 def test_z_up_obj_stands_upright(ctx, tmp_path):
     y_up = _write_house(tmp_path / "y_up.obj", lambda p: p)

@@ -22,12 +22,6 @@ for _row in range(4):
         CHECKER[_row, _col] = (40 + 50 * _col, 40 + 50 * _row, 200 - 40 * ((_row + _col) % 2), 255)
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
-
 
 def render(ctx, scene, camera, aovs=("beauty", "albedo", "id", "normal"), **opts):
     r = Renderer(ctx, RenderOptions(**opts))

@@ -22,12 +22,6 @@ FACTORIES = ("buffer", "texture", "depth_texture", "framebuffer", "program", "ve
              "simple_vertex_array", "renderbuffer", "depth_renderbuffer", "sampler")
 
 
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
-
 
 class Recorder:
     """Wraps the context's factory methods and records every object they create."""

@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import imgcheck
 from imgcheck import quad, scene_of
 from archwalk.camera import Camera
 from archwalk.render.gpu_timing import METHOD_FINISH, METHOD_NONE, METHOD_TIMER_QUERY, PassTimer
@@ -17,12 +16,6 @@ from archwalk.scene import Material
 
 W, H = 96, 64
 
-
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
 
 
 def room():

@@ -18,7 +18,6 @@ import os
 import numpy as np
 import pytest
 
-import imgcheck
 from imgcheck import quad, scene_of
 from archwalk.camera import Camera
 from archwalk.render.options import RenderOptions
@@ -29,12 +28,6 @@ SCALE = max(1, int(os.environ.get("ARCHWALK_STRESS_SCALE", "1")))
 W, H = 96, 64
 pytestmark = pytest.mark.stress
 
-
-@pytest.fixture(scope="module")
-def ctx():
-    c = imgcheck.offscreen_context()
-    yield c
-    c.release()
 
 
 def _wall_depths(ctx, distance_m: float, origin, reversed_z: bool):
