@@ -17,9 +17,8 @@ Both from the default exterior view (`archwalk.views.default_exterior_camera`).
 Configs (RenderOptions; the shadow map is drawn once before timing, then cached):
 ``all`` every effect on, motion blur included, the camera turning 0.2 degrees per frame so
 motion blur has work; ``default`` the defaults (motion blur off), static camera; ``no_<effect>``
-``all`` with that effect off; ``fold`` ``all`` with ``fold_tonemap``; ``legacy_gbuffer`` ``all``
-with the G-buffer as before this change (every program with the alpha-mask discard, opaque
-draws sorted by material instead of front to back).  Repeats are interleaved round-robin across configs and the
+``all`` with that effect off; ``no_fold`` ``all`` with ``fold_tonemap`` off (a separate
+tone-map pass even without glass).  Repeats are interleaved round-robin across configs and the
 depth-only baseline, so a load spike on this shared machine hits all of them alike.
 
 Reported per (model, size, config): median frame ms (render + ctx.finish(), no profiling),
@@ -65,38 +64,9 @@ CONFIGS = {
     "no_fxaa": replace(ALL, fxaa=False),
     "no_motion_blur": replace(ALL, motion_blur=False),
     "nothing": RenderOptions(ssao=False, shadows=False, fxaa=False, motion_blur=False),
-    "fold": replace(ALL, fold_tonemap=True),
-    "legacy_gbuffer": ALL,
+    "no_fold": replace(ALL, fold_tonemap=False),
 }
-MOVING = {"all", "no_ssao", "no_ssao_blur", "full_res_ssao", "no_shadows", "no_fxaa", "fold",
-          "legacy_gbuffer"}
-
-
-class LegacyGBufferRenderer(Renderer):
-    """The G-buffer as it was before the front-to-back change (for before/after in one run):
-    opaque draws sorted by (textured, double-sided, material) and every G-buffer program
-    compiled with the alpha-mask discard (which turns off early depth on llvmpipe)."""
-
-    def __init__(self, ctx, options):
-        super().__init__(ctx, options)
-        gbuffer = self.pass_named("gbuffer")
-        for textured in (False, True):
-            gbuffer.programs[(textured, False)], unused = (gbuffer.programs[(textured, True)],
-                                                           gbuffer.programs[(textured, False)])
-            unused.release()
-        gbuffer.programs = dict(gbuffer.programs)
-
-    def _cull(self, frame):
-        out = super()._cull(frame)
-        m = self.gpu_scene.materials
-        frame.opaque_draws.sort(key=lambda d: (m[d.material_index].textured,
-                                               m[d.material_index].double_sided, d.material_index))
-        return out
-
-    def release(self):
-        gbuffer = self.pass_named("gbuffer")
-        gbuffer.programs = {k: v for k, v in gbuffer.programs.items() if k[1]}  # no double release
-        super().release()
+MOVING = {"all", "no_ssao", "no_ssao_blur", "full_res_ssao", "no_shadows", "no_fxaa", "no_fold"}
 
 
 def _subdivide_primitive(p: Primitive, levels: int) -> Primitive:
@@ -193,7 +163,7 @@ def bench(ctx, scene, camera, sizes, configs, repeats) -> list[dict]:
     rows = []
     renderers = {}
     for name in configs:
-        cls = LegacyGBufferRenderer if name == "legacy_gbuffer" else Renderer
+        cls = Renderer
         r = cls(ctx, replace(CONFIGS[name]))
         r.set_scene(scene)
         renderers[name] = r

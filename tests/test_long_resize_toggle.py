@@ -81,15 +81,23 @@ def test_200_random_sizes_render_or_are_refused(ctx, debug_renderer):
     assert refused == 3 and rendered == N_SIZES - 3
     # the frame graph freed the textures of every size it left
     r.render(Camera(position_m=[0.0, 1.7, 7.5]), (160, 120))
-    assert gldebug.live_gl_names(ctx) == names_at_160
+    now = gldebug.live_gl_names(ctx)
+    # programs (and their shaders and vertex arrays) are compiled on first use and kept — the
+    # lighting pass's variants, motion blur with FXAA folded in — so they may only have grown
+    # by that bounded set; every other kind of object is back to its count at 160x120
+    cached = ("program", "shader", "vertex_array")
+    assert {k: v for k, v in now.items() if k not in cached} == \
+        {k: v for k, v in names_at_160.items() if k not in cached}
+    assert names_at_160["program"] <= now["program"] <= names_at_160["program"] + 8
     assert r.read_aov("beauty").astype(float).std() > 5.0
 
 
 def expected_passes(options) -> dict[str, bool]:
     """Which optional passes must run with these options (camera moving, SSAO read by the
-    lighting); passes named like their option follow it, SSAO's blur follows its rule."""
+    lighting); passes named like their option follow it, SSAO's blur runs with its option
+    (at half size without it the lighting pass upsamples the raw AO itself)."""
     want = {"ssao": options.ssao, "fxaa": options.fxaa, "motion_blur": options.motion_blur}
-    want["ssao_blur"] = options.ssao and (options.ssao_blur or options.ssao_half_res)
+    want["ssao_blur"] = options.ssao and options.ssao_blur
     return want
 
 
@@ -110,6 +118,10 @@ def test_toggling_every_effect_in_random_order(ctx, debug_renderer):
         for pass_name, on in expected_passes(r.options).items():
             if pass_name == "motion_blur" and i % 10 == 0:
                 continue       # no previous frame at this size: motion blur rightly skips
+            if pass_name == "fxaa" and "motion_blur" in stats.passes_run:
+                # motion blur does FXAA on its still pixels: the FXAA pass is folded into it
+                assert (stats.passes_skipped.get("fxaa") == "folded into motion_blur") == on
+                continue
             assert (pass_name in stats.passes_run) == on, (i, name, pass_name, stats.passes_run)
         assert (stats.passes_skipped.get("shadow_map") == "disabled") == (not r.options.shadows)
         assert stats.reversed_z == (r.options.reversed_z and r.reversed_z_available)

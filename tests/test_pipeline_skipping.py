@@ -1,6 +1,7 @@
 """Skipping work a frame does not need, as the statistics show it: no texture sampled when no
 material has one, the tone map folded into lighting when no glass is drawn (``fold_tonemap``),
-and the G-buffer's opaque draws ordered front to back (early depth rejects hidden fragments)."""
+FXAA folded into motion blur when both run, and the G-buffer's opaque draws ordered front to
+back (early depth rejects hidden fragments)."""
 
 from __future__ import annotations
 
@@ -68,9 +69,9 @@ def test_no_texture_no_sampling_and_a_texture_is_counted(ctx):
 
 def test_tone_map_folds_into_lighting_without_glass(ctx):
     separate, img_separate, _ = render(ctx, room(), fold_tonemap=False)
-    folded, img_folded, _ = render(ctx, room(), fold_tonemap=True)
+    folded, img_folded, _ = render(ctx, room())       # fold_tonemap is the default
     assert "tonemap" in separate.passes_run and "tonemap" not in folded.passes_run
-    assert folded.passes_skipped["tonemap"].startswith("folded into lighting")
+    assert folded.passes_skipped["tonemap"] == "folded into lighting"
     # the same image: the HDR target's half-float rounding is all that differs (before FXAA)
     no_aa, img_a, _ = render(ctx, room(), fold_tonemap=False, fxaa=False)
     _, img_b, _ = render(ctx, room(), fold_tonemap=True, fxaa=False)
@@ -79,6 +80,35 @@ def test_tone_map_folds_into_lighting_without_glass(ctx):
     # with glass in view the tone map must run on the blended HDR image
     glass, _, _ = render(ctx, room(glass=True), fold_tonemap=True)
     assert "glass" in glass.passes_run and "tonemap" in glass.passes_run
+
+
+def _moving_frame(ctx, **options):
+    """A frame whose camera turned 0.2 degrees since the last: motion blur has work."""
+    r = Renderer(ctx, RenderOptions(motion_blur=True, **options))
+    try:
+        r.set_scene(room())
+        blur = r.pass_named("motion_blur")
+        blur.previous_camera = Camera(position_m=[0, 1.6, 0], pitch_deg=-10.0, yaw_deg=0.2)
+        stats = r.render(Camera(position_m=[0, 1.6, 0], pitch_deg=-10.0), (W, H))
+        return stats, r.read_aov("beauty").astype(np.int32)
+    finally:
+        r.release()
+
+
+def test_motion_blur_does_fxaa_on_the_pixels_that_do_not_move(ctx):
+    stats, _ = _moving_frame(ctx)
+    assert [p for p in stats.passes_run if p not in ("shadow_map", "gbuffer", "ssao",
+                                                     "ssao_blur")] == ["lighting", "motion_blur"]
+    assert stats.passes_skipped["fxaa"] == "folded into motion_blur"
+    assert stats.passes_skipped["tonemap"] == "folded into lighting"
+    # with the blur clamped under half a pixel no pixel moves: the image is FXAA's, exactly
+    _, still = _moving_frame(ctx, motion_blur_max_px=0.4)
+    _, fxaa_only, _ = render(ctx, room())
+    imgcheck.assert_close(still, fxaa_only, 0, "motion_blur_fxaa_still")
+    # and without FXAA the still pixels are the plain tone-mapped image
+    _, still_plain = _moving_frame(ctx, motion_blur_max_px=0.4, fxaa=False)
+    _, plain, _ = render(ctx, room(), fxaa=False)
+    imgcheck.assert_close(still_plain, plain, 0, "motion_blur_plain_still")
 
 
 def test_opaque_draws_go_front_to_back(ctx):

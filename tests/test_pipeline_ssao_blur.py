@@ -128,7 +128,8 @@ def test_blur_off_gives_the_raw_ao_and_skips_the_blur_pass(ctx):
     assert "ssao" in stats.passes_run
     np.testing.assert_allclose(ao, raw, atol=0.6 / 255)    # the same value, 8-bit vs 16-bit
     assert raw.min() < 0.9        # there is AO to compare
-    # at half size the blur pass still upsamples (by depth, 2x2 taps)
+    # at half size the AO AOV is the raw AO upsampled by depth (2x2 taps), with no blur pass
     ao, raw, _, stats = render_ao(ctx, door_frame(True), cam, ssao_blur=False, ssao_half_res=True)
-    assert "ssao_blur" in stats.passes_run and raw.shape == ((H + 1) // 2, (W + 1) // 2)
+    assert "ao_upsample" in stats.passes_run and "ssao_blur" not in stats.passes_run
+    assert raw.shape == ((H + 1) // 2, (W + 1) // 2)
     assert ao.shape == (H, W)

@@ -156,9 +156,13 @@ def test_stats_present_and_outputs(ctx):
     try:
         stats = r.render(Camera(position_m=[0, 2, 0]), (W, H), profile=True)
         assert stats.passes_run == ["shadow_map", "gbuffer", "ssao", "ssao_blur", "lighting",
-                                    "tonemap", "fxaa"]
+                                    "fxaa"]
         # no glass in the scene, motion blur off by default
-        assert stats.passes_skipped == {"glass": "nothing to do this frame",
+        # the full-size AO exists only for the AO AOV (lighting upsamples the half-size AO);
+        # with no glass the tone map is done by the lighting pass (so nothing reads "hdr")
+        assert stats.passes_skipped == {"ao_upsample": "output not needed",
+                                        "glass": "output not needed",
+                                        "tonemap": "folded into lighting",
                                         "motion_blur": "disabled"}
         assert set(stats.pass_ms) == set(stats.passes_run) and "ctx.finish()" in stats.timing_method
         beauty = r.read_aov("beauty")
@@ -170,8 +174,9 @@ def test_stats_present_and_outputs(ctx):
         # a depth-only frame runs just the G-buffer; asking for beauty afterwards re-renders
         stats = r.render(Camera(position_m=[0, 2, 0]), (W, H), output="depth")
         assert stats.passes_run == ["gbuffer"]
-        assert set(stats.passes_skipped) == {"shadow_map", "ssao", "ssao_blur", "lighting",
-                                             "glass", "tonemap", "fxaa", "motion_blur"}
+        assert set(stats.passes_skipped) == {"shadow_map", "ssao", "ssao_blur", "ao_upsample",
+                                             "lighting", "glass", "tonemap", "fxaa",
+                                             "motion_blur"}
         assert set(stats.passes_skipped.values()) == {"output not needed"}
         imgcheck.assert_close(r.read_aov("beauty"), beauty, 0, "beauty_after_depth")
         with pytest.raises(ValueError):

@@ -9,6 +9,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from archwalk.render.projection import projection_matrix
+from archwalk.render.sky import sky_uniforms
 
 
 def sun_direction(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
@@ -77,7 +78,8 @@ class Frame:
         return ">=" if self.reversed_z else "<="
 
     def common_uniforms(self) -> dict:
-        """Uniforms any pass program may declare (see inc_depth.glsl and mesh.vert.glsl)."""
+        """Uniforms any pass program may declare (see inc_depth.glsl, inc_sky.glsl and
+        mesh.vert.glsl)."""
         rot = self.camera.rotation_matrix()
         origin = self.gpu_scene.origin_m if self.gpu_scene is not None else np.zeros(3)
         eye_offset = np.asarray(origin, np.float64) - self.camera.position_m   # float64, small
@@ -88,6 +90,7 @@ class Frame:
             "u_sun_dir": tuple(float(c) for c in self.sun_dir),
             "u_eye_offset": tuple(float(c) for c in eye_offset),
             "u_view_proj_rot": mat_bytes(self.proj @ rot),
+            **sky_uniforms(self.sun_dir),
         }
 
 

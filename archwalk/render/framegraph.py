@@ -5,7 +5,8 @@ culls what the requested output does not need, allocates the textures, and runs 
   an earlier pass wrote, and may read *and* write a resource to modify it in place (glass blends
   into ``hdr``).
 * **Culling** walks backwards from the sink(s): a pass runs when it is active and writes
-  something still needed; what it reads becomes needed.  A pass that is disabled, inactive this
+  something still needed; what it reads becomes needed.  A running pass may skip those of its
+  outputs nobody reads (`output_needed`); only what was read counts as produced.  A pass that is disabled, inactive this
   frame (e.g. glass with no glass in the scene) or whose outputs nobody reads is skipped.
   ``optional_reads`` are used when some pass produces them this frame (ask `available`) and are
   no error when none does — e.g. lighting reads "ao" only while an SSAO pass is enabled.
@@ -68,6 +69,7 @@ class ResourceDesc:
 class Plan:
     run: list = field(default_factory=list)            # passes, in order
     skipped: dict = field(default_factory=dict)        # pass name -> why
+    outputs: dict = field(default_factory=dict)        # pass name -> the writes someone reads
 
 
 class FrameGraph:
@@ -82,6 +84,7 @@ class FrameGraph:
         self._textures: dict[str, tuple[ResourceDesc, object]] = {}
         self._fbos: dict[tuple, object] = {}
         self.produced: set[str] = set()   # resources written by the last `execute`
+        self._plan_outputs: dict = {}
         self.debug = debug_enabled()      # once: no environment lookup per frame
         # bound while a framebuffer is released (see gldebug.release_framebuffer)
         self._default_fbo = default_framebuffer(ctx)
@@ -125,6 +128,7 @@ class FrameGraph:
                 plan.skipped[p.name] = "nothing to do this frame"
                 continue
             plan.run.append(p)
+            plan.outputs[p.name] = outputs & (needed | wanted)
             needed -= outputs - set(p.reads)
             wanted -= outputs
             needed |= set(p.reads)
@@ -139,6 +143,11 @@ class FrameGraph:
     def available(self, name: str) -> bool:
         """During `execute`: whether a pass that ran earlier this frame wrote ``name``."""
         return name in self.produced
+
+    def output_needed(self, render_pass, name: str) -> bool:
+        """During `execute`: whether a later pass or the frame's sinks read ``render_pass``'s
+        output ``name`` — a pass may then leave it unwritten (the G-buffer's object ids)."""
+        return name in self._plan_outputs.get(render_pass.name, ())
 
     # -- resources -----------------------------------------------------------------------
     def set_size(self, size: tuple[int, int]) -> None:
@@ -221,6 +230,7 @@ class FrameGraph:
         and after each pass (GPU timer queries do not measure on llvmpipe)."""
         timings: dict[str, float] = {}
         self.produced = set()
+        self._plan_outputs = plan.outputs
         if self.debug:    # an error left by earlier work (the shadow map) is not a pass's
             check_gl_error(self.ctx, "the work before the frame graph (shadow map, uploads)")
         if profile and timer is not None:
@@ -239,7 +249,7 @@ class FrameGraph:
             elif profile:
                 self.ctx.finish()
                 timings[p.name] = (time.perf_counter() - t0) * 1000.0
-            self.produced |= {d.name for d in p.writes}
+            self.produced |= plan.outputs.get(p.name, {d.name for d in p.writes})
         if profile and timer is not None:
             timings = timer.results()
         return timings

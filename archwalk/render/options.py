@@ -48,9 +48,10 @@ class RenderOptions:
     motion_blur_shutter: fraction of the frame interval the shutter is open (scales the blur
                         length; 0.5 = a 180-degree shutter).  Default 0.5.
     motion_blur_max_px: longest blur in pixels (fast turns are clamped).  Default 32.
-    fold_tonemap:       fold the tone map into the lighting pass when no glass is drawn this
-                        frame: the same image up to FXAA edge decisions on 1-LSB differences,
-                        one full-screen pass fewer; stats list tonemap as folded.  Default False.
+    fold_tonemap:       fold the tone map into the lighting pass on frames with no glass in
+                        view (glass blends in HDR, so it needs the separate pass): the same
+                        image up to 1-LSB rounding, one full-screen pass fewer; stats list
+                        tonemap as folded.  Default True.
     """
 
     fov_y_deg: float = 60.0
@@ -74,4 +75,4 @@ class RenderOptions:
     motion_blur_samples: int = 16
     motion_blur_shutter: float = 0.5
     motion_blur_max_px: float = 32.0
-    fold_tonemap: bool = False
+    fold_tonemap: bool = True

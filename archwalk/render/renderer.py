@@ -28,7 +28,7 @@ from archwalk.render.gpu_timing import METHOD_NONE, PassTimer, probe_timer_queri
 from archwalk.render.gpu_scene import GpuScene
 from archwalk.render.options import RenderOptions
 from archwalk.render.passes import FullscreenProgram, GBufferPass, GlassPass, LightingPass, TonemapPass
-from archwalk.render.passes import AOBlurPass, SSAOPass
+from archwalk.render.passes import AOBlurPass, AOUpsamplePass, SSAOPass
 from archwalk.render.passes import FxaaPass, MotionBlurPass, ShadowMapPass
 from archwalk.render.passes.shadow_map import shadow_map_size
 from archwalk.render.postchain import wire_post_chain
@@ -40,12 +40,12 @@ from archwalk.views import far_plane_for_bounds
 
 AOVS = ("beauty", "albedo", "normal", "depth", "id", "ao", "ao_raw")
 AO_AOVS = ("ao", "ao_raw")     # all 1 when SSAO is off (no pass runs for them)
-# The passes in execution order; the frame graph runs those the requested output needs.
-# A new pass (SSAO, blur, shadows, FXAA, motion blur) is one class + its GLSL, listed here.
-PIPELINE = (GBufferPass, SSAOPass, AOBlurPass, LightingPass, GlassPass, TonemapPass, FxaaPass,
-            MotionBlurPass)
 # The LDR chain: whichever of these runs last writes "beauty" (archwalk.render.postchain).
 POST_CHAIN = ("tonemap", "fxaa", "motion_blur")
+# The passes in execution order; the frame graph runs those the requested output needs.
+# A new pass (SSAO, blur, shadows, FXAA, motion blur) is one class + its GLSL, listed here.
+PIPELINE = (GBufferPass, SSAOPass, AOBlurPass, AOUpsamplePass, LightingPass, GlassPass,
+            TonemapPass, FxaaPass, MotionBlurPass)
 MAX_SIZE = 8192
 
 
@@ -192,8 +192,10 @@ class Renderer:
         self.pass_named("motion_blur").remember(frame)
         passes_run = [p.name for p in plan.run]
         skipped = dict(plan.skipped)
-        if folded and "tonemap" in skipped:
-            skipped["tonemap"] = "folded into lighting (no transparent draws this frame)"
+        if "beauty" in sinks:      # (a depth-only frame needs no post chain at all)
+            for name, why in folded.items():
+                if name in skipped:
+                    skipped[name] = why
         if shadow_skipped is None:
             passes_run.insert(0, "shadow_map")
             if shadow_ms is not None:
@@ -212,23 +214,25 @@ class Renderer:
             shadow_draw_calls=frame.shadow_draw_calls, shadow_triangles=frame.shadow_triangles,
             textured_draw_calls=frame.textured_draw_calls)
 
-    def _wire_post_chain(self, frame) -> bool:
-        """Set the LDR chain's inputs and outputs for ``frame``; True when the tone map is
-        folded into the lighting pass (``options.fold_tonemap`` and no glass to blend in HDR
-        this frame: one full-screen pass boundary less, ~8 / 30 ms at 640x360 / 1280x720 on
-        llvmpipe, benchmarks/bench_frame.py)."""
+    def _wire_post_chain(self, frame) -> dict:
+        """Set the LDR chain's inputs and outputs for ``frame`` (`archwalk.render.postchain`);
+        returns {pass name: why it is folded into another}.  The tone map folds into the
+        lighting pass when ``options.fold_tonemap`` (the default) and no glass is drawn this
+        frame (glass blends in HDR): one full-screen pass boundary less, ~2.5 / 8.5 ms at
+        640x360 / 1280x720 on llvmpipe (benchmarks/bench_frame.py)."""
         lighting, tonemap = self.pass_named("lighting"), self.pass_named("tonemap")
         rest = [self.pass_named(n) for n in POST_CHAIN[1:]]
-        fold = bool(getattr(self.options, "fold_tonemap", False)) and not frame.blend_draws
+        fold = bool(getattr(self.options, "fold_tonemap", True)) and not frame.blend_draws
         if fold:
-            wire_post_chain([lighting] + rest, frame)
+            _, folded = wire_post_chain([lighting] + rest, frame)
             tonemap.enabled = False
             tonemap.writes = lighting.writes     # the same image: listed as folded, not run
+            folded[tonemap.name] = "folded into lighting"
         else:
             lighting.set_fold(None)
             tonemap.enabled = True
-            wire_post_chain([tonemap] + rest, frame)
-        return fold
+            _, folded = wire_post_chain([tonemap] + rest, frame)
+        return folded
 
     def _pass_timer(self) -> PassTimer:
         """The per-pass timer; the first call runs the `gpu_timer_queries` capability probe."""

@@ -9,11 +9,12 @@ uniform sampler2D u_base_texture;   // sRGB internal format: samples are linear
 #endif
 uniform vec4 u_base_color;          // linear RGBA
 uniform float u_alpha_cutoff;
-uniform uint u_object_id;
-
 layout(location = 0) out vec4 out_albedo;
 layout(location = 1) out vec4 out_normal;
+#ifndef NO_ID     // NO_ID: a frame that does not read object ids has no id target
+uniform uint u_object_id;
 layout(location = 2) out uint out_id;
+#endif
 
 void main() {
     vec4 color = u_base_color;
@@ -35,5 +36,7 @@ void main() {
     }
     out_albedo = vec4(clamp(color.rgb, 0.0, 1.0), 1.0);
     out_normal = vec4(n, 1.0);
+#ifndef NO_ID
     out_id = u_object_id;
+#endif
 }

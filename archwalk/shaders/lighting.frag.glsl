@@ -12,6 +12,14 @@ uniform sampler2D u_depth;
 uniform vec3 u_sun_dir;      // unit, towards the sun, world axes
 uniform sampler2D u_ao;      // ambient occlusion (1 = open), bound when u_has_ao == 1
 uniform int u_has_ao;
+// With AO_HALF u_ao is half size, (ao, 1/depth, gradient) per texel, upsampled here depth-aware
+// over its 2x2 nearest texels (inc_ao_gather.glsl) instead of in a full-size pass of its own.
+#ifdef AO_HALF
+uniform float u_ao_tolerance;
+#define AO_TAP_LO 0
+#define AO_TAP_HI 1
+#include "inc_ao_gather.glsl"
+#endif
 out vec4 out_hdr;
 
 // With TONEMAP (no glass to blend in HDR this frame) the tone map is folded in: exposure, ACES
@@ -36,7 +44,15 @@ void main() {
     }
     vec3 albedo = texelFetch(u_albedo, px, 0).rgb;   // sRGB texture: decoded on fetch
     vec3 n = texelFetch(u_normal, px, 0).xyz;
-    float ao = u_has_ao == 1 ? texelFetch(u_ao, px, 0).r : 1.0;
+    float ao = 1.0;
+    if (u_has_ao == 1) {
+#ifdef AO_HALF
+        float z = linear_depth(d);
+        ao = ao_gather(u_ao, px / 2, px, 2, z, 1.0 / z, u_ao_tolerance);
+#else
+        ao = texelFetch(u_ao, px, 0).r;
+#endif
+    }
     float sun_vis = 1.0;
 #ifdef HAS_SHADOWS
     sun_vis = sun_visibility(world_offset(v_uv, d), n, u_sun_dir);

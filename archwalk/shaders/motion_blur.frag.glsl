@@ -4,11 +4,17 @@
 // two positions.  Sky pixels reproject as directions (w = 0), so a turn blurs the sky as well.
 // The previous matrix is expressed relative to the *current* eye on the CPU in float64, so a
 // model at 1e6 m reprojects as well as one at the origin.
+// With WITH_FXAA the pixels that move less than half a pixel get FXAA instead (inc_fxaa.glsl),
+// so FXAA and motion blur share one full-screen pass: a blurred pixel needs no anti-aliasing.
 // With VELOCITY_OUT the pass writes the velocity (pixels, x right / y up) instead (tests).
 #include "inc_depth.glsl"
+#ifdef WITH_FXAA
+#include "inc_fxaa.glsl"
+#else
+uniform sampler2D u_source;       // LDR image
+#endif
 
 in vec2 v_uv;
-uniform sampler2D u_source;       // LDR image
 uniform sampler2D u_depth;
 uniform mat4 u_prev_view_proj;    // current camera-relative offset -> previous clip space
 uniform vec2 u_size;              // frame size, pixels
@@ -40,11 +46,16 @@ void main() {
 #ifdef VELOCITY_OUT
     out_color = vec4(vel_px, len, 1.0);
 #else
-    vec4 centre = texelFetch(u_source, px, 0);
     if (len < 0.5) {
-        out_color = centre;      // under half a pixel: leave the pixel exactly as it was
+        // under half a pixel: the pixel exactly as the chain without motion blur makes it
+#ifdef WITH_FXAA
+        out_color = fxaa_color(px);
+#else
+        out_color = texelFetch(u_source, px, 0);
+#endif
         return;
     }
+    vec4 centre = texelFetch(u_source, px, 0);
     // Over the exposure the image at time t shows at x what the final image shows at
     // x + (1 - t) * velocity: average the final image along [x, x + velocity].
     // Nearest texels (texelFetch, clamped to the frame): on llvmpipe twice as fast as bilinear

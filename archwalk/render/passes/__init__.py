@@ -6,11 +6,12 @@ from archwalk.render.passes.glass import GlassPass
 from archwalk.render.passes.lighting import LightingPass
 from archwalk.render.passes.tonemap import TonemapPass
 from archwalk.render.passes.ssao import SSAOPass
-from archwalk.render.passes.ao_blur import AOBlurPass
+from archwalk.render.passes.ao_blur import AOBlurPass, AOUpsamplePass
 from archwalk.render.passes.fxaa import FxaaPass
 from archwalk.render.passes.motion_blur import MotionBlurPass
 from archwalk.render.passes.shadow_map import ShadowMapPass
 
 __all__ = ["RenderPass", "FullscreenPass", "FullscreenProgram", "GBufferPass", "LightingPass",
-           "GlassPass", "TonemapPass", "SSAOPass", "AOBlurPass", "FxaaPass", "MotionBlurPass",
+           "GlassPass", "TonemapPass", "SSAOPass", "AOBlurPass",
+           "AOUpsamplePass", "FxaaPass", "MotionBlurPass",
            "ShadowMapPass"]

@@ -4,7 +4,7 @@
               (GL_FRAMEBUFFER_SRGB is on during this pass) and decodes it on every fetch;
               alpha 1 = covered.  Read back raw, the AOV is the sRGB-encoded base colour;
 * ``normal``  RGBA16F, world-space (file-frame axes) unit normal, facing the viewer's side;
-* ``id``      R32UI, object index + 1 (0 = nothing = sky);
+* ``id``      R32UI, object index + 1 (0 = nothing = sky), only on frames that read it;
 * ``depth``   depth texture (float32 with reversed-Z, else 24-bit).
 
 Two program variants: with and without ``HAS_TEXTURE`` (untextured materials never sample).
@@ -62,17 +62,21 @@ class GBufferPass(RenderPass):
 
     def __init__(self, ctx):
         super().__init__(ctx)
-        # keyed (textured, alpha MASK): only MASK variants may discard (early depth for the rest)
-        self.programs = {}
-        for textured in (False, True):
-            for masked in (False, True):
-                defines = {}
-                if textured:
-                    defines["HAS_TEXTURE"] = 1
-                if masked:
-                    defines["ALPHA_MASK"] = 1
-                self.programs[(textured, masked)] = build_program(
-                    ctx, "mesh.vert.glsl", "gbuffer.frag.glsl", defines)
+        # {with_id: {(textured, alpha MASK): program}}: only MASK variants may discard (early
+        # depth for the rest); the object-id target is written only on frames that read it
+        # (picking, the id AOV): one render target less to fill on every other frame
+        self.variants = {}
+        for with_id in (False, True):
+            programs = self.variants[with_id] = {}
+            for textured in (False, True):
+                for masked in (False, True):
+                    defines = {} if with_id else {"NO_ID": 1}
+                    if textured:
+                        defines["HAS_TEXTURE"] = 1
+                    if masked:
+                        defines["ALPHA_MASK"] = 1
+                    programs[(textured, masked)] = build_program(
+                        ctx, "mesh.vert.glsl", "gbuffer.frag.glsl", defines)
 
     @staticmethod
     def _program_key(material) -> tuple[bool, bool]:
@@ -86,7 +90,8 @@ class GBufferPass(RenderPass):
 
     def render(self, frame, graph) -> None:
         ctx = self.ctx
-        fbo = graph.framebuffer(["albedo", "normal", "id"], "depth")
+        with_id = graph.output_needed(self, "id")
+        fbo = graph.framebuffer(["albedo", "normal"] + (["id"] if with_id else []), "depth")
         fbo.depth_mask = True
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=frame.clear_depth)
@@ -97,13 +102,14 @@ class GBufferPass(RenderPass):
         ctx.depth_func = frame.depth_func
         ctx.enable_direct(GL_FRAMEBUFFER_SRGB)   # only sRGB attachments (albedo) are affected
         try:
-            draw_scene_items(ctx, frame, self.programs, frame.opaque_draws, self._material_uniforms,
-                             self._program_key)
+            draw_scene_items(ctx, frame, self.variants[with_id], frame.opaque_draws,
+                             self._material_uniforms, self._program_key)
         finally:
             ctx.disable_direct(GL_FRAMEBUFFER_SRGB)
             ctx.disable(ctx.DEPTH_TEST)
 
     def release(self) -> None:
-        for program in self.programs.values():
-            program.release()
-        self.programs = {}
+        for programs in self.variants.values():
+            for program in programs.values():
+                program.release()
+        self.variants = {}

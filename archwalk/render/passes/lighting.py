@@ -1,71 +1,92 @@
 """Lighting pass: sun (Lambert) + sky-hemisphere ambient on the G-buffer, sky background with
 the sun's disc, into the linear HDR image ``hdr`` (RGBA16F).  The model is inc_sky.glsl.
-The ambient (sky) term is multiplied by ``ao`` when an SSAO pass produced it this frame; the
-sun term by the sun's shadow-map visibility when ``frame.shadow`` is set (shadow_map pass).
 
-With ``fold_tonemap`` set (by the renderer, when no glass pass runs this frame) the pass also
-tone-maps and writes the RGBA8 LDR image the tone-map pass would have written (``set_io``):
-on llvmpipe a full-screen pass boundary costs more than the tone map's arithmetic."""
+The ambient (sky) term is multiplied by the SSAO result when an SSAO pass produced it this
+frame: full-size ``ao``, or at half resolution ``ao_half`` / ``ao_raw``, which this pass
+upsamples depth-aware itself (four fetches; see `archwalk.render.passes.ao_blur`).  The sun term
+is multiplied by the sun's shadow-map visibility when ``frame.shadow`` is set (shadow_map pass).
+
+With the tone map folded in (``set_fold``; the renderer does so when no glass is drawn, unless
+``fold_tonemap`` is off) the pass also tone-maps and writes the RGBA8 LDR image the tone-map pass would have written:
+on llvmpipe a full-screen pass boundary costs more than the tone map's arithmetic.
+
+Program variants (shadows, tone map, AO source) are compiled on first use and kept."""
 
 from __future__ import annotations
 
 from archwalk.render.framegraph import ResourceDesc
-from archwalk.render.passes.base import FullscreenPass, FullscreenProgram
+from archwalk.render.passes.ao_blur import DEPTH_TOLERANCE, lighting_ao_source
+from archwalk.render.passes.base import FullscreenProgram, RenderPass
 
 
-class LightingPass(FullscreenPass):
+class LightingPass(RenderPass):
     name = "lighting"
     reads = ("albedo", "normal", "depth")
-    writes = (ResourceDesc("hdr", "rgba16f"),)
     fragment = "lighting.frag.glsl"
-    optional_reads = ("ao",)
 
     def __init__(self, ctx):
         super().__init__(ctx)
-        # the shadowed variant (HAS_SHADOWS) runs while `frame.shadow` holds the sun's map
-        self.shadowed = FullscreenProgram(ctx, self.fragment, {"HAS_SHADOWS": 1})
-        # the same two with the tone map folded in (TONEMAP), keyed by "shadowed"
-        self.folded = {False: FullscreenProgram(ctx, self.fragment, {"TONEMAP": 1}),
-                       True: FullscreenProgram(ctx, self.fragment, {"HAS_SHADOWS": 1, "TONEMAP": 1})}
+        self.writes = (ResourceDesc("hdr", "rgba16f"),)
+        self.optional_reads = ()
         self.fold_tonemap = False
+        self.ao_source: str | None = None
+        self._programs: dict[tuple, FullscreenProgram] = {}
+        self._program(False, False, False)       # the plain variant: a bad shader fails early
+
+    def configure(self, options) -> None:
+        """Which AO resource to read (a `RenderOptions`; called before each frame's plan)."""
+        self.ao_source = lighting_ao_source(options)
+        # With SSAO off "ao" stays wanted, so the frame graph reports the SSAO pass "disabled"
+        # (it declares "ao" while disabled) rather than "output not needed".
+        self.optional_reads = (self.ao_source or "ao",)
 
     def set_fold(self, target: str | None) -> None:
         """Write the tone-mapped LDR image ``target`` (RGBA8) instead of ``hdr``; None: HDR."""
         self.fold_tonemap = target is not None
         self.writes = ((ResourceDesc(target, "rgba8"),) if target is not None
-                       else type(self).writes)
+                       else (ResourceDesc("hdr", "rgba16f"),))
 
     def set_io(self, source, target: str) -> None:
         """As the head of the post chain (`archwalk.render.postchain`): write ``target``."""
         self.set_fold(target)
 
-    def uniforms(self, frame) -> dict:
-        return {"u_exposure": float(frame.options.exposure)} if self.fold_tonemap else {}
+    def _program(self, shadowed: bool, folded: bool, ao_half: bool) -> FullscreenProgram:
+        key = (shadowed, folded, ao_half)
+        if key not in self._programs:
+            defines = {}
+            if shadowed:
+                defines["HAS_SHADOWS"] = 1
+            if folded:
+                defines["TONEMAP"] = 1
+            if ao_half:
+                defines["AO_HALF"] = 1
+            self._programs[key] = FullscreenProgram(self.ctx, self.fragment, defines)
+        return self._programs[key]
 
     def render(self, frame, graph) -> None:
         fbo = graph.framebuffer([d.name for d in self.writes])
         textures = {f"u_{name}": graph.texture(name) for name in self.reads}
-        shadow = getattr(frame, "shadow", None)
-        has_ao = graph.available("ao")
-        if has_ao:
-            textures["u_ao"] = graph.texture("ao")
         values = frame.common_uniforms()
-        values.update(self.uniforms(frame))
+        if self.fold_tonemap:
+            values["u_exposure"] = float(frame.options.exposure)
+        has_ao = self.ao_source is not None and graph.available(self.ao_source)
+        ao_half = has_ao and self.ao_source != "ao"
         values["u_has_ao"] = 1 if has_ao else 0
-        if shadow is None:
-            program = self.folded[False] if self.fold_tonemap else self.fullscreen
-            program.draw(fbo, textures, values)
-            return
-        textures["u_shadow_map"] = shadow.texture
-        if not has_ao:
-            values["u_ao"] = 0   # a stale unit could alias the shadow map's (a GL error)
-        values["u_shadow_matrix"] = shadow.matrix
-        values["u_shadow_params"] = (shadow.texel_m, 1.0 / shadow.depth_range_m, 1.0 / shadow.size_px)
-        (self.folded[True] if self.fold_tonemap else self.shadowed).draw(fbo, textures, values)
+        if has_ao:
+            textures["u_ao"] = graph.texture(self.ao_source)
+            if ao_half:
+                values["u_ao_tolerance"] = DEPTH_TOLERANCE
+        shadow = getattr(frame, "shadow", None)
+        if shadow is not None:
+            textures["u_shadow_map"] = shadow.texture
+            if not has_ao:
+                values["u_ao"] = 0   # a stale unit could alias the shadow map's (a GL error)
+            values["u_shadow_matrix"] = shadow.matrix
+            values["u_shadow_params"] = (shadow.texel_m, 1.0 / shadow.depth_range_m,
+                                         1.0 / shadow.size_px)
+        self._program(shadow is not None, self.fold_tonemap, ao_half).draw(fbo, textures, values)
 
     def release(self) -> None:
-        super().release()
-        self.shadowed.release()
-        for program in self.folded.values():
+        for program in self._programs.values():
             program.release()
-        self.folded = {}
+        self._programs = {}

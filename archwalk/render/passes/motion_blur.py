@@ -65,8 +65,10 @@ def velocity_px(camera, previous, size, offsets: np.ndarray, uv: np.ndarray,
 
 
 class MotionBlurPass(RenderPass):
+    """``hdr`` + ``depth`` -> the 8-bit image: blurred, tone-mapped, and (``with_fxaa``, set by
+    `archwalk.render.postchain`) FXAA on the pixels that move less than half a pixel."""
+
     name = "motion_blur"
-    chain_output = "ldr_mb"
 
     def __init__(self, ctx, velocity_out: bool = False):
         """``velocity_out``: write the velocity (pixels, RGBA32F: x, y, length) instead of the
@@ -80,11 +82,13 @@ class MotionBlurPass(RenderPass):
         self._previous_size = None
         self._used = None
         self.velocity_out = velocity_out
+        self.with_fxaa = False
         fmt = "rgba32f" if velocity_out else "rgba8"
         self._format = fmt
-        self.reads = ("ldr", "depth")
-        self.writes = (ResourceDesc(self.chain_output, fmt),)
-        self._programs: dict[int, FullscreenProgram] = {}   # one per sample count (a constant)
+        self.reads = ("hdr", "depth")
+        self.writes = (ResourceDesc("beauty", fmt),)
+        # one per (sample count, with_fxaa): the count is a compile-time constant
+        self._programs: dict[tuple, FullscreenProgram] = {}
 
     def set_io(self, source: str, target: str) -> None:
         self.reads = (source, "depth")
@@ -130,18 +134,29 @@ class MotionBlurPass(RenderPass):
             "u_size": (float(w), float(h)),
             "u_shutter": self.shutter,
             "u_max_blur_px": self.max_blur_px,
+            "u_exposure": float(frame.options.exposure),
+            "u_texel": (1.0 / w, 1.0 / h),
         })
-        self._program(self.samples).draw(
-            fbo, {"u_source": source, "u_depth": graph.texture("depth")}, values)
+        with_fxaa = self.with_fxaa and not self.velocity_out
+        if with_fxaa:     # FXAA's edge walk reads between texels; the blur taps are texelFetch
+            source.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
+        try:
+            self._program(self.samples, with_fxaa).draw(
+                fbo, {"u_source": source, "u_depth": graph.texture("depth")}, values)
+        finally:
+            source.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
 
-    def _program(self, samples: int) -> FullscreenProgram:
-        """The program for ``samples`` taps, compiled on first use and kept."""
-        if samples not in self._programs:
+    def _program(self, samples: int, with_fxaa: bool) -> FullscreenProgram:
+        """The program for ``samples`` taps (and FXAA on still pixels), made on first use."""
+        key = (int(samples), bool(with_fxaa))
+        if key not in self._programs:
             defines = {"SAMPLES": int(samples)}
             if self.velocity_out:
                 defines["VELOCITY_OUT"] = 1
-            self._programs[samples] = FullscreenProgram(self.ctx, "motion_blur.frag.glsl", defines)
-        return self._programs[samples]
+            if with_fxaa:
+                defines["WITH_FXAA"] = 1
+            self._programs[key] = FullscreenProgram(self.ctx, "motion_blur.frag.glsl", defines)
+        return self._programs[key]
 
     def release(self) -> None:
         for program in self._programs.values():

@@ -28,7 +28,7 @@ from archwalk.render.shadow_fit import ShadowFit, fit_shadow_box
 from archwalk.scene import AlphaMode
 
 SHADOW_MAP_SIZES = (512, 1024, 2048, 4096)
-# Below this sun elevation (sin) the sun contributes nothing (inc_sky.glsl: sun_radiance fades
+# Below this sun elevation (sin) the sun contributes nothing (render/sky.py: sun_radiance fades
 # out by sin = -0.02), so no shadow map is needed.
 SUN_SET_SIN = -0.02
 
