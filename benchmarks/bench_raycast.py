@@ -1,20 +1,24 @@
 """Benchmark of the BVH ray caster (`archwalk.walk.raycast.RayCaster`).
 
 For closed noisy geodesic spheres of about 50k, 500k and 2M triangles (and assets/house.glb when it
-exists) it measures: build seconds, microseconds per 9-ray collision query (a 3x3 patch of
+exists), with the vertices rounded to float32 as a loaded scene's positions are (the caster then
+stores its triangles float32), plus one 500k row with the float64 values (its float64 storage
+path), it measures: build seconds, microseconds per 9-ray collision query (a 3x3 patch of
 parallel rays: one cast_batch of 9 at random places ("cold": every query misses the caches), the
-same patch moving 1 cm per query as the controller moves ("path"), and 9 cast() calls), batch
-rays/s (random interior origins and directions), bytes per triangle, and the leak count of the
-watertightness
-test (rays from inside aimed exactly at vertices and edge points).  Baselines measured in the same
-run: trimesh's pure-numpy ray module (trimesh.ray.ray_triangle, needs rtree; small batches), a
-brute-force numpy Möller–Trumbore (small sizes), and Embree through embreex when importable.
+same patch moving 1 cm per query as the controller moves ("path"), 9 cast() calls, and the same
+call with 9 zero directions, answered without any traversal ("call": the Python and dispatch cost
+inside every query)), batch rays/s (random interior origins and directions), bytes per
+triangle, and the leak count of the watertightness test (rays from inside aimed exactly at
+vertices and edge points).  Baselines measured in the same run: trimesh's pure-numpy ray module
+(trimesh.ray.ray_triangle, needs rtree; small batches), a brute-force numpy Möller–Trumbore
+(small sizes), and Embree through embreex when importable.
 Also the JIT cost: first run with a fresh numba cache, then import + first calls with it warm.
 
     PYTHONPATH=. python benchmarks/bench_raycast.py [--quick] [--json OUT]
 
 Timings are the best of a few repeats; on a shared machine expect +-30 % noise.  The `cores`
-line says how much a 2-thread numba loop actually gained over one thread during the run.
+line says how much a 2-thread numba loop actually gained over one thread during the run, and the
+load average is printed at the start and the end.
 """
 
 from __future__ import annotations
@@ -106,6 +110,7 @@ def measure(name, tris, verts, faces, args, rng):
         build.append(time.perf_counter() - t)
     row["build_s"] = min(build)
     row["bytes_per_triangle"] = caster.bvh.nbytes / max(1, len(tris))
+    row["storage"] = str(caster.bvh.triangles.dtype)
     lo, hi = tris.reshape(-1, 3).min(0), tris.reshape(-1, 3).max(0)
     centre, half = (lo + hi) / 2, (hi - lo) / 2
     # 9-ray collision query: a 3x3 patch of parallel rays 0.1 m apart, one random direction, from
@@ -118,6 +123,9 @@ def measure(name, tris, verts, faces, args, rng):
     caster.cast_batch(q_o[0], q_d[0])
     row["query9_batch_us"] = best_of(
         lambda: [caster.cast_batch(q_o[i], q_d[i]) for i in range(n_q)]) / n_q * 1e6
+    zero = np.zeros((9, 3))
+    row["query9_call_us"] = best_of(
+        lambda: [caster.cast_batch(q_o[i], zero) for i in range(n_q)]) / n_q * 1e6
     row["query9_cast_us"] = best_of(
         lambda: [caster.cast(q_o[i, k], q_d[i, k]) for i in range(n_q) for k in range(9)]) \
         / n_q * 1e6
@@ -179,6 +187,9 @@ def jit_cost() -> dict:
         "small = rng.normal(size=(1000, 3, 3))\n"
         "big = rng.normal(size=(70000, 3, 3))\n"
         "c = RayCaster(small); RayCaster(big)\n"
+        "c32 = RayCaster(small.astype(np.float32).astype(float))\n"
+        "c32.cast_batch(np.zeros((4, 3)), np.ones((4, 3)))\n"
+        "c32.cast_batch(np.zeros((100, 3)), np.ones((100, 3)))\n"
         "c.cast([0, 0, 0], [1, 0, 0]); c.cast_batch(np.zeros((4, 3)), np.ones((4, 3)))\n"
         "c.cast_batch(np.zeros((100, 3)), np.ones((100, 3)))\n"
         "c.occluded_batch(np.zeros((4, 3)), np.ones((4, 3)), 1.0)\n"
@@ -219,8 +230,13 @@ def main() -> int:
     if args.quick:
         sizes = sizes[:2]
     RayCaster(np.random.default_rng(0).normal(size=(100_000, 3, 3)))  # compile outside timings
+    results["load_start"] = list(os.getloadavg())
     for name, m in sizes:
         verts, faces = geodesic_sphere(m)
+        if m == 158:
+            # float64 values: the caster's float64 storage path
+            results["rows"].append(measure(name + " f64", verts[faces], verts, faces, args, rng))
+        verts = verts.astype(np.float32).astype(np.float64)     # as a loaded scene's positions
         results["rows"].append(measure(name, verts[faces], verts, faces, args, rng))
         print(f"done {name}", file=sys.stderr)
     house = ROOT / "assets" / "house.glb"
@@ -232,21 +248,23 @@ def main() -> int:
             results["rows"].append(measure("house.glb", tris, None, None, args, rng))
         except Exception as exc:  # the loader is someone else's code: report, don't die
             print(f"house.glb skipped: {exc}", file=sys.stderr)
+    results["load_end"] = list(os.getloadavg())
     if not args.no_jit:
         results["jit"] = jit_cost()
-    print(f"\ncores: a 2-thread numba loop ran {results['cores']:.2f}x one thread\n")
-    print("| scene | tris | build s | B/tri | 9-ray us (cold) | 9-ray us (path) | 9x cast us "
-          "| batch Mrays/s | leaks | trimesh rays/s | trimesh 9-ray us | trimesh leaks "
-          "| numpy brute rays/s | embree Mrays/s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print(f"\ncores: a 2-thread numba loop ran {results['cores']:.2f}x one thread; load average "
+          f"(1/5/15 min) {results['load_start']} at the start, {results['load_end']} at the end\n")
+    print("| scene | tris | storage | build s | B/tri | 9-ray us (cold) | 9-ray us (path) "
+          "| 9-ray call us | 9x cast us | batch Mrays/s | leaks | trimesh rays/s "
+          "| trimesh 9-ray us | trimesh leaks | numpy brute rays/s | embree Mrays/s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in results["rows"]:
         leaks = f"{r['leaks']}/{r['leak_rays']}" if "leaks" in r else "-"
         tleaks = (f"{r['trimesh_leaks']}/{r['trimesh_leak_rays']}" if "trimesh_leaks" in r
                   else "-")
         emb = r.get("embree_rays_per_s")
-        print(f"| {r['scene']} | {r['triangles']} | {r['build_s']:.3f} "
+        print(f"| {r['scene']} | {r['triangles']} | {r['storage']} | {r['build_s']:.3f} "
               f"| {r['bytes_per_triangle']:.0f} | {r['query9_batch_us']:.1f} "
-              f"| {r['query9_path_us']:.1f} "
+              f"| {r['query9_path_us']:.1f} | {r['query9_call_us']:.1f} "
               f"| {r['query9_cast_us']:.1f} | {r['batch_rays_per_s'] / 1e6:.2f} | {leaks} "
               f"| {fmt(r.get('trimesh_rays_per_s'), '.0f')} "
               f"| {fmt(r.get('trimesh_query9_us'), '.0f')} | {tleaks} "

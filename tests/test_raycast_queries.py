@@ -239,10 +239,22 @@ def test_large_build_matches_small_build():
     rng = np.random.default_rng(12)
     tris = _random_scene(120_000, 13, size=0.01, spread=5.0)
     caster = RayCaster(tris)
-    assert caster.bvh.node_count < 2 * 120_000
-    assert np.all(caster.bvh.node_info[:, 1] <= 4)
-    # Every triangle appears in exactly one leaf slot.
-    assert np.array_equal(np.sort(caster.bvh.slot_to_input), np.arange(120_000))
+    bvh = caster.bvh
+    node, link, count, box = bvh.child_slots()
+    leaf, inner = count > 0, count == 0
+    assert bvh.node_count < 120_000 // 2
+    assert np.all(count[leaf] <= 4)
+    # Every triangle appears in exactly one leaf slot, and the leaves tile the slots.
+    assert np.array_equal(np.sort(bvh.slot_to_input), np.arange(120_000))
+    order = np.argsort(link[leaf])
+    first, n_leaf = link[leaf][order], count[leaf][order]
+    assert first[0] == 0 and np.array_equal(first[1:], (first + n_leaf)[:-1])
+    assert first[-1] + n_leaf[-1] == 120_000
+    # Every wide node but the root is the child of exactly one node, laid out after it
+    # (depth-first); nodes hold about 3 children on average (4 but where only leaves remain).
+    assert np.array_equal(np.sort(link[inner]), np.arange(1, bvh.node_count))
+    assert np.all(link[inner] > node[inner])
+    assert len(node) > 2.5 * bvh.node_count
     o = rng.uniform(-5, 5, size=(200, 3))
     d = rng.normal(size=(200, 3))
     sub = np.unique(np.concatenate([caster.cast_batch(o, d)[1], np.arange(0, 120_000, 7)]))
@@ -252,13 +264,16 @@ def test_large_build_matches_small_build():
     # The nearest hit among a subset that contains it is the same triangle.
     np.testing.assert_array_equal(tri, np.where(ref_tri >= 0, sub[ref_tri], -1))
     np.testing.assert_array_equal(dist, ref_dist)
-    # Node boxes contain their triangles.
-    leaves = np.flatnonzero(caster.bvh.node_info[:, 1] > 0)
-    for leaf in leaves[:: max(1, len(leaves) // 500)]:
-        first, count = caster.bvh.node_info[leaf]
-        t = caster.bvh.triangles[first:first + count].reshape(-1, 3)
-        box = caster.bvh.node_bounds[leaf].astype(np.float64)
-        assert np.all(t >= box[:3]) and np.all(t <= box[3:])
+    # Leaf boxes contain their triangles; an inner child's box contains its children's boxes.
+    box = box.astype(np.float64)
+    for k in np.flatnonzero(leaf)[:: max(1, int(leaf.sum()) // 500)]:
+        t = bvh.triangles[link[k]:link[k] + count[k]].reshape(-1, 3).astype(np.float64)
+        assert np.all(t >= box[k, :3]) and np.all(t <= box[k, 3:])
+    slot_of = {int(n): k for k, n in zip(np.flatnonzero(inner), link[inner])}
+    for k in range(0, len(node), max(1, len(node) // 500)):
+        parent = slot_of.get(int(node[k]))
+        if parent is not None:
+            assert np.all(box[k, :3] >= box[parent, :3]) and np.all(box[k, 3:] <= box[parent, 3:])
 
 
 def test_from_scene_uses_the_scene_frame_and_object_indices():

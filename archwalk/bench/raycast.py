@@ -1,7 +1,8 @@
 """`archwalk bench` section ``raycast``: the project's BVH (`archwalk.walk.raycast.RayCaster`)
 against brute force, trimesh's ray module and (when importable) Embree through embreex.
 
-Scenes: closed noisy geodesic spheres of about 50k / 500k / 2M triangles (``--quick``: 50k).
+Scenes: closed noisy geodesic spheres of about 50k / 500k / 2M triangles (``--quick``: 50k),
+vertices rounded to float32 as in a loaded scene.
 Per method: build seconds, single-ray query time (µs, spread over different rays), batch rays/s,
 and the leak count of the watertightness test (rays from inside aimed exactly at vertices and
 edge points that report no hit) beside each; the distance error is the largest relative
@@ -145,6 +146,8 @@ def run(quick: bool, log=print) -> tuple[list[dict], list[str]]:
     sizes = SIZES[:1] if quick else SIZES
     for name, m in sizes:
         verts, faces = geodesic_sphere(m)
+        # Rounded to float32, as a loaded scene's positions are (the caster stores them so).
+        verts = verts.astype(np.float32).astype(np.float64)
         tris = verts[faces]
         n_tris = len(tris)
         rng = np.random.default_rng(1)

@@ -1,8 +1,9 @@
 """Entry-point kernels for ray queries: ranges of rays on one thread, the same over all cores,
 single rays, and the coherent ray order used for big batches.  The per-ray work is the
-traversal in `archwalk.walk._kernels`; each kernel here handles a whole range of rays per call
-because every call between numba functions that passes arrays pays reference counting on each
-of them.  Scene frame, metres, float64.
+traversal in `archwalk.walk._wide_traversal`; ``nb``/``ni`` are the wide nodes as float32 and
+as int32 (the same memory), ``depth`` the wide tree's depth.  Each kernel here handles a whole
+range of rays per call because every call between numba functions that passes arrays pays
+reference counting on each of them.  Scene frame, metres, float64.
 """
 
 from __future__ import annotations
@@ -10,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ._kernels import any_hit, closest_hit, geometric_normal, unit_direction
+from ._kernels import geometric_normal, unit_direction
+from ._wide_traversal import any_hit, closest_hit, stack_size
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -81,8 +83,8 @@ def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end,
     thread.  t_max is (N,) per-ray limits, or empty: then every ray uses the scalar ``t_all``
     (a scalar, so a small query needs no array made for it).  Misses get t = inf, triangle -1,
     normal 0.  Each call handles a whole range, so the per-call cost is paid once per range."""
-    stack_n = np.empty(depth + 2, np.int32)
-    stack_t = np.empty(depth + 2, np.float64)
+    stack_n = np.empty(stack_size(depth), np.int32)
+    stack_t = np.empty(stack_size(depth), np.float64)
     per_ray = t_max.shape[0] > 0
     ordered = order.shape[0] > 0
     for q in range(start, end):
@@ -101,7 +103,7 @@ def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end,
             continue
         if not tm >= 0.0:
             continue
-        t, j = closest_hit(nb, ni, tris, stack_n, stack_t, ox, oy, oz, dx, dy, dz, tm)
+        t, j = closest_hit(nb, ni, tris, perm, stack_n, stack_t, ox, oy, oz, dx, dy, dz, tm)
         if j >= 0:
             out_t[i] = t
             out_tri[i] = perm[j]
@@ -139,9 +141,9 @@ def cast_one(nb, ni, tris, perm, obj, depth, o, d, t_max, out):
         return
     if not t_max >= 0.0:
         return
-    stack_n = np.empty(depth + 2, np.int32)
-    stack_t = np.empty(depth + 2, np.float64)
-    t, j = closest_hit(nb, ni, tris, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max)
+    stack_n = np.empty(stack_size(depth), np.int32)
+    stack_t = np.empty(stack_size(depth), np.float64)
+    t, j = closest_hit(nb, ni, tris, perm, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max)
     if j < 0:
         return
     nx, ny, nz = geometric_normal(tris, j, dx, dy, dz)
@@ -161,7 +163,7 @@ def cast_one(nb, ni, tris, perm, obj, depth, o, d, t_max, out):
 def occluded_rays(nb, ni, tris, depth, o, d, t_max, t_all, order, start, end, out):
     """Any-hit for rays ``order[start:end]`` (or ``start:end``): out[i] is True where ray i hits
     something at 0 <= t <= t_max[i] (or ``t_all`` when t_max is empty)."""
-    stack_n = np.empty(depth + 2, np.int32)
+    stack_n = np.empty(stack_size(depth), np.int32)
     per_ray = t_max.shape[0] > 0
     ordered = order.shape[0] > 0
     for q in range(start, end):

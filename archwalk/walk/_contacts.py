@@ -1,5 +1,6 @@
 """Capsule and sphere contact queries: every triangle within a radius of a segment, with the
-exact (float64) closest points, found through the BVH of `archwalk.walk.bvh`.
+exact (float64) closest points, found through the 4-wide BVH of `archwalk.walk.bvh` (the same
+tree and traversal stack as the ray queries, with a box-overlap test per child).
 
 Closest points between a segment and a triangle are the nearest of: the segment crossing the
 triangle (distance 0); each segment end against the triangle (Ericson, "Real-Time Collision
@@ -13,6 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from ._bvh4 import COL_CHILD, COL_COUNT, WIDE
+from ._wide_traversal import leaf_entry, leaf_range, prefetch_leaf, prefetch_node, stack_size
 
 _TINY = 1e-200  # squared lengths below this are points (a sphere is a capsule with a == b)
 
@@ -167,21 +171,36 @@ def contacts_kernel(nb, ni, tris, perm, depth, ax, ay, az, bx, by, bz, radius, o
     p0 = (ax, ay, az)
     p1 = (bx, by, bz)
     cap = out_tri.shape[0]
-    stack = np.empty(depth + 2, np.int32)
-    sp = 0
+    stack = np.empty(stack_size(depth), np.int32)
     count = 0
-    node = 0
-    if not (nb[0, 0] <= hi_x and nb[0, 3] >= lo_x and nb[0, 1] <= hi_y and nb[0, 4] >= lo_y
-            and nb[0, 2] <= hi_z and nb[0, 5] >= lo_z):
-        return 0
+    entry = 0
+    sp = 0
     while True:
-        n_leaf = ni[node, 7]
-        if n_leaf > 0:
-            first = ni[node, 6]
+        if entry >= 0:
+            for c in range(WIDE):
+                # An empty slot's inverted box (+inf .. -inf) overlaps nothing.
+                if (nb[entry, c] <= hi_x and nb[entry, 12 + c] >= lo_x
+                        and nb[entry, 4 + c] <= hi_y and nb[entry, 16 + c] >= lo_y
+                        and nb[entry, 8 + c] <= hi_z and nb[entry, 20 + c] >= lo_z):
+                    link = ni[entry, COL_CHILD + c]
+                    n_leaf = ni[entry, COL_COUNT + c]
+                    if n_leaf > 0:
+                        prefetch_leaf(tris, link, n_leaf)
+                        stack[sp] = leaf_entry(link, n_leaf)
+                    else:
+                        prefetch_node(nb, link)
+                        stack[sp] = link
+                    sp += 1
+        else:
+            first, n_leaf = leaf_range(entry)
             for j in range(first, first + n_leaf):
-                va = (tris[j, 0, 0], tris[j, 0, 1], tris[j, 0, 2])
-                vb = (tris[j, 1, 0], tris[j, 1, 1], tris[j, 1, 2])
-                vc = (tris[j, 2, 0], tris[j, 2, 1], tris[j, 2, 2])
+                # float64 before any arithmetic (the triangles may be stored float32).
+                va = (np.float64(tris[j, 0, 0]), np.float64(tris[j, 0, 1]),
+                      np.float64(tris[j, 0, 2]))
+                vb = (np.float64(tris[j, 1, 0]), np.float64(tris[j, 1, 1]),
+                      np.float64(tris[j, 1, 2]))
+                vc = (np.float64(tris[j, 2, 0]), np.float64(tris[j, 2, 1]),
+                      np.float64(tris[j, 2, 2]))
                 dist, qt, qs = segment_triangle(p0, p1, va, vb, vc)
                 if dist <= radius:
                     if count < cap:
@@ -191,19 +210,10 @@ def contacts_kernel(nb, ni, tris, perm, depth, ax, ay, az, bx, by, bz, radius, o
                             out_pt[count, k] = qt[k]
                             out_ps[count, k] = qs[k]
                     count += 1
-        else:
-            left = ni[node, 6]
-            for c in range(2):
-                child = left + 1 - c
-                if (nb[child, 0] <= hi_x and nb[child, 3] >= lo_x and nb[child, 1] <= hi_y
-                        and nb[child, 4] >= lo_y and nb[child, 2] <= hi_z
-                        and nb[child, 5] >= lo_z):
-                    stack[sp] = child
-                    sp += 1
         if sp == 0:
             break
         sp -= 1
-        node = stack[sp]
+        entry = stack[sp]
     return count
 
 
@@ -229,5 +239,7 @@ class ContactBuffer:
         if count > self.tri.shape[0]:
             self._alloc(max(count, 2 * self.tri.shape[0]))
             count = contacts_kernel(*args, self.tri, self.pt, self.ps, self.d)
-        return (self.tri[:count].copy(), self.pt[:count].copy(), self.ps[:count].copy(),
-                self.d[:count].copy())
+        # In input-triangle order: the controller's solver takes contacts in the order given, so
+        # this keeps its path independent of the tree's layout and visiting order.
+        order = np.argsort(self.tri[:count], kind="stable")
+        return self.tri[order], self.pt[order], self.ps[order], self.d[order]

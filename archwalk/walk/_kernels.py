@@ -1,4 +1,5 @@
-"""Numba kernels for ray queries against the flattened BVH built by `archwalk.walk.bvh`.
+"""Numba kernels for one ray against one triangle, shared by the traversals of
+`archwalk.walk._wide_traversal`.
 
 Everything here works in the scene frame, in metres, in float64, on triangles stored in BVH leaf
 order (``tris[j]`` is the triangle of leaf slot ``j``; the caller maps slots back to input indices).
@@ -11,13 +12,17 @@ values and no ray slips between them.  When an edge function rounds to exactly 0
 exactly (Dekker's error-free product, the float64 analogue of the paper's double fallback), which
 keeps that decision consistent for both triangles as well.  Both faces are reported.
 
-The box test is the slab test with Ize's correction ("Robust BVH Ray Traversal", JCGT 2013): the
-far distance is scaled by 1 + 2*gamma(3) so rounding can never cull a box the ray really enters;
-the node boxes themselves are float32 rounded outward, so they always contain their triangles.
+Triangles may be stored float32 (when that is lossless) or float64: numba compiles one
+specialisation per dtype, and every coordinate is converted to float64 before any arithmetic, so
+both give bit-identical answers for the same values.
 
 The functions here are inlined (``inline="always"``) into the range kernels of
 `archwalk.walk._batches`, once each: a numba call that passes arrays pays reference counting on
 every array, which would cost more than a triangle test.
+
+Numba's disk cache checks only the source file of each cached function, not of what it inlines:
+after editing this file, delete the cached kernels (``archwalk/walk/__pycache__/*.nbi`` and
+``*.nbc``, or the folder NUMBA_CACHE_DIR names), or the range kernels keep the old code.
 
 No kernel uses fastmath: fused or reassociated arithmetic would break the exact antisymmetry of the
 edge functions that watertightness rests on.
@@ -29,8 +34,6 @@ import numpy as np
 from numba import njit
 
 _EPS = 2.0 ** -53
-# Ize's conservative factor for the far slab distance: 1 + 2 * gamma(3).
-_ROBUST = 1.0 + 2.0 * (3.0 * _EPS) / (1.0 - 3.0 * _EPS)
 # A projected area (det) this small next to the products it came from is rounding noise: the ray
 # lies in the triangle's plane and T / det would be a meaningless number, so it is a miss.
 _NOISE = 2.0 ** -46
@@ -94,15 +97,15 @@ def tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, t_max):
     Hits strictly beyond t_max are misses; a hit at exactly t_max is kept only when t_max is not a
     previous hit (the caller passes the current nearest).  okx, oky, okz are the ray origin's
     coordinates permuted by (kx, ky, kz)."""
-    akx = tris[j, 0, kx] - okx
-    aky = tris[j, 0, ky] - oky
-    akz = tris[j, 0, kz] - okz
-    bkx = tris[j, 1, kx] - okx
-    bky = tris[j, 1, ky] - oky
-    bkz = tris[j, 1, kz] - okz
-    ckx = tris[j, 2, kx] - okx
-    cky = tris[j, 2, ky] - oky
-    ckz = tris[j, 2, kz] - okz
+    akx = np.float64(tris[j, 0, kx]) - okx
+    aky = np.float64(tris[j, 0, ky]) - oky
+    akz = np.float64(tris[j, 0, kz]) - okz
+    bkx = np.float64(tris[j, 1, kx]) - okx
+    bky = np.float64(tris[j, 1, ky]) - oky
+    bkz = np.float64(tris[j, 1, kz]) - okz
+    ckx = np.float64(tris[j, 2, kx]) - okx
+    cky = np.float64(tris[j, 2, ky]) - oky
+    ckz = np.float64(tris[j, 2, kz]) - okz
     a_x = akx - sx * akz
     a_y = aky - sy * akz
     b_x = bkx - sx * bkz
@@ -143,154 +146,6 @@ def tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, t_max):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def box_enter(nb, node, ox, oy, oz, ix, iy, iz, nx, ny, nz, t_max):
-    """Entry distance of the ray into node box ``node`` within [0, t_max], or inf if it misses.
-    nx, ny, nz index the near slab per axis (0 / 3, 1 / 4, 2 / 5 by the sign of the direction).
-    Comparisons are written so a NaN slab (origin exactly on a slab with a zero direction
-    component) is ignored, which keeps the test conservative."""
-    t_near = 0.0
-    t_far = t_max
-    t = (nb[node, nx] - ox) * ix
-    if t > t_near:
-        t_near = t
-    t = (nb[node, ny] - oy) * iy
-    if t > t_near:
-        t_near = t
-    t = (nb[node, nz] - oz) * iz
-    if t > t_near:
-        t_near = t
-    t = (nb[node, 3 - nx] - ox) * ix
-    if t < t_far:
-        t_far = t
-    t = (nb[node, 5 - ny] - oy) * iy
-    if t < t_far:
-        t_far = t
-    t = (nb[node, 7 - nz] - oz) * iz
-    if t < t_far:
-        t_far = t
-    if t_near <= t_far * _ROBUST:
-        return t_near
-    return np.inf
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def near_slabs(ix, iy, iz):
-    """Column of the near slab per axis for the box test."""
-    return (0 if ix >= 0.0 else 3), (1 if iy >= 0.0 else 4), (2 if iz >= 0.0 else 5)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def closest_hit(nb, ni, tris, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max):
-    """Nearest hit of a unit-direction ray: (t, slot) or (inf, -1)."""
-    best_t = t_max
-    best_j = -1
-    if nb.shape[0] == 0:
-        return np.inf, -1
-    kx, ky, kz, sx, sy, sz = ray_setup(dx, dy, dz)
-    ix = 1.0 / dx
-    iy = 1.0 / dy
-    iz = 1.0 / dz
-    nx, ny, nz = near_slabs(ix, iy, iz)
-    o = (ox, oy, oz)
-    okx = o[kx]
-    oky = o[ky]
-    okz = o[kz]
-    if box_enter(nb, 0, ox, oy, oz, ix, iy, iz, nx, ny, nz, best_t) == np.inf:
-        return np.inf, -1
-    node = 0
-    sp = 0
-    while True:
-        count = ni[node, 7]
-        if count > 0:
-            first = ni[node, 6]
-            for j in range(first, first + count):
-                t = tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t)
-                # A hit exactly at t_max counts; a miss (inf) never does.
-                if t < best_t or (t == best_t and best_j < 0 and t < np.inf):
-                    best_t = t
-                    best_j = j
-        else:
-            left = ni[node, 6]
-            t_l = box_enter(nb, left, ox, oy, oz, ix, iy, iz, nx, ny, nz, best_t)
-            t_r = box_enter(nb, left + 1, ox, oy, oz, ix, iy, iz, nx, ny, nz, best_t)
-            if t_l != np.inf:
-                if t_r != np.inf:
-                    if t_l <= t_r:
-                        stack_n[sp] = left + 1
-                        stack_t[sp] = t_r
-                        node = left
-                    else:
-                        stack_n[sp] = left
-                        stack_t[sp] = t_l
-                        node = left + 1
-                    sp += 1
-                else:
-                    node = left
-                continue
-            elif t_r != np.inf:
-                node = left + 1
-                continue
-        # Pop the next node that may still hold a nearer hit.
-        found = False
-        while sp > 0:
-            sp -= 1
-            if stack_t[sp] <= best_t * _ROBUST:
-                node = stack_n[sp]
-                found = True
-                break
-        if not found:
-            break
-    if best_j < 0:
-        return np.inf, -1
-    return best_t, best_j
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def any_hit(nb, ni, tris, stack_n, ox, oy, oz, dx, dy, dz, t_max):
-    """True if the unit-direction ray hits anything at 0 <= t <= t_max."""
-    if nb.shape[0] == 0:
-        return False
-    kx, ky, kz, sx, sy, sz = ray_setup(dx, dy, dz)
-    ix = 1.0 / dx
-    iy = 1.0 / dy
-    iz = 1.0 / dz
-    nx, ny, nz = near_slabs(ix, iy, iz)
-    o = (ox, oy, oz)
-    okx = o[kx]
-    oky = o[ky]
-    okz = o[kz]
-    if box_enter(nb, 0, ox, oy, oz, ix, iy, iz, nx, ny, nz, t_max) == np.inf:
-        return False
-    node = 0
-    sp = 0
-    while True:
-        count = ni[node, 7]
-        if count > 0:
-            first = ni[node, 6]
-            for j in range(first, first + count):
-                if tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, t_max) != np.inf:
-                    return True
-        else:
-            left = ni[node, 6]
-            hit_l = box_enter(nb, left, ox, oy, oz, ix, iy, iz, nx, ny, nz, t_max) != np.inf
-            hit_r = box_enter(nb, left + 1, ox, oy, oz, ix, iy, iz, nx, ny, nz, t_max) != np.inf
-            if hit_l:
-                if hit_r:
-                    stack_n[sp] = left + 1
-                    sp += 1
-                node = left
-                continue
-            elif hit_r:
-                node = left + 1
-                continue
-        if sp == 0:
-            break
-        sp -= 1
-        node = stack_n[sp]
-    return False
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def unit_direction(dx, dy, dz):
     """(dx, dy, dz) / |d| and whether it is usable (finite, non-zero)."""
     n = np.sqrt(dx * dx + dy * dy + dz * dz)
@@ -302,12 +157,16 @@ def unit_direction(dx, dy, dz):
 @njit(cache=True, error_model="numpy", inline="always")
 def geometric_normal(tris, j, dx, dy, dz):
     """Unit normal of slot j, flipped to face against the ray direction."""
-    e1x = tris[j, 1, 0] - tris[j, 0, 0]
-    e1y = tris[j, 1, 1] - tris[j, 0, 1]
-    e1z = tris[j, 1, 2] - tris[j, 0, 2]
-    e2x = tris[j, 2, 0] - tris[j, 0, 0]
-    e2y = tris[j, 2, 1] - tris[j, 0, 1]
-    e2z = tris[j, 2, 2] - tris[j, 0, 2]
+    # float64 before subtracting: a float32 - float32 difference would stay float32 in numba.
+    ax = np.float64(tris[j, 0, 0])
+    ay = np.float64(tris[j, 0, 1])
+    az = np.float64(tris[j, 0, 2])
+    e1x = np.float64(tris[j, 1, 0]) - ax
+    e1y = np.float64(tris[j, 1, 1]) - ay
+    e1z = np.float64(tris[j, 1, 2]) - az
+    e2x = np.float64(tris[j, 2, 0]) - ax
+    e2y = np.float64(tris[j, 2, 1]) - ay
+    e2z = np.float64(tris[j, 2, 2]) - az
     nx = e1y * e2z - e1z * e2y
     ny = e1z * e2x - e1x * e2z
     nz = e1x * e2y - e1y * e2x

@@ -1,15 +1,11 @@
 """A flattened bounding volume hierarchy over triangles, built with a binned surface-area
 heuristic (16 bins per axis, 3 axes) in numba.
 
-Layout (what the kernels in `archwalk.walk._kernels` traverse):
-
-* ``nodes`` float32 (M, 8), one 32-byte record per node: columns 0-5 the box [min x, y, z,
-  max x, y, z] in the scene frame, metres, rounded outward from the float64 triangle bounds so
-  every box contains its triangles exactly; columns 6-7, read as int32, a leaf's (first slot,
-  count >= 1) or an inner node's (left, 0), whose right child is ``left + 1`` (siblings side by
-  side, in one cache line).
-* ``triangles`` float64 (P, 3, 3): the hittable triangles in leaf-slot order; ``slot_to_input``
-  int32 (P,) maps a slot back to the caller's triangle index.
+The binary tree (``_bvh_build``: float32 boxes rounded outward from the float64 triangle bounds,
+so every box contains its triangles exactly, leaves of at most LEAF_SIZE triangles) is collapsed
+into a 4-wide tree of 128-byte nodes (``_bvh4``), which is what the kernels in
+`archwalk.walk._kernels` traverse.  Triangles are stored in leaf-slot order, float32 when that is
+lossless (see `BVH`), with ``slot_to_input`` mapping a slot back to the caller's triangle index.
 
 The build works on float32 boxes: the top levels run on one thread until the tree has split into
 subtrees of at most 1/64 of the triangles, which are then built in parallel and packed together.
@@ -23,6 +19,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from ._bvh4 import COL_CHILD, COL_COUNT, WIDE, WIDE_COLUMNS, aligned_empty, collapse_tree
 from ._bvh_build import LEAF_SIZE, build_frontier, build_subtree, pack_nodes, range_bounds
 
 _TOP_SLOTS = 1024          # node slots reserved for the serial top of a parallel build
@@ -88,8 +85,23 @@ def prepare_triangles(tris, boxes, status):
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
+def _inexact_in_float32(tris, source):
+    """How many coordinates of the triangles tris[source] (float64) a float32 cannot hold."""
+    bad = 0
+    for j in prange(source.shape[0]):
+        src = source[j]
+        for v in range(3):
+            for k in range(3):
+                x = tris[src, v, k]
+                if np.float64(np.float32(x)) != x:
+                    bad += 1
+    return bad
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
 def _gather(tris, source, out):
-    """out[j] = tris[source[j]] for (T, 3, 3) float64 triangles."""
+    """out[j] = tris[source[j]] for (T, 3, 3) triangles (out float64, or float32 when the caller
+    checked that the values are float32 numbers)."""
     for j in prange(source.shape[0]):
         src = source[j]
         for v in range(3):
@@ -97,19 +109,18 @@ def _gather(tris, source, out):
                 out[j, v, k] = tris[src, v, k]
 
 
-def _node_storage(count: int) -> np.ndarray:
-    """(count, 8) float32 node records placed so that rows 1, 3, 5, ... start on a 64-byte
-    boundary: sibling pairs (left children are always odd rows) then share one cache line."""
-    raw = np.empty(count * 8 + 16, np.float32)
-    shift = (32 - raw.ctypes.data % 64) % 64 // 4
-    return raw[shift:shift + count * 8].reshape(count, 8)
-
-
 @dataclass
 class BVH:
-    """A built hierarchy.  ``nodes`` float32 (M, 8) holds per node its bounds in columns 0-5 and,
-    read as int32 (``nodes_i``, the same memory), its (first slot | left child, count) in columns
-    6-7.  ``depth`` is the deepest node's depth (root = 0), which sizes the traversal stacks."""
+    """A built 4-wide hierarchy (layout in `archwalk.walk._bvh4`).
+
+    nodes:          float32 (W, 32) wide nodes, root 0; ``nodes_i`` is the same memory as int32.
+    triangles:      (P, 3, 3) hittable triangles in leaf-slot order, scene frame, metres:
+                    float32 when every coordinate is a float32 number (scene positions are
+                    float32, so this is lossless; the kernels compute in float64 either way),
+                    else float64.
+    slot_to_input:  int32 (P,) the caller's triangle index of each slot.
+    depth:          wide nodes on the longest root-to-leaf path (sizes the traversal stacks).
+    """
 
     nodes: np.ndarray
     triangles: np.ndarray
@@ -121,22 +132,20 @@ class BVH:
         return self.nodes.view(np.int32)
 
     @property
-    def node_bounds(self) -> np.ndarray:
-        """(M, 6) float32 view: min x, y, z, max x, y, z (scene frame, metres)."""
-        return self.nodes[:, :6]
-
-    @property
-    def node_info(self) -> np.ndarray:
-        """(M, 2) int32 view: (first slot, count) for leaves, (left child, 0) for inner nodes."""
-        return self.nodes_i[:, 6:8]
-
-    @property
     def node_count(self) -> int:
         return int(self.nodes.shape[0])
 
     @property
     def nbytes(self) -> int:
         return self.nodes.nbytes + self.triangles.nbytes + self.slot_to_input.nbytes
+
+    def child_slots(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every used child slot: (node (K,), link (K,) int32: wide node or first triangle slot,
+        count (K,) int32: 0 inner, 1..LEAF_SIZE leaf, box (K, 6) float32 min xyz, max xyz)."""
+        counts = self.nodes_i[:, COL_COUNT:COL_COUNT + WIDE]
+        node, slot = np.nonzero(counts >= 0)
+        box = np.stack([self.nodes[node, 4 * q + slot] for q in range(6)], axis=1)
+        return (node, self.nodes_i[node, COL_CHILD + slot], counts[node, slot], box)
 
 
 def build_bvh(triangles: np.ndarray, boxes: np.ndarray, input_index: np.ndarray) -> BVH:
@@ -146,7 +155,8 @@ def build_bvh(triangles: np.ndarray, boxes: np.ndarray, input_index: np.ndarray)
     place)."""
     n = int(boxes.shape[0])
     if n == 0:
-        return BVH(np.zeros((0, 8), np.float32), np.zeros((0, 3, 3)), np.zeros(0, np.int32), 0)
+        return BVH(np.zeros((0, WIDE_COLUMNS), np.float32), np.zeros((0, 3, 3), np.float32),
+                   np.zeros(0, np.int32), 0)
     idx = np.arange(n, dtype=np.int32)
     tmp = np.empty(12, np.float32)
     range_bounds(boxes, 0, n, tmp)
@@ -180,11 +190,11 @@ def build_bvh(triangles: np.ndarray, boxes: np.ndarray, input_index: np.ndarray)
     else:
         node_bounds = nb[:top_used]
         node_info = ni[:top_used]
-    nodes = _node_storage(node_bounds.shape[0])
-    nodes[:, :6] = node_bounds
-    nodes.view(np.int32)[:, 6:8] = node_info
-    del nb, ni, node_bounds, node_info
+    del nb, ni
+    nodes, wide_depth = collapse_tree(node_bounds, node_info, int(depth))
+    del node_bounds, node_info
     source = input_index[idx]
-    ordered = np.empty((n, 3, 3), np.float64)
+    dtype = np.float32 if _inexact_in_float32(triangles, source) == 0 else np.float64
+    ordered = aligned_empty((n, 3, 3), dtype)
     _gather(triangles, source, ordered)
-    return BVH(nodes, ordered, source.astype(np.int32, copy=False), int(depth))
+    return BVH(nodes, ordered, source.astype(np.int32, copy=False), wide_depth)

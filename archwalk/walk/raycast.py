@@ -1,11 +1,12 @@
 """Exact CPU ray casting and contact queries against every triangle of a scene.
 
 All inputs and outputs are in the scene frame (`archwalk.scene`), metres, float64.  The triangles
-are kept in float64 relative to ``Scene.origin_m`` so a georeferenced model far from the file
-origin is as exact as one at the origin.  Rays are watertight (a ray aimed exactly at a shared edge
-or vertex of a closed mesh never slips through, see `archwalk.walk._kernels`) and both faces of
-every triangle are hit.  Distances are metres along the normalised direction; hits at distance 0
-(the origin on a surface) count.
+are kept relative to ``Scene.origin_m`` so a georeferenced model far from the file origin is as
+exact as one at the origin; they are stored float32 when every coordinate is a float32 number
+(scene positions are, so this is lossless) and float64 otherwise, and all arithmetic is float64.
+Rays are watertight (a ray aimed exactly at a shared edge or vertex of a closed mesh never slips
+through, see `archwalk.walk._kernels`) and both faces of every triangle are hit.  Distances are
+metres along the normalised direction; hits at distance 0 (the origin on a surface) count.
 """
 
 from __future__ import annotations
@@ -47,6 +48,8 @@ class Hit:
 
 
 _F64 = np.dtype(np.float64)
+_ROWS3 = (24, 8)           # strides of a C-contiguous (N, 3) float64 array
+_trace_rays = _batches.trace_rays
 _PER_RAY_NONE = np.empty(0, np.float64)  # "one scalar limit for every ray" for the kernels
 
 
@@ -120,6 +123,8 @@ class RayCaster:
         self._tris = bvh.triangles
         self._perm = bvh.slot_to_input
         self._depth = bvh.depth
+        # The kernels' leading arguments, in one tuple: fewer attribute look-ups per call.
+        self._tree = (self._nb, self._ni, self._tris, self._perm, self._depth)
         self._contacts = _contacts.ContactBuffer()
 
     @classmethod
@@ -178,19 +183,29 @@ class RayCaster:
         """Nearest hits of N rays.  origins, directions (N, 3) (or (3,) for one ray), t_max
         scalar or (N,) metres.  Returns (distance (N,) float64, inf = miss; triangle (N,) int64,
         -1 = miss; normal (N, 3) float64 unit, facing against the ray, 0 on a miss)."""
-        o = _as_rays(origins, "origins")
-        d = _as_rays(directions, "directions", o.shape[0])
+        o = origins
+        d = directions
+        # Fast path, what the controller passes: (N, 3) C-contiguous float64 arrays (strides
+        # (24, 8) say all of shape, layout and item size at once) and a float limit.  At 9 rays
+        # the checks would otherwise cost a tenth of the query.
+        if not (type(o) is np.ndarray and o.dtype is _F64 and o.strides == _ROWS3):
+            o = _as_rays(origins, "origins")
         n = o.shape[0]
-        tm, t_all = self._t_max_array(t_max, n)
+        if not (type(d) is np.ndarray and d.dtype is _F64 and d.strides == _ROWS3
+                and d.shape[0] == n):
+            d = _as_rays(directions, "directions", n)
+        if type(t_max) is float:
+            tm, t_all = _PER_RAY_NONE, t_max
+        else:
+            tm, t_all = self._t_max_array(t_max, n)
         out_t = np.empty(n, np.float64)
         out_tri = np.empty(n, np.int64)
         out_n = np.empty((n, 3), np.float64)
         if n <= _SERIAL_MAX:
-            _batches.trace_rays(self._nb, self._ni, self._tris, self._perm, self._depth, o, d, tm,
-                                t_all, _NO_ORDER, 0, n, out_t, out_tri, out_n)
+            _trace_rays(*self._tree, o, d, tm, t_all, _NO_ORDER, 0, n, out_t, out_tri, out_n)
         else:
-            _batches.cast_rays_parallel(self._nb, self._ni, self._tris, self._perm, self._depth,
-                                        o, d, tm, t_all, _order(o, d), out_t, out_tri, out_n)
+            _batches.cast_rays_parallel(*self._tree, o, d, tm, t_all, _order(o, d), out_t,
+                                        out_tri, out_n)
         return out_t, out_tri, out_n
 
     def occluded_batch(self, origins, directions, t_max=np.inf) -> np.ndarray:
@@ -214,7 +229,8 @@ class RayCaster:
 
         Returns (triangle (K,) int64 input indices, closest point on the triangle (K, 3),
         closest point on the segment (K, 3), distance (K,) metres), all float64 scene frame,
-        in no particular order.  Distance 0 means the segment touches or crosses the triangle."""
+        in increasing triangle order.  Distance 0 means the segment touches or crosses the
+        triangle."""
         return self._contacts.query(self, np.asarray(a, np.float64), np.asarray(b, np.float64),
                                     float(radius))
 

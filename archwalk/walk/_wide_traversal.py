@@ -1,0 +1,276 @@
+"""Traversal of the 4-wide BVH (layout in `archwalk.walk._bvh4`) for one ray: nearest hit and
+any hit.  Scene frame, metres, float64 arithmetic on float32 boxes and float32 or float64
+triangles (see `archwalk.walk._kernels`).
+
+Each visit of a wide node tests its 4 child boxes with the slab test and Ize's correction
+("Robust BVH Ray Traversal", JCGT 2013): the far distance is scaled by 1 + 2*gamma(3) so rounding
+can never cull a box the ray really enters; the boxes themselves are rounded outward, so they
+always contain their triangles.  The children the ray enters go on the stack with their entry
+distances, sorted so the nearest is visited next; popped entries farther than the best hit so far
+are dropped.  A stack entry >= 0 is a wide node, < 0 a leaf: ``-1 - (first * 8 + count)``.
+
+Every pushed entry is prefetched (``llvm.prefetch``: both lines of a node, the first line of a
+leaf's triangles) as it is pushed: a cold query otherwise waits on one cache miss after another,
+and the siblings' lines can arrive while the nearest child is being visited.  Functions are
+``inline="always"`` so each range kernel of `archwalk.walk._batches` gets its own copy without
+per-call array reference counting.
+
+Numba's disk cache checks only the source file of each cached function, not of what it inlines:
+after editing this file, delete the cached kernels (``archwalk/walk/__pycache__/*.nbi`` and
+``*.nbc``, or the folder NUMBA_CACHE_DIR names), or the range kernels keep the old code.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from ._bvh4 import COL_CHILD, COL_COUNT, WIDE, WIDE_COLUMNS
+from ._kernels import ray_setup, tri_intersect
+
+_EPS = 2.0 ** -53
+# Ize's conservative factor for the far slab distance: 1 + 2 * gamma(3).
+_ROBUST = 1.0 + 2.0 * (3.0 * _EPS) / (1.0 - 3.0 * _EPS)
+_LEAF_SHIFT = 3          # a leaf entry packs (first << 3) | count, count <= LEAF_SIZE < 8
+_LEAF_MASK = 7
+_LINE = 64               # bytes per cache line
+
+
+@intrinsic
+def prefetch(typingctx, arr, index):
+    """Hint the CPU to fetch the cache line holding element ``index`` of the C-contiguous array
+    ``arr`` (flat element index).  No effect on results; an out-of-range address is harmless."""
+    if not isinstance(arr, types.Array) or not isinstance(index, types.Integer):
+        return None
+    sig = types.void(arr, index)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        ptr = builder.gep(ary.data, [args[1]])
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
+        # read access, high temporal locality, data cache
+        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def prefetch_node(nodes, node):
+    """Both cache lines of wide node ``node``."""
+    prefetch(nodes, node * WIDE_COLUMNS)
+    prefetch(nodes, node * WIDE_COLUMNS + WIDE_COLUMNS // 2)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def prefetch_leaf(tris, first, count):
+    """Every cache line of triangle slots first .. first + count - 1."""
+    step = _LINE // tris.itemsize
+    end = (first + count) * 9
+    for e in range(first * 9, end, step):
+        prefetch(tris, e)
+    prefetch(tris, end - 1)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def leaf_entry(first, count):
+    return -1 - ((first << _LEAF_SHIFT) | count)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def leaf_range(entry):
+    """(first slot, count) of a leaf stack entry (< 0)."""
+    code = -1 - entry
+    return code >> _LEAF_SHIFT, code & _LEAF_MASK
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def slab_setup(dx, dy, dz):
+    """Inverse direction and each axis's near-slab column base in a wide node (min x / y / z at
+    columns 0 / 4 / 8, max at 12 / 16 / 20), by the sign of the direction."""
+    ix = 1.0 / dx
+    iy = 1.0 / dy
+    iz = 1.0 / dz
+    bx = 0 if ix >= 0.0 else 12
+    by = 4 if iy >= 0.0 else 16
+    bz = 8 if iz >= 0.0 else 20
+    return ix, iy, iz, bx, by, bz
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def child_enter(nodes, node, c, ox, oy, oz, ix, iy, iz, bx, by, bz, t_max):
+    """Entry distance of the ray into child box ``c`` of wide node ``node`` within [0, t_max],
+    or inf if it misses.  Comparisons are written so a NaN slab (origin exactly on a slab with a
+    zero direction component) is ignored, which keeps the test conservative; an empty slot's
+    inverted box (+inf .. -inf) is never entered."""
+    t_near = 0.0
+    t_far = t_max
+    t = (np.float64(nodes[node, bx + c]) - ox) * ix
+    if t > t_near:
+        t_near = t
+    t = (np.float64(nodes[node, by + c]) - oy) * iy
+    if t > t_near:
+        t_near = t
+    t = (np.float64(nodes[node, bz + c]) - oz) * iz
+    if t > t_near:
+        t_near = t
+    t = (np.float64(nodes[node, 12 - bx + c]) - ox) * ix
+    if t < t_far:
+        t_far = t
+    t = (np.float64(nodes[node, 20 - by + c]) - oy) * iy
+    if t < t_far:
+        t_far = t
+    t = (np.float64(nodes[node, 28 - bz + c]) - oz) * iz
+    if t < t_far:
+        t_far = t
+    if t_near <= t_far * _ROBUST:
+        return t_near
+    return np.inf
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def push_child(nodes, nodes_i, tris, node, c, hit, stack_n, sp):
+    """Push child ``c`` of wide node ``node`` if ``hit``, and prefetch what it points to; returns
+    the new stack pointer (the caller stores the entry distance beside it).  Written without
+    branches (the entry is stored either way and the pointer advances by ``hit``; a prefetch that
+    is not needed goes to the current node or the first triangle, already in cache): whether a
+    ray enters a box is a coin toss to the branch predictor, and a mispredicted branch costs as
+    much as the arithmetic of a whole box test."""
+    link = nodes_i[node, COL_CHILD + c]
+    count = nodes_i[node, COL_COUNT + c]
+    leaf = count > 0
+    stack_n[sp] = leaf_entry(link, count) if leaf else link
+    # The first line of a leaf only: prefetching each of its 2-3 lines in a loop cost more on
+    # warm queries than it saved on cold ones (measured).
+    prefetch_node(nodes, link if (hit and not leaf) else node)
+    prefetch(tris, link * 9 if (hit and leaf) else 0)
+    return sp + (1 if hit else 0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _order_pair(stack_n, stack_t, a, b):
+    """Swap entries a < b so the nearer one (smaller t) is at b, the higher slot."""
+    ta = stack_t[a]
+    tb = stack_t[b]
+    na = stack_n[a]
+    nb = stack_n[b]
+    swap = ta < tb
+    stack_t[a] = tb if swap else ta
+    stack_t[b] = ta if swap else tb
+    stack_n[a] = nb if swap else na
+    stack_n[b] = na if swap else nb
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def sort_pushed(stack_n, stack_t, base, sp):
+    """Sort the 0..4 entries just pushed, stack[base:sp], farthest first, so the nearest pops
+    next (sorting networks of 1, 3 and 5 compare-exchanges)."""
+    k = sp - base
+    if k < 2:
+        return
+    if k == 2:
+        _order_pair(stack_n, stack_t, base, base + 1)
+    elif k == 3:
+        _order_pair(stack_n, stack_t, base, base + 1)
+        _order_pair(stack_n, stack_t, base + 1, base + 2)
+        _order_pair(stack_n, stack_t, base, base + 1)
+    else:
+        _order_pair(stack_n, stack_t, base, base + 1)
+        _order_pair(stack_n, stack_t, base + 2, base + 3)
+        _order_pair(stack_n, stack_t, base, base + 2)
+        _order_pair(stack_n, stack_t, base + 1, base + 3)
+        _order_pair(stack_n, stack_t, base + 1, base + 2)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def stack_size(depth):
+    """Entries a traversal stack needs for a wide tree ``depth`` nodes deep: at most 3 pending
+    siblings per level on the current path plus the 4 children just pushed."""
+    return 3 * depth + 4
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def closest_hit(nodes, nodes_i, tris, perm, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max):
+    """Nearest hit of a unit-direction ray at 0 <= t <= t_max: (t, slot) or (inf, -1); ``perm``
+    maps slots to input indices (ties go to the lowest one)."""
+    if nodes.shape[0] == 0:
+        return np.inf, -1
+    kx, ky, kz, sx, sy, sz = ray_setup(dx, dy, dz)
+    ix, iy, iz, bx, by, bz = slab_setup(dx, dy, dz)
+    o = (ox, oy, oz)
+    okx = o[kx]
+    oky = o[ky]
+    okz = o[kz]
+    best_t = t_max
+    best_j = -1
+    entry = 0
+    sp = 0
+    while True:
+        if entry >= 0:
+            base = sp
+            for c in range(WIDE):
+                t = child_enter(nodes, entry, c, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t)
+                stack_t[sp] = t
+                sp = push_child(nodes, nodes_i, tris, entry, c, t < np.inf, stack_n, sp)
+            sort_pushed(stack_n, stack_t, base, sp)
+        else:
+            first, count = leaf_range(entry)
+            for j in range(first, first + count):
+                t = tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t)
+                # A hit exactly at t_max counts; a miss (inf) never does.  Of hits at the same
+                # distance (a ray through a shared edge or vertex) the lowest input index wins,
+                # so the answer does not depend on the tree's layout or visiting order.
+                if t < best_t or (t == best_t and t < np.inf
+                                  and (best_j < 0 or perm[j] < perm[best_j])):
+                    best_t = t
+                    best_j = j
+        # Pop the next entry that may still hold a nearer hit.
+        found = False
+        while sp > 0:
+            sp -= 1
+            if stack_t[sp] <= best_t * _ROBUST:
+                entry = stack_n[sp]
+                found = True
+                break
+        if not found:
+            break
+    if best_j < 0:
+        return np.inf, -1
+    return best_t, best_j
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def any_hit(nodes, nodes_i, tris, stack_n, ox, oy, oz, dx, dy, dz, t_max):
+    """True if the unit-direction ray hits anything at 0 <= t <= t_max."""
+    if nodes.shape[0] == 0:
+        return False
+    kx, ky, kz, sx, sy, sz = ray_setup(dx, dy, dz)
+    ix, iy, iz, bx, by, bz = slab_setup(dx, dy, dz)
+    o = (ox, oy, oz)
+    okx = o[kx]
+    oky = o[ky]
+    okz = o[kz]
+    entry = 0
+    sp = 0
+    while True:
+        if entry >= 0:
+            for c in range(WIDE):
+                t = child_enter(nodes, entry, c, ox, oy, oz, ix, iy, iz, bx, by, bz, t_max)
+                sp = push_child(nodes, nodes_i, tris, entry, c, t < np.inf, stack_n, sp)
+        else:
+            first, count = leaf_range(entry)
+            for j in range(first, first + count):
+                if tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz,
+                                 t_max) != np.inf:
+                    return True
+        if sp == 0:
+            break
+        sp -= 1
+        entry = stack_n[sp]
+    return False
