@@ -5,9 +5,10 @@ culls what the requested output does not need, allocates the textures, and runs 
   an earlier pass wrote, and may read *and* write a resource to modify it in place (glass blends
   into ``hdr``).
 * **Culling** walks backwards from the sink(s): a pass runs when it is active and writes
-  something still needed; what it reads becomes needed.  A running pass may skip those of its
-  outputs nobody reads (`output_needed`); only what was read counts as produced.  A pass that is disabled, inactive this
-  frame (e.g. glass with no glass in the scene) or whose outputs nobody reads is skipped.
+  something still needed; what it reads becomes needed.  A pass that is disabled, inactive
+  this frame (e.g. glass with no glass in the scene) or whose outputs nobody reads is skipped.
+  A running pass may leave out those of its outputs nobody reads (`output_needed`: the
+  G-buffer's object ids); only the outputs read count as produced.
   ``optional_reads`` are used when some pass produces them this frame (ask `available`) and are
   no error when none does — e.g. lighting reads "ao" only while an SSAO pass is enabled.
 * **Resources** are textures described by a `ResourceDesc` (format + size class).  Each name keeps

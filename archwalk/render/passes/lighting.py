@@ -7,8 +7,9 @@ upsamples depth-aware itself (four fetches; see `archwalk.render.passes.ao_blur`
 is multiplied by the sun's shadow-map visibility when ``frame.shadow`` is set (shadow_map pass).
 
 With the tone map folded in (``set_fold``; the renderer does so when no glass is drawn, unless
-``fold_tonemap`` is off) the pass also tone-maps and writes the RGBA8 LDR image the tone-map pass would have written:
-on llvmpipe a full-screen pass boundary costs more than the tone map's arithmetic.
+``fold_tonemap`` is off) the pass also tone-maps and writes the RGBA8 LDR image the tone-map
+pass would have written: on llvmpipe a full-screen pass boundary costs more than the tone
+map's arithmetic.
 
 Program variants (shadows, tone map, AO source) are compiled on first use and kept."""
 
