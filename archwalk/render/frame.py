@@ -49,6 +49,7 @@ class Frame:
     sun_dir: np.ndarray
     view_rel: np.ndarray = None       # float64: scene-frame point -> view space
     proj: np.ndarray = None           # float64: for the chosen depth convention
+    sky: dict = field(default_factory=dict)   # inc_sky.glsl's uniforms for sun_dir (render/sky.py)
     opaque_draws: list = field(default_factory=list)   # OPAQUE then MASK, front to back
     blend_draws: list = field(default_factory=list)    # BLEND, back to front
     draw_calls: int = 0
@@ -67,6 +68,7 @@ class Frame:
         origin = gpu_scene.origin_m if gpu_scene is not None else np.zeros(3)
         frame.view_rel = camera.view_matrix_relative(origin)
         frame.proj = projection_matrix(camera.fov_y_deg, w / h, near_m, far_m, reversed_z)
+        frame.sky = sky_uniforms(frame.sun_dir)    # once per frame, not per pass
         return frame
 
     @property
@@ -90,7 +92,7 @@ class Frame:
             "u_sun_dir": tuple(float(c) for c in self.sun_dir),
             "u_eye_offset": tuple(float(c) for c in eye_offset),
             "u_view_proj_rot": mat_bytes(self.proj @ rot),
-            **sky_uniforms(self.sun_dir),
+            **self.sky,
         }
 
 

@@ -250,7 +250,7 @@ class FrameGraph:
             elif profile:
                 self.ctx.finish()
                 timings[p.name] = (time.perf_counter() - t0) * 1000.0
-            self.produced |= plan.outputs.get(p.name, {d.name for d in p.writes})
+            self.produced |= plan.outputs[p.name]
         if profile and timer is not None:
             timings = timer.results()
         return timings

@@ -3,8 +3,10 @@ elevation, computed once per frame on the CPU and handed to the shaders as unifo
 (`sky_uniforms`).  The per-pixel part (the gradient along a view ray, the sun's glow and disc,
 the hemisphere blend by the surface normal) stays in ``shaders/inc_sky.glsl``.
 
-Evaluating these per pixel cost the lighting pass most of its arithmetic on llvmpipe, which
-runs both sides of the sky/surface branch for every pixel.
+They used to be evaluated for every pixel of the lighting and glass passes (on llvmpipe both
+sides of the sky/surface branch run for every pixel); once per frame is the right place for
+them, though on llvmpipe the lighting pass's time did not measurably change (its texture
+fetches dominate, benchmarks/bench_frame.py).
 
 The sky's colours follow the sun (s = sin of its elevation): blue by day, warm near the horizon
 at sunset, dark blue at night with a minimum ambient, so that night is dim but never black.

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ._kernels import geometric_normal, unit_direction
+from ._kernels import geometric_normal, usable_ray
 from ._wide_traversal import any_hit, closest_hit, stack_size
 
 
@@ -95,13 +95,11 @@ def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end,
         out_n[i, 0] = 0.0
         out_n[i, 1] = 0.0
         out_n[i, 2] = 0.0
-        dx, dy, dz, ok = unit_direction(d[i, 0], d[i, 1], d[i, 2])
         ox = o[i, 0]
         oy = o[i, 1]
         oz = o[i, 2]
-        if not ok or not (abs(ox) < np.inf and abs(oy) < np.inf and abs(oz) < np.inf):
-            continue
-        if not tm >= 0.0:
+        dx, dy, dz, ok = usable_ray(ox, oy, oz, d[i, 0], d[i, 1], d[i, 2], tm)
+        if not ok:
             continue
         t, j = closest_hit(nb, ni, tris, perm, stack_n, stack_t, ox, oy, oz, dx, dy, dz, tm)
         if j >= 0:
@@ -136,10 +134,8 @@ def cast_one(nb, ni, tris, perm, obj, depth, o, d, t_max, out):
     ox = o[0]
     oy = o[1]
     oz = o[2]
-    dx, dy, dz, ok = unit_direction(d[0], d[1], d[2])
-    if not ok or not (abs(ox) < np.inf and abs(oy) < np.inf and abs(oz) < np.inf):
-        return
-    if not t_max >= 0.0:
+    dx, dy, dz, ok = usable_ray(ox, oy, oz, d[0], d[1], d[2], t_max)
+    if not ok:
         return
     stack_n = np.empty(stack_size(depth), np.int32)
     stack_t = np.empty(stack_size(depth), np.float64)
@@ -170,13 +166,11 @@ def occluded_rays(nb, ni, tris, depth, o, d, t_max, t_all, order, start, end, ou
         i = order[q] if ordered else q
         tm = t_max[i] if per_ray else t_all
         out[i] = False
-        dx, dy, dz, ok = unit_direction(d[i, 0], d[i, 1], d[i, 2])
         ox = o[i, 0]
         oy = o[i, 1]
         oz = o[i, 2]
-        if not ok or not (abs(ox) < np.inf and abs(oy) < np.inf and abs(oz) < np.inf):
-            continue
-        if not tm >= 0.0:
+        dx, dy, dz, ok = usable_ray(ox, oy, oz, d[i, 0], d[i, 1], d[i, 2], tm)
+        if not ok:
             continue
         out[i] = any_hit(nb, ni, tris, stack_n, ox, oy, oz, dx, dy, dz, tm)
 

@@ -155,6 +155,15 @@ def unit_direction(dx, dy, dz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def usable_ray(ox, oy, oz, dx, dy, dz, t_max):
+    """The unit direction of a query ray and whether the query can be answered at all: a finite
+    origin, a finite non-zero direction and t_max >= 0 (a NaN limit is not)."""
+    ux, uy, uz, ok = unit_direction(dx, dy, dz)
+    ok = ok and abs(ox) < np.inf and abs(oy) < np.inf and abs(oz) < np.inf and t_max >= 0.0
+    return ux, uy, uz, ok
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def geometric_normal(tris, j, dx, dy, dz):
     """Unit normal of slot j, flipped to face against the ray direction."""
     # float64 before subtracting: a float32 - float32 difference would stay float32 in numba.

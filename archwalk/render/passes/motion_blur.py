@@ -65,10 +65,12 @@ def velocity_px(camera, previous, size, offsets: np.ndarray, uv: np.ndarray,
 
 
 class MotionBlurPass(RenderPass):
-    """``hdr`` + ``depth`` -> the 8-bit image: blurred, tone-mapped, and (``with_fxaa``, set by
-    `archwalk.render.postchain`) FXAA on the pixels that move less than half a pixel."""
+    """LDR image + ``depth`` -> the blurred LDR image; with ``with_fxaa`` (set by
+    `archwalk.render.postchain` when FXAA runs too) the pixels that move less than half a pixel
+    get FXAA in the same pass instead."""
 
     name = "motion_blur"
+    chain_output = "ldr_mb"
 
     def __init__(self, ctx, velocity_out: bool = False):
         """``velocity_out``: write the velocity (pixels, RGBA32F: x, y, length) instead of the
@@ -85,8 +87,8 @@ class MotionBlurPass(RenderPass):
         self.with_fxaa = False
         fmt = "rgba32f" if velocity_out else "rgba8"
         self._format = fmt
-        self.reads = ("hdr", "depth")
-        self.writes = (ResourceDesc("beauty", fmt),)
+        self.reads = ("ldr", "depth")
+        self.writes = (ResourceDesc(self.chain_output, fmt),)
         # one per (sample count, with_fxaa): the count is a compile-time constant
         self._programs: dict[tuple, FullscreenProgram] = {}
 
@@ -134,7 +136,6 @@ class MotionBlurPass(RenderPass):
             "u_size": (float(w), float(h)),
             "u_shutter": self.shutter,
             "u_max_blur_px": self.max_blur_px,
-            "u_exposure": float(frame.options.exposure),
             "u_texel": (1.0 / w, 1.0 / h),
         })
         with_fxaa = self.with_fxaa and not self.velocity_out
