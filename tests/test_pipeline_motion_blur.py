@@ -1,6 +1,7 @@
 """Motion blur by depth reprojection: a static camera leaves the image exactly as it was (also
-at a 1e6 m origin and after 10 000 tiny back-and-forth moves), and a known yaw turn smears a
-vertical edge over f * tan(dtheta) pixels."""
+at a 1e6 m origin and after 10 000 tiny back-and-forth moves), a known yaw turn smears a
+vertical edge over f * tan(dtheta) pixels and a sideways step over f * dx / z, and the CPU's
+test for pixels that barely move (which keep FXAA) never misses one."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ import imgcheck
 from imgcheck import quad, scene_of
 from archwalk.camera import Camera
 from archwalk.render.options import RenderOptions
-from archwalk.render.passes.motion_blur import velocity_px
+from archwalk.render.passes.motion_blur import still_pixels_possible, velocity_px
+from archwalk.render.projection import projection_matrix
 from archwalk.render.renderer import Renderer
 from archwalk.scene import Material
 
@@ -105,6 +107,20 @@ def test_yaw_turn_blurs_over_the_analytic_length(ctx, origin, turn_deg):
     assert np.abs(frac[:, :ramp_start]).max() < 0.02
 
 
+def test_a_sideways_step_blurs_over_the_parallax_length(ctx):
+    """An eye that moved: the wall 10 m ahead trails over f * dx / z pixels."""
+    cam = Camera(position_m=[0.0, 1.7, 0.0], yaw_deg=0.0, fov_y_deg=FOV)
+    prev = Camera(position_m=[0.5, 1.7, 0.0], yaw_deg=0.0, fov_y_deg=FOV)   # 0.5 m to the right
+    r = make_renderer(ctx, edge_scene())
+    try:
+        img, stats = frame(r, cam, prev)
+    finally:
+        r.release()
+    assert "motion_blur" in stats.passes_run
+    length, _ = smear_length_px(img)
+    assert abs(length - F_PX * 0.5 / 10.0) < 1.0, length
+
+
 def test_blur_length_is_clamped(ctx):
     cam = Camera(position_m=[0.0, 1.7, 0.0], yaw_deg=0.0, fov_y_deg=FOV)
     prev = Camera(position_m=[0.0, 1.7, 0.0], yaw_deg=15.0, fov_y_deg=FOV)   # 55 px unclamped
@@ -147,3 +163,48 @@ def test_back_and_forth_moves_return_to_zero_velocity(ctx):
     finally:
         r.release()
     imgcheck.assert_close(blurred, plain, 0.0, "motion_back_and_forth")
+
+
+
+class _Frame:
+    """What `gather_plan` reads of a frame."""
+
+    def __init__(self, camera, size=(W, H)):
+        self.camera, self.size = camera, size
+        self.near_m, self.far_m, self.reversed_z = 0.1, 1000.0, True
+        self.proj = projection_matrix(camera.fov_y_deg, size[0] / size[1], 0.1, 1000.0, True)
+
+
+def _pixel_velocities(cam, prev, shutter, max_px):
+    """Velocity (px) at every pixel centre for an eye that did not move (so depth-free), from
+    the numpy model of the shader, clamped to max_px; rows bottom-up, (H * W, 2)."""
+    u, v = np.meshgrid((np.arange(W) + 0.5) / W, (np.arange(H) + 0.5) / H)
+    uv = np.stack([u.ravel(), v.ravel()], -1)
+    tan_y = math.tan(math.radians(cam.fov_y_deg / 2))
+    rays = np.stack([(uv[:, 0] * 2 - 1) * tan_y * W / H, (uv[:, 1] * 2 - 1) * tan_y,
+                     -np.ones(len(uv))], -1)
+    dirs = (cam.rotation_matrix()[:3, :3].T @ rays.T).T
+    vel = velocity_px(cam, prev, (W, H), np.concatenate([dirs, np.zeros((len(uv), 1))], 1), uv,
+                      shutter)
+    length = np.linalg.norm(vel, axis=1, keepdims=True)
+    return vel * np.minimum(1.0, max_px / np.maximum(length, 1e-12))
+
+
+@pytest.mark.parametrize("yaw, pitch", [(0.05, 0.0), (0.1, 0.15), (0.2, 0.0), (0.3, 0.1),
+                                        (1.0, -0.5), (4.0, 2.0), (20.0, 0)])
+def test_still_pixels_are_found_whenever_one_exists(yaw, pitch):
+    cam = Camera(position_m=[3.0, 1.7, -2.0], yaw_deg=30.0, pitch_deg=-10.0, fov_y_deg=FOV)
+    prev = Camera(position_m=cam.position_m.copy(), yaw_deg=30.0 + yaw, pitch_deg=-10.0 + pitch,
+                  fov_y_deg=FOV)
+    shortest = np.linalg.norm(_pixel_velocities(cam, prev, 0.5, 32.0), axis=1).min()
+    found = still_pixels_possible(_Frame(cam), prev, 0.5, 32.0)
+    if shortest < 0.5:
+        assert found, shortest          # that pixel keeps its FXAA'd value: FXAA must run
+    elif shortest > 1.0:
+        assert not found, shortest      # every pixel is blurred: FXAA's code is left out
+
+
+def test_an_eye_that_moved_may_leave_still_pixels():
+    cam = Camera(position_m=[3.0, 1.7, -2.0], yaw_deg=30.0, fov_y_deg=FOV)
+    prev = Camera(position_m=[3.0, 1.7, -2.01], yaw_deg=33.0, fov_y_deg=FOV)
+    assert still_pixels_possible(_Frame(cam), prev, 0.5, 32.0)

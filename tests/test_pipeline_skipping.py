@@ -1,7 +1,9 @@
 """Skipping work a frame does not need, as the statistics show it: no texture sampled when no
 material has one, the tone map folded into lighting when no glass is drawn (``fold_tonemap``),
 FXAA folded into motion blur when both run, and the G-buffer's opaque draws ordered front to
-back (early depth rejects hidden fragments)."""
+back (early depth rejects hidden fragments).  And work skipped by a depth test inside a pass:
+lighting shades sky and surfaces in two depth-tested draws, FXAA runs in full only where its
+edge mark is set; both give exactly the image of one draw."""
 
 from __future__ import annotations
 
@@ -82,15 +84,16 @@ def test_tone_map_folds_into_lighting_without_glass(ctx):
     assert "glass" in glass.passes_run and "tonemap" in glass.passes_run
 
 
-def _moving_frame(ctx, **options):
-    """A frame whose camera turned 0.2 degrees since the last: motion blur has work."""
+def _moving_frame(ctx, turn_deg=0.2, with_plan=False, **options):
+    """A frame whose camera turned ``turn_deg`` since the last: motion blur has work."""
     r = Renderer(ctx, RenderOptions(motion_blur=True, **options))
     try:
         r.set_scene(room())
         blur = r.pass_named("motion_blur")
-        blur.previous_camera = Camera(position_m=[0, 1.6, 0], pitch_deg=-10.0, yaw_deg=0.2)
+        blur.previous_camera = Camera(position_m=[0, 1.6, 0], pitch_deg=-10.0, yaw_deg=turn_deg)
         stats = r.render(Camera(position_m=[0, 1.6, 0], pitch_deg=-10.0), (W, H))
-        return stats, r.read_aov("beauty").astype(np.int32)
+        out = stats, r.read_aov("beauty").astype(np.int32)
+        return (*out, blur.fxaa_compiled_in) if with_plan else out
     finally:
         r.release()
 
@@ -111,7 +114,53 @@ def test_motion_blur_does_fxaa_on_the_pixels_that_do_not_move(ctx):
     imgcheck.assert_close(still_plain, plain, 0, "motion_blur_plain_still")
 
 
+def test_a_turn_that_moves_every_pixel_leaves_fxaa_out(ctx):
+    # 0.2 degrees at 160 px: a third of a pixel, so the FXAA'd still pixels are compiled in
+    assert _moving_frame(ctx, with_plan=True)[2]
+    # 3 degrees: every pixel moves 2.7-4 px, none keeps FXAA, so FXAA's code is left out, and
+    # the image is the motion blur of the un-anti-aliased image, exactly
+    stats, img, with_fxaa = _moving_frame(ctx, turn_deg=3.0, with_plan=True)
+    assert not with_fxaa and stats.passes_skipped["fxaa"] == "folded into motion_blur"
+    _, plain_blur, _ = _moving_frame(ctx, turn_deg=3.0, with_plan=True, fxaa=False)
+    imgcheck.assert_close(img, plain_blur, 0, "motion_blur_turn_no_fxaa")
+
+
 def test_opaque_draws_go_front_to_back(ctx):
     _, _, order = render(ctx, room())
     # floor (nearest point under the eye), near wall (6 m), far wall (9 m)
     assert order == [0, 2, 1]
+
+
+def _split_and_single(ctx, scene, camera, reversed_z, **options):
+    images = []
+    for split in (True, False):
+        r = Renderer(ctx, RenderOptions(reversed_z=reversed_z, **options))
+        try:
+            r.set_scene(scene)
+            r.pass_named("lighting").split_sky = split
+            r.pass_named("fxaa").split_edges = split
+            r.render(camera, (W, H))
+            images.append(r.read_aov("beauty").astype(np.int32))
+            if split:
+                mark = np.frombuffer(r.graph.texture("fxaa_edges").read(), np.float32)
+                mark = mark.reshape(H, W)[::-1]
+                sky = np.isinf(r.read_aov("depth"))
+        finally:
+            r.release()
+    return images[0], images[1], mark, sky
+
+
+@pytest.mark.parametrize("reversed_z", [True, False])
+def test_depth_tested_draws_give_the_one_draw_image(ctx, reversed_z):
+    # looking a little up: sky above the walls' tops, surfaces below, edges between
+    camera = Camera(position_m=[4, 1.6, 1], pitch_deg=8.0, yaw_deg=10.0)
+    split, single, mark, sky = _split_and_single(ctx, room(textured=True), camera, reversed_z)
+    assert 0.1 < sky.mean() < 0.9, sky.mean()
+    imgcheck.assert_close(split, single, 0, f"split_draws_rz{int(reversed_z)}")
+    assert set(np.unique(mark)) == {0.0, 1.0}
+    # the mark is FXAA's own step 1: every pixel that FXAA changed is marked, and only a
+    # minority of the frame is
+    _, no_aa, _, _ = _split_and_single(ctx, room(textured=True), camera, reversed_z, fxaa=False)
+    changed = np.any(single != no_aa, axis=-1)
+    assert changed.any() and np.all(mark[changed] == 1.0)
+    assert 0.0 < mark.mean() < 0.3, mark.mean()

@@ -30,6 +30,22 @@ float luma_uv(vec2 uv) {
     return luma(textureLod(u_source, uv, 0.0).rgb);
 }
 
+// Step 1's test: whether the local contrast of the centre's luma m and its 4 neighbours' is
+// below the thresholds (then FXAA returns the pixel unchanged).
+bool fxaa_flat(float m, float n, float s, float e, float w) {
+    float lo = min(m, min(min(n, s), min(e, w)));
+    float hi = max(m, max(max(n, s), max(e, w)));
+    return hi - lo < max(EDGE_THRESHOLD_MIN, hi * EDGE_THRESHOLD);
+}
+
+// Whether FXAA changes pixel px (whose colour is `centre`) at all: step 1 alone.
+bool fxaa_edge(ivec2 px, vec3 centre) {
+    ivec2 last = textureSize(u_source, 0) - 1;
+    return !fxaa_flat(luma(centre), luma_px(px + ivec2(0, 1), last),
+                      luma_px(px + ivec2(0, -1), last), luma_px(px + ivec2(1, 0), last),
+                      luma_px(px + ivec2(-1, 0), last));
+}
+
 // The anti-aliased colour of pixel px.
 vec4 fxaa_color(ivec2 px) {
     ivec2 last = textureSize(u_source, 0) - 1;
@@ -39,12 +55,10 @@ vec4 fxaa_color(ivec2 px) {
     float s = luma_px(px + ivec2(0, -1), last);
     float e = luma_px(px + ivec2(1, 0), last);
     float w = luma_px(px + ivec2(-1, 0), last);
-    float lo = min(m, min(min(n, s), min(e, w)));
-    float hi = max(m, max(max(n, s), max(e, w)));
-    float range = hi - lo;
-    if (range < max(EDGE_THRESHOLD_MIN, hi * EDGE_THRESHOLD)) {
+    if (fxaa_flat(m, n, s, e, w)) {
         return centre;
     }
+    float range = max(m, max(max(n, s), max(e, w))) - min(m, min(min(n, s), min(e, w)));
     float nw = luma_px(px + ivec2(-1, 1), last);
     float ne = luma_px(px + ivec2(1, 1), last);
     float sw = luma_px(px + ivec2(-1, -1), last);

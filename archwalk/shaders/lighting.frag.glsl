@@ -35,13 +35,20 @@ vec4 finish(vec3 radiance) {
 }
 #endif
 
+// SKY_ONLY / SURFACES_ONLY: the pass draws sky and surfaces as two triangles, each
+// depth-tested against the G-buffer's depth so that it shades only its own pixels (lighting.py).
 void main() {
+#ifdef SKY_ONLY
+    out_hdr = finish(sky_radiance(world_ray(v_uv), u_sun_dir));
+#else
     ivec2 px = ivec2(gl_FragCoord.xy);
     float d = texelFetch(u_depth, px, 0).r;
+#ifndef SURFACES_ONLY
     if (is_sky_depth(d)) {
         out_hdr = finish(sky_radiance(world_ray(v_uv), u_sun_dir));
         return;
     }
+#endif
     vec3 albedo = texelFetch(u_albedo, px, 0).rgb;   // sRGB texture: decoded on fetch
     vec3 n = texelFetch(u_normal, px, 0).xyz;
     float ao = 1.0;
@@ -58,4 +65,5 @@ void main() {
     sun_vis = sun_visibility(world_offset(v_uv, d), n, u_sun_dir);
 #endif
     out_hdr = finish(shade_surface_occluded(albedo, n, u_sun_dir, sun_vis, ao));
+#endif
 }

@@ -46,8 +46,11 @@ class FullscreenProgram:
         self.vao = ctx.vertex_array(self.program, [])
 
     def draw(self, fbo, textures: dict | None = None, uniforms: dict | None = None,
-             viewport: tuple[int, int, int, int] | None = None) -> None:
-        """Draw into ``fbo``; ``textures`` maps sampler uniform names to textures."""
+             viewport: tuple[int, int, int, int] | None = None,
+             depth_func: str | None = None, depth_write: bool = False) -> None:
+        """Draw into ``fbo``; ``textures`` maps sampler uniform names to textures.  With
+        ``depth_func`` the triangle (at clip z ``u_far_clip_z``, default 0) is depth-tested
+        against ``fbo``'s depth attachment, which it writes only with ``depth_write``."""
         fbo.use()
         if viewport is not None:
             self.ctx.viewport = viewport
@@ -57,6 +60,10 @@ class FullscreenProgram:
                 self.program[name].value = unit
         set_uniforms(self.program, uniforms or {})
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.CULL_FACE | self.ctx.BLEND)
+        if depth_func is not None:
+            fbo.depth_mask = depth_write
+            self.ctx.enable(self.ctx.DEPTH_TEST)
+            self.ctx.depth_func = depth_func
         self.vao.render(self.ctx.TRIANGLES, vertices=3)
 
     def release(self) -> None:

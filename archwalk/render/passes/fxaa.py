@@ -4,12 +4,23 @@ tone-mapped LDR image, before any UI.  GLSL: fxaa.frag.glsl.
 Its input and output names are set per frame by `archwalk.render.postchain.wire_post_chain`
 (tone map -> FXAA -> motion blur, the last one that runs writes "beauty"), so a disabled FXAA
 costs nothing and the final image keeps its name.
+
+Two draws (GL >= 4.5, or any context with ``split_edges``): a cheap one copies the image and
+marks the pixels FXAA would change in a depth target (``fxaa_edges``, FXAA's own step 1: local
+contrast above the thresholds); the full FXAA then runs depth-tested against the mark and
+overwrites only those pixels.  Unmarked pixels are what FXAA returns for them anyway (itself,
+exactly), so the image is the one-draw FXAA's; on llvmpipe, where a failed depth test is the
+one thing that skips a block's shading, the full shader then runs on the ~20 % of 4x4 blocks
+that hold an edge pixel instead of on every pixel.
 """
 
 from __future__ import annotations
 
 from archwalk.render.framegraph import ResourceDesc
 from archwalk.render.passes.base import FullscreenProgram, RenderPass
+
+
+EDGES = ResourceDesc("fxaa_edges", "depth")     # 1 where FXAA changes the pixel, else 0
 
 
 class FxaaPass(RenderPass):
@@ -19,8 +30,10 @@ class FxaaPass(RenderPass):
     def __init__(self, ctx):
         super().__init__(ctx)
         self.reads = ("ldr",)
-        self.writes = (ResourceDesc(self.chain_output, "rgba8"),)
+        self.writes = (ResourceDesc(self.chain_output, "rgba8"), EDGES)
         self.fullscreen = FullscreenProgram(ctx, "fxaa.frag.glsl")
+        self.edge_mask = FullscreenProgram(ctx, "fxaa.frag.glsl", {"EDGE_MASK": 1})
+        self.split_edges = True
 
     def configure(self, options) -> None:
         """Follow `RenderOptions.fxaa` (called by the renderer before each frame)."""
@@ -29,18 +42,26 @@ class FxaaPass(RenderPass):
     def set_io(self, source: str, target: str) -> None:
         """Read LDR image ``source``, write ``target`` (both RGBA8 frame-sized resources)."""
         self.reads = (source,)
-        self.writes = (ResourceDesc(target, "rgba8"),)
+        self.writes = (ResourceDesc(target, "rgba8"), EDGES)
 
     def render(self, frame, graph) -> None:
         source = graph.texture(self.reads[0])
-        fbo = graph.framebuffer([self.writes[0].name])
         w, h = source.size
+        textures, values = {"u_source": source}, {"u_texel": (1.0 / w, 1.0 / h)}
         # the edge walk and the final re-sample read between texels
         source.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
         try:
-            self.fullscreen.draw(fbo, {"u_source": source}, {"u_texel": (1.0 / w, 1.0 / h)})
+            if not self.split_edges:
+                self.fullscreen.draw(graph.framebuffer([self.writes[0].name]), textures, values)
+                return
+            fbo = graph.framebuffer([self.writes[0].name], EDGES.name)
+            # every pixel written, its mark too: no clear needed
+            self.edge_mask.draw(fbo, textures, values, depth_func="1", depth_write=True)
+            # the triangle's depth (0, or 0.5 without clip control) is below the mark's 1 only
+            self.fullscreen.draw(fbo, textures, values, depth_func="<")
         finally:
             source.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
 
     def release(self) -> None:
         self.fullscreen.release()
+        self.edge_mask.release()

@@ -11,7 +11,14 @@ With the tone map folded in (``set_fold``; the renderer does so when no glass is
 pass would have written: on llvmpipe a full-screen pass boundary costs more than the tone
 map's arithmetic.
 
-Program variants (shadows, tone map, AO source) are compiled on first use and kept."""
+Sky and surfaces are two draws (GL >= 4.5, where reading a depth texture that is attached but
+not written is well defined): each full-screen triangle lies at the far plane and is
+depth-tested against the G-buffer's depth, so the surface shader runs only where something was
+drawn and the sky shader only where nothing was.  On llvmpipe a branch does not save its texture
+fetches (every pixel pays for both sides) but a failed depth test skips a block's shading.
+
+Program variants (shadows, tone map, AO source, sky / surfaces / both) are compiled on first use
+and kept."""
 
 from __future__ import annotations
 
@@ -32,6 +39,7 @@ class LightingPass(RenderPass):
         self.fold_tonemap = False
         self.ao_source: str | None = None
         self._programs: dict[tuple, FullscreenProgram] = {}
+        self.split_sky = ctx.version_code >= 450
         self._program(False, False, False)       # the plain variant: a bad shader fails early
 
     def configure(self, options) -> None:
@@ -51,10 +59,12 @@ class LightingPass(RenderPass):
         """As the head of the post chain (`archwalk.render.postchain`): write ``target``."""
         self.set_fold(target)
 
-    def _program(self, shadowed: bool, folded: bool, ao_half: bool) -> FullscreenProgram:
-        key = (shadowed, folded, ao_half)
+    def _program(self, shadowed: bool, folded: bool, ao_half: bool,
+                  part: str = "") -> FullscreenProgram:
+        """``part``: "" sky and surfaces, "SKY_ONLY" or "SURFACES_ONLY"."""
+        key = (shadowed, folded, ao_half, part)
         if key not in self._programs:
-            defines = {}
+            defines = {part: 1} if part else {}
             if shadowed:
                 defines["HAS_SHADOWS"] = 1
             if folded:
@@ -65,7 +75,7 @@ class LightingPass(RenderPass):
         return self._programs[key]
 
     def render(self, frame, graph) -> None:
-        fbo = graph.framebuffer([d.name for d in self.writes])
+        targets = [d.name for d in self.writes]
         textures = {f"u_{name}": graph.texture(name) for name in self.reads}
         values = frame.common_uniforms()
         if self.fold_tonemap:
@@ -85,7 +95,19 @@ class LightingPass(RenderPass):
             values["u_shadow_matrix"] = shadow.matrix
             values["u_shadow_params"] = (shadow.texel_m, 1.0 / shadow.depth_range_m,
                                          1.0 / shadow.size_px)
-        self._program(shadow is not None, self.fold_tonemap, ao_half).draw(fbo, textures, values)
+        variant = (shadow is not None, self.fold_tonemap, ao_half)
+        if not self.split_sky:
+            self._program(*variant).draw(graph.framebuffer(targets), textures, values)
+            return
+        # the far plane's depth is the sky's (the G-buffer's clear value): a fragment there
+        # passes "nearer than stored" only over a surface, "not nearer" only over the sky
+        fbo = graph.framebuffer(targets, "depth")
+        values["u_far_clip_z"] = 0.0 if frame.reversed_z else 1.0
+        nearer, not_nearer = ("<", ">=") if frame.reversed_z else (">", "<=")
+        self._program(*variant, "SURFACES_ONLY").draw(fbo, textures, values, depth_func=nearer)
+        sky = {"u_depth": textures["u_depth"]}
+        self._program(False, self.fold_tonemap, False, "SKY_ONLY").draw(
+            fbo, sky, values, depth_func=not_nearer)
 
     def release(self) -> None:
         for program in self._programs.values():

@@ -49,6 +49,28 @@ def reprojection_matrix(camera, previous, aspect: float) -> np.ndarray:
     return proj @ previous.rotation_matrix() @ t
 
 
+def reprojection_from_ndc(frame, previous) -> np.ndarray:
+    """float64 4x4: (ndc.x, ndc.y, 1, 1 / view depth) of a pixel of ``frame`` -> ``previous``'s
+    clip space, up to a positive scale (the view depth).  The offset from the eye is the view ray
+    (ndc.x / P00, ndc.y / P11, -1) times the depth z, so ``M @ (ray * z, 1)`` is z times
+    ``M @ (ray, 1 / z)``: one matrix-vector product per pixel, and the sky (1 / z = 0) reprojects
+    as a direction without a case of its own."""
+    w, h = frame.size
+    m = reprojection_matrix(frame.camera, previous, w / h)
+    ray = np.diag([1.0 / frame.proj[0, 0], 1.0 / frame.proj[1, 1], -1.0])
+    lift = np.eye(4)
+    lift[:3, :3] = frame.camera.rotation_matrix()[:3, :3].T @ ray   # view ray -> world axes
+    return m @ lift
+
+
+def inverse_depth_coefficients(frame) -> tuple[float, float]:
+    """(a, b) with 1 / view depth (1/m) = a + b * d for a depth-buffer value d."""
+    inv_n, inv_f = 1.0 / frame.near_m, 1.0 / frame.far_m
+    if frame.reversed_z:
+        return inv_f, inv_n - inv_f        # d = 1 at near, 0 at far
+    return inv_n, inv_f - inv_n            # GL default: d = 0 at near, 1 at far
+
+
 def velocity_px(camera, previous, size, offsets: np.ndarray, uv: np.ndarray,
                 shutter: float = 1.0) -> np.ndarray:
     """numpy model of the shader's velocity (pixels, x right, y up) for points at ``offsets``
@@ -62,6 +84,31 @@ def velocity_px(camera, previous, size, offsets: np.ndarray, uv: np.ndarray,
     clip = offsets @ m.T
     prev_uv = clip[:, :2] / clip[:, 3:4] * 0.5 + 0.5
     return (np.asarray(uv, np.float64) - prev_uv) * np.array([w, h], np.float64) * shutter
+
+
+_GRID = np.linspace(-1.0, 1.0, 17)          # ndc sample points per axis
+
+
+def still_pixels_possible(frame, previous, shutter: float, max_blur_px: float) -> bool:
+    """Whether any pixel of ``frame`` may move less than half a pixel since ``previous``
+    (it then keeps its un-blurred, FXAA'd value).
+
+    When only the view direction or field of view changed (the eye did not move) a pixel's
+    velocity does not depend on its depth, so the shortest path is found on a 17 x 17 grid of
+    the screen, less a margin of a quarter pixel plus 5 % of its length.  A moving eye gives
+    velocities ~1 / depth that the CPU cannot bound: then True."""
+    if not np.array_equal(np.asarray(frame.camera.position_m, np.float64),
+                          np.asarray(previous.position_m, np.float64)):
+        return True
+    w, h = frame.size
+    gx, gy = np.meshgrid(_GRID, _GRID)
+    ndc = np.stack([gx.ravel(), gy.ravel(), np.ones(gx.size), np.zeros(gx.size)], axis=1)
+    clip = ndc @ reprojection_from_ndc(frame, previous).T
+    if np.any(clip[:, 3] <= 1e-7):
+        return True
+    vel = (ndc[:, :2] - clip[:, :2] / clip[:, 3:4]) * 0.5 * np.array([w, h], np.float64) * shutter
+    length = np.minimum(np.linalg.norm(vel, axis=1), max_blur_px)
+    return bool((length - (0.25 + 0.05 * length)).min() < 0.5)
 
 
 class MotionBlurPass(RenderPass):
@@ -85,6 +132,7 @@ class MotionBlurPass(RenderPass):
         self._used = None
         self.velocity_out = velocity_out
         self.with_fxaa = False
+        self.fxaa_compiled_in = False     # the last frame drew with FXAA for still pixels
         fmt = "rgba32f" if velocity_out else "rgba8"
         self._format = fmt
         self.reads = ("ldr", "depth")
@@ -132,13 +180,17 @@ class MotionBlurPass(RenderPass):
         w, h = frame.size
         values = frame.common_uniforms()
         values.update({
-            "u_prev_view_proj": mat_bytes(reprojection_matrix(frame.camera, self.previous_camera, w / h)),
+            "u_reproject": mat_bytes(reprojection_from_ndc(frame, self.previous_camera)),
+            "u_inv_depth": inverse_depth_coefficients(frame),
             "u_size": (float(w), float(h)),
             "u_shutter": self.shutter,
             "u_max_blur_px": self.max_blur_px,
             "u_texel": (1.0 / w, 1.0 / h),
         })
-        with_fxaa = self.with_fxaa and not self.velocity_out
+        # FXAA's code costs its texture fetches on llvmpipe even where no pixel takes it
+        with_fxaa = (self.with_fxaa and not self.velocity_out and still_pixels_possible(
+            frame, self.previous_camera, self.shutter, self.max_blur_px))
+        self.fxaa_compiled_in = with_fxaa
         if with_fxaa:     # FXAA's edge walk reads between texels; the blur taps are texelFetch
             source.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
         try:
