@@ -1,5 +1,5 @@
 """Skipping work a frame does not need, as the statistics show it: no texture sampled when no
-material has one, the tone map folded into lighting when no glass is drawn (``fold_tonemap``),
+material has one, the tone map folded into lighting, glass or not (``fold_tonemap``),
 FXAA folded into motion blur when both run, and the G-buffer's opaque draws ordered front to
 back (early depth rejects hidden fragments).  And work skipped by a depth test inside a pass:
 lighting shades sky and surfaces in two depth-tested draws, FXAA runs in full only where its
@@ -69,7 +69,7 @@ def test_no_texture_no_sampling_and_a_texture_is_counted(ctx):
     assert textured.textured_draw_calls == 1 and textured.draw_calls == 3
 
 
-def test_tone_map_folds_into_lighting_without_glass(ctx):
+def test_tone_map_folds_into_lighting(ctx):
     separate, img_separate, _ = render(ctx, room(), fold_tonemap=False)
     folded, img_folded, _ = render(ctx, room())       # fold_tonemap is the default
     assert "tonemap" in separate.passes_run and "tonemap" not in folded.passes_run
@@ -79,9 +79,13 @@ def test_tone_map_folds_into_lighting_without_glass(ctx):
     _, img_b, _ = render(ctx, room(), fold_tonemap=True, fxaa=False)
     imgcheck.assert_close(img_b, img_a, 1, "fold_tonemap_no_fxaa")
     assert np.mean(np.abs(img_folded - img_separate)) < 0.05
-    # with glass in view the tone map must run on the blended HDR image
-    glass, _, _ = render(ctx, room(glass=True), fold_tonemap=True)
-    assert "glass" in glass.passes_run and "tonemap" in glass.passes_run
+    # glass is composited by the lighting pass itself (over its HDR value, before the tone
+    # map), so with glass in view the tone map folds as well, to the same image
+    glass, img_glass, _ = render(ctx, room(glass=True), fold_tonemap=True, fxaa=False)
+    assert "glass" in glass.passes_run and "tonemap" not in glass.passes_run
+    separate, img_glass_separate, _ = render(ctx, room(glass=True), fold_tonemap=False, fxaa=False)
+    assert "tonemap" in separate.passes_run
+    imgcheck.assert_close(img_glass, img_glass_separate, 1, "fold_tonemap_glass")
 
 
 def _moving_frame(ctx, turn_deg=0.2, with_plan=False, **options):

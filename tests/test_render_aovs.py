@@ -159,9 +159,10 @@ def test_stats_present_and_outputs(ctx):
                                     "fxaa"]
         # no glass in the scene, motion blur off by default
         # the full-size AO exists only for the AO AOV (lighting upsamples the half-size AO);
-        # with no glass the tone map is done by the lighting pass (so nothing reads "hdr")
+        # the tone map is done by the lighting pass (so nothing reads "hdr"), and with no
+        # glass in the scene the glass pass has nothing to draw
         assert stats.passes_skipped == {"ao_upsample": "output not needed",
-                                        "glass": "output not needed",
+                                        "glass": "nothing to do this frame",
                                         "tonemap": "folded into lighting",
                                         "motion_blur": "disabled"}
         assert set(stats.pass_ms) == set(stats.passes_run) and "ctx.finish()" in stats.timing_method

@@ -87,9 +87,10 @@ def test_default_view_sees_the_house_front(house, renderer):
     scene, facts = house
     cam = default_exterior_camera(scene)
     stats = renderer.render(cam, (W, H))
-    # the house has glass; the shadow map may be cached from an earlier frame of this renderer
+    # the house has glass (composited by lighting, which also tone-maps); the shadow map may
+    # be cached from an earlier frame of this renderer
     assert [p for p in stats.passes_run if p != "shadow_map"] == [
-        "gbuffer", "ssao", "ssao_blur", "lighting", "glass", "tonemap", "fxaa"]
+        "gbuffer", "glass", "ssao", "ssao_blur", "lighting", "fxaa"]
     assert "shadow_map" in stats.passes_run or \
         stats.passes_skipped["shadow_map"].startswith("cached")
     ids = renderer.read_aov("id")

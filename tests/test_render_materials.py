@@ -146,6 +146,28 @@ def test_glass_panes_blend_back_to_front(ctx):
     imgcheck.assert_close(out["beauty"][H // 2, W // 2], imgcheck.to_display(expected), 2.0, "glass_order")
 
 
+def test_glass_in_front_of_the_sky(ctx):
+    # the sky's pixels get the glass in front of them too: an opaque-alpha BLEND pane shows
+    # its own colour (transmittance 0), a clear one the sky unchanged
+    glass_rgb = np.array([0.1, 0.3, 0.6])
+    images = {}
+    for alpha, z in ((1.0, -5), (0.0, -5), ("behind the camera", 5)):
+        scene = scene_of([("pane", [quad((0, 0, z), (1, 0, 0), (0, 1, 0), 0, uv=False)])],
+                         [Material("glass", (*glass_rgb, 0.0 if z > 0 else alpha),
+                                   alpha_mode=AlphaMode.BLEND, double_sided=True)])
+        images[alpha], stats = render(ctx, scene, Camera(position_m=[0, 0, 0]), fxaa=False,
+                                      aovs=("beauty", "depth"), sun_azimuth_deg=180,
+                                      sun_elevation_deg=30)
+        assert ("glass" in stats.passes_run) == (z < 0)
+    sun, n = sun_direction(180, 30), np.array([0, 0, 1.0])
+    centre = (H // 2, W // 2)
+    assert np.isinf(images[1.0]["depth"][centre])           # nothing opaque behind the pane
+    imgcheck.assert_close(images[1.0]["beauty"][centre],
+                          imgcheck.to_display(imgcheck.shade(glass_rgb, n, sun)), 2.0, "glass_sky")
+    imgcheck.assert_close(images[0.0]["beauty"], images["behind the camera"]["beauty"], 1.0,
+                          "clear_glass_sky")
+
+
 @pytest.mark.parametrize("double_sided", [False, True])
 def test_back_faces_single_vs_double_sided(ctx, double_sided):
     # the quad's front faces away from the camera (+Z normal flipped to -Z)

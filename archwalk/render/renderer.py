@@ -44,7 +44,7 @@ AO_AOVS = ("ao", "ao_raw")     # all 1 when SSAO is off (no pass runs for them)
 POST_CHAIN = ("tonemap", "fxaa", "motion_blur")
 # The passes in execution order; the frame graph runs those the requested output needs.
 # A new pass (SSAO, blur, shadows, FXAA, motion blur) is one class + its GLSL, listed here.
-PIPELINE = (GBufferPass, SSAOPass, AOBlurPass, AOUpsamplePass, LightingPass, GlassPass,
+PIPELINE = (GBufferPass, GlassPass, SSAOPass, AOBlurPass, AOUpsamplePass, LightingPass,
             TonemapPass, FxaaPass, MotionBlurPass)
 MAX_SIZE = 8192
 
@@ -217,12 +217,12 @@ class Renderer:
     def _wire_post_chain(self, frame) -> dict:
         """Set the LDR chain's inputs and outputs for ``frame`` (`archwalk.render.postchain`);
         returns {pass name: why it is folded into another}.  The tone map folds into the
-        lighting pass when ``options.fold_tonemap`` (the default) and no glass is drawn this
-        frame (glass blends in HDR): one full-screen pass boundary less, ~2.5 / 8.5 ms at
-        640x360 / 1280x720 on llvmpipe (benchmarks/bench_frame.py)."""
+        lighting pass when ``options.fold_tonemap`` (the default; glass is composited in
+        lighting, see `archwalk.render.passes.glass`): one full-screen pass boundary less,
+        ~2.5 / 8.5 ms at 640x360 / 1280x720 on llvmpipe (benchmarks/bench_frame.py)."""
         lighting, tonemap = self.pass_named("lighting"), self.pass_named("tonemap")
         rest = [self.pass_named(n) for n in POST_CHAIN[1:]]
-        fold = bool(getattr(self.options, "fold_tonemap", True)) and not frame.blend_draws
+        fold = bool(getattr(self.options, "fold_tonemap", True))
         if fold:
             _, folded = wire_post_chain([lighting] + rest, frame)
             tonemap.enabled = False
@@ -286,7 +286,9 @@ class Renderer:
         if name in ("beauty", "albedo"):
             img = np.frombuffer(tex.read(alignment=1), np.uint8).reshape(h, w, 4)[..., :3]
         elif name == "normal":
-            img = np.frombuffer(tex.read(), np.float16).reshape(h, w, 4)[..., :3].astype(np.float32)
+            raw = np.frombuffer(tex.read(alignment=1), np.uint8).reshape(h, w, 4)[..., :3]
+            img = (raw.astype(np.float32) - 128.0) / 127.0           # stored as 128 + 127 n
+            img[~raw.any(axis=-1)] = 0.0                            # sky: cleared to 0
         elif name == "id":
             img = np.frombuffer(tex.read(), np.uint32).reshape(h, w)
         else:

@@ -35,7 +35,8 @@ void main() {
         n = -n;
     }
     out_albedo = vec4(clamp(color.rgb, 0.0, 1.0), 1.0);
-    out_normal = vec4(n, 1.0);
+    // 8-bit unsigned target: 128 + 127 n in levels, so 0 and +-1 are exact (gbuffer_normal)
+    out_normal = vec4((n * 127.0 + 128.0) / 255.0, 1.0);
 #ifndef NO_ID
     out_id = u_object_id;
 #endif

@@ -1,5 +1,6 @@
-// Forward pass for alpha-BLEND materials (glass), drawn after lighting, back to front, blended
-// over the HDR image with the same sun + sky model.  Straight alpha: src * a + dst * (1 - a).
+// Forward pass for alpha-BLEND materials (glass), back to front, with the same sun + sky model,
+// composited over nothing into glass_over (glass.py): colour c a + C (1 - a), and the
+// transmittance T (1 - a) in alpha; lighting adds what it lit behind, times T.
 #include "inc_color.glsl"
 #include "inc_sky.glsl"
 

@@ -15,6 +15,11 @@ float linear_depth(float d) {
     return 2.0 * n * f / ((f + n) - z_ndc * (f - n));
 }
 
+// The G-buffer's world-space normal at px (stored as 128 + 127 n levels of 8 bits: gbuffer.py).
+vec3 gbuffer_normal(sampler2D normals, ivec2 px) {
+    return texelFetch(normals, px, 0).xyz * (255.0 / 127.0) - 128.0 / 127.0;
+}
+
 // True where nothing was drawn (the cleared value): the sky.
 bool is_sky_depth(float d) {
     return (u_reversed_z == 1) ? (d <= 0.0) : (d >= 1.0);

@@ -20,18 +20,32 @@ uniform float u_ao_tolerance;
 #define AO_TAP_HI 1
 #include "inc_ao_gather.glsl"
 #endif
+// With GLASS: the glass layers in front of this pixel, composited (glass.py): premultiplied
+// HDR colour and the transmittance left, so the pixel is glass.rgb + glass.a * behind.
+#ifdef GLASS
+uniform sampler2D u_glass_over;
+#endif
 out vec4 out_hdr;
 
 // With TONEMAP (no glass to blend in HDR this frame) the tone map is folded in: exposure, ACES
 // and sRGB encoding as tonemap.frag.glsl, written to an RGBA8 target — one pass boundary less.
+vec3 behind_glass(vec3 radiance) {
+#ifdef GLASS
+    vec4 glass = texelFetch(u_glass_over, ivec2(gl_FragCoord.xy), 0);
+    return glass.rgb + glass.a * radiance;
+#else
+    return radiance;
+#endif
+}
+
 #ifdef TONEMAP
 uniform float u_exposure;
 vec4 finish(vec3 radiance) {
-    return vec4(linear_to_srgb(tonemap_aces(radiance * u_exposure)), 1.0);
+    return vec4(linear_to_srgb(tonemap_aces(behind_glass(radiance) * u_exposure)), 1.0);
 }
 #else
 vec4 finish(vec3 radiance) {
-    return vec4(radiance, 1.0);
+    return vec4(behind_glass(radiance), 1.0);
 }
 #endif
 
@@ -50,7 +64,7 @@ void main() {
     }
 #endif
     vec3 albedo = texelFetch(u_albedo, px, 0).rgb;   // sRGB texture: decoded on fetch
-    vec3 n = texelFetch(u_normal, px, 0).xyz;
+    vec3 n = gbuffer_normal(u_normal, px);
     float ao = 1.0;
     if (u_has_ao == 1) {
 #ifdef AO_HALF

@@ -56,7 +56,7 @@ void main() {
     vec3 p = view_position((vec2(px) + 0.5) * inv_full, d);
     float p_dist = -p.z;
     // world -> view is the transpose of the camera rotation
-    vec3 n = texelFetch(u_normal, px, 0).xyz * u_view_to_world;
+    vec3 n = gbuffer_normal(u_normal, px) * u_view_to_world;
     n = dot(n, n) > 1e-8 ? normalize(n) : vec3(0.0, 0.0, 1.0);
 
     vec3 b1, b2;

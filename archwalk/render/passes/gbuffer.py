@@ -3,7 +3,11 @@
 * ``albedo``  SRGB8_ALPHA8: the shader writes linear albedo, the GPU stores it sRGB-encoded
               (GL_FRAMEBUFFER_SRGB is on during this pass) and decodes it on every fetch;
               alpha 1 = covered.  Read back raw, the AOV is the sRGB-encoded base colour;
-* ``normal``  RGBA16F, world-space (file-frame axes) unit normal, facing the viewer's side;
+* ``normal``  RGBA8, world-space (file-frame axes) unit normal facing the viewer's side,
+              stored as 128 + 127 n levels (`gbuffer_normal` in inc_depth.glsl decodes; 0 and
+              +-1 are exact, as in an SNORM format).  8 bits a component is within half a
+              degree; half floats or RGB10_A2 cost ~6 ms more a 720p frame on llvmpipe, and
+              SNORM targets render clamped to [0, 1] there;
 * ``id``      R32UI, object index + 1 (0 = nothing = sky), only on frames that read it;
 * ``depth``   depth texture (float32 with reversed-Z, else 24-bit).
 
@@ -57,7 +61,7 @@ def draw_scene_items(ctx, frame, programs, items, material_uniforms, program_key
 class GBufferPass(RenderPass):
     name = "gbuffer"
     reads = ()
-    writes = (ResourceDesc("albedo", "srgba8"), ResourceDesc("normal", "rgba16f"),
+    writes = (ResourceDesc("albedo", "srgba8"), ResourceDesc("normal", "rgba8"),
               ResourceDesc("id", "r32ui"), ResourceDesc("depth", "depth"))
 
     def __init__(self, ctx):

@@ -35,19 +35,19 @@ class LightingPass(RenderPass):
     def __init__(self, ctx):
         super().__init__(ctx)
         self.writes = (ResourceDesc("hdr", "rgba16f"),)
-        self.optional_reads = ()
+        self.optional_reads = ("glass_over",)
         self.fold_tonemap = False
         self.ao_source: str | None = None
         self._programs: dict[tuple, FullscreenProgram] = {}
         self.split_sky = ctx.version_code >= 450
-        self._program(False, False, False)       # the plain variant: a bad shader fails early
+        self._program()       # the plain variant: a bad shader fails early
 
     def configure(self, options) -> None:
         """Which AO resource to read (a `RenderOptions`; called before each frame's plan)."""
         self.ao_source = lighting_ao_source(options)
         # With SSAO off "ao" stays wanted, so the frame graph reports the SSAO pass "disabled"
         # (it declares "ao" while disabled) rather than "output not needed".
-        self.optional_reads = (self.ao_source or "ao",)
+        self.optional_reads = (self.ao_source or "ao", "glass_over")
 
     def set_fold(self, target: str | None) -> None:
         """Write the tone-mapped LDR image ``target`` (RGBA8) instead of ``hdr``; None: HDR."""
@@ -59,19 +59,11 @@ class LightingPass(RenderPass):
         """As the head of the post chain (`archwalk.render.postchain`): write ``target``."""
         self.set_fold(target)
 
-    def _program(self, shadowed: bool, folded: bool, ao_half: bool,
-                  part: str = "") -> FullscreenProgram:
-        """``part``: "" sky and surfaces, "SKY_ONLY" or "SURFACES_ONLY"."""
-        key = (shadowed, folded, ao_half, part)
+    def _program(self, *defines: str) -> FullscreenProgram:
+        """The variant compiled with ``defines`` (names of lighting.frag.glsl's switches)."""
+        key = frozenset(defines)
         if key not in self._programs:
-            defines = {part: 1} if part else {}
-            if shadowed:
-                defines["HAS_SHADOWS"] = 1
-            if folded:
-                defines["TONEMAP"] = 1
-            if ao_half:
-                defines["AO_HALF"] = 1
-            self._programs[key] = FullscreenProgram(self.ctx, self.fragment, defines)
+            self._programs[key] = FullscreenProgram(self.ctx, self.fragment, dict.fromkeys(key, 1))
         return self._programs[key]
 
     def render(self, frame, graph) -> None:
@@ -95,18 +87,23 @@ class LightingPass(RenderPass):
             values["u_shadow_matrix"] = shadow.matrix
             values["u_shadow_params"] = (shadow.texel_m, 1.0 / shadow.depth_range_m,
                                          1.0 / shadow.size_px)
-        variant = (shadow is not None, self.fold_tonemap, ao_half)
+        glass = graph.available("glass_over")
+        if glass:
+            textures["u_glass_over"] = graph.texture("glass_over")
+        switches = [name for name, on in (("HAS_SHADOWS", shadow is not None),
+                                          ("TONEMAP", self.fold_tonemap), ("AO_HALF", ao_half),
+                                          ("GLASS", glass)) if on]
         if not self.split_sky:
-            self._program(*variant).draw(graph.framebuffer(targets), textures, values)
+            self._program(*switches).draw(graph.framebuffer(targets), textures, values)
             return
         # the far plane's depth is the sky's (the G-buffer's clear value): a fragment there
         # passes "nearer than stored" only over a surface, "not nearer" only over the sky
         fbo = graph.framebuffer(targets, "depth")
         values["u_far_clip_z"] = 0.0 if frame.reversed_z else 1.0
         nearer, not_nearer = ("<", ">=") if frame.reversed_z else (">", "<=")
-        self._program(*variant, "SURFACES_ONLY").draw(fbo, textures, values, depth_func=nearer)
-        sky = {"u_depth": textures["u_depth"]}
-        self._program(False, self.fold_tonemap, False, "SKY_ONLY").draw(
+        self._program(*switches, "SURFACES_ONLY").draw(fbo, textures, values, depth_func=nearer)
+        sky = {k: textures[k] for k in ("u_depth", "u_glass_over") if k in textures}
+        self._program(*[d for d in switches if d in ("TONEMAP", "GLASS")], "SKY_ONLY").draw(
             fbo, sky, values, depth_func=not_nearer)
 
     def release(self) -> None:
