@@ -168,3 +168,27 @@ def test_depth_tested_draws_give_the_one_draw_image(ctx, reversed_z):
     changed = np.any(single != no_aa, axis=-1)
     assert changed.any() and np.all(mark[changed] == 1.0)
     assert 0.0 < mark.mean() < 0.3, mark.mean()
+
+
+@pytest.mark.parametrize("half_res", [True, False])
+def test_ssao_sky_mask_marks_the_surfaces_ssao_sees(ctx, half_res):
+    """SSAO and its blur run depth-tested against a mark of the pixels that see a surface;
+    the mark matches the depth buffer at SSAO's own resolution, and the sky's AO is 1."""
+    camera = Camera(position_m=[4, 1.6, 1], pitch_deg=8.0, yaw_deg=10.0)
+    r = Renderer(ctx, RenderOptions(ssao_half_res=half_res))
+    try:
+        r.set_scene(room())
+        r.render(camera, (W, H))
+        step = 2 if half_res else 1
+        mark = r.graph.texture("ao_sky_mask")
+        mw, mh = mark.size
+        mark = np.frombuffer(mark.read(), np.float32).reshape(mh, mw)[::-1]
+        sky = np.isinf(r.read_aov("depth"))
+        ao = r.read_aov("ao")
+    finally:
+        r.release()
+    # SSAO's pixel q stands for the full-size texel step * q (rows counted from the bottom)
+    seen = sky[::-1][::step, ::step][:mh, :mw][::-1]
+    assert 0.1 < seen.mean() < 0.9
+    np.testing.assert_array_equal(mark == 0.0, seen)
+    assert np.all(ao[sky] == 1.0)

@@ -41,12 +41,20 @@ float slope(float before, float centre, float after) {
     return abs(back) < abs(fwd) ? back : fwd;
 }
 
+// SKY_MASK: the pass's first draw (ssao.py) writes every pixel the sky's value and marks in
+// the depth target which pixels are surfaces (1) or sky (0); the SSAO draw is then depth-tested
+// against the mark and runs only on blocks with a surface pixel.
 void main() {
     ivec2 q = ivec2(gl_FragCoord.xy);
     ivec2 px = q * u_step;
     ivec2 full = textureSize(u_depth, 0);
     px = min(px, full - 1);
     float d = texelFetch(u_depth, px, 0).r;
+#ifdef SKY_MASK
+    out_raw = vec4(1.0, 0.0, 0.0, 0.0);
+    out_ao = 1.0;
+    gl_FragDepth = is_sky_depth(d) ? 0.0 : 1.0;
+#else
     if (is_sky_depth(d)) {
         out_raw = vec4(1.0, 0.0, 0.0, 0.0);
         out_ao = 1.0;
@@ -103,4 +111,5 @@ void main() {
         slope(inv_depth_at(px - ivec2(0, 1), full), ic, inv_depth_at(px + ivec2(0, 1), full)));
     out_raw = vec4(ao, ic, grad);
     out_ao = ao;
+#endif
 }

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from archwalk.render.framegraph import ResourceDesc
 from archwalk.render.passes.base import FullscreenProgram, RenderPass
+from archwalk.render.passes.ssao import SKY_MASK
 
 # Relative depth difference (|dz| / z, after following the centre pixel's plane) at which a
 # tap's weight reaches 0.  A door frame 3 m in front of a wall 6 m away differs by 0.5; taps
@@ -41,8 +42,11 @@ def lighting_ao_source(options) -> str | None:
 
 
 class AOBlurPass(RenderPass):
+    """``ao_raw`` -> ``ao_half`` (half grid) or full-size ``ao``: the output is cleared to the
+    sky's value, then the blur draws depth-tested against SSAO's sky mark (same size as both)."""
+
     name = "ssao_blur"
-    reads = ("ao_raw",)
+    reads = ("ao_raw", SKY_MASK)
 
     def __init__(self, ctx):
         super().__init__(ctx)
@@ -67,13 +71,16 @@ class AOBlurPass(RenderPass):
 
     def render(self, frame, graph) -> None:
         out = self.writes[0].name
-        fbo = graph.framebuffer([out])
+        fbo = graph.framebuffer([out], SKY_MASK)
+        fbo.use()
+        fbo.depth_mask = False            # the mark stays; the colour gets the sky's value
+        fbo.clear(1.0, 0.0, 0.0, 0.0)     # (AO 1, no depth plane), as the shader writes it
         values = frame.common_uniforms()
         values.update({"u_step": 2 if self.half_res else 1, "u_tolerance": DEPTH_TOLERANCE})
         textures = {"u_src": graph.texture("ao_raw")}
         if not self.half_res:
             textures["u_depth"] = graph.texture("depth")
-        self.programs[self.half_res].draw(fbo, textures, values)
+        self.programs[self.half_res].draw(fbo, textures, values, depth_func="<")
 
     def release(self) -> None:
         for program in self.programs.values():

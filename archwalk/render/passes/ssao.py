@@ -85,8 +85,17 @@ def read_ao_texture(texture) -> np.ndarray:
     return np.ascontiguousarray(data[::-1])
 
 
+# Depth target of ao_raw's size: 1 where its pixel sees a surface, 0 the sky.  SSAO and the blur
+# draw depth-tested against it, so blocks of sky pixels skip their shaders: on llvmpipe a
+# branch does not save its texture fetches (all pixels pay for both sides), a failed depth test
+# skips the block.
+SKY_MASK = "ao_sky_mask"
+
+
 class SSAOPass(RenderPass):
-    """``depth`` + ``normal`` -> ``ao_raw`` (full or half size, RGBA16F)."""
+    """``depth`` + ``normal`` -> ``ao_raw`` (full or half size, RGBA16F) and its sky mark
+    ``ao_sky_mask``: two draws, the mark (and the sky's value everywhere) and then SSAO
+    depth-tested against the mark."""
 
     name = "ssao"
     reads = ("depth", "normal")
@@ -100,6 +109,7 @@ class SSAOPass(RenderPass):
         self.half_res = True
         self.blur = True
         self.fullscreen = FullscreenProgram(ctx, "ssao.frag.glsl")
+        self.sky_mask = FullscreenProgram(ctx, "ssao.frag.glsl", {"SKY_MASK": 1})
         angles = noise_angles()
         rot = np.stack([np.cos(angles), np.sin(angles)], axis=-1).astype(np.float32)
         # texture rows go bottom-up; the tile's orientation does not matter
@@ -121,7 +131,7 @@ class SSAOPass(RenderPass):
     @property
     def writes(self) -> tuple:
         size = "half" if self.half_res else "full"
-        out = (ResourceDesc("ao_raw", "rgba16f", size),)
+        out = (ResourceDesc("ao_raw", "rgba16f", size), ResourceDesc(SKY_MASK, "depth", size))
         # With the blur pass off at full size this pass writes "ao" too.  So it does while
         # disabled (nothing runs then): the frame graph then reports it "disabled" rather than
         # "output not needed" when lighting asks for "ao".
@@ -138,7 +148,7 @@ class SSAOPass(RenderPass):
         return data
 
     def render(self, frame, graph) -> None:
-        fbo = graph.framebuffer([d.name for d in self.writes])
+        fbo = graph.framebuffer([d.name for d in self.writes if d.name != SKY_MASK], SKY_MASK)
         values = frame.common_uniforms()
         values.update({
             "u_kernel": self._kernel_bytes(), "u_samples": self.samples,
@@ -147,8 +157,12 @@ class SSAOPass(RenderPass):
         })
         textures = {"u_depth": graph.texture("depth"), "u_normal": graph.texture("normal"),
                     "u_noise": self.noise}
-        self.fullscreen.draw(fbo, textures, values)
+        # every pixel the sky's value and its mark (no clear needed), then SSAO where the mark
+        # says surface: the triangle's depth (0, or 0.5 without clip control) is below 1 only
+        self.sky_mask.draw(fbo, textures, values, depth_func="1", depth_write=True)
+        self.fullscreen.draw(fbo, textures, values, depth_func="<")
 
     def release(self) -> None:
         self.fullscreen.release()
+        self.sky_mask.release()
         self.noise.release()
