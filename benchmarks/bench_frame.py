@@ -18,7 +18,8 @@ Configs (RenderOptions; the shadow map is drawn once before timing, then cached)
 ``all`` every effect on, motion blur included, the camera turning 0.2 degrees per frame so
 motion blur has work; ``default`` the defaults (motion blur off), static camera; ``no_<effect>``
 ``all`` with that effect off; ``no_fold`` ``all`` with ``fold_tonemap`` off (a separate
-tone-map pass even without glass).  Repeats are interleaved round-robin across configs and the
+tone-map pass); ``walk`` ``all`` with the eye stepping 5 cm forward instead of turning (the
+blur's length then depends on depth, and the pixels near the view's centre stay still).  Repeats are interleaved round-robin across configs and the
 depth-only baseline, so a load spike on this shared machine hits all of them alike.
 
 Reported per (model, size, config): median frame ms (render + ctx.finish(), no profiling),
@@ -65,8 +66,10 @@ CONFIGS = {
     "no_motion_blur": replace(ALL, motion_blur=False),
     "nothing": RenderOptions(ssao=False, shadows=False, fxaa=False, motion_blur=False),
     "no_fold": replace(ALL, fold_tonemap=False),
+    "walk": ALL,
 }
 MOVING = {"all", "no_ssao", "no_ssao_blur", "full_res_ssao", "no_shadows", "no_fxaa", "no_fold"}
+WALKING = {"walk"}            # the eye steps 5 cm forward and back: paths depend on depth
 
 
 def _subdivide_primitive(p: Primitive, levels: int) -> Primitive:
@@ -153,6 +156,12 @@ class DepthOnly:
             o.release()
 
 
+def _stepped(camera, metres: float) -> Camera:
+    return Camera(position_m=np.array(camera.position_m, float) + metres * camera.forward_flat(),
+                  yaw_deg=camera.yaw_deg, pitch_deg=camera.pitch_deg, fov_y_deg=camera.fov_y_deg,
+                  near_m=camera.near_m, far_m=camera.far_m)
+
+
 def _turned(camera, deg: float) -> Camera:
     return Camera(position_m=np.array(camera.position_m, float), yaw_deg=camera.yaw_deg + deg,
                   pitch_deg=camera.pitch_deg, fov_y_deg=camera.fov_y_deg, near_m=camera.near_m,
@@ -178,6 +187,9 @@ def bench(ctx, scene, camera, sizes, configs, repeats) -> list[dict]:
             turn = {n: 0 for n in configs}
 
             def cam_for(n):
+                if n in WALKING:
+                    turn[n] += 1
+                    return _stepped(camera, 0.05 * (turn[n] % 2))
                 if n not in MOVING:
                     return camera
                 turn[n] += 1

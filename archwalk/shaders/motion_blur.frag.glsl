@@ -5,11 +5,12 @@
 // reproject as directions and a turn blurs the sky as well.
 // The previous matrix is expressed relative to the *current* eye on the CPU in float64, so a
 // model at 1e6 m reprojects as well as one at the origin.
-// With WITH_FXAA the pixels that move less than half a pixel get FXAA instead (inc_fxaa.glsl),
-// so FXAA and motion blur share one full-screen pass: a blurred pixel needs no anti-aliasing.
-// The pass leaves WITH_FXAA out on frames where the CPU finds that every pixel moves
-// (motion_blur.py, still_pixels_possible): llvmpipe runs a branch's texture fetches for every
-// pixel, whichever way the pixel branches, so FXAA's code would cost its full price for nothing.
+// With WITH_FXAA the pixels that move less than half a pixel get FXAA instead, so FXAA and
+// motion blur share one pass: a blurred pixel needs no anti-aliasing.  This shader then marks
+// (gl_FragDepth 1) the still pixels FXAA would change (inc_fxaa.glsl's step 1), and the pass's
+// second draw runs FXAA depth-tested against the mark: on llvmpipe a branch does not skip its
+// texture fetches, a failed depth test skips the block.  The pass leaves FXAA out entirely on
+// frames where the CPU finds that every pixel moves (motion_blur.py, still_pixels_possible).
 // With VELOCITY_OUT the pass writes the velocity (pixels, x right / y up) instead (tests).
 #include "inc_depth.glsl"
 #ifdef WITH_FXAA
@@ -70,16 +71,17 @@ void main() {
 #ifdef VELOCITY_OUT
     out_color = vec4(vel_px, len, 1.0);
 #else
+    vec4 centre = texelFetch(u_source, px, 0);
     if (len < 0.5) {
         // under half a pixel: the pixel exactly as the chain without motion blur makes it
-#ifdef WITH_FXAA
-        out_color = fxaa_color(px);
-#else
-        out_color = texelFetch(u_source, px, 0);
-#endif
-        return;
+        out_color = centre;
+    } else {
+        out_color = vec4(path_average(px, centre.rgb, vel_px), centre.a);
     }
-    vec4 centre = texelFetch(u_source, px, 0);
-    out_color = vec4(path_average(px, centre.rgb, vel_px), centre.a);
+#ifdef WITH_FXAA
+    // the pixels FXAA would change among those that keep their value: the pass's FXAA draw
+    // (depth-tested against this mark) overwrites them
+    gl_FragDepth = (len < 0.5 && fxaa_edge(px, centre.rgb)) ? 1.0 : 0.0;
+#endif
 #endif
 }

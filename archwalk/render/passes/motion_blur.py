@@ -111,6 +111,11 @@ def still_pixels_possible(frame, previous, shutter: float, max_blur_px: float) -
     return bool((length - (0.25 + 0.05 * length)).min() < 0.5)
 
 
+# 1 where a pixel keeps its un-blurred value and FXAA changes it (the FXAA draw's depth test)
+STILL_EDGES = "motion_blur_still_edges"
+STILL_EDGES_DESC = ResourceDesc(STILL_EDGES, "depth")
+
+
 class MotionBlurPass(RenderPass):
     """LDR image + ``depth`` -> the blurred LDR image; with ``with_fxaa`` (set by
     `archwalk.render.postchain` when FXAA runs too) the pixels that move less than half a pixel
@@ -136,13 +141,14 @@ class MotionBlurPass(RenderPass):
         fmt = "rgba32f" if velocity_out else "rgba8"
         self._format = fmt
         self.reads = ("ldr", "depth")
-        self.writes = (ResourceDesc(self.chain_output, fmt),)
+        self.writes = (ResourceDesc(self.chain_output, fmt), STILL_EDGES_DESC)
         # one per (sample count, with_fxaa): the count is a compile-time constant
         self._programs: dict[tuple, FullscreenProgram] = {}
+        self._fxaa = None if velocity_out else FullscreenProgram(ctx, "fxaa.frag.glsl")
 
     def set_io(self, source: str, target: str) -> None:
         self.reads = (source, "depth")
-        self.writes = (ResourceDesc(target, self._format),)
+        self.writes = (ResourceDesc(target, self._format), STILL_EDGES_DESC)
 
     def configure(self, options) -> None:
         """Follow `RenderOptions` (motion_blur, motion_blur_samples, motion_blur_shutter,
@@ -193,9 +199,18 @@ class MotionBlurPass(RenderPass):
         self.fxaa_compiled_in = with_fxaa
         if with_fxaa:     # FXAA's edge walk reads between texels; the blur taps are texelFetch
             source.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
+        textures = {"u_source": source, "u_depth": graph.texture("depth")}
         try:
-            self._program(self.samples, with_fxaa).draw(
-                fbo, {"u_source": source, "u_depth": graph.texture("depth")}, values)
+            program = self._program(self.samples, with_fxaa)
+            if not with_fxaa:
+                program.draw(fbo, textures, values)
+                return
+            # the blur writes every pixel and marks the still ones FXAA changes (no clear
+            # needed); FXAA overwrites those: the triangle's depth (0, or 0.5 without clip
+            # control) is below the mark's 1 only
+            fbo = graph.framebuffer([self.writes[0].name], STILL_EDGES)
+            program.draw(fbo, textures, values, depth_func="1", depth_write=True)
+            self._fxaa.draw(fbo, textures, values, depth_func="<")
         finally:
             source.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
 
@@ -212,6 +227,9 @@ class MotionBlurPass(RenderPass):
         return self._programs[key]
 
     def release(self) -> None:
+        if self._fxaa is not None:
+            self._fxaa.release()
+            self._fxaa = None
         for program in self._programs.values():
             program.release()
         self._programs = {}
