@@ -2,8 +2,7 @@
 culls what the requested output does not need, allocates the textures, and runs the rest.
 
 * **Order** is the order passes were added (like Filament's builder): a pass may read only what
-  an earlier pass wrote, and may read *and* write a resource to modify it in place (glass blends
-  into ``hdr``).
+  an earlier pass wrote, and may read *and* write a resource to modify it in place.
 * **Culling** walks backwards from the sink(s): a pass runs when it is active and writes
   something still needed; what it reads becomes needed.  A pass that is disabled, inactive
   this frame (e.g. glass with no glass in the scene) or whose outputs nobody reads is skipped.

@@ -48,10 +48,10 @@ class RenderOptions:
     motion_blur_shutter: fraction of the frame interval the shutter is open (scales the blur
                         length; 0.5 = a 180-degree shutter).  Default 0.5.
     motion_blur_max_px: longest blur in pixels (fast turns are clamped).  Default 32.
-    fold_tonemap:       fold the tone map into the lighting pass on frames with no glass in
-                        view (glass blends in HDR, so it needs the separate pass): the same
-                        image up to 1-LSB rounding, one full-screen pass fewer; stats list
-                        tonemap as folded.  Default True.
+    fold_tonemap:       fold the tone map into the lighting pass (which also composites the
+                        glass over what it lit, in HDR): the same image up to 1-LSB rounding,
+                        one full-screen pass and the HDR target fewer; stats list tonemap as
+                        folded.  Default True.
     """
 
     fov_y_deg: float = 60.0

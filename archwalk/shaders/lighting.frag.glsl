@@ -27,8 +27,6 @@ uniform sampler2D u_glass_over;
 #endif
 out vec4 out_hdr;
 
-// With TONEMAP (no glass to blend in HDR this frame) the tone map is folded in: exposure, ACES
-// and sRGB encoding as tonemap.frag.glsl, written to an RGBA8 target — one pass boundary less.
 vec3 behind_glass(vec3 radiance) {
 #ifdef GLASS
     vec4 glass = texelFetch(u_glass_over, ivec2(gl_FragCoord.xy), 0);
@@ -38,6 +36,8 @@ vec3 behind_glass(vec3 radiance) {
 #endif
 }
 
+// With TONEMAP (fold_tonemap, the default) the tone map is folded in: exposure, ACES
+// and sRGB encoding as tonemap.frag.glsl, written to an RGBA8 target — one pass boundary less.
 #ifdef TONEMAP
 uniform float u_exposure;
 vec4 finish(vec3 radiance) {

@@ -1,15 +1,16 @@
 """Lighting pass: sun (Lambert) + sky-hemisphere ambient on the G-buffer, sky background with
-the sun's disc, into the linear HDR image ``hdr`` (RGBA16F).  The model is inc_sky.glsl.
+the sun's disc, and the glass in front composited over it (``glass_over``, when the glass pass
+drew: premultiplied colour + transmittance x what was lit), into the linear HDR image ``hdr``
+(RGBA16F) or, tone map folded in, the LDR image.  The model is inc_sky.glsl.
 
 The ambient (sky) term is multiplied by the SSAO result when an SSAO pass produced it this
 frame: full-size ``ao``, or at half resolution ``ao_half`` / ``ao_raw``, which this pass
 upsamples depth-aware itself (four fetches; see `archwalk.render.passes.ao_blur`).  The sun term
 is multiplied by the sun's shadow-map visibility when ``frame.shadow`` is set (shadow_map pass).
 
-With the tone map folded in (``set_fold``; the renderer does so when no glass is drawn, unless
-``fold_tonemap`` is off) the pass also tone-maps and writes the RGBA8 LDR image the tone-map
-pass would have written: on llvmpipe a full-screen pass boundary costs more than the tone
-map's arithmetic.
+With the tone map folded in (``set_fold``; the renderer does so unless ``fold_tonemap`` is off)
+the pass also tone-maps and writes the RGBA8 LDR image the tone-map pass would have written: on
+llvmpipe a full-screen pass boundary costs more than the tone map's arithmetic.
 
 Sky and surfaces are two draws (GL >= 4.5, where reading a depth texture that is attached but
 not written is well defined): each full-screen triangle lies at the far plane and is
@@ -17,8 +18,8 @@ depth-tested against the G-buffer's depth, so the surface shader runs only where
 drawn and the sky shader only where nothing was.  On llvmpipe a branch does not save its texture
 fetches (every pixel pays for both sides) but a failed depth test skips a block's shading.
 
-Program variants (shadows, tone map, AO source, sky / surfaces / both) are compiled on first use
-and kept."""
+Program variants (shadows, tone map, AO source, glass, sky / surfaces / both) are compiled on
+first use and kept."""
 
 from __future__ import annotations
 
