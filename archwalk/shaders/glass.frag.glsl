@@ -1,6 +1,7 @@
 // Forward pass for alpha-BLEND materials (glass), back to front, with the same sun + sky model,
-// composited over nothing into glass_over (glass.py): colour c a + C (1 - a), and the
-// transmittance T (1 - a) in alpha; lighting adds what it lit behind, times T.
+// composited over nothing into glass_over (glass.py): colour c a + C (1 - a) (scaled by
+// 1 / GLASS_RANGE) and the opacity a + A (1 - a) in alpha; lighting adds what it lit behind,
+// times the transmittance 1 - A.
 #include "inc_color.glsl"
 #include "inc_sky.glsl"
 
@@ -24,5 +25,5 @@ void main() {
     if (!gl_FrontFacing) {
         n = -n;
     }
-    out_color = vec4(shade_surface(color.rgb, n, u_sun_dir), clamp(color.a, 0.0, 1.0));
+    out_color = vec4(shade_surface(color.rgb, n, u_sun_dir) / GLASS_RANGE, clamp(color.a, 0.0, 1.0));
 }

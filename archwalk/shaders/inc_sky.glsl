@@ -4,6 +4,10 @@
 // view ray, the sun's glow and disc, and the ambient's blend by the surface normal.
 // Mirrored in numpy by tests/imgcheck.py (reference model): change both together.
 
+// glass_over stores the glass layers' premultiplied radiance divided by this (8-bit sRGB-encoded
+// target, glass.py): a sunlit white surface reaches 2.3 (sun 1.8 + sky 0.5), so 4 leaves room.
+const float GLASS_RANGE = 4.0;
+
 uniform vec3 u_sky_zenith;       // sky radiance straight up
 uniform vec3 u_sky_horizon;      // ... at the horizon
 uniform vec3 u_sun_radiance;     // arriving from the sun (0 once it has set)

@@ -20,8 +20,9 @@ uniform float u_ao_tolerance;
 #define AO_TAP_HI 1
 #include "inc_ao_gather.glsl"
 #endif
-// With GLASS: the glass layers in front of this pixel, composited (glass.py): premultiplied
-// HDR colour and the transmittance left, so the pixel is glass.rgb + glass.a * behind.
+// With GLASS: the glass layers in front of this pixel, composited (glass.py): premultiplied HDR
+// colour / GLASS_RANGE (decoded from sRGB on fetch) and their opacity, so the pixel is
+// glass.rgb * GLASS_RANGE + (1 - glass.a) * behind.
 #ifdef GLASS
 uniform sampler2D u_glass_over;
 #endif
@@ -30,7 +31,7 @@ out vec4 out_hdr;
 vec3 behind_glass(vec3 radiance) {
 #ifdef GLASS
     vec4 glass = texelFetch(u_glass_over, ivec2(gl_FragCoord.xy), 0);
-    return glass.rgb + glass.a * radiance;
+    return glass.rgb * GLASS_RANGE + (1.0 - glass.a) * radiance;
 #else
     return radiance;
 #endif

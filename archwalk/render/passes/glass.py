@@ -3,11 +3,14 @@
 Back to front by object distance (the renderer sorts ``frame.blend_draws``), depth-tested
 against the G-buffer depth without writing it, lit by the same sun + sky (inc_sky.glsl).
 Glass shading does not depend on what lies behind it, so the layers are composited over
-nothing: ``glass_over`` (RGBA16F, cleared to (0, 0, 0, 1)) ends as the layers' premultiplied
-HDR colour C and the transmittance T left after them (each layer of alpha a: C <- c a +
-C (1 - a), T <- T (1 - a)).  The lighting pass then writes C + T x (what it lit), which is
-exactly the straight-alpha "over" of each layer in turn onto the lit image — so the tone map
-still sees the blended HDR image but folds into lighting, with no HDR target or tone-map pass.
+nothing: ``glass_over`` (cleared to 0) ends as the layers' premultiplied HDR colour C and their
+opacity A (each layer of alpha a: C <- c a + C (1 - a), A <- a + A (1 - a)).  The lighting
+pass then writes C + (1 - A) x (what it lit), which is exactly the straight-alpha "over" of
+each layer in turn onto the lit image — so the tone map still sees the blended HDR image but
+folds into lighting, with no HDR target or tone-map pass.  The target is 8-bit sRGB (the GPU
+blends in linear and encodes on write, as for the G-buffer's albedo) holding C / GLASS_RANGE
+(inc_sky.glsl): a quarter of the bytes of half floats, which on llvmpipe took ~10 ms off a
+720p frame; the encoding keeps the 8-bit steps below half a display level.
 Inactive — and skipped — in frames with no visible BLEND draw.
 """
 
@@ -15,14 +18,14 @@ from __future__ import annotations
 
 from archwalk.render.framegraph import ResourceDesc
 from archwalk.render.passes.base import RenderPass
-from archwalk.render.passes.gbuffer import draw_scene_items
+from archwalk.render.passes.gbuffer import GL_FRAMEBUFFER_SRGB, draw_scene_items
 from archwalk.render.shaders import build_program
 
 
 class GlassPass(RenderPass):
     name = "glass"
     reads = ("depth",)
-    writes = (ResourceDesc("glass_over", "rgba16f"),)
+    writes = (ResourceDesc("glass_over", "srgba8"),)
 
     def __init__(self, ctx):
         super().__init__(ctx)
@@ -39,14 +42,18 @@ class GlassPass(RenderPass):
         fbo = graph.framebuffer(["glass_over"], "depth")
         fbo.depth_mask = False
         fbo.use()
-        fbo.clear(0.0, 0.0, 0.0, 1.0)      # no colour yet, everything transmitted
+        fbo.clear(0.0, 0.0, 0.0, 0.0)      # no colour yet, nothing opaque
         ctx.enable(ctx.DEPTH_TEST | ctx.BLEND)
         ctx.depth_func = frame.depth_func
-        # colour: c a + C (1 - a); transmittance: T (1 - a)
-        ctx.blend_func = (ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA, ctx.ZERO, ctx.ONE_MINUS_SRC_ALPHA)
-        draw_scene_items(ctx, frame, self.programs, frame.blend_draws,
-                         lambda item, m: {"u_base_color": m.base_color})
-        ctx.disable(ctx.DEPTH_TEST | ctx.BLEND)
+        # colour: c a + C (1 - a); opacity: a + A (1 - a)
+        ctx.blend_func = (ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA, ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA)
+        ctx.enable_direct(GL_FRAMEBUFFER_SRGB)     # blend in linear, store sRGB-encoded
+        try:
+            draw_scene_items(ctx, frame, self.programs, frame.blend_draws,
+                             lambda item, m: {"u_base_color": m.base_color})
+        finally:
+            ctx.disable_direct(GL_FRAMEBUFFER_SRGB)
+            ctx.disable(ctx.DEPTH_TEST | ctx.BLEND)
 
     def release(self) -> None:
         for program in self.programs.values():

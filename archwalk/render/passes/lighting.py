@@ -1,6 +1,6 @@
 """Lighting pass: sun (Lambert) + sky-hemisphere ambient on the G-buffer, sky background with
 the sun's disc, and the glass in front composited over it (``glass_over``, when the glass pass
-drew: premultiplied colour + transmittance x what was lit), into the linear HDR image ``hdr``
+drew: premultiplied colour + (1 - opacity) x what was lit), into the linear HDR image ``hdr``
 (RGBA16F) or, tone map folded in, the LDR image.  The model is inc_sky.glsl.
 
 The ambient (sky) term is multiplied by the SSAO result when an SSAO pass produced it this
