@@ -75,29 +75,41 @@ void main() {
 
     float occlusion = 0.0;
     float near_m = u_proj_params.z;
+    vec3 t_r = t * u_radius;
+    vec3 b_r = b * u_radius;
+    vec3 n_r = n * u_radius;
+    vec2 to_uv = 0.5 / u_proj_params.xy;      // view-space x/depth, y/depth -> uv - 0.5
+    vec2 full_f = vec2(full);
+    // The view ray through texel centre spx is (ray_scale * spx + ray_base, -1), so its dot
+    // product with n is affine in spx: the tangent-plane test below costs two multiply-adds.
+    vec2 ray_scale = 2.0 * inv_full * u_proj_params.xy;
+    vec2 ray_base = (inv_full - 1.0) * u_proj_params.xy;
+    vec2 ray_dot_n_slope = ray_scale * n.xy;
+    float ray_dot_n_base = dot(ray_base, n.xy) - n.z;
+    float p_dot_n = dot(p, n);
     for (int i = 0; i < u_samples; ++i) {
         vec3 k = u_kernel[i];
-        vec3 s = p + (t * k.x + b * k.y + n * k.z) * u_radius;
+        vec3 s = p + t_r * k.x + b_r * k.y + n_r * k.z;
         float s_dist = -s.z;
         if (s_dist <= near_m) {
             continue;               // behind the near plane: nothing in the buffer can hide it
         }
-        vec2 ndc = vec2(s.x / (s_dist * u_proj_params.x), s.y / (s_dist * u_proj_params.y));
-        vec2 suv = ndc * 0.5 + 0.5;
+        vec2 suv = s.xy * (to_uv / s_dist) + 0.5;
         if (any(lessThan(suv, vec2(0.0))) || any(greaterThanEqual(suv, vec2(1.0)))) {
             continue;               // off screen: unknown, counted as open
         }
-        ivec2 spx = ivec2(suv * vec2(full));
+        ivec2 spx = ivec2(suv * full_f);
         float sd = texelFetch(u_depth, spx, 0).r;
         if (is_sky_depth(sd)) {
             continue;
         }
         float scene_dist = linear_depth(sd);
-        // The surface seen at the sample's pixel (its texel centre).  Requiring it to be above
-        // the tangent plane as well as in front of the sample keeps a flat floor at grazing
-        // angles unoccluded even though one texel there spans metres of depth.
-        vec3 scene_p = view_ray((vec2(spx) + 0.5) * inv_full) * scene_dist;
-        bool hidden = scene_dist <= s_dist - u_bias && dot(scene_p - p, n) > u_bias;
+        // The surface seen at the sample's pixel (its texel centre), scene_p.  Requiring it to
+        // be above the tangent plane, (scene_p - p) . n > bias, as well as in front of the
+        // sample keeps a flat floor at grazing angles unoccluded even though one texel there
+        // spans metres of depth.
+        float above = scene_dist * (dot(vec2(spx), ray_dot_n_slope) + ray_dot_n_base) - p_dot_n;
+        bool hidden = scene_dist <= s_dist - u_bias && above > u_bias;
         // Range check: geometry whose depth differs by more than the radius (a wall far behind
         // a silhouette, a door frame far in front) fades out instead of darkening the edge.
         float range = 1.0 - smoothstep(u_radius, 2.0 * u_radius, abs(scene_dist - p_dist));
