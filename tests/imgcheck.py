@@ -176,8 +176,9 @@ def shade(albedo_linear, n, sun_dir):
 
 
 def gbuffer_albedo(linear_rgb):
-    """The G-buffer stores albedo as 8-bit sRGB: what the lighting pass decodes."""
-    return srgb_decode(np.round(srgb_encode(linear_rgb) * 255.0) / 255.0)
+    """The G-buffer stores albedo as the 8-bit square root of the linear value: what the
+    lighting pass decodes."""
+    return (np.round(np.sqrt(np.clip(linear_rgb, 0.0, 1.0)) * 255.0) / 255.0) ** 2
 
 
 def offscreen_context():

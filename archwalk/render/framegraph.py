@@ -29,8 +29,8 @@ from archwalk.render.gldebug import release_framebuffer, unbind_released_framebu
 
 # name -> (components, moderngl dtype, GL internal format or None for moderngl's default);
 # "depth" is a depth texture (float32 where supported).  "srgba8" stores sRGB-encoded bytes:
-# with GL_FRAMEBUFFER_SRGB enabled the GPU encodes on write, and every fetch decodes, which on
-# llvmpipe is ~3x cheaper than pow() in a shader.
+# with GL_FRAMEBUFFER_SRGB enabled the GPU encodes on write (and blends in linear), and every
+# fetch decodes — cheaper than pow() in a shader on llvmpipe, dearer than a plain RGBA8 target.
 FORMATS = {
     "rgba8": (4, "f1", None),
     "srgba8": (4, "f1", 0x8C43),     # GL_SRGB8_ALPHA8

@@ -49,6 +49,13 @@ PIPELINE = (GBufferPass, GlassPass, SSAOPass, AOBlurPass, AOUpsamplePass, Lighti
 MAX_SIZE = 8192
 
 
+def albedo_to_srgb8(stored: np.ndarray) -> np.ndarray:
+    """The G-buffer's albedo bytes (sqrt of the linear value) as 8-bit sRGB."""
+    lin = (stored.astype(np.float64) / 255.0) ** 2
+    enc = np.where(lin <= 0.0031308, lin * 12.92, 1.055 * np.power(lin, 1.0 / 2.4) - 0.055)
+    return np.round(np.clip(enc, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
 class Renderer:
     """Owns every GL object it creates; `release` frees them all."""
 
@@ -285,6 +292,8 @@ class Renderer:
         tex = self.graph.texture(name)
         if name in ("beauty", "albedo"):
             img = np.frombuffer(tex.read(alignment=1), np.uint8).reshape(h, w, 4)[..., :3]
+            if name == "albedo":      # stored as sqrt(linear albedo): to sRGB
+                img = albedo_to_srgb8(img)
         elif name == "normal":
             raw = np.frombuffer(tex.read(alignment=1), np.uint8).reshape(h, w, 4)[..., :3]
             img = (raw.astype(np.float32) - 128.0) / 127.0           # stored as 128 + 127 n

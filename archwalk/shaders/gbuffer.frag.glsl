@@ -1,4 +1,4 @@
-// G-buffer: linear albedo (the SRGB8_ALPHA8 target stores it sRGB-encoded), world-space normal,
+// G-buffer: albedo (the square root of the linear value, gbuffer.py), world-space normal,
 // object id (index + 1, 0 = sky).  Untextured materials compile without HAS_TEXTURE and never
 // touch a sampler; alpha MASK (compiled with ALPHA_MASK) discards below the cutoff.
 in vec3 v_normal;
@@ -34,7 +34,9 @@ void main() {
     if (!gl_FrontFacing) {
         n = -n;
     }
-    out_albedo = vec4(clamp(color.rgb, 0.0, 1.0), 1.0);
+    // 8-bit target holding sqrt(albedo) (gbuffer_albedo decodes): as fine as sRGB near black
+    // and cheaper on llvmpipe than an sRGB target's encode per fragment
+    out_albedo = vec4(sqrt(clamp(color.rgb, 0.0, 1.0)), 1.0);
     // 8-bit unsigned target: 128 + 127 n in levels, so 0 and +-1 are exact (gbuffer_normal)
     out_normal = vec4((n * 127.0 + 128.0) / 255.0, 1.0);
 #ifndef NO_ID

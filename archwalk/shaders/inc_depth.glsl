@@ -15,6 +15,12 @@ float linear_depth(float d) {
     return 2.0 * n * f / ((f + n) - z_ndc * (f - n));
 }
 
+// The G-buffer's linear albedo at px (stored as its square root in 8 bits: gbuffer.py).
+vec3 gbuffer_albedo(sampler2D albedo, ivec2 px) {
+    vec3 a = texelFetch(albedo, px, 0).rgb;
+    return a * a;
+}
+
 // The G-buffer's world-space normal at px (stored as 128 + 127 n levels of 8 bits: gbuffer.py).
 vec3 gbuffer_normal(sampler2D normals, ivec2 px) {
     return texelFetch(normals, px, 0).xyz * (255.0 / 127.0) - 128.0 / 127.0;

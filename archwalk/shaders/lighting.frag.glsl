@@ -64,7 +64,7 @@ void main() {
         return;
     }
 #endif
-    vec3 albedo = texelFetch(u_albedo, px, 0).rgb;   // sRGB texture: decoded on fetch
+    vec3 albedo = gbuffer_albedo(u_albedo, px);
     vec3 n = gbuffer_normal(u_normal, px);
     float ao = 1.0;
     if (u_has_ao == 1) {
