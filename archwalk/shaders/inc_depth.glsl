@@ -1,4 +1,4 @@
-// Depth-buffer helpers shared by full-screen passes (lighting now; SSAO and motion blur later).
+// Depth-buffer helpers and the G-buffer's decoders (albedo, normal) shared by full-screen passes.
 // The renderer sets these uniforms on every program that uses them (Pass.frame_uniforms):
 uniform vec4 u_proj_params;   // (1 / P[0][0], 1 / P[1][1], near_m, far_m)
 uniform int u_reversed_z;     // 1: depth 1 at near, 0 at far (clip z in [0, 1]); 0: GL default

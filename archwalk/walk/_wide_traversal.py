@@ -196,17 +196,24 @@ def stack_size(depth):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def traversal_setup(ox, oy, oz, dx, dy, dz):
+    """What both traversals need per ray: the watertight test's axis permutation and shear
+    (`ray_setup`), the origin in the permuted axes, and the slab test's inverse direction and
+    column bases (`slab_setup`)."""
+    kx, ky, kz, sx, sy, sz = ray_setup(dx, dy, dz)
+    ix, iy, iz, bx, by, bz = slab_setup(dx, dy, dz)
+    o = (ox, oy, oz)
+    return kx, ky, kz, sx, sy, sz, o[kx], o[ky], o[kz], ix, iy, iz, bx, by, bz
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def closest_hit(nodes, nodes_i, tris, perm, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max):
     """Nearest hit of a unit-direction ray at 0 <= t <= t_max: (t, slot) or (inf, -1); ``perm``
     maps slots to input indices (ties go to the lowest one)."""
     if nodes.shape[0] == 0:
         return np.inf, -1
-    kx, ky, kz, sx, sy, sz = ray_setup(dx, dy, dz)
-    ix, iy, iz, bx, by, bz = slab_setup(dx, dy, dz)
-    o = (ox, oy, oz)
-    okx = o[kx]
-    oky = o[ky]
-    okz = o[kz]
+    kx, ky, kz, sx, sy, sz, okx, oky, okz, ix, iy, iz, bx, by, bz = traversal_setup(
+        ox, oy, oz, dx, dy, dz)
     best_t = t_max
     best_j = -1
     entry = 0
@@ -250,12 +257,8 @@ def any_hit(nodes, nodes_i, tris, stack_n, ox, oy, oz, dx, dy, dz, t_max):
     """True if the unit-direction ray hits anything at 0 <= t <= t_max."""
     if nodes.shape[0] == 0:
         return False
-    kx, ky, kz, sx, sy, sz = ray_setup(dx, dy, dz)
-    ix, iy, iz, bx, by, bz = slab_setup(dx, dy, dz)
-    o = (ox, oy, oz)
-    okx = o[kx]
-    oky = o[ky]
-    okz = o[kz]
+    kx, ky, kz, sx, sy, sz, okx, oky, okz, ix, iy, iz, bx, by, bz = traversal_setup(
+        ox, oy, oz, dx, dy, dz)
     entry = 0
     sp = 0
     while True:

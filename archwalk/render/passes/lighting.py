@@ -103,7 +103,7 @@ class LightingPass(RenderPass):
         values["u_far_clip_z"] = 0.0 if frame.reversed_z else 1.0
         nearer, not_nearer = ("<", ">=") if frame.reversed_z else (">", "<=")
         self._program(*switches, "SURFACES_ONLY").draw(fbo, textures, values, depth_func=nearer)
-        sky = {k: textures[k] for k in ("u_depth", "u_glass_over") if k in textures}
+        sky = {k: textures[k] for k in ("u_glass_over",) if k in textures}
         self._program(*[d for d in switches if d in ("TONEMAP", "GLASS")], "SKY_ONLY").draw(
             fbo, sky, values, depth_func=not_nearer)
 

@@ -144,7 +144,7 @@ class MotionBlurPass(RenderPass):
         self.writes = (ResourceDesc(self.chain_output, fmt), STILL_EDGES_DESC)
         # one per (sample count, with_fxaa): the count is a compile-time constant
         self._programs: dict[tuple, FullscreenProgram] = {}
-        self._fxaa = None if velocity_out else FullscreenProgram(ctx, "fxaa.frag.glsl")
+        self._fxaa = None      # FXAA for the still pixels, made on the first frame that needs it
 
     def set_io(self, source: str, target: str) -> None:
         self.reads = (source, "depth")
@@ -210,6 +210,8 @@ class MotionBlurPass(RenderPass):
             # control) is below the mark's 1 only
             fbo = graph.framebuffer([self.writes[0].name], STILL_EDGES)
             program.draw(fbo, textures, values, depth_func="1", depth_write=True)
+            if self._fxaa is None:
+                self._fxaa = FullscreenProgram(self.ctx, "fxaa.frag.glsl")
             self._fxaa.draw(fbo, textures, values, depth_func="<")
         finally:
             source.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
