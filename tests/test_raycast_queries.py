@@ -234,6 +234,30 @@ def test_bad_rays_and_empty_casters():
         caster.cast_batch(np.zeros((3, 3)), np.zeros((2, 3)))
 
 
+def test_small_batches_of_any_size_agree_with_single_casts():
+    # Batches trace their rays in groups taken in turns; every batch size from 1 to 40 (one group,
+    # uneven groups), with unusable rays and per-ray limits mixed in, must give each ray exactly
+    # the answer of the single-ray traversal.
+    tris = _random_scene(500, 14)
+    caster = RayCaster(tris)
+    rng = np.random.default_rng(15)
+    for n in range(1, 41):
+        o = rng.uniform(-3, 3, size=(n, 3))
+        d = rng.normal(size=(n, 3))
+        t_max = rng.choice([0.5, 2.0, np.inf], size=n)
+        d[rng.random(n) < 0.15] = 0.0                   # never hits
+        dist, tri, normal = caster.cast_batch(o, d, t_max)
+        for i in range(n):
+            h = caster.cast(o[i], d[i], t_max[i])
+            if h is None:
+                assert tri[i] == -1 and dist[i] == np.inf and np.all(normal[i] == 0)
+            else:
+                assert (tri[i], dist[i]) == (h.triangle, h.distance_m)
+                np.testing.assert_array_equal(normal[i], h.normal)
+    hits = caster.cast_batch(rng.uniform(-3, 3, (40, 3)), rng.normal(size=(40, 3)))[1]
+    assert np.count_nonzero(hits >= 0) > 10
+
+
 def test_large_build_matches_small_build():
     # Inputs large enough for the parallel build give the same answers as the reference.
     rng = np.random.default_rng(12)

@@ -12,6 +12,8 @@ import numpy as np
 from numba import njit, prange
 
 from ._kernels import geometric_normal, usable_ray
+from ._group_traversal import (BEST_J, BEST_T, DIR_X, DIR_Y, DIR_Z, GROUP, RAY, closest_hits,
+                               row_size, start_ray)
 from ._wide_traversal import any_hit, closest_hit, stack_size
 
 
@@ -80,35 +82,51 @@ def ray_order(o, d):
 def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end, out_t, out_tri,
                out_n):
     """Nearest hits of rays ``order[start:end]`` (or ``start:end`` when ``order`` is empty) on one
-    thread.  t_max is (N,) per-ray limits, or empty: then every ray uses the scalar ``t_all``
-    (a scalar, so a small query needs no array made for it).  Misses get t = inf, triangle -1,
-    normal 0.  Each call handles a whole range, so the per-call cost is paid once per range."""
-    stack_n = np.empty(stack_size(depth), np.int32)
-    stack_t = np.empty(stack_size(depth), np.float64)
+    thread, in groups of up to ``GROUP`` rays taken in turns (`closest_hits`; the groups of a
+    range are as even as possible, so a 9-ray query is one group).  t_max is (N,) per-ray
+    limits, or empty: then every ray uses the scalar ``t_all`` (a scalar, so a small query needs
+    no array made for it).  Misses get t = inf, triangle -1, normal 0.  Each call handles a
+    whole range, so the per-call cost is paid once per range."""
+    row = row_size(depth)
+    buf_f = np.empty(GROUP * row, np.float64)
+    buf_i = np.empty(GROUP * row, np.int64)
     per_ray = t_max.shape[0] > 0
     ordered = order.shape[0] > 0
-    for q in range(start, end):
-        i = order[q] if ordered else q
-        tm = t_max[i] if per_ray else t_all
-        out_t[i] = np.inf
-        out_tri[i] = -1
-        out_n[i, 0] = 0.0
-        out_n[i, 1] = 0.0
-        out_n[i, 2] = 0.0
-        ox = o[i, 0]
-        oy = o[i, 1]
-        oz = o[i, 2]
-        dx, dy, dz, ok = usable_ray(ox, oy, oz, d[i, 0], d[i, 1], d[i, 2], tm)
-        if not ok:
-            continue
-        t, j = closest_hit(nb, ni, tris, perm, stack_n, stack_t, ox, oy, oz, dx, dy, dz, tm)
-        if j >= 0:
-            out_t[i] = t
-            out_tri[i] = perm[j]
-            nx, ny, nz = geometric_normal(tris, j, dx, dy, dz)
-            out_n[i, 0] = nx
-            out_n[i, 1] = ny
-            out_n[i, 2] = nz
+    groups = (end - start + GROUP - 1) // GROUP
+    q = start
+    for k in range(groups):
+        stop = start + ((end - start) * (k + 1)) // groups
+        g = 0
+        while q < stop:
+            i = order[q] if ordered else q
+            q += 1
+            tm = t_max[i] if per_ray else t_all
+            out_t[i] = np.inf
+            out_tri[i] = -1
+            out_n[i, 0] = 0.0
+            out_n[i, 1] = 0.0
+            out_n[i, 2] = 0.0
+            ox = o[i, 0]
+            oy = o[i, 1]
+            oz = o[i, 2]
+            dx, dy, dz, ok = usable_ray(ox, oy, oz, d[i, 0], d[i, 1], d[i, 2], tm)
+            if not ok:
+                continue
+            start_ray(buf_f, buf_i, g, row, i, ox, oy, oz, dx, dy, dz, tm)
+            g += 1
+        closest_hits(nb, ni, tris, perm, buf_f, buf_i, row, g)
+        for r in range(g):
+            f = r * row
+            j = buf_i[f + BEST_J]
+            if j >= 0:
+                i = buf_i[f + RAY]
+                out_t[i] = buf_f[f + BEST_T]
+                out_tri[i] = perm[j]
+                nx, ny, nz = geometric_normal(tris, j, buf_f[f + DIR_X], buf_f[f + DIR_Y],
+                                              buf_f[f + DIR_Z])
+                out_n[i, 0] = nx
+                out_n[i, 1] = ny
+                out_n[i, 2] = nz
 
 
 @njit(cache=True, error_model="numpy", parallel=True)

@@ -6,12 +6,15 @@ Each visit of a wide node tests its 4 child boxes with the slab test and Ize's c
 ("Robust BVH Ray Traversal", JCGT 2013): the far distance is scaled by 1 + 2*gamma(3) so rounding
 can never cull a box the ray really enters; the boxes themselves are rounded outward, so they
 always contain their triangles.  The children the ray enters go on the stack with their entry
-distances, sorted so the nearest is visited next; popped entries farther than the best hit so far
-are dropped.  A stack entry >= 0 is a wide node, < 0 a leaf: ``-1 - (first * 8 + count)``.
+distances, sorted without branches (`push_sorted`) so the nearest is visited next; popped entries
+farther than the best hit so far are dropped.  A stack entry >= 0 is a wide node, < 0 a leaf:
+``-1 - (first * 8 + count)``.
 
-Every pushed entry is prefetched (``llvm.prefetch``: both lines of a node, the first line of a
-leaf's triangles) as it is pushed: a cold query otherwise waits on one cache miss after another,
-and the siblings' lines can arrive while the nearest child is being visited.  Functions are
+Every pushed entry is prefetched (``llvm.prefetch``: both lines of a node; the first and last
+line of a leaf's triangles for the nearest hit, the first for any hit) as it is pushed: a cold
+query otherwise waits on one cache miss after another, and the siblings' lines can arrive while
+the nearest child is being visited.  Batches use `archwalk.walk._group_traversal`, which hides
+the misses better by taking several rays in turns.  Functions are
 ``inline="always"`` so each range kernel of `archwalk.walk._batches` gets its own copy without
 per-call array reference counting.
 
@@ -154,45 +157,58 @@ def push_child(nodes, nodes_i, tris, node, c, hit, stack_n, sp):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _order_pair(stack_n, stack_t, a, b):
-    """Swap entries a < b so the nearer one (smaller t) is at b, the higher slot."""
-    ta = stack_t[a]
-    tb = stack_t[b]
-    na = stack_n[a]
-    nb = stack_n[b]
-    swap = ta < tb
-    stack_t[a] = tb if swap else ta
-    stack_t[b] = ta if swap else tb
-    stack_n[a] = nb if swap else na
-    stack_n[b] = na if swap else nb
+def prefetch_entry(nodes, tris, entry):
+    """The memory a stack entry points to: both lines of a node, or the first and last line of
+    a leaf's triangles."""
+    if entry >= 0:
+        prefetch_node(nodes, entry)
+    else:
+        first, count = leaf_range(entry)
+        prefetch(tris, first * 9)
+        prefetch(tris, (first + count) * 9 - 1)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def sort_pushed(stack_n, stack_t, base, sp):
-    """Sort the 0..4 entries just pushed, stack[base:sp], farthest first, so the nearest pops
-    next (sorting networks of 1, 3 and 5 compare-exchanges)."""
-    k = sp - base
-    if k < 2:
-        return
-    if k == 2:
-        _order_pair(stack_n, stack_t, base, base + 1)
-    elif k == 3:
-        _order_pair(stack_n, stack_t, base, base + 1)
-        _order_pair(stack_n, stack_t, base + 1, base + 2)
-        _order_pair(stack_n, stack_t, base, base + 1)
-    else:
-        _order_pair(stack_n, stack_t, base, base + 1)
-        _order_pair(stack_n, stack_t, base + 2, base + 3)
-        _order_pair(stack_n, stack_t, base, base + 2)
-        _order_pair(stack_n, stack_t, base + 1, base + 3)
-        _order_pair(stack_n, stack_t, base + 1, base + 2)
+def _put(nodes_i, stack_n, stack_t, node, c, t, slot):
+    link = nodes_i[node, COL_CHILD + c]
+    count = nodes_i[node, COL_COUNT + c]
+    stack_n[slot] = leaf_entry(link, count) if count > 0 else link
+    stack_t[slot] = t
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def push_sorted(nodes_i, stack_n, stack_t, node, sp, spare, t0, t1, t2, t3):
+    """Push the children of ``node`` the ray enters (entry distance < inf) farthest first, so the
+    nearest pops next, and return the new stack pointer.  Without branches: each child's slot is
+    its rank among the 4 distances, computed from the 6 pairwise comparisons (the misses, at inf,
+    rank first and are shifted out); a missed child is written to ``spare``, a slot no entry
+    uses.  How many children a ray enters is a coin toss to the branch predictor, and a sorting
+    network that branches on it mispredicts about once per node."""
+    b01 = 1 if t0 >= t1 else 0
+    b02 = 1 if t0 >= t2 else 0
+    b03 = 1 if t0 >= t3 else 0
+    b12 = 1 if t1 >= t2 else 0
+    b13 = 1 if t1 >= t3 else 0
+    b23 = 1 if t2 >= t3 else 0
+    h0 = t0 < np.inf
+    h1 = t1 < np.inf
+    h2 = t2 < np.inf
+    h3 = t3 < np.inf
+    hits = (1 if h0 else 0) + (1 if h1 else 0) + (1 if h2 else 0) + (1 if h3 else 0)
+    low = sp - (WIDE - hits)
+    _put(nodes_i, stack_n, stack_t, node, 0, t0, low + 3 - b01 - b02 - b03 if h0 else spare)
+    _put(nodes_i, stack_n, stack_t, node, 1, t1, low + 2 + b01 - b12 - b13 if h1 else spare)
+    _put(nodes_i, stack_n, stack_t, node, 2, t2, low + 1 + b02 + b12 - b23 if h2 else spare)
+    _put(nodes_i, stack_n, stack_t, node, 3, t3, low + b03 + b13 + b23 if h3 else spare)
+    return sp + hits
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def stack_size(depth):
     """Entries a traversal stack needs for a wide tree ``depth`` nodes deep: at most 3 pending
-    siblings per level on the current path plus the 4 children just pushed."""
-    return 3 * depth + 4
+    siblings per level on the current path plus the 4 children just pushed, and the spare slot
+    `push_sorted` writes missed children to (the last one)."""
+    return 3 * depth + 5
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -207,6 +223,22 @@ def traversal_setup(ox, oy, oz, dx, dy, dz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def leaf_nearest(tris, perm, entry, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t, best_j):
+    """The nearest hit so far, (t, slot), after testing the triangles of leaf entry ``entry``."""
+    first, count = leaf_range(entry)
+    for j in range(first, first + count):
+        t = tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t)
+        # A hit exactly at t_max counts; a miss (inf) never does.  Of hits at the same distance
+        # (a ray through a shared edge or vertex) the lowest input index wins, so the answer does
+        # not depend on the tree's layout or visiting order.
+        if t < best_t or (t == best_t and t < np.inf
+                          and (best_j < 0 or perm[j] < perm[best_j])):
+            best_t = t
+            best_j = j
+    return best_t, best_j
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def closest_hit(nodes, nodes_i, tris, perm, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max):
     """Nearest hit of a unit-direction ray at 0 <= t <= t_max: (t, slot) or (inf, -1); ``perm``
     maps slots to input indices (ties go to the lowest one)."""
@@ -218,25 +250,23 @@ def closest_hit(nodes, nodes_i, tris, perm, stack_n, stack_t, ox, oy, oz, dx, dy
     best_j = -1
     entry = 0
     sp = 0
+    spare = stack_n.shape[0] - 1
     while True:
         if entry >= 0:
             base = sp
-            for c in range(WIDE):
-                t = child_enter(nodes, entry, c, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t)
-                stack_t[sp] = t
-                sp = push_child(nodes, nodes_i, tris, entry, c, t < np.inf, stack_n, sp)
-            sort_pushed(stack_n, stack_t, base, sp)
+            sp = push_sorted(
+                nodes_i, stack_n, stack_t, entry, sp, spare,
+                child_enter(nodes, entry, 0, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t),
+                child_enter(nodes, entry, 1, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t),
+                child_enter(nodes, entry, 2, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t),
+                child_enter(nodes, entry, 3, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t))
+            # Ask for every pushed child's memory now: the siblings' lines can arrive while the
+            # nearest child is being visited.
+            for e in range(base, sp):
+                prefetch_entry(nodes, tris, stack_n[e])
         else:
-            first, count = leaf_range(entry)
-            for j in range(first, first + count):
-                t = tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t)
-                # A hit exactly at t_max counts; a miss (inf) never does.  Of hits at the same
-                # distance (a ray through a shared edge or vertex) the lowest input index wins,
-                # so the answer does not depend on the tree's layout or visiting order.
-                if t < best_t or (t == best_t and t < np.inf
-                                  and (best_j < 0 or perm[j] < perm[best_j])):
-                    best_t = t
-                    best_j = j
+            best_t, best_j = leaf_nearest(tris, perm, entry, okx, oky, okz, kx, ky, kz, sx, sy,
+                                          sz, best_t, best_j)
         # Pop the next entry that may still hold a nearer hit.
         found = False
         while sp > 0:
