@@ -66,9 +66,11 @@ CONFIGS = {
     "no_motion_blur": replace(ALL, motion_blur=False),
     "nothing": RenderOptions(ssao=False, shadows=False, fxaa=False, motion_blur=False),
     "no_fold": replace(ALL, fold_tonemap=False),
+    "no_occlusion": replace(ALL, occlusion_culling=False),
     "walk": ALL,
 }
-MOVING = {"all", "no_ssao", "no_ssao_blur", "full_res_ssao", "no_shadows", "no_fxaa", "no_fold"}
+MOVING = {"all", "no_ssao", "no_ssao_blur", "full_res_ssao", "no_shadows", "no_fxaa", "no_fold",
+          "no_occlusion"}
 WALKING = {"walk"}            # the eye steps 5 cm forward and back: paths depend on depth
 
 

@@ -57,6 +57,7 @@ class Frame:
     textured_draw_calls: int = 0      # draws whose program samples a texture
     shadow_draw_calls: int = 0
     shadow_triangles: int = 0
+    objects_occluded: int = 0         # in the frustum but hidden behind others (render.occlusion)
     shadow: object = None             # ShadowLookup of the sun's map (passes/shadow_map.py) or None
 
     @classmethod
@@ -101,7 +102,8 @@ class FrameStats:
     """What `Renderer.render` did.
 
     passes_run / passes_skipped (name -> why); draw_calls and triangles submitted; objects
-    visible / culled by the frustum test; cpu_ms: wall time of the call (without ``profile`` the
+    visible / culled by the frustum test
+    (objects_occluded: of the visible ones, those the occlusion test found hidden); cpu_ms: wall time of the call (without ``profile`` the
     GPU may still be working on the frame when it returns); pass_ms: per-pass milliseconds, only
     with ``profile=True``, measured as ``timing_method`` says: GL timer queries when the
     `gpu_timer_queries` probe (`archwalk.render.gpu_timing`) found them plausible, else
@@ -125,6 +127,7 @@ class FrameStats:
     shadow_draw_calls: int = 0        # draws into the sun's shadow map (0 when it was cached)
     textured_draw_calls: int = 0      # draws with a texture-sampling program (0: none sampled)
     shadow_triangles: int = 0
+    objects_occluded: int = 0         # in the view but hidden behind others: not drawn
     timer_query_probe: str = ""     # what the gpu_timer_queries capability probe measured
 
     def to_dict(self) -> dict:

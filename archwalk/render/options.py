@@ -18,6 +18,11 @@ class RenderOptions:
                         glClipControl (GL 4.5); False forces the standard projection with a
                         24-bit depth buffer.  Default True.
     frustum_culling:    skip objects whose bounds are outside the view.  Default True.
+    occlusion_culling:  skip objects hidden behind others: last frame's visible objects are
+                        drawn first and every other object's bounding box is tested against
+                        their depth, so nothing appears a frame late (`render.occlusion`);
+                        only on frames with 100 000 triangles or more in view, where it pays.
+                        Default True.
     anisotropy:         maximum anisotropic texture filtering (1 = off); ignored on llvmpipe,
                         where it blurs magnified textures.  Default 8.
     ssao:               screen-space ambient occlusion: darkens the sky (ambient) light in
@@ -60,6 +65,7 @@ class RenderOptions:
     sun_elevation_deg: float = 40.0
     reversed_z: bool = True
     frustum_culling: bool = True
+    occlusion_culling: bool = True
     anisotropy: float = 8.0
     ssao: bool = True
     ssao_samples: int = 16

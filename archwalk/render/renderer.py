@@ -219,7 +219,8 @@ class Renderer:
             timer_query_probe=self.timer_probe,
             reversed_z=reversed_z, near_m=near, far_m=far,
             shadow_draw_calls=frame.shadow_draw_calls, shadow_triangles=frame.shadow_triangles,
-            textured_draw_calls=frame.textured_draw_calls)
+            textured_draw_calls=frame.textured_draw_calls,
+            objects_occluded=frame.objects_occluded)
 
     def _wire_post_chain(self, frame) -> dict:
         """Set the LDR chain's inputs and outputs for ``frame`` (`archwalk.render.postchain`);

@@ -14,12 +14,17 @@
 
 Two program variants: with and without ``HAS_TEXTURE`` (untextured materials never sample).
 Single-sided materials cull back faces; double-sided ones do not and flip the normal.
+With ``occlusion_culling`` objects hidden behind others are not drawn (`render.occlusion`).
 """
 
 from __future__ import annotations
 
+import numpy as np
+
 from archwalk.render.frame import set_uniforms
 from archwalk.render.framegraph import ResourceDesc
+from archwalk.render import occlusion
+from archwalk.render.occlusion import OcclusionCuller
 from archwalk.render.passes.base import RenderPass
 from archwalk.render.shaders import build_program
 from archwalk.scene import AlphaMode
@@ -82,6 +87,7 @@ class GBufferPass(RenderPass):
                         defines["ALPHA_MASK"] = 1
                     programs[(textured, masked)] = build_program(
                         ctx, "mesh.vert.glsl", "gbuffer.frag.glsl", defines)
+        self.occlusion = OcclusionCuller(ctx)
 
     @staticmethod
     def _program_key(material) -> tuple[bool, bool]:
@@ -105,13 +111,38 @@ class GBufferPass(RenderPass):
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.BLEND)
         ctx.depth_func = frame.depth_func
+        programs = self.variants[with_id]
+        items = frame.opaque_draws
         try:
-            draw_scene_items(ctx, frame, self.variants[with_id], frame.opaque_draws,
-                             self._material_uniforms, self._program_key)
+            if not (frame.options.occlusion_culling
+                    and sum(d.triangles for d in items) >= occlusion.MIN_TRIANGLES):
+                self.occlusion.reset()
+                draw_scene_items(ctx, frame, programs, items, self._material_uniforms,
+                                 self._program_key)
+                return
+            # Two phases (render/occlusion.py): last frame's visible objects, then the box test
+            # against their depth, then the objects it found that phase 1 did not draw.
+            before = self.occlusion.first_phase(frame)
+            first = items if before is None else [d for d in items if before[d.object_index]]
+            draw_scene_items(ctx, frame, programs, first, self._material_uniforms,
+                             self._program_key)
+            objects = np.unique(np.fromiter((d.object_index for d in items), np.int64,
+                                            len(items)))
+            visible = self.occlusion.test(frame, graph.framebuffer([], "depth"), objects)
+            rest = [] if before is None else [
+                d for d in items if visible[d.object_index] and not before[d.object_index]]
+            frame.objects_occluded = int(objects.size - np.count_nonzero(visible[objects]))
+            if rest:
+                fbo.use()
+                ctx.enable(ctx.DEPTH_TEST)
+                ctx.depth_func = frame.depth_func
+                draw_scene_items(ctx, frame, programs, rest, self._material_uniforms,
+                                 self._program_key)
         finally:
             ctx.disable(ctx.DEPTH_TEST)
 
     def release(self) -> None:
+        self.occlusion.release()
         for programs in self.variants.values():
             for program in programs.values():
                 program.release()

@@ -1,0 +1,138 @@
+"""Occlusion culling (render/occlusion.py): hidden objects are not drawn, nothing appears a frame
+late, and images are the same as without it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import imgcheck
+from imgcheck import quad, scene_of
+from archwalk.camera import Camera
+from archwalk.render import occlusion
+from archwalk.render.options import RenderOptions
+from archwalk.render.renderer import Renderer
+from archwalk.scene import Material
+
+W, H = 160, 120
+ROOT = Path(__file__).resolve().parents[1]
+MATERIALS = [Material("ground", (0.3, 0.3, 0.3, 1)), Material("wall", (0.8, 0.1, 0.1, 1)),
+             Material("thing", (0.1, 0.1, 0.8, 1))]
+HIDDEN = 2     # object index of the quad behind the wall
+
+
+def yard():
+    """ground (object 0); a 12 x 6 m wall 10 m north of the origin, facing south (1); a 2 x 2 m
+    quad 5 m behind the wall (2); a quad beside the wall, seen from the origin (3)."""
+    return scene_of([
+        ("ground", [quad((0, 0, -20), (50, 0, 0), (0, 0, -50), 0, uv=False)]),
+        ("wall", [quad((0, 3, -10), (6, 0, 0), (0, 3, 0), 1, uv=False)]),
+        ("hidden", [quad((0, 1, -15), (1, 0, 0), (0, 1, 0), 2, uv=False)]),
+        ("beside", [quad((9, 1, -12), (1, 0, 0), (0, 1, 0), 2, uv=False)]),
+    ], MATERIALS)
+
+
+@pytest.fixture(autouse=True)
+def every_frame_is_tested(monkeypatch):
+    # the test scenes are small; the triangle threshold is checked on its own below
+    monkeypatch.setattr(occlusion, "MIN_TRIANGLES", 0)
+
+
+def renderer(ctx, scene, **opts):
+    r = Renderer(ctx, RenderOptions(ssao=False, **opts))
+    r.set_scene(scene)
+    return r
+
+
+def reference_image(ctx, scene, camera):
+    r = renderer(ctx, scene, occlusion_culling=False)
+    try:
+        r.render(camera, (W, H))
+        return r.read_aov("beauty")
+    finally:
+        r.release()
+
+
+def test_an_object_behind_a_wall_is_not_drawn(ctx):
+    cam = Camera(position_m=[0, 1.7, 0])
+    r = renderer(ctx, yard())
+    try:
+        first = r.render(cam, (W, H))
+        image_first = r.read_aov("beauty")
+        # the first frame draws everything, then finds the quad behind the wall hidden
+        assert first.objects_occluded == 1 and first.draw_calls == 4 and first.triangles == 8
+        moved = Camera(position_m=[0, 1.7, 0.001])     # (an unchanged frame is not re-drawn)
+        second = r.render(moved, (W, H))
+        assert second.objects_occluded == 1
+        assert second.draw_calls == 3 and second.triangles == 6
+        imgcheck.assert_close(r.read_aov("beauty"), reference_image(ctx, yard(), moved), 0,
+                              "occlusion_second_frame")
+        imgcheck.assert_close(image_first, reference_image(ctx, yard(), cam), 0,
+                              "occlusion_first_frame")
+    finally:
+        r.release()
+
+
+def test_a_newly_visible_object_is_drawn_in_the_same_frame(ctx):
+    r = renderer(ctx, yard())
+    try:
+        for z in (0.0, 0.01, 0.0):                     # the quad stays hidden
+            assert r.render(Camera(position_m=[0, 1.7, z]), (W, H)).objects_occluded == 1
+        behind = Camera(position_m=[0, 1.7, -12.5])    # walked past the wall's end, behind it
+        stats = r.render(behind, (W, H))
+        assert stats.objects_occluded == 0
+        # read before anything else renders (picking draws a frame of its own)
+        imgcheck.assert_close(r.read_aov("beauty"), reference_image(ctx, yard(), behind), 0,
+                              "occlusion_no_pop_in")
+        assert r.object_at(W // 2, H // 2) == HIDDEN
+    finally:
+        r.release()
+
+
+def test_an_object_around_the_eye_is_always_drawn(ctx):
+    # The eye inside the hidden quad's box (grown by its margin): no query, always visible.
+    r = renderer(ctx, yard())
+    try:
+        for _ in range(2):
+            stats = r.render(Camera(position_m=[0, 1.0, -15.005], yaw_deg=180), (W, H))
+            assert stats.objects_occluded == 0
+    finally:
+        r.release()
+
+
+def test_a_walk_through_the_sample_house_looks_the_same_without_it(ctx):
+    from archwalk.loaders import LoadOptions, load_scene
+
+    scene = load_scene(str(ROOT / "assets" / "house.glb"), LoadOptions(use_cache=False))
+    on = renderer(ctx, scene)
+    off = renderer(ctx, scene, occlusion_culling=False)
+    lo, hi = scene.bounds_scene()
+    centre = 0.5 * (lo + hi)
+    # from outside, towards the house and into it, turning, with one jump backwards
+    path = [(z, yaw) for z in np.linspace(hi[2] + 12.0, centre[2], 7) for yaw in (0.0, 25.0)]
+    path.append((hi[2] + 12.0, 0.0))
+    occluded = 0
+    try:
+        for k, (z, yaw) in enumerate(path):
+            cam = Camera(position_m=[centre[0], lo[1] + 1.7, z], yaw_deg=yaw)
+            occluded += on.render(cam, (W, H)).objects_occluded
+            off.render(cam, (W, H))
+            imgcheck.assert_close(on.read_aov("beauty"), off.read_aov("beauty"), 0,
+                                  f"occlusion_house_{k}")
+    finally:
+        on.release()
+        off.release()
+    assert occluded > 0          # the walk did hide something
+
+
+def test_small_frames_skip_the_test(ctx, monkeypatch):
+    monkeypatch.setattr(occlusion, "MIN_TRIANGLES", 9)      # the yard has 8 triangles
+    r = renderer(ctx, yard())
+    try:
+        for z in (0.0, 0.01):
+            stats = r.render(Camera(position_m=[0, 1.7, z]), (W, H))
+            assert stats.objects_occluded == 0 and stats.draw_calls == 4
+    finally:
+        r.release()
