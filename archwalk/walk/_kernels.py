@@ -127,22 +127,19 @@ def tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, t_max):
         v = _exact_edge(a_x, c_y, a_y, c_x)
     if w == 0.0:
         w = _exact_edge(b_x, a_y, b_y, a_x)
-    if (u < 0.0 or v < 0.0 or w < 0.0) and (u > 0.0 or v > 0.0 or w > 0.0):
-        return np.inf
+    # The decisions below are combined without branches (| and & on the comparisons, every
+    # value computed): which of them rejects a triangle is a coin toss to the branch predictor,
+    # and a mispredicted branch costs more than the arithmetic it would skip.
+    outside = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0))
     det = u + v + w
-    if det == 0.0:
-        return np.inf
     scale = abs(p_u) + abs(q_u) + abs(p_v) + abs(q_v) + abs(p_w) + abs(q_w)
-    if abs(det) <= _NOISE * scale:
-        return np.inf
+    # det == 0, or a projected area that is rounding noise: the ray lies in the plane
+    flat = (det == 0.0) | (abs(det) <= _NOISE * scale)
     t_num = u * (sz * akz) + v * (sz * bkz) + w * (sz * ckz)
-    if det > 0.0:
-        if t_num < 0.0 or t_num > t_max * det:
-            return np.inf
-    else:
-        if t_num > 0.0 or t_num < t_max * det:
-            return np.inf
-    return t_num / det
+    t_lim = t_max * det
+    beyond = ((t_num < 0.0) | (t_num > t_lim)) if det > 0.0 else ((t_num > 0.0) | (t_num < t_lim))
+    t = t_num / det
+    return np.inf if (outside | flat | beyond) else t
 
 
 @njit(cache=True, error_model="numpy", inline="always")

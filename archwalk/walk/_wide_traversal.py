@@ -159,13 +159,18 @@ def push_child(nodes, nodes_i, tris, node, c, hit, stack_n, sp):
 @njit(cache=True, error_model="numpy", inline="always")
 def prefetch_entry(nodes, tris, entry):
     """The memory a stack entry points to: both lines of a node, or the first and last line of
-    a leaf's triangles."""
-    if entry >= 0:
-        prefetch_node(nodes, entry)
-    else:
-        first, count = leaf_range(entry)
-        prefetch(tris, first * 9)
-        prefetch(tris, (first + count) * 9 - 1)
+    a leaf's triangles.  Without branches (the prefetches the entry does not need go to element
+    0, already in cache): whether the next entry is a node or a leaf is a coin toss to the
+    branch predictor."""
+    leaf = entry < 0
+    node = 0 if leaf else entry
+    first, count = leaf_range(entry)
+    first_e = first * 9 if leaf else 0
+    last_e = (first + count) * 9 - 1 if leaf else 0
+    prefetch(nodes, node * WIDE_COLUMNS)
+    prefetch(nodes, node * WIDE_COLUMNS + WIDE_COLUMNS // 2)
+    prefetch(tris, first_e)
+    prefetch(tris, last_e)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
