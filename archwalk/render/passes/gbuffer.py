@@ -24,7 +24,6 @@ import numpy as np
 from archwalk.render.frame import set_uniforms
 from archwalk.render.framegraph import ResourceDesc
 from archwalk.render import occlusion
-from archwalk.render.occlusion import OcclusionCuller
 from archwalk.render.passes.base import RenderPass
 from archwalk.render.shaders import build_program
 from archwalk.scene import AlphaMode
@@ -87,7 +86,7 @@ class GBufferPass(RenderPass):
                         defines["ALPHA_MASK"] = 1
                     programs[(textured, masked)] = build_program(
                         ctx, "mesh.vert.glsl", "gbuffer.frag.glsl", defines)
-        self.occlusion = OcclusionCuller(ctx)
+        self.occlusion = occlusion.OcclusionCuller(ctx)
 
     @staticmethod
     def _program_key(material) -> tuple[bool, bool]:
