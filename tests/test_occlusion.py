@@ -46,8 +46,8 @@ def renderer(ctx, scene, **opts):
     return r
 
 
-def reference_image(ctx, scene, camera):
-    r = renderer(ctx, scene, occlusion_culling=False)
+def reference_image(ctx, scene, camera, **opts):
+    r = renderer(ctx, scene, occlusion_culling=False, **opts)
     try:
         r.render(camera, (W, H))
         return r.read_aov("beauty")
@@ -75,8 +75,9 @@ def test_an_object_behind_a_wall_is_not_drawn(ctx):
         r.release()
 
 
-def test_a_newly_visible_object_is_drawn_in_the_same_frame(ctx):
-    r = renderer(ctx, yard())
+@pytest.mark.parametrize("reversed_z", [True, False])
+def test_a_newly_visible_object_is_drawn_in_the_same_frame(ctx, reversed_z):
+    r = renderer(ctx, yard(), reversed_z=reversed_z)
     try:
         for z in (0.0, 0.01, 0.0):                     # the quad stays hidden
             assert r.render(Camera(position_m=[0, 1.7, z]), (W, H)).objects_occluded == 1
@@ -84,8 +85,9 @@ def test_a_newly_visible_object_is_drawn_in_the_same_frame(ctx):
         stats = r.render(behind, (W, H))
         assert stats.objects_occluded == 0
         # read before anything else renders (picking draws a frame of its own)
-        imgcheck.assert_close(r.read_aov("beauty"), reference_image(ctx, yard(), behind), 0,
-                              "occlusion_no_pop_in")
+        imgcheck.assert_close(r.read_aov("beauty"),
+                              reference_image(ctx, yard(), behind, reversed_z=reversed_z), 0,
+                              f"occlusion_no_pop_in_rz{reversed_z}")
         assert r.object_at(W // 2, H // 2) == HIDDEN
     finally:
         r.release()
@@ -102,12 +104,13 @@ def test_an_object_around_the_eye_is_always_drawn(ctx):
         r.release()
 
 
-def test_a_walk_through_the_sample_house_looks_the_same_without_it(ctx):
+@pytest.mark.parametrize("reversed_z", [True, False])
+def test_a_walk_through_the_sample_house_looks_the_same_without_it(ctx, reversed_z):
     from archwalk.loaders import LoadOptions, load_scene
 
     scene = load_scene(str(ROOT / "assets" / "house.glb"), LoadOptions(use_cache=False))
-    on = renderer(ctx, scene)
-    off = renderer(ctx, scene, occlusion_culling=False)
+    on = renderer(ctx, scene, reversed_z=reversed_z)
+    off = renderer(ctx, scene, occlusion_culling=False, reversed_z=reversed_z)
     lo, hi = scene.bounds_scene()
     centre = 0.5 * (lo + hi)
     # from outside, towards the house and into it, turning, with one jump backwards
@@ -120,7 +123,7 @@ def test_a_walk_through_the_sample_house_looks_the_same_without_it(ctx):
             occluded += on.render(cam, (W, H)).objects_occluded
             off.render(cam, (W, H))
             imgcheck.assert_close(on.read_aov("beauty"), off.read_aov("beauty"), 0,
-                                  f"occlusion_house_{k}")
+                                  f"occlusion_house_{k}_rz{reversed_z}")
     finally:
         on.release()
         off.release()

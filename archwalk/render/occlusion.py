@@ -15,8 +15,8 @@ one drawn for a few more frames costs only its triangles, never a wrong pixel.
 The test is conservative: the depth it runs against holds a subset of this frame's surfaces,
 so it can only find *more* objects visible; an object's own surfaces lie inside its box, so a
 box is hidden only where something else is in front of all of it.  Boxes are grown by a margin
-(1 cm plus 1e-4 of the distance) so a box face lying in a wall's plane never loses the depth
-test to rounding, and an object whose grown box comes within twice the near plane's corner
+(1 cm plus 1e-4 of the distance, plus 4 depth steps with a 24-bit standard depth buffer) so a
+box face lying in a wall's plane never loses the depth test to rounding, and an object whose grown box comes within twice the near plane's corner
 distance of the eye counts as visible without a query (the near plane would clip its box).
 
 Only frames with at least ``MIN_TRIANGLES`` triangles in view run it.
@@ -84,7 +84,12 @@ class OcclusionCuller:
         lo = scene.object_lo[objects] - eye
         hi = scene.object_hi[objects] - eye                                       # eye-relative
         dist = np.linalg.norm(np.clip(0.0, lo, hi), axis=1)
-        grow = (_MARGIN_M + _MARGIN_REL * dist)[:, None]
+        grow = _MARGIN_M + _MARGIN_REL * dist
+        if not frame.reversed_z:
+            # a 24-bit standard depth buffer resolves z^2 / (near * 2^24) at distance z
+            far = np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi)), axis=1)
+            grow = grow + 4.0 * far ** 2 / (frame.near_m * 2.0 ** 24)
+        grow = grow[:, None]
         lo -= grow
         hi += grow
         # the near plane's corners are this far from the eye; a box reaching closer is clipped
