@@ -40,8 +40,13 @@ def every_frame_is_tested(monkeypatch):
     monkeypatch.setattr(occlusion, "MIN_TRIANGLES", 0)
 
 
-def renderer(ctx, scene, **opts):
+def renderer(ctx, scene, one_draw=None, **opts):
+    """``one_draw``: True / False forces the instanced test or the query per box (GL 3.3)."""
     r = Renderer(ctx, RenderOptions(ssao=False, **opts))
+    if one_draw is not None:
+        g = r.pass_named("gbuffer")
+        g.occlusion.release()
+        g.occlusion = occlusion.OcclusionCuller(ctx, one_draw=one_draw)
     r.set_scene(scene)
     return r
 
@@ -55,9 +60,10 @@ def reference_image(ctx, scene, camera, **opts):
         r.release()
 
 
-def test_an_object_behind_a_wall_is_not_drawn(ctx):
+@pytest.mark.parametrize("one_draw", [True, False])
+def test_an_object_behind_a_wall_is_not_drawn(ctx, one_draw):
     cam = Camera(position_m=[0, 1.7, 0])
-    r = renderer(ctx, yard())
+    r = renderer(ctx, yard(), one_draw)
     try:
         first = r.render(cam, (W, H))
         image_first = r.read_aov("beauty")
@@ -75,9 +81,9 @@ def test_an_object_behind_a_wall_is_not_drawn(ctx):
         r.release()
 
 
-@pytest.mark.parametrize("reversed_z", [True, False])
-def test_a_newly_visible_object_is_drawn_in_the_same_frame(ctx, reversed_z):
-    r = renderer(ctx, yard(), reversed_z=reversed_z)
+@pytest.mark.parametrize("reversed_z, one_draw", [(True, True), (False, True), (True, False)])
+def test_a_newly_visible_object_is_drawn_in_the_same_frame(ctx, reversed_z, one_draw):
+    r = renderer(ctx, yard(), one_draw, reversed_z=reversed_z)
     try:
         for z in (0.0, 0.01, 0.0):                     # the quad stays hidden
             assert r.render(Camera(position_m=[0, 1.7, z]), (W, H)).objects_occluded == 1
@@ -87,7 +93,7 @@ def test_a_newly_visible_object_is_drawn_in_the_same_frame(ctx, reversed_z):
         # read before anything else renders (picking draws a frame of its own)
         imgcheck.assert_close(r.read_aov("beauty"),
                               reference_image(ctx, yard(), behind, reversed_z=reversed_z), 0,
-                              f"occlusion_no_pop_in_rz{reversed_z}")
+                              f"occlusion_no_pop_in_rz{reversed_z}_{one_draw}")
         assert r.object_at(W // 2, H // 2) == HIDDEN
     finally:
         r.release()
@@ -104,12 +110,12 @@ def test_an_object_around_the_eye_is_always_drawn(ctx):
         r.release()
 
 
-@pytest.mark.parametrize("reversed_z", [True, False])
-def test_a_walk_through_the_sample_house_looks_the_same_without_it(ctx, reversed_z):
+@pytest.mark.parametrize("reversed_z, one_draw", [(True, True), (False, True), (True, False)])
+def test_a_walk_through_the_sample_house_looks_the_same_without_it(ctx, reversed_z, one_draw):
     from archwalk.loaders import LoadOptions, load_scene
 
     scene = load_scene(str(ROOT / "assets" / "house.glb"), LoadOptions(use_cache=False))
-    on = renderer(ctx, scene, reversed_z=reversed_z)
+    on = renderer(ctx, scene, one_draw, reversed_z=reversed_z)
     off = renderer(ctx, scene, occlusion_culling=False, reversed_z=reversed_z)
     lo, hi = scene.bounds_scene()
     centre = 0.5 * (lo + hi)
@@ -123,7 +129,7 @@ def test_a_walk_through_the_sample_house_looks_the_same_without_it(ctx, reversed
             occluded += on.render(cam, (W, H)).objects_occluded
             off.render(cam, (W, H))
             imgcheck.assert_close(on.read_aov("beauty"), off.read_aov("beauty"), 0,
-                                  f"occlusion_house_{k}_rz{reversed_z}")
+                                  f"occlusion_house_{k}_rz{reversed_z}_{one_draw}")
     finally:
         on.release()
         off.release()

@@ -4,8 +4,11 @@ Two phases per frame, so nothing ever appears a frame late (no "pop-in"):
 
 1. the objects that were visible last frame are drawn (all of them on the first frame);
 2. every object in the view frustum has its bounding box drawn against that depth, without
-   writing anything, inside an occlusion query; the objects whose box shows at least one
-   sample and were not drawn in phase 1 are drawn now.
+   writing depth or colour; the objects whose box shows at least one sample and were not drawn
+   in phase 1 are drawn now.  With GL 4.3 all boxes are one instanced draw whose fragment
+   shader, after an early depth test, sets the box's flag in a shader storage buffer (one
+   read-back); on GL 3.3 each box is a draw inside its own occlusion query (on llvmpipe about
+   20 us a query: 3.4 ms more for the 158 boxes of the sample house).
 
 An object is visible next frame if its box showed a sample.  Objects drawn in phase 1 are
 re-tested in turns, a quarter of them per frame (the others keep their place in the visible
@@ -24,8 +27,8 @@ Only frames with at least ``MIN_TRIANGLES`` triangles in view run it.
 Why: llvmpipe's G-buffer pass is bound by geometry (about 80 ns per triangle whatever the
 resolution), and in a house most triangles belong to rooms and furniture hidden behind the
 walls: from the sample house's default exterior view, 59 % of the 500k-triangle benchmark
-model's triangles are in objects that show no pixel.  The cost is one box draw and query per
-object tested and one wait for the queries' results (docs/algorithms.md, "Occlusion culling").
+model's triangles are in objects that show no pixel.  The cost is the box draw(s) and one wait
+for the result in the middle of the pass (docs/algorithms.md, "Occlusion culling").
 """
 
 from __future__ import annotations
@@ -44,13 +47,24 @@ MIN_TRIANGLES = 100_000
 
 
 class OcclusionCuller:
-    """GL objects of the box test (a program, an empty vertex array, a pool of queries) and
-    the visible set carried from frame to frame.  Owned by the G-buffer pass."""
+    """GL objects of the box test (a program and its vertex array; box and flag buffers, or a
+    pool of queries) and the visible set carried from frame to frame.  Owned by the G-buffer
+    pass."""
 
-    def __init__(self, ctx):
+    def __init__(self, ctx, one_draw: bool | None = None):
+        """``one_draw``: test every box in one instanced draw that sets a flag per box in a
+        shader storage buffer (GL 4.3; default: where the context has it), instead of one
+        draw and occlusion query per box (GL 3.3), which costs ~20 us a query on llvmpipe."""
         self.ctx = ctx
-        self.program = build_program(ctx, "occlusion_box.vert.glsl", "depth_only.frag.glsl")
-        self.vao = ctx.vertex_array(self.program, [])
+        self.one_draw = ctx.version_code >= 430 if one_draw is None else bool(one_draw)
+        if self.one_draw:
+            self.program = build_program(ctx, "occlusion_box.vert.glsl",
+                                         "occlusion_mark.frag.glsl", {"INSTANCED": 1})
+            self.program["VisibleFlags"].binding = 0
+        else:
+            self.program = build_program(ctx, "occlusion_box.vert.glsl", "depth_only.frag.glsl")
+        self.vao = None if self.one_draw else ctx.vertex_array(self.program, [])
+        self._boxes = self._flags = None          # one_draw: per-box buffers, grown as needed
         self._queries: list = []
         self._scene_key = None
         self.visible: np.ndarray | None = None     # (objects,) bool, last frame's answer
@@ -104,40 +118,68 @@ class OcclusionCuller:
             # and keeping a hidden one a few frames longer only costs its triangles.
             self._turn = (self._turn + 1) % _RETEST_TURNS
             skip |= self.visible[objects] & (objects % _RETEST_TURNS != self._turn)
-        # one query per scene object, made once: moderngl 5 cannot delete queries, so the pool
-        # only ever grows to the largest scene's object count
-        while len(self._queries) < scene.object_lo.shape[0]:
-            self._queries.append(ctx.query(samples=True))
         self.program["u_view_proj_rot"].write(frame.common_uniforms()["u_view_proj_rot"])
-        u_lo = self.program["u_box_lo"]
-        u_hi = self.program["u_box_hi"]
         fbo.depth_mask = False
         fbo.use()
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.CULL_FACE)
         ctx.depth_func = frame.depth_func
-        tested = []
+        tested = np.flatnonzero(~skip)
+        shown = np.zeros(0, bool)
         try:
-            for k in np.flatnonzero(~skip):
-                u_lo.value = tuple(lo[k])
-                u_hi.value = tuple(hi[k])
-                query = self._queries[k]
-                with query:
-                    self.vao.render(ctx.TRIANGLES, vertices=36)
-                tested.append(k)
+            if tested.size:
+                shown = self._draw_one(lo[tested], hi[tested]) if self.one_draw \
+                    else self._draw_each(lo[tested], hi[tested])
         finally:
             fbo.depth_mask = True
         visible[objects[skip]] = True
-        for k in tested:
-            if self._queries[k].samples > 0:      # waits for the draws before it
-                visible[objects[k]] = True
+        visible[objects[tested[shown]]] = True
         self.visible = visible
         return visible
+
+    def _draw_one(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """(m,) bool for m eye-relative boxes: one instanced draw, one flag read-back."""
+        ctx = self.ctx
+        m = lo.shape[0]
+        if self._boxes is None or self._boxes.size < m * 24:
+            for b in (self._boxes, self._flags, self.vao):
+                if b is not None:
+                    b.release()
+            cap = max(64, 2 * m)
+            self._boxes = ctx.buffer(reserve=cap * 24)
+            self._flags = ctx.buffer(reserve=cap * 4)
+            self.vao = ctx.vertex_array(self.program,
+                                        [(self._boxes, "3f 3f /i", "in_lo", "in_hi")])
+        self._boxes.write(np.hstack([lo, hi]).astype(np.float32).tobytes())
+        self._flags.write(bytes(4 * m))
+        self._flags.bind_to_storage_buffer(0)
+        self.vao.render(ctx.TRIANGLES, vertices=36, instances=m)
+        ctx.memory_barrier()
+        return np.frombuffer(self._flags.read(size=4 * m), np.uint32) != 0   # waits
+
+    def _draw_each(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """(m,) bool for m eye-relative boxes: one draw inside one occlusion query each."""
+        ctx = self.ctx
+        m = lo.shape[0]
+        # made once and reused: moderngl 5 cannot delete queries, so the pool only ever grows
+        # to the largest number of boxes tested at once
+        while len(self._queries) < m:
+            self._queries.append(ctx.query(samples=True))
+        u_lo = self.program["u_box_lo"]
+        u_hi = self.program["u_box_hi"]
+        for k in range(m):
+            u_lo.value = tuple(lo[k])
+            u_hi.value = tuple(hi[k])
+            with self._queries[k]:
+                self.vao.render(ctx.TRIANGLES, vertices=36)
+        return np.array([self._queries[k].samples > 0 for k in range(m)], bool)   # waits
 
     def release(self) -> None:
         # moderngl 5 cannot delete a query object: the pool goes with the context
         self._queries = []
-        for o in (self.vao, self.program):
-            o.release()
+        for o in (self.vao, self._boxes, self._flags, self.program):
+            if o is not None:
+                o.release()
+        self.vao = self._boxes = self._flags = None
         self.reset()
 
