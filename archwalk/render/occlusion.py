@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from archwalk.render.shaders import build_program
+from archwalk.render.shaders import ShaderError, build_program
 
 _MARGIN_M = 0.01          # box growth, metres ...
 _MARGIN_REL = 1e-4        # ... plus this fraction of the eye-box distance
@@ -44,6 +44,7 @@ _RETEST_TURNS = 4         # an object drawn in phase 1 is re-tested every this m
 # less than the box draws and the wait (the 5.6k-triangle sample house: 3-8 ms slower at
 # 640x360 with it, the 500k-triangle benchmark model 12-15 ms faster).
 MIN_TRIANGLES = 100_000
+_ONE_DRAW_EXTENSIONS = {"GL_ARB_shader_storage_buffer_object", "GL_ARB_shader_image_load_store"}
 
 
 class OcclusionCuller:
@@ -56,12 +57,18 @@ class OcclusionCuller:
         shader storage buffer (GL 4.3; default: where the context has it), instead of one
         draw and occlusion query per box (GL 3.3), which costs ~20 us a query on llvmpipe."""
         self.ctx = ctx
-        self.one_draw = ctx.version_code >= 430 if one_draw is None else bool(one_draw)
+        if one_draw is None:
+            one_draw = ctx.version_code >= 430 and _ONE_DRAW_EXTENSIONS <= set(ctx.extensions)
+        self.one_draw = bool(one_draw)
+        self.program = None
         if self.one_draw:
-            self.program = build_program(ctx, "occlusion_box.vert.glsl",
-                                         "occlusion_mark.frag.glsl", {"INSTANCED": 1})
-            self.program["VisibleFlags"].binding = 0
-        else:
+            try:
+                self.program = build_program(ctx, "occlusion_box.vert.glsl",
+                                             "occlusion_mark.frag.glsl", {"INSTANCED": 1})
+                self.program["VisibleFlags"].binding = 0
+            except ShaderError:      # a driver that lists the extensions but fails them
+                self.one_draw = False
+        if not self.one_draw:
             self.program = build_program(ctx, "occlusion_box.vert.glsl", "depth_only.frag.glsl")
         self.vao = None if self.one_draw else ctx.vertex_array(self.program, [])
         self._boxes = self._flags = None          # one_draw: per-box buffers, grown as needed
