@@ -19,12 +19,15 @@ Configs (RenderOptions; the shadow map is drawn once before timing, then cached)
 motion blur has work; ``default`` the defaults (motion blur off), static camera; ``no_<effect>``
 ``all`` with that effect off; ``no_fold`` ``all`` with ``fold_tonemap`` off (a separate
 tone-map pass); ``walk`` ``all`` with the eye stepping 5 cm forward instead of turning (the
-blur's length then depends on depth, and the pixels near the view's centre stay still).  Repeats are interleaved round-robin across configs and the
-depth-only baseline, so a load spike on this shared machine hits all of them alike.
+blur's length then depends on depth, and the pixels near the view's centre stay still).
+Repeats are interleaved round-robin across configs, and every frame is timed right after a
+depth-only pass of its own, so each ratio compares two passes that saw the same load on this
+shared machine.
 
 Reported per (model, size, config): median frame ms (render + ctx.finish(), no profiling),
-median per-pass ms (profile=True: ctx.finish() before and after each pass), ratio to the
-depth-only pass and to the F3D 4.0 SSAO+FXAA reference of /work/shared/FACTS.md
+median per-pass ms (profile=True: ctx.finish() before and after each pass), the median of the
+frame / depth-only ratios of the pairs with their interquartile range, and the ratio of the
+median frame to the F3D 4.0 SSAO+FXAA reference of /work/shared/FACTS.md
 (844 / 2534 ms at 640x360 / 1280x720 on a 556k-triangle house: targets 0.15x = 127 / 380 ms).
 """
 
@@ -202,15 +205,19 @@ def bench(ctx, scene, camera, sizes, configs, repeats) -> list[dict]:
                     renderers[n].render(cam_for(n), size)
                 ctx.finish()
             base.time_ms()
+            paired = {n: [] for n in configs}
             for _ in range(repeats):
-                depth.append(base.time_ms())
                 for n in configs:
                     r = renderers[n]
+                    # the baseline right before each frame: the ratio of the pair sees the same
+                    # load, where one baseline per repeat drifts from the configs timed later
+                    depth.append(base.time_ms())
                     ctx.finish()
                     t0 = time.perf_counter()
                     s = r.render(cam_for(n), size)
                     ctx.finish()
                     frames[n].append((time.perf_counter() - t0) * 1000.0)
+                    paired[n].append(frames[n][-1] / depth[-1])
                     cpu[n].append(s.cpu_ms)
                     s = r.render(cam_for(n), size, profile=True)
                     stats[n] = s
@@ -220,10 +227,14 @@ def bench(ctx, scene, camera, sizes, configs, repeats) -> list[dict]:
             base.release()
             for n in configs:
                 f = statistics.median(frames[n])
+                q1, _, q3 = (statistics.quantiles(paired[n], n=4) if len(paired[n]) > 1
+                             else paired[n] * 3)
                 rows.append({
                     "size": list(size), "config": n, "frame_ms": round(f, 2),
                     "cpu_submit_ms": round(statistics.median(cpu[n]), 2),
-                    "depth_only_ms": round(d, 2), "ratio_depth_only": round(f / d, 2),
+                    "depth_only_ms": round(d, 2),
+                    "ratio_depth_only": round(statistics.median(paired[n]), 2),
+                    "ratio_depth_only_iqr": [round(q1, 2), round(q3, 2)],
                     "ratio_f3d": round(f / F3D_MS[tuple(size)], 3) if tuple(size) in F3D_MS else None,
                     "pass_ms": {k: round(statistics.median(v), 2) for k, v in passes[n].items()},
                     "pass_sum_ms": round(sum(statistics.median(v) for v in passes[n].values()), 2),
@@ -338,7 +349,8 @@ def main() -> int:
             w, h = row["size"]
             f3d = f"  x{row['ratio_f3d']:.3f} of F3D" if row["ratio_f3d"] is not None else ""
             print(f"  {w}x{h} {row['config']:<15} frame {row['frame_ms']:7.1f} ms  "
-                  f"depth-only {row['depth_only_ms']:6.1f}  x{row['ratio_depth_only']:4.2f}{f3d}  "
+                  f"depth-only {row['depth_only_ms']:6.1f}  x{row['ratio_depth_only']:4.2f} "
+                  f"({row['ratio_depth_only_iqr'][0]:.2f}-{row['ratio_depth_only_iqr'][1]:.2f}){f3d}  "
                   f"draws {row['draw_calls']} tris {row['triangles']}")
             print("      " + "  ".join(f"{k} {v:.1f}" for k, v in row["pass_ms"].items())
                   + f"  (sum {row['pass_sum_ms']:.1f})")
