@@ -93,16 +93,19 @@ def test_collision_switch_keeps_the_pose_and_counts_comparisons(viewer):
     pose = v.controller.eye_m
     v.push("set:walk.collision=both")
     steps(v)
-    assert v.settings.walk.collision == "both" and v.collision_error == ""
-    assert np.allclose(v.controller.eye_m, pose)
+    assert v.settings.walk.collision == "both", v.settings.walk.collision
+    assert v.collision_error == "", v.collision_error
+    assert np.allclose(v.controller.eye_m, pose), (v.controller.eye_m, pose)
     for _ in range(10):
         v.collector.held.add(glfw.KEY_W)      # W held: walk towards the front door
         steps(v)
     v.collector.held.clear()
-    assert v.controller.stats.get("compared", 0) > 0
+    # the messages are for diagnosis: one full run failed here once, 20 reruns did not
+    assert v.controller.stats.get("compared", 0) > 0, (v.controller.stats, v.controller.eye_m,
+                                                       pose)
     v.push("set:walk.collision=ray")
     steps(v)
-    assert "compared" not in v.controller.stats
+    assert "compared" not in v.controller.stats, v.controller.stats
 
 
 def test_help_overlay_and_fullscreen_toggle(viewer):
