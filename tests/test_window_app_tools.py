@@ -96,13 +96,18 @@ def test_collision_switch_keeps_the_pose_and_counts_comparisons(viewer):
     assert v.settings.walk.collision == "both", v.settings.walk.collision
     assert v.collision_error == "", v.collision_error
     assert np.allclose(v.controller.eye_m, pose), (v.controller.eye_m, pose)
-    for _ in range(10):
-        v.collector.held.add(glfw.KEY_W)      # W held: walk towards the front door
+    # W held: walk towards the front door for 12 physics steps (0.1 s) however long the
+    # frames take; a fast machine needs more frames for that, and the ID buffer's answers come
+    # back two probes after they were asked for.
+    start = v.controller.steps
+    frames = 0
+    while v.controller.steps < start + 12 and frames < 1000:
+        v.collector.held.add(glfw.KEY_W)
         steps(v)
+        frames += 1
     v.collector.held.clear()
-    # the messages are for diagnosis: one full run failed here once, 20 reruns did not
-    assert v.controller.stats.get("compared", 0) > 0, (v.controller.stats, v.controller.eye_m,
-                                                       pose)
+    assert v.controller.steps >= start + 12, frames
+    assert v.controller.stats.get("compared", 0) > 0, v.controller.stats
     v.push("set:walk.collision=ray")
     steps(v)
     assert "compared" not in v.controller.stats, v.controller.stats
