@@ -78,6 +78,19 @@ def ray_order(o, d):
     return order
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def range_ray(o, d, t_max, t_all, order, q):
+    """Ray number q of a range kernel's rays: (its index i in o/d, its limit, origin, unit
+    direction, whether it can be answered at all; see `usable_ray`)."""
+    i = order[q] if order.shape[0] > 0 else q
+    tm = t_max[i] if t_max.shape[0] > 0 else t_all
+    ox = o[i, 0]
+    oy = o[i, 1]
+    oz = o[i, 2]
+    dx, dy, dz, ok = usable_ray(ox, oy, oz, d[i, 0], d[i, 1], d[i, 2], tm)
+    return i, tm, ox, oy, oz, dx, dy, dz, ok
+
+
 @njit(cache=True, error_model="numpy")
 def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end, out_t, out_tri,
                out_n):
@@ -90,26 +103,19 @@ def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end,
     row = row_size(depth)
     buf_f = np.empty(GROUP * row, np.float64)
     buf_i = np.empty(GROUP * row, np.int64)
-    per_ray = t_max.shape[0] > 0
-    ordered = order.shape[0] > 0
     groups = (end - start + GROUP - 1) // GROUP
     q = start
     for k in range(groups):
         stop = start + ((end - start) * (k + 1)) // groups
         g = 0
         while q < stop:
-            i = order[q] if ordered else q
+            i, tm, ox, oy, oz, dx, dy, dz, ok = range_ray(o, d, t_max, t_all, order, q)
             q += 1
-            tm = t_max[i] if per_ray else t_all
             out_t[i] = np.inf
             out_tri[i] = -1
             out_n[i, 0] = 0.0
             out_n[i, 1] = 0.0
             out_n[i, 2] = 0.0
-            ox = o[i, 0]
-            oy = o[i, 1]
-            oz = o[i, 2]
-            dx, dy, dz, ok = usable_ray(ox, oy, oz, d[i, 0], d[i, 1], d[i, 2], tm)
             if not ok:
                 continue
             start_ray(buf_f, buf_i, g, row, i, ox, oy, oz, dx, dy, dz, tm)
@@ -178,16 +184,9 @@ def occluded_rays(nb, ni, tris, depth, o, d, t_max, t_all, order, start, end, ou
     """Any-hit for rays ``order[start:end]`` (or ``start:end``): out[i] is True where ray i hits
     something at 0 <= t <= t_max[i] (or ``t_all`` when t_max is empty)."""
     stack_n = np.empty(stack_size(depth), np.int32)
-    per_ray = t_max.shape[0] > 0
-    ordered = order.shape[0] > 0
     for q in range(start, end):
-        i = order[q] if ordered else q
-        tm = t_max[i] if per_ray else t_all
+        i, tm, ox, oy, oz, dx, dy, dz, ok = range_ray(o, d, t_max, t_all, order, q)
         out[i] = False
-        ox = o[i, 0]
-        oy = o[i, 1]
-        oz = o[i, 2]
-        dx, dy, dz, ok = usable_ray(ox, oy, oz, d[i, 0], d[i, 1], d[i, 2], tm)
         if not ok:
             continue
         out[i] = any_hit(nb, ni, tris, stack_n, ox, oy, oz, dx, dy, dz, tm)
