@@ -38,11 +38,17 @@ class RenderPass:
 
 
 class FullscreenProgram:
-    """A fragment shader run once per pixel over one oversized triangle (no vertex buffer)."""
+    """A fragment shader run once per pixel over one oversized triangle (no vertex buffer).
+    Its plain uniforms reach it as flat varyings (`archwalk.render.shaders.flat_uniforms`:
+    the same values, cheaper per pixel on llvmpipe); ``FLAT_UNIFORMS = False`` before building
+    turns that off (benchmarks/bench_flat_uniforms.py compares the two)."""
+
+    FLAT_UNIFORMS = True
 
     def __init__(self, ctx, fragment: str, defines: dict | None = None):
         self.ctx = ctx
-        self.program = build_program(ctx, "fullscreen.vert.glsl", fragment, defines)
+        self.program = build_program(ctx, "fullscreen.vert.glsl", fragment, defines,
+                                     flat=self.FLAT_UNIFORMS)
         self.vao = ctx.vertex_array(self.program, [])
 
     def draw(self, fbo, textures: dict | None = None, uniforms: dict | None = None,
