@@ -87,8 +87,9 @@ def test_uniforms_beyond_the_varying_budget_stay_uniforms(ctx, monkeypatch):
                                    shaders.load_source("many.frag.glsl")[0])
     assert fs.count("flat in vec4") == shaders.FLAT_LOCATIONS
     assert fs.count("uniform vec4") == 40 - shaders.FLAT_LOCATIONS
-    # it links (llvmpipe has 32 varying locations) and every value arrives
+    # it links (the budget follows the context's varying limit) and every value arrives
     prog = shaders.build_program(ctx, "fullscreen.vert.glsl", "many.frag.glsl", flat=True)
+    assert 0 < shaders._flat_budget(ctx) <= ctx.info["GL_MAX_VARYING_VECTORS"] - 1
     target = ctx.texture((4, 4), 4, dtype="f4")
     fbo = ctx.framebuffer([target])
     vao = ctx.vertex_array(prog, [])
@@ -136,3 +137,18 @@ def test_the_pipeline_renders_the_same_image_with_flat_uniforms(ctx):
             r.release()
         assert {"ssao", "ssao_blur", "lighting", "motion_blur"} <= set(stats.passes_run)
     imgcheck.assert_close(images[1], images[0], 0, "flat_uniforms_pipeline")
+
+
+@pytest.mark.parametrize("fragment, defines", [
+    ("lighting.frag.glsl", {"HAS_SHADOWS": 1, "TONEMAP": 1, "AO_HALF": 1, "GLASS": 1,
+                            "SURFACES_ONLY": 1}),
+    ("motion_blur.frag.glsl", {"SAMPLES": 16, "WITH_FXAA": 1}),
+    ("ssao.frag.glsl", None), ("ssao_blur.frag.glsl", {"HALF_GRID": 1, "TAP_LO": -1, "TAP_HI": 2}),
+    ("fxaa.frag.glsl", None)])
+def test_the_shipped_passes_link_within_the_smallest_varying_budget(ctx, fragment, defines):
+    """GL 3.3 promises 15 varying vec4s: with 11 of them for moved uniforms every full-screen
+    shader still links (the rest stay uniforms)."""
+    vs, fs = shaders.flat_uniforms(shaders.load_source("fullscreen.vert.glsl", defines)[0],
+                                   shaders.load_source(fragment, defines)[0], budget=11)
+    assert "flat in" in fs
+    ctx.program(vertex_shader=vs, fragment_shader=fs).release()

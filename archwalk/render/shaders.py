@@ -73,9 +73,18 @@ _PLAIN_UNIFORM = re.compile(
     r"^\s*uniform\s+((?:[iu]?vec[234])|(?:mat[234](?:x[234])?)|float|int|uint)\s+(\w+)\s*;")
 _LINE_DIRECTIVE = re.compile(r"^\s*#\s*line\s+(\d+)\s+(\d+)\s*$")
 _MAIN = re.compile(r"^\s*void\s+main\s*\(\s*\)\s*\{\s*$")
-# Varying locations the moved uniforms may take: llvmpipe offers 32 vec4 locations, and the
-# full-screen vertex shader's own output (v_uv) takes one.
+# Varying locations the moved uniforms may take at most: llvmpipe offers 32 vec4 locations (GL
+# 3.3 promises only 15), and the vertex shader's own outputs need a few (see `_flat_budget`).
 FLAT_LOCATIONS = 28
+_OWN_LOCATIONS = 4
+
+
+def _flat_budget(ctx) -> int:
+    try:
+        limit = int(ctx.info.get("GL_MAX_VARYING_VECTORS", 15))
+    except (AttributeError, TypeError, ValueError):
+        limit = 15
+    return max(0, min(FLAT_LOCATIONS, limit - _OWN_LOCATIONS))
 
 
 def _locations(typ: str) -> int:
@@ -86,7 +95,8 @@ def flat_uniforms(vs: str, fs: str, budget: int = FLAT_LOCATIONS) -> tuple[str, 
     """(vertex, fragment) GLSL with the fragment shader's plain uniforms declared in the vertex
     shader instead and handed over as ``flat`` varyings: the same values bit for bit, and the
     same uniform names in the program, so callers set them as before.  ``vs`` must have a
-    ``void main() {`` line; uniforms beyond ``budget`` varying locations stay uniforms.
+    ``void main() {`` line; uniforms beyond ``budget`` varying locations stay uniforms
+    (`build_program` sets it from the context's GL_MAX_VARYING_VECTORS).
 
     Why: on llvmpipe a fragment shader pays for its uniforms per pixel, and much less for flat
     varyings: in benchmarks/bench_flat_uniforms.py, 16 uniform floats cost about 0.1 ms each
@@ -149,7 +159,7 @@ def build_program(ctx, vertex: str, fragment: str, defines: dict | None = None,
     vs, vs_files = load_source(vertex, defines)
     fs, fs_files = load_source(fragment, defines)
     if flat:
-        vs, fs = flat_uniforms(vs, fs)
+        vs, fs = flat_uniforms(vs, fs, _flat_budget(ctx))
     try:
         return ctx.program(vertex_shader=vs, fragment_shader=fs)
     except Exception as exc:  # moderngl.Error carries the driver's log
