@@ -77,6 +77,10 @@ def test_moved_uniforms_give_the_same_values_bit_for_bit(ctx, monkeypatch):
         assert f"flat in" in fs and f" vf_{name};" in fs and f"vf_{name} = {name};" in vs
     assert "uniform vec2 u_list[3];" in fs and "uniform bool u_flag;" in fs
     assert "vf_u_list" not in vs and "vf_u_flag" not in vs
+    # a vertex shader whose main it cannot find: nothing is moved
+    odd_vs = "#version 330 core\nvoid main()\n{\n    gl_Position = vec4(0.0);\n}\n"
+    plain_fs = shaders.load_source("test.frag.glsl")[0]
+    assert shaders.flat_uniforms(odd_vs, plain_fs) == (odd_vs, plain_fs)
 
 
 def test_uniforms_beyond_the_varying_budget_stay_uniforms(ctx, monkeypatch):

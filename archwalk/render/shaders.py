@@ -95,8 +95,9 @@ def flat_uniforms(vs: str, fs: str, budget: int = FLAT_LOCATIONS) -> tuple[str, 
     """(vertex, fragment) GLSL with the fragment shader's plain uniforms declared in the vertex
     shader instead and handed over as ``flat`` varyings: the same values bit for bit, and the
     same uniform names in the program, so callers set them as before.  ``vs`` must have a
-    ``void main() {`` line; uniforms beyond ``budget`` varying locations stay uniforms
-    (`build_program` sets it from the context's GL_MAX_VARYING_VECTORS).
+    ``void main() {`` line (without one both come back unchanged); uniforms beyond ``budget``
+    varying locations stay uniforms (`build_program` sets it from the context's
+    GL_MAX_VARYING_VECTORS).
 
     Why: on llvmpipe a fragment shader pays for its uniforms per pixel, and much less for flat
     varyings: in benchmarks/bench_flat_uniforms.py, 16 uniform floats cost about 0.1 ms each
@@ -126,7 +127,7 @@ def flat_uniforms(vs: str, fs: str, budget: int = FLAT_LOCATIONS) -> tuple[str, 
         out.append(f"flat in {typ} vf_{name};")
         out.append(f"#define {name} vf_{name}")
         out.append(f"#line {line_no} {file_no}")
-    if not moved:
+    if not moved or not any(_MAIN.match(line) for line in vs.splitlines()):
         return vs, fs
     vs_out = []
     line_no, file_no = 1, 0
