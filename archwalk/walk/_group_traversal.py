@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._wide_traversal import (_ROBUST, child_enter, leaf_nearest, prefetch_entry, push_sorted,
+from ._wide_traversal import (_ROBUST, box4_enter, leaf_nearest, prefetch_entry, push_sorted,
                               stack_size, traversal_setup)
 
 GROUP = 16   # rays taken in turns per group (a 9-ray query is one group)
@@ -109,12 +109,9 @@ def closest_hits(nodes, nodes_i, tris, perm, buf_f, buf_i, row, n):
                 by = buf_i[f + _BY]
                 bz = buf_i[f + _BZ]
                 base = sp
-                sp = push_sorted(
-                    nodes_i, buf_i, buf_f, entry, sp, f + row - 1,
-                    child_enter(nodes, entry, 0, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t),
-                    child_enter(nodes, entry, 1, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t),
-                    child_enter(nodes, entry, 2, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t),
-                    child_enter(nodes, entry, 3, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t))
+                t0, t1, t2, t3 = box4_enter(nodes, entry, ox, oy, oz, ix, iy, iz, bx, by, bz,
+                                            best_t)
+                sp = push_sorted(nodes_i, buf_i, buf_f, entry, sp, f + row - 1, t0, t1, t2, t3)
                 if live <= 2:
                     # Too few rays left to hide a miss behind: ask for every child now.
                     for e in range(base, sp - 1):

@@ -2,10 +2,11 @@
 any hit.  Scene frame, metres, float64 arithmetic on float32 boxes and float32 or float64
 triangles (see `archwalk.walk._kernels`).
 
-Each visit of a wide node tests its 4 child boxes with the slab test and Ize's correction
-("Robust BVH Ray Traversal", JCGT 2013): the far distance is scaled by 1 + 2*gamma(3) so rounding
-can never cull a box the ray really enters; the boxes themselves are rounded outward, so they
-always contain their triangles.  The children the ray enters go on the stack with their entry
+Each visit of a wide node tests its 4 child boxes at once with the slab test and Ize's
+correction ("Robust BVH Ray Traversal", JCGT 2013; `archwalk.walk._simd.box4_enter`): the far
+distance is scaled by 1 + 2*gamma(3) so rounding can never cull a box the ray really enters; the
+boxes themselves are rounded outward, so they always contain their triangles.  A leaf's
+triangles are tested at once too (`archwalk.walk._simd.leaf4_test`).  The children the ray enters go on the stack with their entry
 distances, sorted without branches (`push_sorted`) so the nearest is visited next; popped entries
 farther than the best hit so far are dropped.  A stack entry >= 0 is a wide node, < 0 a leaf:
 ``-1 - (first * 8 + count)``.
@@ -33,10 +34,8 @@ from numba.extending import intrinsic
 
 from ._bvh4 import COL_CHILD, COL_COUNT, WIDE, WIDE_COLUMNS
 from ._kernels import ray_setup, tri_intersect
-
-_EPS = 2.0 ** -53
-# Ize's conservative factor for the far slab distance: 1 + 2 * gamma(3).
-_ROBUST = 1.0 + 2.0 * (3.0 * _EPS) / (1.0 - 3.0 * _EPS)
+from ._simd import ROBUST as _ROBUST
+from ._simd import box4_enter, leaf4_test
 _LEAF_SHIFT = 3          # a leaf entry packs (first << 3) | count, count <= LEAF_SIZE < 8
 _LEAF_MASK = 7
 _LINE = 64               # bytes per cache line
@@ -104,37 +103,6 @@ def slab_setup(dx, dy, dz):
     by = 4 if iy >= 0.0 else 16
     bz = 8 if iz >= 0.0 else 20
     return ix, iy, iz, bx, by, bz
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def child_enter(nodes, node, c, ox, oy, oz, ix, iy, iz, bx, by, bz, t_max):
-    """Entry distance of the ray into child box ``c`` of wide node ``node`` within [0, t_max],
-    or inf if it misses.  Comparisons are written so a NaN slab (origin exactly on a slab with a
-    zero direction component) is ignored, which keeps the test conservative; an empty slot's
-    inverted box (+inf .. -inf) is never entered."""
-    t_near = 0.0
-    t_far = t_max
-    t = (np.float64(nodes[node, bx + c]) - ox) * ix
-    if t > t_near:
-        t_near = t
-    t = (np.float64(nodes[node, by + c]) - oy) * iy
-    if t > t_near:
-        t_near = t
-    t = (np.float64(nodes[node, bz + c]) - oz) * iz
-    if t > t_near:
-        t_near = t
-    t = (np.float64(nodes[node, 12 - bx + c]) - ox) * ix
-    if t < t_far:
-        t_far = t
-    t = (np.float64(nodes[node, 20 - by + c]) - oy) * iy
-    if t < t_far:
-        t_far = t
-    t = (np.float64(nodes[node, 28 - bz + c]) - oz) * iz
-    if t < t_far:
-        t_far = t
-    if t_near <= t_far * _ROBUST:
-        return t_near
-    return np.inf
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -228,14 +196,39 @@ def traversal_setup(ox, oy, oz, dx, dy, dz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def leaf_nearest(tris, perm, entry, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t, best_j):
-    """The nearest hit so far, (t, slot), after testing the triangles of leaf entry ``entry``."""
-    first, count = leaf_range(entry)
+def _leaf_nearest_scalar(tris, perm, first, count, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t,
+                         best_j):
     for j in range(first, first + count):
         t = tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t)
         # A hit exactly at t_max counts; a miss (inf) never does.  Of hits at the same distance
         # (a ray through a shared edge or vertex) the lowest input index wins, so the answer does
         # not depend on the tree's layout or visiting order.
+        if t < best_t or (t == best_t and t < np.inf
+                          and (best_j < 0 or perm[j] < perm[best_j])):
+            best_t = t
+            best_j = j
+    return best_t, best_j
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def leaf_nearest(tris, perm, entry, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t, best_j):
+    """The nearest hit so far, (t, slot), after testing the triangles of leaf entry ``entry``.
+
+    The leaf's triangles are tested at once against the current nearest (`leaf4_test`).  When
+    at most one of them is hit that is the answer the one-by-one loop would give: a triangle
+    beyond the current nearest is beyond any nearer limit too.  When several are hit (a ray
+    through a shared edge or vertex) or one needs the exact edge re-evaluation, the loop runs
+    (`_leaf_nearest_scalar`), so ties and exact decisions are the scalar code's."""
+    first, count = leaf_range(entry)
+    hits, exact, t0, t1, t2, t3 = leaf4_test(tris, first, count, okx, oky, okz, kx, ky, kz, sx,
+                                             sy, sz, best_t)
+    if exact != 0 or (hits & (hits - 1)) != 0:
+        return _leaf_nearest_scalar(tris, perm, first, count, okx, oky, okz, kx, ky, kz, sx, sy,
+                                    sz, best_t, best_j)
+    if hits != 0:
+        lane = 0 if hits == 1 else (1 if hits == 2 else (2 if hits == 4 else 3))
+        t = t0 if hits == 1 else (t1 if hits == 2 else (t2 if hits == 4 else t3))
+        j = first + lane
         if t < best_t or (t == best_t and t < np.inf
                           and (best_j < 0 or perm[j] < perm[best_j])):
             best_t = t
@@ -259,12 +252,9 @@ def closest_hit(nodes, nodes_i, tris, perm, stack_n, stack_t, ox, oy, oz, dx, dy
     while True:
         if entry >= 0:
             base = sp
-            sp = push_sorted(
-                nodes_i, stack_n, stack_t, entry, sp, spare,
-                child_enter(nodes, entry, 0, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t),
-                child_enter(nodes, entry, 1, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t),
-                child_enter(nodes, entry, 2, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t),
-                child_enter(nodes, entry, 3, ox, oy, oz, ix, iy, iz, bx, by, bz, best_t))
+            t0, t1, t2, t3 = box4_enter(nodes, entry, ox, oy, oz, ix, iy, iz, bx, by, bz,
+                                        best_t)
+            sp = push_sorted(nodes_i, stack_n, stack_t, entry, sp, spare, t0, t1, t2, t3)
             # Ask for every pushed child's memory now: the siblings' lines can arrive while the
             # nearest child is being visited.
             for e in range(base, sp):
@@ -298,14 +288,21 @@ def any_hit(nodes, nodes_i, tris, stack_n, ox, oy, oz, dx, dy, dz, t_max):
     sp = 0
     while True:
         if entry >= 0:
-            for c in range(WIDE):
-                t = child_enter(nodes, entry, c, ox, oy, oz, ix, iy, iz, bx, by, bz, t_max)
-                sp = push_child(nodes, nodes_i, tris, entry, c, t < np.inf, stack_n, sp)
+            t0, t1, t2, t3 = box4_enter(nodes, entry, ox, oy, oz, ix, iy, iz, bx, by, bz,
+                                        t_max)
+            sp = push_child(nodes, nodes_i, tris, entry, 0, t0 < np.inf, stack_n, sp)
+            sp = push_child(nodes, nodes_i, tris, entry, 1, t1 < np.inf, stack_n, sp)
+            sp = push_child(nodes, nodes_i, tris, entry, 2, t2 < np.inf, stack_n, sp)
+            sp = push_child(nodes, nodes_i, tris, entry, 3, t3 < np.inf, stack_n, sp)
         else:
             first, count = leaf_range(entry)
-            for j in range(first, first + count):
-                if tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz,
-                                 t_max) != np.inf:
+            hits, exact, _, _, _, _ = leaf4_test(tris, first, count, okx, oky, okz, kx, ky, kz,
+                                                 sx, sy, sz, t_max)
+            if hits != 0:
+                return True
+            for k in range(count if exact != 0 else 0):
+                if (exact >> k) & 1 and tri_intersect(tris, first + k, okx, oky, okz, kx, ky,
+                                                      kz, sx, sy, sz, t_max) != np.inf:
                     return True
         if sp == 0:
             break
