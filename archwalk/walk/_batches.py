@@ -16,6 +16,10 @@ from ._group_traversal import (BEST_J, BEST_T, DIR_X, DIR_Y, DIR_Z, GROUP, RAY, 
                                row_size, start_ray)
 from ._wide_traversal import any_hit, closest_hit, stack_size
 
+# "no per-ray limits" and "rays in their own order" for `trace_query` (frozen into the kernel)
+_NO_LIMITS = np.empty(0, np.float64)
+_NO_ORDER = np.empty(0, np.int32)
+
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _spread3(x):
@@ -91,9 +95,9 @@ def range_ray(o, d, t_max, t_all, order, q):
     return i, tm, ox, oy, oz, dx, dy, dz, ok
 
 
-@njit(cache=True, error_model="numpy")
-def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end, out_t, out_tri,
-               out_n):
+@njit(cache=True, error_model="numpy", inline="always")
+def _trace_range(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end, out_t, out_tri,
+                 out_n):
     """Nearest hits of rays ``order[start:end]`` (or ``start:end`` when ``order`` is empty) on one
     thread, in groups of up to ``GROUP`` rays taken in turns (`closest_hits`; the groups of a
     range are as even as possible, so a 9-ray query is one group).  t_max is (N,) per-ray
@@ -133,6 +137,23 @@ def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end,
                 out_n[i, 0] = nx
                 out_n[i, 1] = ny
                 out_n[i, 2] = nz
+
+
+@njit(cache=True, error_model="numpy")
+def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end, out_t, out_tri,
+               out_n):
+    """`_trace_range` as a kernel of its own (what `cast_rays_parallel` runs per chunk)."""
+    _trace_range(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end, out_t, out_tri,
+                 out_n)
+
+
+@njit(cache=True, error_model="numpy")
+def trace_query(nb, tris, perm, depth, o, d, t_all, out_t, out_tri, out_n):
+    """`_trace_range` for every ray of o/d in order, all with the limit ``t_all``: a collision
+    query's kernel.  It takes 10 arguments instead of 15 because numba's dispatch costs about
+    55 ns per argument, a tenth of a 9-ray query's call overhead."""
+    _trace_range(nb, nb.view(np.int32), tris, perm, depth, o, d, _NO_LIMITS, t_all, _NO_ORDER, 0,
+                 o.shape[0], out_t, out_tri, out_n)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)

@@ -50,6 +50,7 @@ class Hit:
 _F64 = np.dtype(np.float64)
 _ROWS3 = (24, 8)           # strides of a C-contiguous (N, 3) float64 array
 _trace_rays = _batches.trace_rays
+_trace_query = _batches.trace_query
 _PER_RAY_NONE = np.empty(0, np.float64)  # "one scalar limit for every ray" for the kernels
 
 
@@ -201,7 +202,10 @@ class RayCaster:
         out_t = np.empty(n, np.float64)
         out_tri = np.empty(n, np.int64)
         out_n = np.empty((n, 3), np.float64)
-        if n <= _SERIAL_MAX:
+        if n <= _SERIAL_MAX and tm is _PER_RAY_NONE:
+            _trace_query(self._nb, self._tris, self._perm, self._depth, o, d, t_all, out_t,
+                         out_tri, out_n)
+        elif n <= _SERIAL_MAX:
             _trace_rays(*self._tree, o, d, tm, t_all, _NO_ORDER, 0, n, out_t, out_tri, out_n)
         else:
             _batches.cast_rays_parallel(*self._tree, o, d, tm, t_all, _order(o, d), out_t,
