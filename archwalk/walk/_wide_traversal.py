@@ -56,8 +56,11 @@ def prefetch(typingctx, arr, index):
         i32 = ir.IntType(32)
         fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
         fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
-        # read access, high temporal locality, data cache
-        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])
+        # Read access, data cache, locality 2 (x86 prefetcht1: into L2, not L1).  Measured on the
+        # 500k sphere, same-process A/B: 9-ray queries 15.5-18.4 us against 17.8-19.7 with
+        # prefetcht0 (locality 3) and 19.9 with prefetchnta; batches 4-15 % faster.  Nine rays
+        # in turns ask for ~20 lines at once, more than L1's fill buffers hold.
+        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(2), i32(1)])
         return context.get_dummy_value()
 
     return sig, codegen
