@@ -11,7 +11,10 @@ inside every query)), batch rays/s (random interior origins and directions), byt
 triangle, and the leak count of the watertightness test (rays from inside aimed exactly at
 vertices and edge points).  Baselines measured in the same run: trimesh's pure-numpy ray module
 (trimesh.ray.ray_triangle, needs rtree; small batches), a brute-force numpy Möller–Trumbore
-(small sizes), and Embree through embreex when importable.
+(small sizes), and Embree through embreex when importable (`pip install embreex`): its build, its
+9-ray query (cold and along the path) and its batch are timed in alternating rounds with
+archwalk's, and the median of the rounds' ratios is reported, which a slow stretch of the shared
+machine moves less than either time; its leaks are counted on the same aimed rays.
 Also the JIT cost: first run with a fresh numba cache, then import + first calls with it warm.
 
     PYTHONPATH=. python benchmarks/bench_raycast.py [--quick] [--json OUT]
@@ -59,6 +62,17 @@ def best_of(fn, repeats=5):
     return best
 
 
+def paired(fa, fb, repeats=5):
+    """Rounds that time fa, then fb: (best a, best b, median of the rounds' a/b ratios).  A slow
+    stretch of the shared machine hits both halves of a round, so the ratio is steadier than
+    either time."""
+    ta, tb = [], []
+    for _ in range(repeats):
+        ta.append(best_of(fa, 1))
+        tb.append(best_of(fb, 1))
+    return min(ta), min(tb), float(np.median(np.array(ta) / np.array(tb)))
+
+
 # ---------------------------------------------------------------- baselines
 def trimesh_caster(verts, faces):
     try:
@@ -71,14 +85,24 @@ def trimesh_caster(verts, faces):
     return RayMeshIntersector(mesh)
 
 
-def embree_caster(verts, faces):
+def embree_scene(verts, faces):
+    """An Embree scene (embreex, float32) over the mesh, or None when embreex is missing.  Used
+    directly, not through trimesh's wrapper, whose Python would dominate a 9-ray query."""
     try:
-        import embreex  # noqa: F401
-        import trimesh
-        from trimesh.ray.ray_pyembree import RayMeshIntersector
+        from embreex import rtcore_scene
+        from embreex.mesh_construction import TriangleMesh
     except ImportError:
         return None
-    return RayMeshIntersector(trimesh.Trimesh(verts, faces, process=False))
+    scene = rtcore_scene.EmbreeScene()
+    TriangleMesh(scene, verts.astype(np.float32), faces.astype(np.int32))
+    return scene
+
+
+def embree_query(scene, o, d):
+    """Nearest hits as a caller of Embree gets them: float32 rays in, distance, triangle and
+    geometric normal out (the conversion is part of the query, as it is for any caller)."""
+    res = scene.run(o.astype(np.float32), d.astype(np.float32), output=1)
+    return res["tfar"], res["primID"], res["Ng"]
 
 
 def effective_cores() -> float:
@@ -101,6 +125,25 @@ def effective_cores() -> float:
 
 
 # ---------------------------------------------------------------- measurements
+def time_queries(row, key, embree_key, ratio_key, caster, em, origins, dirs):
+    """Microseconds per 9-ray query (origins/dirs (Q, 9, 3)) into row[key]; with an Embree scene
+    also Embree's time and the rounds' median ratio, timed in alternating rounds."""
+    n_q = origins.shape[0]
+
+    def ours():
+        for i in range(n_q):
+            caster.cast_batch(origins[i], dirs[i])
+
+    if em is None:
+        row[key] = best_of(ours) / n_q * 1e6
+        return
+    a, b, ratio = paired(ours, lambda: [embree_query(em, origins[i], dirs[i])
+                                        for i in range(n_q)])
+    row[key] = a / n_q * 1e6
+    row[embree_key] = b / n_q * 1e6
+    row[ratio_key] = ratio
+
+
 def measure(name, tris, verts, faces, args, rng):
     row = {"scene": name, "triangles": int(len(tris))}
     build = []
@@ -121,8 +164,16 @@ def measure(name, tris, verts, faces, args, rng):
     q_d = np.repeat(rng.normal(size=(n_q, 1, 3)), 9, axis=1)
     q_o, q_d = np.ascontiguousarray(q_o), np.ascontiguousarray(q_d)
     caster.cast_batch(q_o[0], q_d[0])
-    row["query9_batch_us"] = best_of(
-        lambda: [caster.cast_batch(q_o[i], q_d[i]) for i in range(n_q)]) / n_q * 1e6
+    em = None
+    if verts is not None:
+        t = time.perf_counter()
+        em = embree_scene(verts, faces)
+        if em is not None:
+            embree_query(em, q_o[0], q_d[0])       # Embree builds lazily, on the first query
+            row["embree_build_s"] = time.perf_counter() - t
+
+    time_queries(row, "query9_batch_us", "embree_query9_us", "query9_vs_embree", caster, em,
+                 q_o, q_d)
     zero = np.zeros((9, 3))
     row["query9_call_us"] = best_of(
         lambda: [caster.cast_batch(q_o[i], zero) for i in range(n_q)]) / n_q * 1e6
@@ -135,13 +186,19 @@ def measure(name, tris, verts, faces, args, rng):
         + np.linspace(0, 0.01 * n_q, n_q)[:, None] * _unit(rng.normal(size=3))
     p_o = np.ascontiguousarray(path[:, None, :] + q_o[0] - q_o[0].mean(axis=0))
     p_d = np.ascontiguousarray(np.repeat(q_d[:1], n_q, axis=0))
-    row["query9_path_us"] = best_of(
-        lambda: [caster.cast_batch(p_o[i], p_d[i]) for i in range(n_q)]) / n_q * 1e6
+    time_queries(row, "query9_path_us", "embree_query9_path_us", "query9_path_vs_embree", caster,
+                 em, p_o, p_d)
     n = args.batch
     o = centre + rng.uniform(-0.3, 0.3, size=(n, 3)) * half
     d = rng.normal(size=(n, 3))
     dist, tri, _ = caster.cast_batch(o, d)
-    row["batch_rays_per_s"] = n / best_of(lambda: caster.cast_batch(o, d))
+    if em is None:
+        row["batch_rays_per_s"] = n / best_of(lambda: caster.cast_batch(o, d))
+    else:
+        a, b, ratio = paired(lambda: caster.cast_batch(o, d), lambda: embree_query(em, o, d))
+        row["batch_rays_per_s"] = n / a
+        row["embree_rays_per_s"] = n / b
+        row["batch_vs_embree"] = 1.0 / ratio        # > 1: archwalk casts more rays per second
     row["batch_hit_fraction"] = float(np.mean(tri >= 0))
     if verts is not None:
         lo_, ld = aimed_rays(verts, faces, args.leak_rays, 5)
@@ -169,10 +226,8 @@ def measure(name, tris, verts, faces, args, rng):
         both = np.isfinite(ref)
         row["max_rel_distance_error_vs_brute"] = float(np.max(
             np.abs(dist[:small][both] - ref[both]) / ref[both])) if both.any() else 0.0
-    em = embree_caster(verts, faces) if verts is not None else None
     if em is not None:
-        em.intersects_first(o[:10], d[:10])
-        row["embree_rays_per_s"] = n / best_of(lambda: em.intersects_first(o, d))
+        row["embree_leaks"] = int(np.count_nonzero(embree_query(em, lo_, ld)[1] < 0))
     return row
 
 
@@ -270,6 +325,19 @@ def main() -> int:
               f"| {fmt(r.get('trimesh_query9_us'), '.0f')} | {tleaks} "
               f"| {fmt(r.get('numpy_brute_rays_per_s'), '.0f')} "
               f"| {fmt(None if emb is None else emb / 1e6, '.2f')} |")
+    if any("embree_query9_us" in r for r in results["rows"]):
+        print("\nAgainst Embree (embreex, float32, not watertight), timed in alternating rounds;"
+              " ratio = the rounds' median archwalk/Embree time (batch: rays/s archwalk/Embree)\n")
+        print("| scene | Embree build s | Embree 9-ray us (cold) | ratio | Embree 9-ray us (path) "
+              "| ratio | Embree Mrays/s | ratio | Embree leaks |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        for r in results["rows"]:
+            if "embree_query9_us" not in r:
+                continue
+            print(f"| {r['scene']} | {r['embree_build_s']:.3f} | {r['embree_query9_us']:.1f} "
+                  f"| {r['query9_vs_embree']:.2f} | {r['embree_query9_path_us']:.1f} "
+                  f"| {r['query9_path_vs_embree']:.2f} | {r['embree_rays_per_s'] / 1e6:.2f} "
+                  f"| {r['batch_vs_embree']:.2f} | {r['embree_leaks']}/{r['leak_rays']} |")
     for r in results["rows"]:
         if "max_rel_distance_error_vs_brute" in r:
             print(f"\n{r['scene']}: max relative distance error vs numpy brute force "
