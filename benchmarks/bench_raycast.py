@@ -35,6 +35,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -199,6 +200,16 @@ def measure(name, tris, verts, faces, args, rng):
         row["batch_rays_per_s"] = n / a
         row["embree_rays_per_s"] = n / b
         row["batch_vs_embree"] = 1.0 / ratio        # > 1: archwalk casts more rays per second
+        # embreex traces a batch on one thread; archwalk's batch above used every core.
+        threads = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            a, b, ratio = paired(lambda: caster.cast_batch(o, d), lambda: embree_query(em, o, d),
+                                 3)
+        finally:
+            numba.set_num_threads(threads)
+        row["batch_rays_per_s_1thread"] = n / a
+        row["batch_1thread_vs_embree"] = 1.0 / ratio
     row["batch_hit_fraction"] = float(np.mean(tri >= 0))
     if verts is not None:
         lo_, ld = aimed_rays(verts, faces, args.leak_rays, 5)
@@ -326,18 +337,21 @@ def main() -> int:
               f"| {fmt(r.get('numpy_brute_rays_per_s'), '.0f')} "
               f"| {fmt(None if emb is None else emb / 1e6, '.2f')} |")
     if any("embree_query9_us" in r for r in results["rows"]):
-        print("\nAgainst Embree (embreex, float32, not watertight), timed in alternating rounds;"
-              " ratio = the rounds' median archwalk/Embree time (batch: rays/s archwalk/Embree)\n")
+        print("\nAgainst Embree (embreex, float32, not watertight, one thread), timed in "
+              "alternating rounds; ratio = the rounds' median archwalk/Embree time (batch: rays/s "
+              "archwalk/Embree, archwalk on every core and on one)\n")
         print("| scene | Embree build s | Embree 9-ray us (cold) | ratio | Embree 9-ray us (path) "
-              "| ratio | Embree Mrays/s | ratio | Embree leaks |")
-        print("|---|---|---|---|---|---|---|---|---|")
+              "| ratio | Embree Mrays/s | ratio | archwalk 1-thread Mrays/s | ratio "
+              "| Embree leaks |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
         for r in results["rows"]:
             if "embree_query9_us" not in r:
                 continue
             print(f"| {r['scene']} | {r['embree_build_s']:.3f} | {r['embree_query9_us']:.1f} "
                   f"| {r['query9_vs_embree']:.2f} | {r['embree_query9_path_us']:.1f} "
                   f"| {r['query9_path_vs_embree']:.2f} | {r['embree_rays_per_s'] / 1e6:.2f} "
-                  f"| {r['batch_vs_embree']:.2f} | {r['embree_leaks']}/{r['leak_rays']} |")
+                  f"| {r['batch_vs_embree']:.2f} | {r['batch_rays_per_s_1thread'] / 1e6:.2f} "
+                  f"| {r['batch_1thread_vs_embree']:.2f} | {r['embree_leaks']}/{r['leak_rays']} |")
     for r in results["rows"]:
         if "max_rel_distance_error_vs_brute" in r:
             print(f"\n{r['scene']}: max relative distance error vs numpy brute force "
