@@ -8,6 +8,10 @@ most of a query's instructions.  Each function performs the IEEE operations the 
 `archwalk.walk._kernels` / the slab test would, in the same order, without fused or reassociated
 arithmetic, and with ordered comparisons (false on NaN, as Python's are), so every answer is
 bit-identical to the scalar code; tests/test_raycast_simd.py checks that.
+
+Numba's disk cache checks only the source file of each cached function, not of what it inlines:
+after editing this file, delete the cached kernels (``archwalk/walk/__pycache__/*.nbi`` and
+``*.nbc``, or the folder NUMBA_CACHE_DIR names), or the range kernels keep the old code.
 """
 
 from __future__ import annotations

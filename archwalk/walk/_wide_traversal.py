@@ -6,12 +6,12 @@ Each visit of a wide node tests its 4 child boxes at once with the slab test and
 correction ("Robust BVH Ray Traversal", JCGT 2013; `archwalk.walk._simd.box4_enter`): the far
 distance is scaled by 1 + 2*gamma(3) so rounding can never cull a box the ray really enters; the
 boxes themselves are rounded outward, so they always contain their triangles.  A leaf's
-triangles are tested at once too (`archwalk.walk._simd.leaf4_test`).  The children the ray enters go on the stack with their entry
-distances, sorted without branches (`push_sorted`) so the nearest is visited next; popped entries
-farther than the best hit so far are dropped.  A stack entry >= 0 is a wide node, < 0 a leaf:
-``-1 - (first * 8 + count)``.
+triangles are tested at once too (`archwalk.walk._simd.leaf4_test`).  The children the ray
+enters go on the stack with their entry distances, sorted without branches (`push_sorted`) so
+the nearest is visited next; popped entries farther than the best hit so far are dropped.  A
+stack entry >= 0 is a wide node, < 0 a leaf: ``-1 - (first * 8 + count)``.
 
-Every pushed entry is prefetched (``llvm.prefetch``: both lines of a node; the first and last
+Every pushed entry is prefetched into L2 (``llvm.prefetch``: both lines of a node; the first and last
 line of a leaf's triangles for the nearest hit, the first for any hit) as it is pushed: a cold
 query otherwise waits on one cache miss after another, and the siblings' lines can arrive while
 the nearest child is being visited.  Batches use `archwalk.walk._group_traversal`, which hides
@@ -33,9 +33,13 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from ._bvh4 import COL_CHILD, COL_COUNT, WIDE, WIDE_COLUMNS
+from ._bvh_build import LEAF_SIZE
 from ._kernels import ray_setup, tri_intersect
 from ._simd import ROBUST as _ROBUST
 from ._simd import box4_enter, leaf4_test
+if LEAF_SIZE > 4:
+    raise ImportError("leaf4_test tests at most 4 triangles per leaf; LEAF_SIZE is "
+                      f"{LEAF_SIZE}")
 _LEAF_SHIFT = 3          # a leaf entry packs (first << 3) | count, count <= LEAF_SIZE < 8
 _LEAF_MASK = 7
 _LINE = 64               # bytes per cache line
@@ -201,6 +205,7 @@ def traversal_setup(ox, oy, oz, dx, dy, dz):
 @njit(cache=True, error_model="numpy", inline="always")
 def _leaf_nearest_scalar(tris, perm, first, count, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t,
                          best_j):
+    """`leaf_nearest` one triangle at a time, each against the nearest hit so far."""
     for j in range(first, first + count):
         t = tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t)
         # A hit exactly at t_max counts; a miss (inf) never does.  Of hits at the same distance
