@@ -203,16 +203,21 @@ def traversal_setup(ox, oy, oz, dx, dy, dz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _nearer(perm, t, j, best_t, best_j):
+    """Whether a hit at t on slot j replaces the nearest so far.  A hit exactly at t_max counts;
+    a miss (inf) never does.  Of hits at the same distance (a ray through a shared edge or
+    vertex) the lowest input index wins, so the answer does not depend on the tree's layout or
+    visiting order."""
+    return t < best_t or (t == best_t and t < np.inf and (best_j < 0 or perm[j] < perm[best_j]))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _leaf_nearest_scalar(tris, perm, first, count, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t,
                          best_j):
     """`leaf_nearest` one triangle at a time, each against the nearest hit so far."""
     for j in range(first, first + count):
         t = tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t)
-        # A hit exactly at t_max counts; a miss (inf) never does.  Of hits at the same distance
-        # (a ray through a shared edge or vertex) the lowest input index wins, so the answer does
-        # not depend on the tree's layout or visiting order.
-        if t < best_t or (t == best_t and t < np.inf
-                          and (best_j < 0 or perm[j] < perm[best_j])):
+        if _nearer(perm, t, j, best_t, best_j):
             best_t = t
             best_j = j
     return best_t, best_j
@@ -237,8 +242,7 @@ def leaf_nearest(tris, perm, entry, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_
         lane = 0 if hits == 1 else (1 if hits == 2 else (2 if hits == 4 else 3))
         t = t0 if hits == 1 else (t1 if hits == 2 else (t2 if hits == 4 else t3))
         j = first + lane
-        if t < best_t or (t == best_t and t < np.inf
-                          and (best_j < 0 or perm[j] < perm[best_j])):
+        if _nearer(perm, t, j, best_t, best_j):
             best_t = t
             best_j = j
     return best_t, best_j
