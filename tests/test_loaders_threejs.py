@@ -311,8 +311,11 @@ def test_interleaved_attribute(tmp_path):
     ('{"metadata": {"version": 4.5, "type": "Object"}, "object": ', "not valid JSON (line 1"),
     ('{"asset": {"version": "2.0"}}', "not a three.js JSON Object Scene (format 4) file"),
     ('[1, 2, 3]', "not a three.js JSON Object Scene (format 4) file"),
+    # format 3 goes to the legacy reader (tests/test_loaders_threejs_legacy.py): no faces here
     ('{"metadata": {"formatVersion": 3.1, "generatedBy": "Blender"}, "vertices": []}',
-     "legacy three.js JSON format 3.1 is not supported"),
+     "model has no faces"),
+    ('{"metadata": {"formatVersion": 2, "generatedBy": "Blender"}, "vertices": []}',
+     "not a three.js JSON format 3 file: formatVersion is 2"),
     ('{"metadata": {"version": 4.5, "type": "BufferGeometry"}, "data": {}}',
      "its metadata type is 'BufferGeometry', not 'Object'"),
     ('{"metadata": {"version": 5, "type": "Object"}, "object": {}}', "metadata version is 5"),

@@ -21,6 +21,7 @@ READERS: dict[str, str] = {
     ".gltf": "archwalk.loaders.gltf",
     ".obj": "archwalk.loaders.obj",
     ".json": "archwalk.loaders.threejs",
+    ".js": "archwalk.loaders.threejs",  # three.js JSON format 3 (the r6x exporters' name)
     ".ply": "archwalk.loaders.trimesh_formats",
     ".stl": "archwalk.loaders.trimesh_formats",
     ".off": "archwalk.loaders.trimesh_formats",

@@ -2,7 +2,8 @@
 ``Object3D.toJSON()`` write).
 
 The file is recognised by its content: ``metadata.type == "Object"`` and ``metadata.version``
-4.x.  The legacy format 3 (``metadata.formatVersion`` 3.x) and other JSON are refused.
+4.x.  The legacy formats (``metadata.formatVersion`` 3.x: JSON Model format 3 and JSON Scene
+format 3.2) go to `archwalk.loaders.threejs_legacy`; other JSON is refused.
 
 * The object tree (``object``, ``children``) with each ``matrix`` (16 numbers, column-major).
   Every ``Mesh`` becomes one `RawObject` named by its ``name`` (else its geometry's name, else
@@ -40,6 +41,8 @@ from archwalk.loaders.gltf_mesh import (MAX_INSTANCED_VERTICES, MAX_SCENE_VERTIC
 from archwalk.loaders.gltf_uri import UriError, describe, read_uri
 from archwalk.loaders.images import TextureError, decode_texture
 from archwalk.loaders.raw import Progress, RawObject, RawPrimitive, RawScene
+from archwalk.loaders.threejs_legacy_read import is_legacy
+from archwalk.loaders.threejs_legacy_read import read_document as read_legacy
 from archwalk.loaders.threejs_geometry import (GeometryError, LocalGeometry, typed_array,
                                                parse_geometry)
 from archwalk.scene import AlphaMode, Material, Texture
@@ -63,7 +66,10 @@ def read(path: str, progress: Progress = None) -> RawScene:
     doc = _load_json(path)
     # Huge numbers in a file overflow to inf; the normaliser reports non-finite positions.
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        scene = _Reader(path, doc).run(progress)
+        if is_legacy(doc):
+            scene = read_legacy(path, doc, progress)
+        else:
+            scene = _Reader(path, doc).run(progress)
     if progress:
         progress(1.0, "three.js JSON read")
     return scene
@@ -89,13 +95,11 @@ def _load_json(path: str) -> dict:
                          f"{exc.msg})") from None
     except RecursionError:
         raise InputError(path, "JSON is nested too deeply") from None
+    if is_legacy(doc):
+        return doc  # format 3.x: read by archwalk.loaders.threejs_legacy
     meta = doc.get("metadata") if isinstance(doc, dict) else None
     if not isinstance(meta, dict):
         raise InputError(path, f"{NOT_FORMAT_4}: it has no 'metadata' object")
-    if "formatVersion" in meta:
-        raise InputError(path, f"legacy three.js JSON format {meta['formatVersion']} is not "
-                         "supported: re-export it with a current three.js (the editor's File > "
-                         "Export Scene, or Object3D.toJSON())")
     version, kind = meta.get("version"), meta.get("type")
     if kind != "Object":
         raise InputError(path, f"{NOT_FORMAT_4}: its metadata type is {kind!r}, not 'Object'")
