@@ -12,6 +12,7 @@ import json
 import math
 import os
 import struct
+import sys
 
 import numpy as np
 import pytest
@@ -592,10 +593,12 @@ def test_huge_claims_allocate_nothing(tmp_path):
         b.write_glb(tmp_path / "b.glb"))
 
 
-def test_draco_required_is_refused(tmp_path):
+def test_draco_required_is_refused_without_dracopy(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "DracoPy", None)  # as if DracoPy were not installed
     b = _valid(tmp_path)
     b.json["extensionsRequired"] = ["KHR_draco_mesh_compression"]
-    assert "KHR_draco_mesh_compression" in read_err(b.write_glb(tmp_path / "d.glb"))
+    msg = read_err(b.write_glb(tmp_path / "d.glb"))
+    assert "KHR_draco_mesh_compression" in msg and 'pip install "archwalk[draco]"' in msg
 
 
 def test_random_corruption_never_escapes_as_another_exception(tmp_path):

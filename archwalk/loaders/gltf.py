@@ -18,10 +18,13 @@ What is read
 * EXT_mesh_gpu_instancing: every instance is baked into the node's primitives.
 * Materials: see `archwalk.loaders.gltf_materials`; a KHR_texture_transform on the base
   colour texture is baked into that primitive's uvs.
+* Compressed geometry with optional decoders (`archwalk.loaders.gltf_codecs`):
+  KHR_draco_mesh_compression (`gltf_draco`, DracoPy) and EXT_meshopt_compression
+  (`gltf_meshopt`, the meshopt package).  Without the decoder a file that needs it is refused
+  with the install command; one that also holds the uncompressed data reads that.
 
-What is not read: skins and morph targets (the rest pose is shown), Draco / meshopt
-compression (refused with a message), points and lines (skipped with a warning), cameras and
-lights (their named nodes are kept).
+What is not read: skins and morph targets (the rest pose is shown), points and lines (skipped
+with a warning), cameras and lights (their named nodes are kept).
 
 URIs (buffers and images; see `archwalk.loaders.gltf_uri`): ``data:`` URIs are decoded; http(s)
 and other schemes are never fetched; relative paths are read only inside the model's folder —

@@ -62,27 +62,11 @@ class AccessorReader:
     def read(self, index: int, referrer: str) -> Accessor:
         if index in self._cache:
             return self._cache[index]
-        doc = self.doc
-        acc = doc.item("accessors", index, referrer)
+        acc = self.doc.item("accessors", index, referrer)
         where = f"accessor {index}"
-        ctype = doc.req_int(acc, "componentType", where)
-        if ctype not in COMPONENTS:
-            raise doc.error(f"{where}: unknown componentType {ctype} (glTF 2.0 allows "
-                            f"{', '.join(str(c) for c in COMPONENTS)})")
-        dtype = COMPONENTS[ctype][0]
-        atype = acc.get("type")
-        if not isinstance(atype, str) or atype not in TYPES:
-            raise doc.error(f"{where}: 'type' must be one of {', '.join(TYPES)}, not {atype!r}")
-        if atype.startswith("MAT"):
-            # Matrices only appear in skins and instancing, which are not read as geometry.
-            raise doc.error(f"{where}: matrix accessors ({atype}) cannot be used here")
-        ncomp = TYPES[atype]
-        count = doc.req_int(acc, "count", where, minimum=1)
-        normalized = acc.get("normalized", False)
-        if not isinstance(normalized, bool):
-            raise doc.error(f"{where}: 'normalized' must be true or false")
-        if normalized and ctype in (5125, 5126):
-            raise doc.error(f"{where}: 'normalized' is not allowed with {COMPONENTS[ctype][1]}")
+        ctype, atype, count, normalized = self.header(index, referrer)
+        dtype, ncomp = COMPONENTS[ctype][0], TYPES[atype]
+        doc = self.doc
         offset = doc.opt_int(acc, "byteOffset", where, 0)
         if "bufferView" in acc:
             view_index = doc.req_int(acc, "bufferView", where)
@@ -98,6 +82,30 @@ class AccessorReader:
         result = Accessor(data, ctype, atype, normalized)
         self._cache[index] = result
         return result
+
+    def header(self, index: int, referrer: str) -> tuple[int, str, int, bool]:
+        """(componentType, type, count, normalized) of an accessor, checked, without reading
+        its data (a Draco-compressed primitive's accessors have none)."""
+        doc = self.doc
+        acc = doc.item("accessors", index, referrer)
+        where = f"accessor {index}"
+        ctype = doc.req_int(acc, "componentType", where)
+        if ctype not in COMPONENTS:
+            raise doc.error(f"{where}: unknown componentType {ctype} (glTF 2.0 allows "
+                            f"{', '.join(str(c) for c in COMPONENTS)})")
+        atype = acc.get("type")
+        if not isinstance(atype, str) or atype not in TYPES:
+            raise doc.error(f"{where}: 'type' must be one of {', '.join(TYPES)}, not {atype!r}")
+        if atype.startswith("MAT"):
+            # Matrices only appear in skins and instancing, which are not read as geometry.
+            raise doc.error(f"{where}: matrix accessors ({atype}) cannot be used here")
+        count = doc.req_int(acc, "count", where, minimum=1)
+        normalized = acc.get("normalized", False)
+        if not isinstance(normalized, bool):
+            raise doc.error(f"{where}: 'normalized' must be true or false")
+        if normalized and ctype in (5125, 5126):
+            raise doc.error(f"{where}: 'normalized' is not allowed with {COMPONENTS[ctype][1]}")
+        return ctype, atype, count, normalized
 
     def _strided(self, view_index: int, offset: int, dtype: np.dtype, count: int, ncomp: int,
                  where: str) -> np.ndarray:

@@ -13,20 +13,20 @@ import os
 import struct
 
 from archwalk.errors import InputError
+from archwalk.loaders import gltf_meshopt
+from archwalk.loaders.gltf_codecs import CODECS, MESHOPT, require_codec
 from archwalk.loaders.gltf_uri import UriError, describe, read_uri
 
 GLB_MAGIC = b"glTF"
 CHUNK_JSON = 0x4E4F534A
 CHUNK_BIN = 0x004E4942
 
-# Extensions that change how geometry is stored: without them the file cannot be read.
-UNSUPPORTED_GEOMETRY_EXTENSIONS = {
-    "KHR_draco_mesh_compression": "Draco-compressed meshes",
-    "EXT_meshopt_compression": "meshoptimizer-compressed buffers",
-}
-# Extensions we read directly.
+# Extensions we read directly.  The compressed-geometry ones (`gltf_codecs.CODECS`) need an
+# optional decoder package: a file that requires one is refused when it is not installed.
 SUPPORTED_EXTENSIONS = {"KHR_mesh_quantization", "KHR_materials_pbrSpecularGlossiness",
-                        "EXT_texture_webp", "KHR_texture_transform", "EXT_mesh_gpu_instancing"}
+                        "EXT_texture_webp", "KHR_texture_transform", "EXT_mesh_gpu_instancing",
+                        "KHR_materials_transmission", "KHR_materials_volume",
+                        "KHR_materials_ior"} | set(CODECS)
 
 
 def _is_int(value) -> bool:
@@ -50,6 +50,7 @@ class GltfDocument:
         self.dependencies: list[str] = []
         self.glb_bin: memoryview | None = None
         self._buffers: dict[int, memoryview] = {}
+        self._decoded_views: dict[int, memoryview] = {}  # EXT_meshopt_compression bufferViews
         if data[:4] == GLB_MAGIC:
             json_bytes = self._split_glb(data)
         elif path.lower().endswith(".glb"):
@@ -206,16 +207,18 @@ class GltfDocument:
         for ext in required:
             if not isinstance(ext, str):
                 raise self.error("'extensionsRequired' must hold extension names")
-            if ext in UNSUPPORTED_GEOMETRY_EXTENSIONS:
-                raise self.error(f"the file needs the extension {ext} "
-                                 f"({UNSUPPORTED_GEOMETRY_EXTENSIONS[ext]}), which archwalk does "
-                                 "not read: re-export without compression")
-            if ext not in SUPPORTED_EXTENSIONS:
+            if ext in CODECS:
+                require_codec(self.path, ext)  # refused up front when its decoder is absent
+            elif ext not in SUPPORTED_EXTENSIONS:
                 self.warn(f"required extension {ext} is not supported; it is ignored")
 
     def extension_used(self, name: str) -> bool:
         used = self.json.get("extensionsUsed", [])
         return isinstance(used, list) and name in used
+
+    def extension_required(self, name: str) -> bool:
+        required = self.json.get("extensionsRequired", [])
+        return isinstance(required, list) and name in required
 
     # --- buffers ------------------------------------------------------------------------------
     def buffer(self, index: int, referrer: str) -> memoryview:
@@ -256,8 +259,37 @@ class GltfDocument:
         stride = view.get("byteStride")
         if stride is not None:
             stride = self.opt_int(view, "byteStride", where, 0, minimum=4, maximum=252)
+        meshopt = self.opt_dict(view, "extensions", where).get(MESHOPT)
+        if isinstance(meshopt, dict):
+            decoded = self._meshopt_view(index, view, meshopt, stride, length, where)
+            if decoded is not None:
+                return decoded, stride
         data = self.buffer(buf_index, where)
         if offset + length > len(data):
             raise self.error(f"{where} reads bytes {offset}..{offset + length} of buffer "
                              f"{buf_index} which has {len(data)}")
         return data[offset:offset + length], stride
+
+    def _meshopt_view(self, index: int, view: dict, ext: dict, stride: int | None, length: int,
+                      where: str) -> memoryview | None:
+        """The decoded bytes of an EXT_meshopt_compression bufferView; None when the decoder is
+        not installed but the view's own buffer holds the uncompressed fallback data."""
+        if index in self._decoded_views:
+            return self._decoded_views[index]
+        if not gltf_meshopt.decoder_available():
+            if self.has_data(self.req_int(view, "buffer", where)):
+                return None
+            require_codec(self.path, MESHOPT)
+        decoded = gltf_meshopt.decode_view(self, ext, stride, length, where)
+        self._decoded_views[index] = decoded
+        return decoded
+
+    def has_data(self, index: int) -> bool:
+        """Whether ``buffers[index]`` holds bytes: it has a uri, or it is the GLB BIN chunk and
+        not an EXT_meshopt_compression placeholder ("fallback" buffer without data)."""
+        buf = self.item("buffers", index, f"buffer {index}")
+        if "uri" in buf:
+            return True
+        ext = self.opt_dict(buf, "extensions", f"buffer {index}").get(MESHOPT)
+        fallback = isinstance(ext, dict) and ext.get("fallback") is True
+        return self.glb_bin is not None and index == 0 and not fallback

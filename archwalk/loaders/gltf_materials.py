@@ -1,7 +1,11 @@
 """glTF materials and base-colour textures -> `archwalk.scene.Material`.
 
 Only what archwalk renders is read: base colour (factor, linear RGBA, and texture), alpha mode
-and cutoff, double-sidedness, roughness and metallic factors.  Textures that cannot be read
+and cutoff, double-sidedness, roughness and metallic factors; KHR_materials_transmission makes
+glass (blended, see `TRANSMISSION_ALPHA_LOSS`), tinted by KHR_materials_volume's attenuation;
+KHR_texture_transform on the base colour texture becomes a uv matrix that the mesh reader
+bakes into the uvs.  Emission (KHR_materials_emissive_strength) is not read: `Material` has no
+emissive colour.  Textures that cannot be read
 (missing file, remote URL, refused path, undecodable image) become warnings naming the image and
 the reason; the material keeps its base colour and records ``missing_texture``.
 """
@@ -77,6 +81,9 @@ class MaterialReader:
             if factor > 0:
                 alpha_mode = AlphaMode.BLEND
                 color[3] *= 1.0 - TRANSMISSION_ALPHA_LOSS * min(1.0, factor)
+                volume = ext.get("KHR_materials_volume")
+                if isinstance(volume, dict):
+                    color[:3] = self._volume_tint(volume, color[:3], where)
         material = Material(
             name=name,
             base_color=tuple(min(1.0, max(0.0, c)) for c in color),
@@ -102,6 +109,20 @@ class MaterialReader:
                 material.missing_texture = image_name
             material.base_color_texture = texture
         return material, texcoord, uv_transform
+
+    def _volume_tint(self, volume: dict, rgb: list[float], where: str) -> list[float]:
+        """Base colour seen through a KHR_materials_volume glass: Beer-Lambert transmittance
+        ``attenuationColor ** (thicknessFactor / attenuationDistance)`` (its spec; metres,
+        channel-wise).  Thickness 0 (thin-walled) or an infinite distance leaves it unchanged;
+        KHR_materials_ior has no effect here (no refraction)."""
+        doc = self.doc
+        thickness_m = doc.opt_num(volume, "thicknessFactor", where, 0.0)
+        distance_m = doc.opt_num(volume, "attenuationDistance", where, math.inf)
+        tint = doc.opt_numbers(volume, "attenuationColor", where, [1, 1, 1], 3)
+        if not (thickness_m > 0 and 0 < distance_m < math.inf):
+            return rgb
+        exponent = thickness_m / distance_m
+        return [c * max(0.0, t) ** exponent for c, t in zip(rgb, tint)]
 
     def _uv_transform(self, ext: dict, where: str) -> np.ndarray:
         """KHR_texture_transform as the 3x3 matrix translation * rotation * scale (its spec)."""

@@ -13,7 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from archwalk.loaders.gltf_accessors import Accessor, AccessorReader
+from archwalk.loaders.gltf_codecs import DRACO, codec_module, require_codec
 from archwalk.loaders.gltf_container import GltfDocument
+from archwalk.loaders.gltf_draco import decode_primitive
 
 MODE_NAMES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES",
               5: "TRIANGLE_STRIP", 6: "TRIANGLE_FAN"}
@@ -76,7 +78,10 @@ class MeshReader:
         return out
 
     # --- attributes ---------------------------------------------------------------------------
-    def _attribute(self, attrs: dict, name: str, where: str) -> Accessor:
+    def _attribute(self, attrs: dict, name: str, where: str,
+                   decoded: dict[str, Accessor]) -> Accessor:
+        if name in decoded:  # from the primitive's Draco stream
+            return decoded[name]
         return self.accessors.read(self.doc.req_int(attrs, name, f"{where} attributes"),
                                    f"{where} attribute {name}")
 
@@ -117,40 +122,59 @@ class MeshReader:
         if material is not None:
             doc.item("materials", material, where)  # validates the index
         if "POSITION" not in attrs:
-            if "KHR_draco_mesh_compression" in doc.opt_dict(prim, "extensions", where):
-                raise doc.error(f"{where} is Draco-compressed (KHR_draco_mesh_compression), "
-                                "which archwalk does not read: re-export without compression")
             doc.warn(f"{where} has no POSITION attribute and is skipped")
             return None
-        positions = self._positions(self._attribute(attrs, "POSITION", where), where)
+        decoded, decoded_indices = {}, None
+        draco = doc.opt_dict(prim, "extensions", where).get(DRACO)
+        if isinstance(draco, dict) and self._use_draco(prim, attrs, draco, where):
+            decoded, decoded_indices = decode_primitive(doc, self.accessors, prim, draco, where)
+            mode = 4  # the Draco stream holds a triangle list, whatever the primitive's mode
+        positions = self._positions(self._attribute(attrs, "POSITION", where, decoded), where)
         count = len(positions)
         normals = uvs = None
         if "NORMAL" in attrs:
-            normals = self._normals(self._checked(attrs, "NORMAL", count, where), where)
+            normals = self._normals(self._checked(attrs, "NORMAL", count, where, decoded), where)
         texcoord = self.texcoord_sets[material] if material is not None else 0
         uv_name = f"TEXCOORD_{texcoord}"
         if uv_name in attrs:
-            uvs = self._uvs(self._checked(attrs, uv_name, count, where), uv_name, where)
+            uvs = self._uvs(self._checked(attrs, uv_name, count, where, decoded), uv_name, where)
             transform = self.uv_transforms[material] if material is not None else None
             if uvs is not None and transform is not None:
                 uvs = rows_times(uvs, transform[:2, :2]) + transform[:2, 2].astype(np.float32)
-        indices = self._triangles(prim, mode, count, where)
+        indices = self._triangles(prim, mode, count, where, decoded_indices)
         if len(indices):
             indices, positions, normals, uvs = compact_vertices(indices, positions, normals, uvs)
         return LocalPrimitive(positions, normals, uvs, indices, material)
 
-    def _checked(self, attrs: dict, name: str, count: int, where: str) -> Accessor:
-        acc = self._attribute(attrs, name, where)
+    def _use_draco(self, prim: dict, attrs: dict, draco: dict, where: str) -> bool:
+        """Whether to decode the primitive's Draco stream: always when DracoPy is installed;
+        without it, the primitive is read from its uncompressed accessors if the file has them
+        (the extension is not required and every accessor has a bufferView), else refused."""
+        if codec_module(DRACO) is not None:
+            return True
+        doc = self.doc
+        used = [attrs.get(name) for name in doc.opt_dict(draco, "attributes", where)]
+        for index in used + [prim.get("indices")]:
+            if index is not None and "bufferView" not in doc.item("accessors", index, where):
+                require_codec(doc.path, DRACO)
+        if doc.extension_required(DRACO):
+            require_codec(doc.path, DRACO)
+        return False
+
+    def _checked(self, attrs: dict, name: str, count: int, where: str,
+                 decoded: dict[str, Accessor]) -> Accessor:
+        acc = self._attribute(attrs, name, where, decoded)
         if len(acc.data) != count:
             raise self.doc.error(f"{where}: {name} has {len(acc.data)} elements but POSITION has "
                                  f"{count}")
         return acc
 
-    def _triangles(self, prim: dict, mode: int, count: int, where: str) -> np.ndarray:
+    def _triangles(self, prim: dict, mode: int, count: int, where: str,
+                   decoded: Accessor | None) -> np.ndarray:
         doc = self.doc
-        if "indices" in prim:
-            index = doc.req_int(prim, "indices", where)
-            acc = self.accessors.read(index, f"{where} indices")
+        if decoded is not None or "indices" in prim:
+            index = doc.req_int(prim, "indices", where) if decoded is None else "(Draco stream)"
+            acc = decoded or self.accessors.read(index, f"{where} indices")
             if acc.type != "SCALAR" or acc.component_type not in INDEX_TYPES or acc.normalized:
                 raise doc.error(f"{where}: indices accessor {index} is {acc.type} of "
                                 f"{acc.component_name}; indices must be a SCALAR of "

@@ -94,6 +94,67 @@ def _textured(doc: dict, image: dict) -> dict:
     return doc
 
 
+# --- compressed geometry (KHR_draco_mesh_compression, EXT_meshopt_compression) ---------------
+# The triangle's POSITIONS as meshoptimizer's ATTRIBUTES stream (header 0xa0, 12-byte rows),
+# made once with the meshopt package's encoder so that the corpus needs no encoder.
+MESHOPT_POSITIONS = bytes.fromhex(
+    "a00000013c000000ffff013c0000007e7d0000010c000000ff010c0000007e00000000000000000000000000"
+    "0000000000000000000000000000000000000000")
+# A Draco header (magic, version 2.2, triangular mesh, edgebreaker) cut after a few bytes.
+DRACO_TRUNCATED = b"DRACO\x02\x02\x01\x01\x00\x00\x00\x05\x00"
+
+
+def _meshopt_doc(mutate_ext=None, mutate_view=None) -> tuple[dict, bytes]:
+    """The triangle with its positions' bufferView meshopt-compressed (the stream after the
+    plain BIN; the view's own buffer keeps the uncompressed copy); extension required, so that
+    the outcome is a refusal with or without the meshopt package."""
+    doc = copy.deepcopy(triangle_doc())
+    ext = {"buffer": 0, "byteOffset": len(BIN), "byteLength": len(MESHOPT_POSITIONS),
+           "byteStride": 12, "count": 3, "mode": "ATTRIBUTES"}
+    view = doc["bufferViews"][0]
+    view.update(byteStride=12, extensions={"EXT_meshopt_compression": ext})
+    doc["extensionsUsed"] = doc["extensionsRequired"] = ["EXT_meshopt_compression"]
+    if mutate_ext:
+        mutate_ext(ext)
+    if mutate_view:
+        mutate_view(view)
+    data = BIN + MESHOPT_POSITIONS + b"\x00"
+    doc["buffers"][0]["byteLength"] = len(data)
+    return doc, data
+
+
+def compressed_cases(add) -> None:
+    """Damaged compressed geometry: one-line refusals naming the extension, whether or not the
+    decoder package is installed (without it, the required extension is refused up front)."""
+    for rel, ext_edit, view_edit, why in [
+        ("meshopt_bad_header", None, None, "the stream's first byte is not 0xa0"),
+        ("meshopt_truncated", lambda e: e.update(byteLength=40), None,
+         "40 of the 67 compressed bytes"),
+        ("meshopt_count_mismatch", lambda e: e.update(count=4), None,
+         "count * byteStride differs from the bufferView's byteLength"),
+        ("meshopt_stride_mismatch", None, lambda v: v.update(byteStride=16),
+         "the bufferView's byteStride differs from the extension's"),
+        ("meshopt_bad_mode", lambda e: e.update(mode="POINTS"), None, "no such mode"),
+        ("meshopt_lying_count", lambda e: e.update(count=50_000_000),
+         lambda v: v.update(byteLength=600_000_000),
+         "67 bytes claim 600 MB of vertices: refused before the decoder allocates them"),
+    ]:
+        doc, data = _meshopt_doc(ext_edit, view_edit)
+        if rel == "meshopt_bad_header":
+            data = BIN + b"\x55" + MESHOPT_POSITIONS[1:] + b"\x00"
+        add(f"gltf/{rel}.glb", glb(doc, data), "error", why, "ext_meshopt_compression")
+    doc = copy.deepcopy(triangle_doc())
+    doc["bufferViews"].append({"buffer": 0, "byteOffset": len(BIN),
+                               "byteLength": len(DRACO_TRUNCATED)})
+    doc["meshes"][0]["primitives"][0]["extensions"] = {"KHR_draco_mesh_compression": {
+        "bufferView": 3, "attributes": {"POSITION": 0}}}
+    doc["extensionsUsed"] = doc["extensionsRequired"] = ["KHR_draco_mesh_compression"]
+    data = BIN + DRACO_TRUNCATED + b"\x00\x00"
+    doc["buffers"][0]["byteLength"] = len(data)
+    add("gltf/draco_truncated.glb", glb(doc, data), "error",
+        "a Draco header cut after 14 bytes (without DracoPy: refused as not installed)", "draco")
+
+
 def gltf_cases(root: str) -> list[Case]:
     cases: list[Case] = []
 
@@ -239,9 +300,7 @@ def gltf_cases(root: str) -> list[Case]:
              "error", "rotation by a zero quaternion is undefined", "quaternion")
     doc_case("gltf/no_meshes.glb", lambda d: d.update(nodes=[{"name": "empty"}]), "error",
              "zero triangles: nothing to walk through", "no triangles")
-    doc_case("gltf/draco_required.glb", lambda d: d.update(
-        extensionsRequired=["KHR_draco_mesh_compression"]), "error",
-        "Draco-compressed geometry cannot be read", "draco")
+    compressed_cases(add)
     doc_case("gltf/points_only.glb",
              lambda d: d["meshes"][0]["primitives"][0].update(mode=0), "error",
              "only points: skipped with a warning, then no triangles remain", "no triangles")
@@ -330,6 +389,6 @@ def gltf_cases(root: str) -> list[Case]:
     add("gltf/nan_normals.glb", glb(bad_normals, BIN + normals_bin), "warn",
         "NaN and inf normals are recomputed with a warning", "normals")
     degenerate = struct.pack("<9f", 0, 0, 0, 1, 0, 0, 2, 0, 0)
-    add("gltf/degenerate_only.glb", glb(triangle_doc(), degenerate + BIN[36:]), "warn",
-        "three collinear points: zero area, kept with a warning", "zero area", True)
+    add("gltf/degenerate_only.glb", glb(triangle_doc(), degenerate + BIN[36:]), "error",
+        "three collinear points only: no surface, refused like an empty file", "no surface")
     return cases
