@@ -133,6 +133,32 @@ def test_info_json_on_a_glb(tmp_path, subprocess_env):
     assert info["triangle_count"] == 12
     np.testing.assert_allclose(info["bounds_m"]["min"], [499997, 0, 4999998], atol=1e-3)
     np.testing.assert_allclose(info["bounds_m"]["max"], [500003, 3, 5000002], atol=1e-3)
+    # A closed block with no door and no ground is an interior: the start is inside it, at eye
+    # height above its floor, in the file frame (georeferenced coordinates).
+    spawn = info["spawn"]
+    assert spawn["rule"] == "room" and spawn["entrances"] == [], spawn
+    eye = np.array(spawn["eye_m"])
+    assert np.all(eye[[0, 2]] > [499997, 4999998]) and np.all(eye[[0, 2]] < [500003, 5000002])
+    assert eye[1] == pytest.approx(1.7, abs=1e-3)
+    assert spawn["facing"] in ("north", "north-east", "east", "south-east", "south",
+                               "south-west", "west", "north-west")
+
+
+def test_info_spawn_on_the_sample_house(repo_root, subprocess_env):
+    """The sample house's spawn marker, and its one exterior door (assets/house.json)."""
+    desc = json.loads((repo_root / "assets" / "house.json").read_text())
+    proc = run_cli(subprocess_env, "info", repo_root / "assets" / "house.glb", "--json")
+    assert proc.returncode == 0, proc.stderr
+    spawn = json.loads(proc.stdout)["spawn"]
+    np.testing.assert_allclose(spawn["eye_m"], desc["spawn"]["eye"], atol=1e-5)
+    assert spawn["rule"] == "marker" and spawn["facing"] == "north"
+    [door] = spawn["entrances"]
+    front = next(d for d in desc["doors"] if "Outside" in d["rooms"])
+    assert door["facade"] == "south" and door["width_m"] == pytest.approx(front["width_m"], abs=0.03)
+    text = run_cli(subprocess_env, "info", repo_root / "assets" / "house.glb").stdout
+    assert "spawn:     eye (0.000, 1.700, 7.500) m (file frame), facing north" in text
+    assert '"spawn" marker' in text and "exterior doors (1):" in text
+    assert "0.90 m wide, south facade" in text
 
 
 def assert_one_error_line(proc, path):

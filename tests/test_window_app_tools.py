@@ -184,3 +184,32 @@ def test_bad_recorded_events_are_reported_not_fatal(viewer, capsys):
     assert v.settings.walk.collision == "ray" and "sonar" in v.collision_error
     err = capsys.readouterr().err
     assert "swim" in err and "nope" in err and "X,Y,Z" in err and "finite" in err
+
+
+def test_walk_section_starts_at_the_front_door(xvfb_display, monkeypatch, repo_root, tmp_path):
+    """The Walk section, drawn by ImGui, with the sample house's one exterior door: its "start
+    at" event puts the visitor outside the front door facing it; Home goes back to the marker."""
+    from archwalk.app.events import start_at_event
+    from archwalk.app.viewer import RunOptions, Viewer
+    from archwalk.loaders import load_scene
+    from archwalk.loaders.options import LoadOptions
+    from archwalk.settings import Settings
+
+    monkeypatch.setenv("DISPLAY", xvfb_display)
+    monkeypatch.setenv("ARCHWALK_CONFIG_DIR", str(tmp_path / "config"))
+    scene = load_scene(repo_root / "assets" / "house.glb", LoadOptions(use_cache=False))
+    settings = Settings()
+    settings.viewer.width, settings.viewer.height = W, H
+    settings.viewer.vsync = False
+    run = RunOptions(gamepad=False, panel_visible=True, panel_sections=frozenset({"walk"}))
+    with Viewer(scene, settings, run, title_name="house.glb") as v:
+        steps(v, 2)                                 # the panel drawn with Walk open
+        [door] = v.controller.spawn.entrances
+        assert door.facade == "south" and door.width_m == pytest.approx(0.9, abs=0.03)
+        v.push(start_at_event(door.eye_m, door.yaw_deg))
+        steps(v)
+        assert np.allclose(v.controller.eye_m, door.eye_m, atol=1e-3)
+        assert v.controller.yaw_deg == pytest.approx(door.yaw_deg, abs=1e-6)
+        v.push("teleport_spawn")
+        steps(v)
+        assert np.allclose(v.controller.eye_m, [0.0, 1.7, 7.5], atol=1e-3)

@@ -83,6 +83,9 @@ class ViewerActions:
         elif event.startswith("teleport:"):
             x, y, z = ev.parse_point(event[len("teleport:"):])
             self.controller.teleport((x, y, z))
+        elif event.startswith("start_at:"):
+            x, y, z, yaw = ev.parse_pose(event[len("start_at:"):])
+            self.controller.teleport((x, y, z), yaw, 0.0)
         elif event == "reset_settings":
             self.reset_settings()
 
@@ -215,7 +218,7 @@ class ViewerActions:
         self._release_collision()
         self.scene, self.caster = model.scene, model.caster
         self.controller = make_controller(model.scene, self.settings, caster=model.caster,
-                                          spawn=(model.eye_m, model.yaw_deg))
+                                          spawn=model.spawn)
         self.settings.walk.collision = "ray"
         self.current_path = model.path
         self.title_name = os.path.basename(model.path)

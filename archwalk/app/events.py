@@ -12,6 +12,9 @@ Events the viewer understands besides the controller's ("toggle_fly", "toggle_no
   on the window); a bad file shows its error in the panel, the current model stays;
 * ``reload`` — load the current model again;
 * ``teleport:X,Y,Z`` — put the eye at that point (file frame, metres);
+* ``start_at:X,Y,Z,YAW`` — put the eye there facing ``YAW`` degrees, level (the Walk
+  section's "start at" an exterior door; the pose travels in the event, so a replay repeats it
+  without searching for doors again);
 * ``reset_settings`` — every option back to its default (window size kept).
 """
 
@@ -90,3 +93,20 @@ def parse_point(text: str) -> tuple[float, float, float]:
     if not all(math.isfinite(v) for v in (x, y, z)):
         raise InputError("event", f"expected finite coordinates, got {text!r}")
     return x, y, z
+
+
+def start_at_event(eye_m, yaw_deg: float) -> str:
+    """The event text that puts the eye at ``eye_m`` (file frame, metres) facing ``yaw_deg``."""
+    return "start_at:" + ",".join(repr(float(v)) for v in (*eye_m, yaw_deg))
+
+
+def parse_pose(text: str) -> tuple[float, float, float, float]:
+    """"X,Y,Z,YAW" (metres, degrees) -> a finite pose; InputError otherwise."""
+    try:
+        x, y, z, yaw = (float(p) for p in text.split(","))
+    except ValueError:
+        raise InputError("event",
+                         f"expected X,Y,Z,YAW in metres and degrees, got {text!r}") from None
+    if not all(math.isfinite(v) for v in (x, y, z, yaw)):
+        raise InputError("event", f"expected finite numbers, got {text!r}")
+    return x, y, z, yaw

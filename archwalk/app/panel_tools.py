@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from archwalk.app.events import set_event
+from archwalk.app.events import set_event, start_at_event
 
 HELP_LINES = (
     ("W A S D / arrows", "walk (Shift: run)"),
@@ -91,10 +91,23 @@ class Tools:
             app.pick_mode = None if picking else "teleport"
         if picking:
             imgui.text_disabled("click a floor in the view")
+        self._doors(imgui, getattr(ctrl, "spawn", None))
         if app.pick_message:
             imgui.text_wrapped(app.pick_message)
         p = ctrl.eye_m
         imgui.text(f"eye {p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f} m  yaw {ctrl.yaw_deg:.0f}")
+
+    def _doors(self, imgui, spawn) -> None:
+        """Why the start is where it is, and a "start at" button per exterior door found
+        (`archwalk.walk.spawn.Spawn`; none while walking is being prepared)."""
+        if spawn is None:
+            return
+        imgui.text_wrapped(f"start: {spawn.reason}")
+        for k, door in enumerate(spawn.entrances):
+            if imgui.button(f"Start at door {k + 1}##door{k}"):
+                self.app.push(start_at_event(door.eye_m, door.yaw_deg))
+            imgui.same_line()
+            imgui.text(door.label())
 
     # -- Stats --------------------------------------------------------------------------------
     def stats(self, imgui) -> None:
@@ -104,8 +117,8 @@ class Tools:
         if not header(imgui, app, "Stats"):
             return
         times = np.asarray(app.frame_times_ms, dtype=np.float64)
-        imgui.text(f"{app.stats.fps:.1f} fps  (frame {times[-1]:.1f} ms)" if len(times)
-                   else f"{app.stats.fps:.1f} fps")
+        rate = app.stats.rate_text()  # rendered frames per second, or "idle"
+        imgui.text(f"{rate}  (frame {times[-1]:.1f} ms)" if len(times) else rate)
         if len(times) > 1 and implot.begin_plot("##frames", imgui.ImVec2(-1, 110)):
             implot.setup_axes("frames (last seconds)", "ms",
                               implot.AxisFlags_.no_tick_labels, implot.AxisFlags_.auto_fit)

@@ -2,7 +2,8 @@
 
 Prints the objects and their triangle counts, materials, textures (found or missing), the
 bounds and size in metres in the file frame (metres, +Y up, see `archwalk.scene`), the units and
-up axis (and whether they were guessed), and the load warnings.  Exit 0; bad input exits 2.
+up axis (and whether they were guessed), the load warnings, and where the visitor starts
+(`archwalk.walk.spawn`: eye, facing, why, the exterior doors found).  Exit 0; bad input exits 2.
 
 ``--json`` prints one JSON object instead; its keys are stable:
 
@@ -20,6 +21,13 @@ up axis (and whether they were guessed), and the load warnings.  Exit 0; bad inp
 * ``textures``: [{"name", "status": "found"|"missing", "path": str|null, "width": int|null,
   "height": int|null, "materials": [material names using it]}] — one per distinct texture.
 * ``warnings``: [str].
+* ``spawn``: where the visitor starts (`archwalk.walk.spawn`), or null for a model of more than
+  ``INFO_SPAWN_MAX_TRIANGLES`` triangles (the search needs the collision structure, seconds to
+  build there): {"eye_m": [x, y, z] file frame metres, "yaw_deg" (0 looks north along -Z, 90
+  east along +X), "facing" (compass word), "rule" ("marker", "entrance", "facade", "room" or
+  "empty"), "reason" (one line), "entrances": [{"door_m": [x, y, z] the middle of the door's
+  opening on the facade at threshold level, "width_m", "height_m", "facade" (compass word),
+  "eye_m", "yaw_deg" (where to stand outside it, facing it), "standoff_m"}]}.
 """
 
 from __future__ import annotations
@@ -29,6 +37,8 @@ import json
 import sys
 
 from archwalk.commands.common import add_load_arguments, load_scene_for_cli
+
+INFO_SPAWN_MAX_TRIANGLES = 1_000_000
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,6 +55,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     scene = load_scene_for_cli(args.file, args, print_warnings=False)  # listed in the report
     info = describe(scene, args.file)
+    info["spawn"] = _spawn(scene)
     if args.json:
         json.dump(info, sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -123,6 +134,38 @@ def describe(scene, file) -> dict:
     }
 
 
+def _spawn(scene) -> dict | None:
+    """The spawn search's answer (JSON-ready), or None for a very big model."""
+    if scene.triangle_count > INFO_SPAWN_MAX_TRIANGLES:
+        return None
+    from archwalk.walk.options import WalkOptions
+    from archwalk.walk.spawn import find_spawn
+    from archwalk.walk.warmup import kernels_cached
+
+    if sys.stderr.isatty() and not kernels_cached():
+        # The spawn search casts rays: on a fresh machine that first compiles the collision
+        # code (cached afterwards), which takes long enough that a silent wait looks hung.
+        # Like the progress bars, only for a person at a terminal.
+        print("archwalk: preparing the collision code for the spawn search (first run on this "
+              "machine only; about a minute)", file=sys.stderr, flush=True)
+    return find_spawn(scene, WalkOptions()).to_json()
+
+
+def _spawn_lines(spawn: dict | None, triangles: int) -> list[str]:
+    if spawn is None:
+        return [f"spawn:     not searched ({triangles} triangles; more than "
+                f"{INFO_SPAWN_MAX_TRIANGLES})"]
+    lines = [f"spawn:     eye {_vec(spawn['eye_m'])} m (file frame), facing "
+             f"{spawn['facing']} (yaw {spawn['yaw_deg']:.1f} deg)",
+             f"           {spawn['reason']}",
+             f"exterior doors ({len(spawn['entrances'])}):"]
+    for door in spawn["entrances"]:
+        lines.append(f"  {door['width_m']:.2f} m wide, {door['facade']} facade, at "
+                     f"{_vec(door['door_m'])} m; start {_vec(door['eye_m'])} m, yaw "
+                     f"{door['yaw_deg']:.1f} deg")
+    return lines
+
+
 def _vec(values, digits=3) -> str:
     return "(" + ", ".join(f"{v:.{digits}f}" for v in values) + ")"
 
@@ -156,4 +199,6 @@ def format_text(info: dict) -> str:
         lines.append(f"  {tex['status']:<7} {tex['path'] or tex['name']}{size}")
     lines.append(f"warnings ({len(info['warnings'])}):")
     lines.extend(f"  {w}" for w in info["warnings"])
+    if "spawn" in info:
+        lines.extend(_spawn_lines(info["spawn"], info["triangle_count"]))
     return "\n".join(lines) + "\n"
