@@ -105,6 +105,11 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERNAL
 
 
-def main_gui() -> int:
-    """Entry point for desktops that start programs without a terminal."""
-    return main()
+def main_gui(argv: list[str] | None = None) -> int:
+    """Entry point for desktops that start programs without a terminal (``archwalk-gui``):
+    the viewer with ``--gui``, so that a file that cannot be opened shows its error in the
+    window (sub-commands run as from ``archwalk``)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not (argv and argv[0] in SUBCOMMANDS):
+        argv = ["--gui", *argv]
+    return main(argv)

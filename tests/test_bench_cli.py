@@ -121,3 +121,21 @@ def test_markdown_and_plots_from_results(tmp_path):
     assert len({line.count("|") for line in lines}) == 1      # every row has every column
     assert set(SECTIONS) == {"ssao", "ssao-calibration", "aa", "motion", "idbuffer", "raycast",
                              "frame"}
+
+
+def test_rewriting_the_report_keeps_the_hand_written_sections(tmp_path, monkeypatch):
+    import archwalk.bench.raycast as raycast
+    from archwalk.commands.bench import HAND_WRITTEN_MARK
+
+    monkeypatch.setattr(raycast, "SIZES", (("sphere 8k", 20),))
+    results, md = tmp_path / "r.json", tmp_path / "report.md"
+    assert main(["bench", "--quick", "--only", "raycast", "--json", str(results)]) == 0
+    hand = f"{HAND_WRITTEN_MARK}\n\n## Measured by hand\n\nA table.\n"
+    md.write_text("# an old generated report\n\n" + hand, encoding="utf-8")
+    assert main(["bench", "--from-json", str(results), "--md", str(md)]) == 0
+    text = md.read_text(encoding="utf-8")
+    assert "an old generated report" not in text and "| sphere 8k |" in text
+    assert text.endswith(hand) and text.count(HAND_WRITTEN_MARK) == 1
+    md.write_text("# no hand-written part\n", encoding="utf-8")
+    assert main(["bench", "--from-json", str(results), "--md", str(md)]) == 0
+    assert HAND_WRITTEN_MARK not in md.read_text(encoding="utf-8")

@@ -199,7 +199,7 @@ def test_install_and_uninstall_desktop(tmp_path, subprocess_env, repo_root):
     entry.read(base / "applications" / "archwalk.desktop")
     desk = entry["Desktop Entry"]
     assert desk["Type"] == "Application" and desk["Icon"] == "archwalk"
-    assert desk["Exec"].endswith("-m archwalk %f") and sys.executable in desk["Exec"]
+    assert desk["Exec"].endswith("-m archwalk --gui %f") and sys.executable in desk["Exec"]
     assert set(desk["MimeType"].strip(";").split(";")) == {
         "model/gltf-binary", "model/gltf+json", "model/obj"}
     xml = (base / "mime" / "packages" / "archwalk.xml").read_text()

@@ -157,6 +157,20 @@ def test_fps_counter():
     assert s.count_presented(now_s=0.5)
     assert s.fps == pytest.approx(20.0)
     assert s.presented == 10 and "_interval_frames" not in s.summary()
+    assert s.rendered_fps == 0.0 and s.rate_text() == "idle"  # nothing was rendered
+
+
+def test_title_rate_counts_rendered_frames_and_says_idle_when_still():
+    s = LoopStats(_interval_start_s=0.0)
+    for i in range(1, 11):          # 10 frames in 0.5 s, 4 of them rendered
+        if i % 3 == 0 or i == 10:
+            s.count_rendered()
+        s.count_presented(now_s=i * 0.05)
+    assert s.rendered == 4 and s.rendered_fps == pytest.approx(8.0)
+    assert s.rate_text() == "8 fps"
+    for i in range(11, 21):         # the next 0.5 s: kept frames only
+        s.count_presented(now_s=i * 0.05)
+    assert s.fps == pytest.approx(20.0) and s.rate_text() == "idle"
 
 
 def test_sample_house_is_found_from_a_checkout(repo_root):

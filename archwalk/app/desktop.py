@@ -3,8 +3,9 @@ MIME types, so a double-click on a .glb/.gltf/.obj file in a file manager opens 
 
 Files (under ``$XDG_DATA_HOME``, default ``~/.local/share``), following the freedesktop.org
 Desktop Entry, Icon Theme and Shared MIME-info specifications:
-* ``applications/archwalk.desktop`` — ``Exec=<this python> -m archwalk %f`` so it runs this
-  installation whatever PATH the desktop session has;
+* ``applications/archwalk.desktop`` — ``Exec=<this python> -m archwalk --gui %f`` so it runs
+  this installation whatever PATH the desktop session has, and a file that cannot be opened
+  shows its error in the window (no terminal shows stderr);
 * ``icons/hicolor/<N>x<N>/apps/archwalk.png`` for N in `ICON_SIZES`, drawn here with Pillow;
 * ``mime/packages/archwalk.xml`` — glTF (model/gltf+json, model/gltf-binary) and OBJ
   (model/obj) with their file name globs.
@@ -69,7 +70,7 @@ def desktop_entry(python: str | None = None) -> str:
         "Name=archwalk\n"
         "GenericName=Architecture walkthrough\n"
         "Comment=Walk through an architectural model (glTF, OBJ) in first person\n"
-        f"Exec=\"{python}\" -m archwalk %f\n"
+        f"Exec=\"{python}\" -m archwalk --gui %f\n"
         f"Icon={APP_ID}\n"
         "Terminal=false\n"
         "Categories=Graphics;3DGraphics;Viewer;\n"

@@ -16,6 +16,8 @@ class LoopStats:
     skipped:     frames with a 0x0 framebuffer (minimised): nothing drawn.
     screenshots: paths written, in order.
     fps:         presented frames per second over the last measuring interval (about 0.5 s).
+    rendered_fps: rendered frames per second over that interval: 0 while the view stands still
+                 (the loop keeps waking to read input, but draws nothing).
     """
 
     frames: int = 0
@@ -24,8 +26,15 @@ class LoopStats:
     skipped: int = 0
     screenshots: list[str] = field(default_factory=list)
     fps: float = 0.0
+    rendered_fps: float = 0.0
     _interval_start_s: float = field(default_factory=time.perf_counter, repr=False)
     _interval_frames: int = field(default=0, repr=False)
+    _interval_rendered: int = field(default=0, repr=False)
+
+    def count_rendered(self) -> None:
+        """Count one frame whose scene was rendered (call before `count_presented`)."""
+        self.rendered += 1
+        self._interval_rendered += 1
 
     def count_presented(self, now_s: float | None = None, interval_s: float = 0.5) -> bool:
         """Count one presented frame; returns True when ``fps`` was just updated."""
@@ -35,10 +44,16 @@ class LoopStats:
         elapsed = now_s - self._interval_start_s
         if elapsed >= interval_s:
             self.fps = self._interval_frames / elapsed
+            self.rendered_fps = self._interval_rendered / elapsed
             self._interval_start_s = now_s
-            self._interval_frames = 0
+            self._interval_frames = self._interval_rendered = 0
             return True
         return False
+
+    def rate_text(self) -> str:
+        """The frame rate for the title bar: the rendered rate, or "idle" while nothing is
+        drawn (a still view's kept frames are not a frame rate the user would want to see)."""
+        return f"{self.rendered_fps:.0f} fps" if self.rendered_fps > 0 else "idle"
 
     def summary(self) -> dict:
         """The public counters as a plain dict (for ``--print-stats`` JSON)."""

@@ -39,9 +39,9 @@ from archwalk.app.input_state import InputCollector
 from archwalk.app.options import SunOptions
 from archwalk.app.routing import InputRouter
 from archwalk.app.screenshot import take_screenshot
+from archwalk.app.startup import PREPARING_WAIT_S, StartupActions, look_only
 from archwalk.app.stats import LoopStats
 from archwalk.app.window import GlfwSurface, GlfwWindow
-from archwalk.app.walker import make_controller
 from archwalk.settings import Settings
 from archwalk.walk.input import FrameInput
 
@@ -67,6 +67,15 @@ class RunOptions:
     gamepad:            read glfw gamepads (never during a replay).
     panel_sections:     panel sections opened at the start ("file", "sun", "view", "walk",
                         "stats", "inspect").
+    wait_for_walking:   the first frame waits until collision is ready (the window shows the
+                        model and "preparing collision" meanwhile; frames, input and the
+                        recording start then, so replays and scripted runs are deterministic).
+                        False: the visitor looks around while it is prepared (`archwalk FILE`;
+                        a replay always waits).
+    quit_when_walkable: stop as soon as walking is ready (first-start benchmarks).
+    startup_error:      a one-line error to show in a message box from the start (a file that
+                        could not be opened by a double-click, `archwalk.commands.view`).
+    collision_gate:     tests: a `threading.Event` the collision preparation waits for first.
     """
 
     record_path: Path | None = None
@@ -77,6 +86,10 @@ class RunOptions:
     ui: bool = True
     gamepad: bool = True
     panel_sections: frozenset[str] = field(default_factory=frozenset)
+    wait_for_walking: bool = True
+    quit_when_walkable: bool = False
+    startup_error: str = ""
+    collision_gate: object = None
 
 
 def _camera_key(camera) -> tuple:
@@ -86,7 +99,7 @@ def _camera_key(camera) -> tuple:
             float(camera.fov_y_deg), float(camera.near_m), float(camera.far_m))
 
 
-class Viewer(ViewerActions):
+class Viewer(StartupActions, ViewerActions):
     """A window showing ``scene``, walked through with ``settings``; ``sun`` (SunOptions, or
     ``settings.sun`` when the settings tree has one) places the sun.
 
@@ -95,8 +108,8 @@ class Viewer(ViewerActions):
 
     def __init__(self, scene, settings: Settings, run: RunOptions | None = None, *,
                  title_name: str = "", out: TextIO | None = None, sun: SunOptions | None = None):
+        from archwalk.app.startup import preview_controller
         from archwalk.render.renderer import Renderer
-        from archwalk.walk.raycast import RayCaster
 
         self.scene = scene
         self.settings = settings
@@ -110,6 +123,7 @@ class Viewer(ViewerActions):
         self.recent_files = load_recent()
         self.load_job = None
         self.load_error = self.collision_error = self.pick_message = ""
+        self.startup_error = self.run_options.startup_error
         self.panel_visible = bool(self.run_options.panel_visible)
         self.help_visible = False
         self.pick_mode: str | None = None     # "teleport" or "tape" while waiting for a click
@@ -128,10 +142,11 @@ class Viewer(ViewerActions):
             # Read (and validate) the whole recording before a window opens.
             self._replayer = Replayer(self.run_options.replay_path)
             self._replay_frames = iter(self._replayer)
-        # Collision structures and the spawn search are CPU work: done before the window opens
-        # so it never sits there blank.
-        self.caster = RayCaster.from_scene(scene)
-        self.controller = make_controller(scene, settings, self._replayer, caster=self.caster)
+        # Collision (the caster, the spawn search) is prepared in the background once the
+        # window shows the model: a look-only view from outside until then.
+        self.caster = self.collision_job = None
+        self.controller = preview_controller(scene, settings)
+        self.first_frame_s = self.walk_ready_s = None    # process age at those moments
         try:
             self.window = GlfwWindow(self._title(), v.width, v.height, vsync=v.vsync,
                                      fullscreen=v.fullscreen)
@@ -146,8 +161,8 @@ class Viewer(ViewerActions):
                 self.ui = ImGuiLayer(self.surface.ctx)
                 self.panel = Panel(self)
             self.router = InputRouter(
-                self.collector, self.ui, visible=lambda: self.panel_visible or self.help_visible,
-                pick=self.pick_at, drop=lambda paths: paths and self.push("drop:" + paths[0]))
+                self.collector, self.ui, visible=self._overlays_take_input,
+                pick=self._pick, drop=lambda paths: paths and self.push("drop:" + paths[0]))
             self.window.connect(self.router)
             self._gamepads = None
             if self.run_options.gamepad and self._replayer is None:
@@ -160,12 +175,7 @@ class Viewer(ViewerActions):
                 from archwalk.app.sun_control import compute
 
                 self.sun_state = compute(self.sun)
-            if self.run_options.record_path is not None:
-                from archwalk.walk.recording import Recorder
-
-                self._recorder = Recorder(self.run_options.record_path,
-                                          controller=self.controller,
-                                          scene_file=scene.source_path or None)
+            self._start_collision()
         except BaseException:
             self.close()
             raise
@@ -190,13 +200,13 @@ class Viewer(ViewerActions):
         self.window.glfw.set_window_refresh_callback(self.window.handle, self._refresh_callback)
 
     # -- setup --------------------------------------------------------------------------------
-    def _title(self, fps: float | None = None, mode: str | None = None) -> str:
-        """``house.glb - archwalk - 58 fps - walk``."""
+    def _title(self, rate: str | None = None, mode: str | None = None) -> str:
+        """``house.glb - archwalk - 58 fps - walk`` (``rate``: `LoopStats.rate_text`)."""
         parts = [self.title_name or "archwalk"]
         if self.title_name:
             parts.append("archwalk")
-        if fps is not None:
-            parts.append(f"{fps:.0f} fps")
+        if rate:
+            parts.append(rate)
         if mode:
             parts.append(mode)
         return " - ".join(parts)
@@ -217,6 +227,13 @@ class Viewer(ViewerActions):
         """The window's content was damaged (expose) or must be drawn again: present next frame."""
         self._needs_present = True
 
+    def _overlays_take_input(self) -> bool:
+        """Whether ImGui gets the mouse: the panel, the help or a message box is shown."""
+        return self.panel_visible or self.help_visible or bool(self.startup_error)
+
+    def _overlays_shown(self) -> bool:
+        return self.ui is not None and (self._overlays_take_input() or bool(self._status_line()))
+
     # -- the loop -----------------------------------------------------------------------------
     def run(self) -> LoopStats:
         while self.step():
@@ -225,8 +242,14 @@ class Viewer(ViewerActions):
 
     def step(self) -> bool:
         """Run one frame; False when the viewer should stop."""
+        waits = self.run_options.wait_for_walking or self._replayer is not None
+        if self.collision_job is not None and waits:
+            if not self._wait_for_walking():
+                return False
         self.window.poll(self._wait_s())
         if self.window.should_close() or self.collector.quit_requested:
+            return False
+        if self._poll_collision() and self.run_options.quit_when_walkable:
             return False
         now = time.perf_counter()
         frame_s, self._last_time_s = now - self._last_time_s, now
@@ -244,7 +267,7 @@ class Viewer(ViewerActions):
 
             advance(self.sun, frame.frame_s)
             self._update_sun()
-        self.controller.update(frame)
+        self.controller.update(frame if self.walkable else look_only(frame))
         self.stats.frames += 1
         self.frame_times_ms.append(frame_s * 1000.0)
         size = self.surface.size()
@@ -260,7 +283,7 @@ class Viewer(ViewerActions):
             drew = self._draw(size, force=self._screenshot_wanted(frame))
             self._screenshots(frame)
             if drew:
-                self.window.swap()
+                self._swap()
         self._update_title(now)
         limit = self.run_options.max_frames
         return limit is None or self.stats.frames < limit
@@ -273,6 +296,8 @@ class Viewer(ViewerActions):
             return _MINIMISED_WAIT_S
         still = (not self._last_rendered and not self.collector.held
                  and not self.sun.animate and self.load_job is None)
+        if still and self.collision_job is not None:
+            return PREPARING_WAIT_S
         return _IDLE_WAIT_S if still else 0.0
 
     def _next_input(self, frame_s: float) -> FrameInput | None:
@@ -301,7 +326,7 @@ class Viewer(ViewerActions):
             extra = ("id",) if self.inspect_wanted else ()
             self.last_frame_stats = self.renderer.render(camera, size, extra_outputs=extra,
                                                          profile=self.profile)
-            self.stats.rendered += 1
+            self.stats.count_rendered()
             self._update_inspect(size)
             # The camera moved since the last image: that image may carry motion blur, so the
             # first still frame after it is rendered once more (sharp) before re-presenting.
@@ -311,7 +336,7 @@ class Viewer(ViewerActions):
             self._last_rendered = True
         else:
             self._last_rendered = False
-        ui = self.ui is not None and (self.panel_visible or self.help_visible)
+        ui = self._overlays_shown()
         if not (self._last_rendered or ui or self._ui_shown or force or self._needs_present
                 or self.present_every_frame):
             # Nothing changed: the window still shows the last image (counted as shown).
@@ -328,11 +353,20 @@ class Viewer(ViewerActions):
         self.stats.count_presented()
         return True
 
+    def _swap(self) -> None:
+        self.window.swap()
+        if self.first_frame_s is None:
+            from archwalk.app.startup import process_age_s
+
+            self.first_frame_s = process_age_s()
+
     def _draw_ui(self, size: tuple[int, int]) -> None:
-        """The panel and help overlay, over the presented image, in the window's pixels."""
-        if self.ui is None or not (self.panel_visible or self.help_visible):
+        """The panel, help, status line and message box over the presented image, in the
+        window's pixels."""
+        if not self._overlays_shown():
             return
         from archwalk.app.panel_tools import draw_help
+        from archwalk.app.startup import draw_message, draw_status
 
         ww, wh = self.window.window_size()
         self.ui.new_frame((ww, wh), size, self.frame_times_ms[-1] / 1000.0
@@ -341,6 +375,11 @@ class Viewer(ViewerActions):
             self.panel.draw(wh)
         if self.help_visible:
             draw_help(self.ui.imgui, ww, wh)
+        status = self._status_line()
+        if status:
+            draw_status(self.ui.imgui, ww, wh, status)
+        if self.startup_error:
+            self._message_answer(draw_message(self.ui.imgui, ww, wh, self.startup_error))
         self.surface.framebuffer().use()
         self.ui.render(size)
 
@@ -371,7 +410,8 @@ class Viewer(ViewerActions):
     def _update_title(self, now_s: float) -> None:
         if now_s - self._last_title_s >= _TITLE_INTERVAL_S:
             self._last_title_s = now_s
-            self.window.set_title(self._title(self.stats.fps, self.controller.mode))
+            mode = self.controller.mode if self.walkable else "preparing collision"
+            self.window.set_title(self._title(self.stats.rate_text(), mode))
 
     # -- teardown -----------------------------------------------------------------------------
     def close(self) -> None:

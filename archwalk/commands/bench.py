@@ -100,5 +100,21 @@ def run(args) -> int:
     if json_out is not None:
         json_out.write_text(json.dumps(results, indent=1, allow_nan=True), encoding="utf-8")
     if md_out is not None:
-        md_out.write_text(markdown(results, images, md_out.parent), encoding="utf-8")
+        report = markdown(results, images, md_out.parent)
+        md_out.write_text(report + _hand_written_part(md_out), encoding="utf-8")
     return 0
+
+
+# Sections of the report file from this line on are written by hand (measurements that need a
+# display or a peer program) and survive regenerating the file.
+HAND_WRITTEN_MARK = "<!-- hand-written below: kept when archwalk bench --md rewrites this file -->"
+
+
+def _hand_written_part(md_out) -> str:
+    """The existing file's text from `HAND_WRITTEN_MARK` on ("" when it has none)."""
+    try:
+        old = md_out.read_text(encoding="utf-8")
+    except OSError:
+        return ""
+    at = old.find(HAND_WRITTEN_MARK)
+    return "" if at < 0 else "\n" + old[at:]

@@ -5,6 +5,16 @@ options, it has flags for scripting and tests: ``--record``/``--replay`` an inpu
 ``--frames N`` to exit after N frames, ``--screenshot-at`` to save screenshots at given frames;
 and ``--install-desktop`` / ``--uninstall-desktop`` (Linux: double-click support).
 
+The window shows the model at once; on a first start the collision code compiles meanwhile
+(the visitor can look around, walking switches on when it is ready).  Scripted runs
+(``--replay``, ``--record``, ``--frames``, ``--screenshot-at``) wait for it before their first
+frame, so they behave the same on a first start as on any other.
+
+A file that cannot be opened is a one-line error and exit code 2 — except when archwalk was
+started without a terminal (`started_without_terminal`): then the window opens on the sample
+house with the error in a message box that offers Open... (the panel's File section shows it
+too); the exit code is still 2 unless another model was opened.
+
 Settings are loaded at start and saved at exit (`archwalk.settings`, ``ARCHWALK_CONFIG_DIR``
 overrides the folder); values given only as command-line flags are not saved.
 """
@@ -118,12 +128,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     script.add_argument("--screenshot-at", type=parse_frame_list, metavar="N[,N...]",
                         default=frozenset(), help="save a screenshot after these frame "
                         "numbers (the first frame is 1); paths are printed on stdout")
+    script.add_argument("--quit-when-walkable", action="store_true",
+                        help="exit as soon as walking is ready (collision prepared; with "
+                        "--print-stats: time to the first frame and to walking)")
+    script.add_argument("--gui", action="store_true",
+                        help="started without a terminal (what archwalk-gui and the desktop "
+                        "entry pass): a file that cannot be opened shows its error in the "
+                        "window")
     script.add_argument("--print-stats", action="store_true",
                         help="at exit, print one JSON line with frame counts (frames, "
                         "rendered, presented, skipped), the screenshots, the camera at the "
                         "start and the end (camera_start, camera: position_m in the file "
                         "frame, yaw_deg, pitch_deg, mode), and the model, panel_visible, "
-                        "load_error and render options at exit")
+                        "load_error and render options at exit; first_frame_s and "
+                        "walk_ready_s: seconds from the process start to the first frame "
+                        "shown and to walking")
     if parser.epilog:
         parser.epilog = _SCRIPTING_HELP + "\n\n" + parser.epilog
     else:
@@ -137,6 +156,54 @@ def _check_paths(args) -> None:
     if args.record is not None:
         if not args.record.absolute().parent.is_dir():
             raise InputError(args.record, "the folder for the recording does not exist (--record)")
+
+
+def _waits_for_walking(args) -> bool:
+    """Runs whose frames must mean the same on a first start: replays, recordings, frame
+    counts and screenshots at given frames wait for collision before their first frame."""
+    return (args.replay is not None or args.record is not None or args.frames is not None
+            or bool(args.screenshot_at))
+
+
+def _scripted(args) -> bool:
+    return _waits_for_walking(args) or args.quit_when_walkable or args.print_stats
+
+
+def started_without_terminal(args, stdin=None, stderr=None) -> bool:
+    """Whether a file that cannot be opened is shown in the window instead of on stderr:
+    with ``--gui`` (archwalk-gui, the desktop entry), or when neither stdin nor stderr is a
+    terminal and no scripting flag is given (a file manager's "open with" running plain
+    ``archwalk FILE``).  Scripts and tests (which pass scripting flags, or run `info`/`render`)
+    keep the one-line error and exit code 2."""
+    if args.gui:
+        return True
+    if _scripted(args):
+        return False
+    streams = (stdin or sys.stdin, stderr or sys.stderr)
+    return not any(_is_tty(s) for s in streams)
+
+
+def _is_tty(stream) -> bool:
+    try:
+        return bool(stream is not None and stream.isatty())
+    except (AttributeError, ValueError, OSError):
+        return False
+
+
+def _scene_or_error(path: str, args, settings, gui: bool):
+    """(scene, one-line error): the model at ``path``; without a terminal, for a file that
+    cannot be opened, the sample house and the error (also printed on stderr)."""
+    from archwalk.app.assets import sample_house_path
+    from archwalk.commands.common import load_scene_for_cli
+
+    try:
+        return load_scene_for_cli(path, args, settings.load), ""
+    except InputError as exc:
+        if not gui:
+            raise
+        print(f"archwalk: error: {exc.one_line()}", file=sys.stderr, flush=True)
+        sample = load_scene_for_cli(os.fspath(sample_house_path()), args, settings.load)
+        return sample, exc.one_line()
 
 
 def settings_from_args(args):
@@ -199,25 +266,32 @@ def run(args) -> int:
 
     from archwalk.app.assets import sample_house_path
     from archwalk.app.viewer import RunOptions, Viewer
-    from archwalk.commands.common import load_scene_for_cli
 
     path = Path(args.file) if args.file else sample_house_path()
     _check_paths(args)
     loaded = settings_mod.load()
     settings = settings_from_args(args)
     from_cli = copy.deepcopy(settings)
-    scene = load_scene_for_cli(os.fspath(path), args, settings.load)
+    scene, error = _scene_or_error(os.fspath(path), args, settings, started_without_terminal(args))
     panel = args.panel if args.panel is not None else (not args.file or bool(args.panel_open))
     run_options = RunOptions(record_path=args.record, replay_path=args.replay,
                              screenshot_frames=args.screenshot_at, max_frames=args.frames,
-                             panel_visible=panel, panel_sections=args.panel_open)
-    with Viewer(scene, settings, run_options, title_name=path.name) as viewer:
+                             panel_visible=panel, panel_sections=args.panel_open,
+                             wait_for_walking=_waits_for_walking(args),
+                             quit_when_walkable=args.quit_when_walkable, startup_error=error)
+    title = sample_house_path().name if error else path.name
+    with Viewer(scene, settings, run_options, title_name=title) as viewer:
+        viewer.load_error = error
         summary = viewer.run().summary()
         summary["camera_start"] = viewer.camera_start
         summary["camera"] = viewer.pose()
         summary["model"] = viewer.current_path
         summary["panel_visible"] = viewer.panel_visible
         summary["load_error"] = viewer.load_error
+        summary["startup_error"] = error
+        summary["first_frame_s"] = viewer.first_frame_s
+        summary["walk_ready_s"] = viewer.walk_ready_s
+        opened_another = viewer.current_path != scene.source_path
         summary["render"] = settings_mod.to_dict(settings.render)
         if not viewer.window.is_fullscreen():    # a window resized by hand opens so next time
             settings.viewer.width, settings.viewer.height = viewer.window.window_size()
@@ -227,4 +301,4 @@ def run(args) -> int:
         print(f"archwalk: warning: cannot save the settings: {exc}", file=sys.stderr)
     if args.print_stats:
         print(json.dumps(summary), flush=True)
-    return 0
+    return 2 if error and not opened_another else 0

@@ -1,0 +1,139 @@
+"""Compiling the collision kernels ahead of their first use, and telling whether that is needed.
+
+Every numba kernel of the ray caster is compiled on its first call and kept in numba's disk
+cache (``cache=True``): next to the sources in ``archwalk/walk/__pycache__`` when that folder is
+writable, else in the user's cache folder (``~/.cache/numba`` on Linux, platformdirs'
+``user_cache_dir("numba")``), or in ``NUMBA_CACHE_DIR`` when that is set.  A cold cache costs
+a minute or more of compilation on a 2-core machine; a warm one about 0.5 s of loading.
+
+`compile_kernels` makes every query the viewer, the spawn search and walking make on a
+synthetic scene — the parallel BVH build, nearest hits of one ray, of up to 64 and of bigger
+batches (also the coherent order of batches of 8192 and more), the capsule contacts — so that
+afterwards a scene's collision loads from the cache.  Scenes store float32 triangles (see
+`archwalk.walk.bvh.BVH`), so only that storage is compiled; the any-hit queries
+(`RayCaster.occluded_batch`, used by `archwalk bench`) and float64 triangles compile on their
+first use as before.  ``python -m archwalk.walk.warmup`` runs it in a process of its own and
+prints one progress line per step (``step K N what``, then ``done``): the viewer does that on a
+first start so that compilation, which holds the interpreter lock for much of its time, never
+freezes the window (`archwalk.app.loading.precompile`).  `kernels_cached` answers, without compiling
+anything, whether every kernel already has a cache entry for this machine.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+# Enough triangles for the parallel BVH build (archwalk.walk.bvh._PARALLEL_MIN) and enough
+# rays for the coherent ray order of big batches (archwalk.walk.raycast._SORT_MIN).
+_BIG_TRIANGLES = 70_000
+_BIG_RAYS = 8192
+_MODULES = ("archwalk.walk.bvh", "archwalk.walk._bvh_build", "archwalk.walk._bvh4",
+            "archwalk.walk._batches", "archwalk.walk._contacts", "archwalk.walk._kernels")
+
+
+def _triangles(count: int) -> np.ndarray:
+    """(count, 3, 3) small triangles scattered in a 20 m cube, scene frame, metres, every
+    coordinate a float32 number (as in a scene: the caster then stores them float32)."""
+    rng = np.random.default_rng(7)
+    centres = rng.uniform(-10.0, 10.0, (count, 1, 3))
+    tris = centres + rng.uniform(-0.3, 0.3, (count, 3, 3))
+    return tris.astype(np.float32).astype(np.float64)
+
+
+# Kernels `compile_kernels` leaves to their first use (see the module docstring).
+NOT_PRECOMPILED = frozenset({"occluded_rays", "occluded_parallel"})
+
+
+def _queries(caster) -> None:
+    """Every query the viewer, the spawn search and walking make."""
+    one_o = np.array([[0.0, 5.0, 0.0]])
+    one_d = np.array([[0.0, -1.0, 0.0]])
+    caster.cast_batch(one_o, one_d, 10.0)                       # 1-64 rays, one limit
+    caster.cast_batch(one_o, one_d, np.array([10.0]))
+    caster.cast_batch(np.repeat(one_o, 2, 0), np.repeat(one_d, 2, 0), np.array([3.0, 10.0]))
+    many_o = np.repeat(one_o, 100, 0)
+    many_d = np.repeat(one_d, 100, 0)
+    caster.cast_batch(many_o, many_d, 10.0)                     # the parallel batch
+    caster.cast(one_o[0], one_d[0])                             # one ray (picking)
+    caster.capsule_contacts(np.zeros(3), np.array([0.0, 1.0, 0.0]), 0.5)
+    caster.sphere_contacts(np.zeros(3), 0.5)
+
+
+STEPS = ("importing numba", "building a collision tree", "ray queries", "big ray batches")
+
+
+def compile_kernels(progress=None) -> None:
+    """Compile (or load from numba's cache) the kernels the viewer needs; ``progress(k, n, what)``
+    is called before each of the n steps (`STEPS`)."""
+    def step(k: int) -> None:
+        if progress is not None:
+            progress(k, len(STEPS), STEPS[k])
+
+    step(0)
+    from archwalk.walk.raycast import RayCaster
+
+    step(1)
+    big = RayCaster(_triangles(_BIG_TRIANGLES))
+    step(2)
+    _queries(big)
+    step(3)
+    rng = np.random.default_rng(3)
+    o = rng.uniform(-10.0, 10.0, (_BIG_RAYS, 3))
+    d = rng.normal(size=(_BIG_RAYS, 3))
+    big.cast_batch(o, d, 30.0)
+
+
+def _dispatchers() -> list:
+    """The numba kernels of the caster that are compiled on their own (not inlined) and that
+    `compile_kernels` compiles."""
+    import importlib
+
+    from numba.core.registry import CPUDispatcher
+
+    found = []
+    for name in _MODULES:
+        module = importlib.import_module(name)
+        for value in vars(module).values():
+            if (isinstance(value, CPUDispatcher) and value.py_func.__module__ == name
+                    and value.targetoptions.get("inline", "never") == "never"
+                    and value.py_func.__name__ not in NOT_PRECOMPILED):
+                found.append(value)
+    return found
+
+
+def kernels_cached() -> bool:
+    """True when every kernel has an entry in numba's disk cache for this machine's CPU and
+    its current source (so the first query loads instead of compiling); False when one has
+    none, or when numba's cache cannot be inspected (then assume the worst)."""
+    try:
+        from numba.core.registry import cpu_target
+
+        magic = cpu_target.target_context.codegen().magic_tuple()
+        for dispatcher in _dispatchers():
+            # numba's own index of the function's cached overloads (empty when missing, stale
+            # or written by another numba version); keys are (signature, magic tuple, hashes).
+            index = dispatcher._cache._cache_file._load_index()
+            if not any(isinstance(key, tuple) and len(key) > 1 and key[1] == magic
+                       for key in index):
+                return False
+        return True
+    except Exception:  # noqa: BLE001 - numba internals differ: treat the cache as cold
+        return False
+
+
+def main() -> int:
+    def say(line: str) -> None:
+        try:
+            print(line, flush=True)
+        except (BrokenPipeError, OSError):
+            pass   # the viewer that asked has quit: finish anyway, for the next start
+
+    compile_kernels(lambda k, n, what: say(f"step {k} {n} {what}"))
+    say("done")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
