@@ -29,6 +29,8 @@ from archwalk.loaders import load_scene
 from archwalk.loaders.options import LoadOptions
 from archwalk.scene import Scene
 from corpus.corpus_gltf import BIN, glb, png_rgb, triangle_doc
+from corpus.fuzz_compressed import compressed_bases
+from corpus.fuzz_threejs_legacy import legacy_bases
 from corpus.harness import NetworkGuard
 
 FUZZ = settings(max_examples=150, deadline=None, derandomize=True, database=None,
@@ -114,6 +116,12 @@ BASES = {
     "stl_binary": ("model.stl", {"model.stl": _stl_binary()}),
     "stl_ascii": ("model.stl", {"model.stl": STL_ASCII.encode()}),
 }
+# Draco / meshopt compressed .gltf + .bin, where their decoders are installed
+COMPRESSED = compressed_bases()
+BASES.update({fmt: (name, files) for fmt, (name, files, _) in COMPRESSED.items()})
+# three.js JSON Model format 3 and Scene format 3.2 (with its external model and texture)
+LEGACY = legacy_bases(PNG)
+BASES.update({fmt: (name, files) for fmt, (name, files, _) in LEGACY.items()})
 
 HOSTILE_BYTES = [b"\x00", b"\xff\xff\xff\xff", b"\x00\x00\x80\x7f", b"\x00\x00\xc0\x7f",
                  b"\xff\xff\xff\x7f", b"-1", b"0", b"nan", b"inf", b"1e309", b"4294967295",
@@ -237,12 +245,16 @@ def test_byte_mutations(fmt, folder):
 
 JSON_TARGETS = {"glb": lambda doc: glb(doc), "gltf": lambda doc: json.dumps(doc).encode(),
                 "threejs": lambda doc: json.dumps(doc).encode()}
+JSON_TARGETS.update({fmt: lambda doc: json.dumps(doc).encode() for fmt in COMPRESSED})
+JSON_TARGETS.update({fmt: lambda doc: json.dumps(doc).encode() for fmt in LEGACY})
 
 
 @pytest.mark.parametrize("fmt", sorted(JSON_TARGETS))
 def test_json_value_replacement(fmt, folder):
     name, files = BASES[fmt]
-    base = {"glb": _textured_doc(None), "gltf": _textured_doc("tri.bin"), "threejs": THREEJS}[fmt]
+    base = {"glb": _textured_doc(None), "gltf": _textured_doc("tri.bin"), "threejs": THREEJS,
+            **{f: doc for f, (_, _, doc) in COMPRESSED.items()},
+            **{f: doc for f, (_, _, doc) in LEGACY.items()}}[fmt]
     seen = set()
 
     @FUZZ

@@ -429,3 +429,25 @@ def test_random_obj_text_never_crashes(tmp_path, seed):
                 assert p.positions.shape[1] == 3 and p.indices.shape[1] == 3
 
     check()
+
+
+@pytest.mark.parametrize("text", [
+    "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 3 2 1\n",              # collinear corners
+    "v 1 1 1\nv 1 1 1\nv 1 1 1\nv 5 5 5\nf 1 2 3\nf 1 2 4\n",      # repeated corners
+])
+def test_an_obj_whose_triangles_all_have_zero_area_is_refused(tmp_path, text, capsys):
+    from archwalk import cli
+
+    path = write(tmp_path, text)
+    assert cli.main(["info", "--no-cache", str(path)]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"archwalk: error: {path}: the model has no surface: all 2 triangles have zero area")
+
+
+def test_one_real_triangle_among_zero_area_ones_loads(tmp_path):
+    from archwalk.loaders import load_scene
+    from archwalk.loaders.options import LoadOptions
+
+    path = write(tmp_path, "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n")
+    scene = load_scene(path, LoadOptions(use_cache=False))
+    assert scene.triangle_count == 2

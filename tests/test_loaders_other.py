@@ -136,8 +136,37 @@ def test_dae_without_pycollada_says_how_to_install(tmp_path, monkeypatch):
     path = tmp_path / "roof.dae"
     path.write_text(DAE)
     monkeypatch.setitem(sys.modules, "collada", None)  # makes "import collada" fail
-    with pytest.raises(InputError, match="pip install pycollada"):
+    with pytest.raises(InputError, match=r'pycollada: pip install "archwalk\[dae\]"'):
         tf.read(str(path), None)
+
+
+def test_3mf_without_lxml_names_the_extra_in_one_line(tmp_path, monkeypatch, capsys):
+    from archwalk import cli
+
+    path = tmp_path / "box.3mf"
+    path.write_bytes(trimesh.Scene(box_mesh()).export(file_type="3mf"))
+    monkeypatch.setitem(sys.modules, "lxml", None)  # makes "import lxml" fail
+    assert cli.main(["info", "--no-cache", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"archwalk: error: {path}: reading .3mf files needs the optional package "
+                   'lxml: pip install "archwalk[3mf]"')
+
+
+def test_an_import_error_inside_trimesh_is_one_line_without_the_exception_text(tmp_path,
+                                                                              monkeypatch):
+    path = tmp_path / "box.stl"
+    path.write_bytes(box_mesh().export(file_type="stl"))
+
+    def missing_package(*_args, **_kwargs):
+        raise ModuleNotFoundError("No module named 'lxml'", name="lxml")
+
+    monkeypatch.setattr(trimesh, "load_scene", missing_package)
+    with pytest.raises(InputError) as caught:
+        tf.read(str(path), None)
+    message = caught.value.one_line()
+    assert "No module named" not in message
+    assert message.endswith("needs the optional package lxml, which is not installed: "
+                            "pip install lxml")
 
 
 def test_duplicate_node_names_are_made_unique():

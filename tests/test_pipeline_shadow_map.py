@@ -171,6 +171,66 @@ def test_no_acne_on_a_lit_floor_ramp_and_wall(ctx, elevation):
         imgcheck.assert_close(values, expected, 1.5, f"acne_{object_id}_el{elevation:g}")
 
 
+BALL_CENTRE_M, BALL_RADIUS_M = np.array([0.0, 0.8, -2.5]), 0.6
+
+
+def dense_ball_scene():
+    """A smooth dense sphere (subdivided icosahedron, 20480 triangles, smoothed normals) like a
+    rounded bush from a foliage export, over a 40 m floor (so the map's texels are ~2.8 cm)."""
+    import trimesh
+    from archwalk.loaders.normals import compute_normals
+    from archwalk.scene import Primitive
+
+    ico = trimesh.creation.icosphere(subdivisions=5, radius=BALL_RADIUS_M)
+    pos, nrm, _, idx = compute_normals(ico.vertices + BALL_CENTRE_M, ico.faces.astype(np.int64), 60.0)
+    ball = Primitive(positions=pos.astype(np.float32), normals=nrm.astype(np.float32), uvs=None,
+                     indices=idx.astype(np.uint32).reshape(-1, 3), material=1)
+    floor = quad((0, 0, 0), (20, 0, 0), (0, 0, -20), 0, uv=False)
+    return scene_of([("floor", [floor]), ("ball", [ball])], materials())
+
+
+def sphere_normals_per_pixel(cam, size):
+    """Analytic outward unit normal of the ideal sphere seen in each pixel centre, and a mask of
+    the pixels whose ray hits it (ray-sphere intersection; the mesh's facets deviate < 0.1 mm)."""
+    w, h = size
+    f = 1.0 / np.tan(np.radians(cam.fov_y_deg) / 2.0)
+    x = ((np.arange(w) + 0.5) / w * 2.0 - 1.0) * (w / h) / f
+    y = (1.0 - (np.arange(h) + 0.5) / h * 2.0) / f
+    gx, gy = np.meshgrid(x, y)
+    view_dirs = np.stack([gx, gy, -np.ones_like(gx)], axis=-1)
+    dirs = view_dirs @ cam.rotation_matrix()[:3, :3]        # view -> scene (orthonormal)
+    dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
+    oc = cam.position_m - BALL_CENTRE_M
+    b = dirs @ oc
+    disc = b * b - (oc @ oc - BALL_RADIUS_M ** 2)
+    t = -b - np.sqrt(np.maximum(disc, 0.0))
+    normals = (cam.position_m + dirs * t[..., None] - BALL_CENTRE_M) / BALL_RADIUS_M
+    return normals, disc > 0.0
+
+
+@pytest.mark.parametrize("azimuth, elevation", [(200.0, 8.0), (135.0, 40.0), (90.0, 60.0),
+                                                (60.0, 75.0)])
+def test_no_acne_on_the_lit_side_of_a_dense_smooth_ball(ctx, azimuth, elevation):
+    # a convex object cannot shadow its own sunlit side: every pixel of the ball whose normal
+    # faces the sun (by more than the terminator margin) must look as it does without shadows
+    scene = dense_ball_scene()
+    cam = Camera.look_at([0.0, 1.2, 0.0], BALL_CENTRE_M)
+    opts = dict(sun_azimuth_deg=azimuth, sun_elevation_deg=elevation)
+    shadowed, ids, stats = render_beauty(ctx, scene, cam, **opts)
+    unshadowed, _, _ = render_beauty(ctx, scene, cam, shadows=False, **opts)
+    assert "shadow_map" in stats.passes_run
+    normals, on_sphere = sphere_normals_per_pixel(cam, (W, H))
+    ball = ids == 2
+    inner = ball & on_sphere                 # 2 px inside the silhouette: edges are not the question
+    for axis in (0, 1):
+        for shift in (-2, 2):
+            inner &= np.roll(ball, shift, axis=axis)
+    lit_side = inner & (normals @ sun_direction(azimuth, elevation) > 0.05)
+    assert lit_side.sum() > 2000
+    imgcheck.assert_close(shadowed[..., :3], unshadowed[..., :3], 1.5,
+                          f"ball_acne_az{azimuth:g}_el{elevation:g}", mask=lit_side)
+
+
 def test_shadow_map_is_cached_until_the_sun_or_the_scene_changes(ctx):
     r = Renderer(ctx, RenderOptions(sun_azimuth_deg=AZ, sun_elevation_deg=EL, ssao=False))
     try:

@@ -168,6 +168,10 @@ def normalize(raw: RawScene, path, options: LoadOptions | None = None,
         if progress is not None:
             progress(done / total, "computing normals")
 
+    if degenerate == total:
+        # Nothing would be drawn and nothing collides: as useless as an empty file.
+        raise InputError(source, f"the model has no surface: all {total} triangles have zero "
+                                 "area")
     if degenerate and degenerate >= DEGENERATE_WARN_FRACTION * total:
         warnings.append(f"{degenerate} of {total} triangles have zero area (kept; they draw nothing)")
     return Scene(objects=objects, materials=materials, origin_m=origin, source_path=source,

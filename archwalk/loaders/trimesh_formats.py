@@ -1,5 +1,5 @@
 """Readers for the less common mesh formats, through trimesh: PLY, STL (ASCII and binary), OFF,
-3MF and COLLADA (.dae, needs pycollada).  ``read(path, progress) -> RawScene``.
+3MF (needs lxml: the ``3mf`` extra) and COLLADA (.dae, needs pycollada: the ``dae`` extra).  ``read(path, progress) -> RawScene``.
 
 trimesh raises all kinds of exceptions (with tracebacks) on malformed files and silently accepts
 others, so every call is wrapped (any exception -> InputError with a one-line reason) and what it
@@ -14,6 +14,7 @@ up axis (``<up_axis>``).  Up axis: 3MF and STL (CAD, 3D printing) are +Z up; the
 
 from __future__ import annotations
 
+import importlib
 import os
 import re
 
@@ -34,6 +35,9 @@ _3MF_UNITS = {"micron": ("mm", 0.001), "millimeter": ("mm", 1.0), "centimeter": 
 # Metres per unit -> unit name, for COLLADA's <unit meter="...">.
 _METRE_UNITS = {1.0: "m", 0.01: "cm", 0.001: "mm", 0.0254: "in", 0.3048: "ft"}
 MAX_FILE_BYTES = 4 * 1024 ** 3
+# Format -> (module trimesh's reader imports, its PyPI name); the extra of the same name in
+# pyproject.toml installs it.
+OPTIONAL_PACKAGES = {"3mf": ("lxml", "lxml"), "dae": ("collada", "pycollada")}
 
 
 def read(path: str, progress: Progress = None) -> RawScene:
@@ -62,11 +66,7 @@ def read(path: str, progress: Progress = None) -> RawScene:
         _check_binary_stl(path, head, size)
     if fmt == "ply":
         _check_ascii_ply_rows(path, head)
-    if fmt == "dae":
-        try:
-            import collada  # noqa: F401  (trimesh's COLLADA reader needs it)
-        except ImportError:
-            raise InputError(path, "reading .dae needs pycollada: pip install pycollada") from None
+    _require_extra(path, fmt)
     if progress is not None:
         progress(0.1, f"reading {fmt.upper()}")
     scene = _load_with_trimesh(path, fmt)
@@ -77,6 +77,20 @@ def read(path: str, progress: Progress = None) -> RawScene:
     if progress is not None:
         progress(1.0, "done")
     return raw
+
+
+def _require_extra(path: str, fmt: str) -> None:
+    """Refuse in one line, naming the install command, when the optional package that trimesh's
+    reader for ``fmt`` imports is missing (trimesh would raise a bare ImportError mid-read)."""
+    needed = OPTIONAL_PACKAGES.get(fmt)
+    if needed is None:
+        return
+    module, package = needed
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        raise InputError(path, f"reading .{fmt} files needs the optional package {package}: "
+                               f'pip install "archwalk[{fmt}]"') from None
 
 
 def _check_binary_stl(path: str, head: bytes, size: int) -> None:
@@ -143,6 +157,11 @@ def _load_with_trimesh(path: str, fmt: str):
     except MemoryError:
         raise InputError(path, "the file asks for more memory than there is "
                                "(a corrupt header?)") from None
+    except ImportError as exc:  # a package trimesh imports only for this format
+        missing = getattr(exc, "name", None) or "a package"
+        extra = f'"archwalk[{fmt}]"' if fmt in OPTIONAL_PACKAGES else missing
+        raise InputError(path, f"reading .{fmt} files needs the optional package {missing}, "
+                               f"which is not installed: pip install {extra}") from None
     except Exception as exc:  # trimesh and its parsers raise anything; never a traceback
         reason = " ".join(str(exc).split())[:200] or type(exc).__name__
         raise InputError(path, f"not a readable {fmt.upper()} file ({reason})") from None

@@ -12,8 +12,9 @@ under 1 kB, the largest — the amplification bombs — about 230 kB) and return
 * ``"warn"``: exits 0 and reports a warning containing ``match`` (the file is usable);
 * ``"ok"``: exits 0 (the hostile part is harmless, e.g. a lie in a comment).
 
-The glTF and texture cases live in `corpus_gltf` (same folder); this module holds the driver and
-the OBJ/MTL, three.js, PLY, STL and generic cases.  The files are written by tests into a temp
+The glTF and texture cases live in `corpus_gltf`, the three.js legacy (format 3) ones in
+`corpus_threejs_legacy` (same folder); this module holds the driver and the OBJ/MTL, three.js
+format 4, PLY, STL and generic cases.  The files are written by tests into a temp
 folder; they are never committed.
 """
 
@@ -27,10 +28,11 @@ import sys
 import zipfile
 
 if __package__:  # imported as corpus.make_corpus (tests/ on sys.path)
-    from . import corpus_gltf
+    from . import corpus_gltf, corpus_threejs_legacy
 else:  # run as a script: this folder is not a regular package
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     import corpus_gltf
+    import corpus_threejs_legacy
 
 Case, png_bomb = corpus_gltf.Case, corpus_gltf.png_bomb
 
@@ -79,9 +81,9 @@ def _obj_cases(root: str) -> list[Case]:
     add("obj/too_huge_triangle.obj", "v 0 0 0\nv 1e12 0 0\nv 0 1e12 0\nf 1 2 3\n", "error",
         "1e12 units is past MAX_FILE_COORD: a corrupt file", "corrupt")
     add("obj/degenerate_only.obj",
-        "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 5 5 5\nf 1 2 3\nf 4 4 4\nf 1 1 2\n", "warn",
-        "zero-area triangles draw nothing but are not wrong per se: kept, with a warning",
-        "zero area", True)
+        "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 5 5 5\nf 1 2 3\nf 4 4 4\nf 1 1 2\n", "error",
+        "only zero-area triangles: nothing to draw or walk on, refused like an empty file",
+        "no surface")
     add("obj/binary_blob.obj", bytes(range(256)) * 8, "error",
         "binary garbage is not an OBJ", None)
     add("obj/nul_bytes.obj", TRI_OBJ.encode().replace(b"\n", b"\x00\n"), "error",
@@ -233,8 +235,8 @@ def _other_cases(root: str) -> list[Case]:
     add("stl/inf_ascii.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex inf 0 0\n"
         "vertex 1 0 0\nvertex 0 1e39 0\nendloop\nendfacet\nendsolid x\n", "error",
         "inf and a float32 overflow in an ASCII STL: non-finite positions", "nan")
-    add("stl/degenerate_only.stl", _stl_binary([((0, 0, 0), (1, 0, 0), (2, 0, 0))] * 2), "warn",
-        "zero-area triangles are kept with a warning", "zero area")
+    add("stl/degenerate_only.stl", _stl_binary([((0, 0, 0), (1, 0, 0), (2, 0, 0))] * 2), "error",
+        "only zero-area triangles: nothing to draw, refused like an empty file", "no surface")
     add("other/valid_reference.3mf", _3mf(30, 3), "ok",
         "the 3MF writer below makes readable files", None)
     add("other/reuse_bomb.3mf", _3mf(30000, 1200), "error",
@@ -266,7 +268,8 @@ def _other_cases(root: str) -> list[Case]:
           "metadata.type says this is not an Object scene", "three.js")
     three("threejs/format_3.json",
           lambda d: d.update(metadata={"formatVersion": 3.1}), "error",
-          "the legacy format 3 is refused", None)
+          "format 3 metadata on a format-4 body: read as a legacy model, which has no faces",
+          "no faces")
     three("threejs/no_metadata.json", lambda d: d.pop("metadata"), "error",
           "plain JSON without metadata is not a model", "three.js")
     three("threejs/index_out_of_range.json",
@@ -302,7 +305,7 @@ def _other_cases(root: str) -> list[Case]:
     add("threejs/not_json.json", "{\"metadata\": {\"type\": \"Object\", ", "error",
         "truncated JSON", None)
     # --- generic --------------------------------------------------------------------------
-    for ext in ("glb", "gltf", "obj", "json", "ply", "stl"):
+    for ext in ("glb", "gltf", "obj", "json", "js", "ply", "stl"):
         add(f"generic/empty.{ext}", b"", "error", "an empty file", "empty")
     add("generic/model.fbx", b"Kaydara FBX Binary  \x00", "error",
         "unknown extension: the message lists the supported ones", "unsupported")
@@ -319,6 +322,7 @@ def make_corpus(out_dir: str) -> list[Case]:
     out_dir = os.fspath(out_dir)
     os.makedirs(out_dir, exist_ok=True)
     cases = corpus_gltf.gltf_cases(out_dir) + _obj_cases(out_dir) + _other_cases(out_dir)
+    cases += corpus_threejs_legacy.legacy_cases(out_dir, _write)
     names = [c.path for c in cases]
     if len(set(names)) != len(names):
         raise AssertionError("duplicate corpus case names")
