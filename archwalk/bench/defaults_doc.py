@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from archwalk.bench.report import _find, _pct
+from archwalk.bench.rows import find_row, percent_change
 
 
 def _calibration_lines(rows, o) -> list[str]:
@@ -29,11 +29,11 @@ def _calibration_lines(rows, o) -> list[str]:
            f"by intensity: {cells}. The mean error is lowest at {best:g}; per view: {per_view}. "
            f"{o.ssao_intensity:g} is the knee: "
            + (f"{min(k for k in fam if k > o.ssao_intensity):g} changes the mean error "
-              f"{_pct(e(min(k for k in fam if k > o.ssao_intensity)), e(o.ssao_intensity))} "
+              f"{percent_change(e(min(k for k in fam if k > o.ssao_intensity)), e(o.ssao_intensity))} "
               "while the interior corner (the view with the most AO) gets worse"
               if any(k > o.ssao_intensity for k in fam) else "no larger intensity measured")
-           + (f"; against it the old default 2 is at {_pct(e(2.0), e(o.ssao_intensity))} mean "
-              f"error and {_pct(e(2.0, 'p95'), e(o.ssao_intensity, 'p95'))} p95 error"
+           + (f"; against it the old default 2 is at {percent_change(e(2.0), e(o.ssao_intensity))} mean "
+              f"error and {percent_change(e(2.0, 'p95'), e(o.ssao_intensity, 'p95'))} p95 error"
               if 2.0 in fam else "") + "."]
     radii = []
     for r in rows:
@@ -68,7 +68,7 @@ def _blur_lines(ssao_rows, cal_rows, o) -> list[str]:
                   if True in v and False in v)
     return [f"**SSAO blur** (on) — at half res, {o.ssao_samples} samples, intensity "
             f"{o.ssao_intensity:g}: mean error {on['errors']['mean_abs']:.4f} with the 4x4 blur, "
-            f"{off['errors']['mean_abs']:.4f} without ({_pct(off['errors']['mean_abs'], on['errors']['mean_abs'])}); "
+            f"{off['errors']['mean_abs']:.4f} without ({percent_change(off['errors']['mean_abs'], on['errors']['mean_abs'])}); "
             f"p95 {on['errors']['p95']:.3f} against {off['errors']['p95']:.3f}. SSAO + blur "
             f"time: {t}. At the old intensity 2 blur-off was ~4 % more accurate (the run "
             "before this change); with the "
@@ -86,7 +86,7 @@ def _motion_lines(rows, o) -> list[str]:
         if d not in fam:
             continue
         e = lambda n: fam[n]["errors"]["moving_err_levels"]     # noqa: E731
-        cmp_ = ", ".join(f"{n}: {e(n):.2f} ({_pct(e(n), e(d))})" for n in sorted(fam) if n != d)
+        cmp_ = ", ".join(f"{n}: {e(n):.2f} ({percent_change(e(n), e(d))})" for n in sorted(fam) if n != d)
         parts.append(f"{case}: {d} samples {e(d):.2f} levels on moving pixels, blur pass "
                      f"{fam[d].get('pass_ms', math.nan):.1f} ms; {cmp_}")
     if not parts:
@@ -101,11 +101,11 @@ def _preset_lines(frame_rows, ssao_rows) -> list[str]:
 
     cells = []
     for case in dict.fromkeys(r["case"] for r in frame_rows):
-        hi = _find(frame_rows, "preset high", case)
+        hi = find_row(frame_rows, "preset high", case)
         if not hi:
             continue
         t = ", ".join(f"{p} {r['median']:.0f} ms ({r['median'] / hi['median']:.2f}x)"
-                      for p in PRESETS for r in [_find(frame_rows, f"preset {p}", case)] if r)
+                      for p in PRESETS for r in [find_row(frame_rows, f"preset {p}", case)] if r)
         cells.append(f"{case}: {t}")
     table = "; ".join(f"{p}: " + ", ".join(f"{k}={v}" for k, v in vals.items())
                       for p, vals in PRESETS.items())
@@ -117,12 +117,12 @@ def _preset_lines(frame_rows, ssao_rows) -> list[str]:
         e = lambda k: fam[k]["errors"]["mean_abs"]          # noqa: E731
         t = lambda k: fam[k]["median"]                      # noqa: E731
         edge = lambda k: fam[k]["errors"]["edge_mean_abs"]  # noqa: E731
-        ssao = (f" SSAO ({last[9:]}, blur on): 8 samples half res {_pct(e((8, True)), e((16, True)))}"
+        ssao = (f" SSAO ({last[9:]}, blur on): 8 samples half res {percent_change(e((8, True)), e((16, True)))}"
                 f" mean error against 16 for {t((8, True)) / t((16, True)):.2f}x the SSAO time (4 "
-                f"samples: {_pct(e((4, True)), e((16, True)))} for {t((4, True)) / t((16, True)):.2f}x),"
+                f"samples: {percent_change(e((4, True)), e((16, True)))} for {t((4, True)) / t((16, True)):.2f}x),"
                 " so low and medium take 8; high the knee, 16; ultra the one setting that improves"
-                f" on it, full resolution: near-edge error {_pct(edge((16, False)), edge((16, True)))}"
-                f", mean {_pct(e((16, False)), e((16, True)))}, for {t((16, False)) / t((16, True)):.1f}x "
+                f" on it, full resolution: near-edge error {percent_change(edge((16, False)), edge((16, True)))}"
+                f", mean {percent_change(e((16, False)), e((16, True)))}, for {t((16, False)) / t((16, True)):.1f}x "
                 "the SSAO time (32 and 64 samples are not more accurate once the intensity is "
                 "calibrated at 16).")
     return [f"**Presets** — {table}. Whole-frame time per preset (ratio to high): "

@@ -7,6 +7,8 @@ import math
 import os
 from pathlib import Path
 
+from archwalk.bench.rows import find_row, percent_change
+
 EXTRA_COLUMNS = {   # section: (row key, column title, format)
     "ssao": (("frame_ms", "frame ms", ".1f"),),
     "idbuffer": (("async_ms", "async ms/query", ".3f"),),
@@ -91,19 +93,6 @@ def text_tables(results: dict) -> str:
     return "\n".join(out)
 
 
-def _find(rows, setting, case_prefix=""):
-    for r in rows:
-        if r["setting"] == setting and r["case"].startswith(case_prefix):
-            return r
-    return None
-
-
-def _pct(new: float, old: float) -> str:
-    if not (math.isfinite(new) and math.isfinite(old)) or old == 0:
-        return "-"
-    return f"{100.0 * (new - old) / old:+.0f} %"
-
-
 KNEE_GAIN = 0.05   # a step that lowers the error by less than this fraction is past the knee
 
 
@@ -125,9 +114,9 @@ def knee_verdict(curve: dict, default, what: str) -> str:
                 f"{100 * gain_up:.0f} %.")
     if loss_down < KNEE_GAIN:
         return (f"Verdict: past the knee — {cheaper} {what} changes the error only "
-                f"{_pct(e[cheaper], e[default])} (for {curve[cheaper][1] / curve[default][1]:.2f}x "
+                f"{percent_change(e[cheaper], e[default])} (for {curve[cheaper][1] / curve[default][1]:.2f}x "
                 f"the time).")
-    up = f"{dearer} {what} changes the error {_pct(e[dearer], e[default])}" if dearer else \
+    up = f"{dearer} {what} changes the error {percent_change(e[dearer], e[default])}" if dearer else \
         "no dearer setting was measured"
     return (f"Verdict: at the knee — {up}, {cheaper} {what} raises it "
             f"{100 * loss_down:.0f} %.")
@@ -138,7 +127,7 @@ def _ssao_summary(rows, o) -> list[str]:
     rows = [r for r in rows if r["case"] == first]
     family = {r["samples"]: r for r in rows if r.get("samples") is not None
               and r["half_res"] == o.ssao_half_res and r["blur"] == o.ssao_blur}
-    off = _find(rows, "SSAO off (AO = 1)")
+    off = find_row(rows, "SSAO off (AO = 1)")
     d = family.get(o.ssao_samples)
     if d is None:
         return []
@@ -152,21 +141,21 @@ def _ssao_summary(rows, o) -> list[str]:
     lo, hi = min(family), max(family)
     if lo < o.ssao_samples < hi:
         out.append(f"Along its curve: {lo} -> {o.ssao_samples} samples changes the mean error "
-                   f"{_pct(e(o.ssao_samples), e(lo))} for {t(o.ssao_samples) / t(lo):.2f}x the "
-                   f"time; {o.ssao_samples} -> {hi} samples {_pct(e(hi), e(o.ssao_samples))} for "
+                   f"{percent_change(e(o.ssao_samples), e(lo))} for {t(o.ssao_samples) / t(lo):.2f}x the "
+                   f"time; {o.ssao_samples} -> {hi} samples {percent_change(e(hi), e(o.ssao_samples))} for "
                    f"{t(hi) / t(o.ssao_samples):.2f}x.")
     twin = next((r for r in rows if r.get("samples") == o.ssao_samples
                  and r["half_res"] == o.ssao_half_res and r["blur"] != o.ssao_blur), None)
     if twin:
         te = twin["errors"]["mean_abs"]
         out.append(f"Blur {'off' if o.ssao_blur else 'on'} at the same samples: mean error "
-                   f"{te:.4f} ({_pct(te, e(o.ssao_samples))}), {twin['median']:.1f} ms.")
+                   f"{te:.4f} ({percent_change(te, e(o.ssao_samples))}), {twin['median']:.1f} ms.")
     full = next((r for r in rows if r.get("samples") == o.ssao_samples
                  and r["half_res"] != o.ssao_half_res and r["blur"] == o.ssao_blur), None)
     if full:
         out.append(f"{'Full' if o.ssao_half_res else 'Half'} resolution at the same samples: "
                    f"mean error {full['errors']['mean_abs']:.4f} "
-                   f"({_pct(full['errors']['mean_abs'], e(o.ssao_samples))}) for "
+                   f"({percent_change(full['errors']['mean_abs'], e(o.ssao_samples))}) for "
                    f"{full['median'] / t(o.ssao_samples):.2f}x the time.")
     out.append(knee_verdict({n: (e(n), t(n)) for n in family}, o.ssao_samples, "samples"))
     return [" ".join(out)]
@@ -175,7 +164,7 @@ def _ssao_summary(rows, o) -> list[str]:
 def _aa_summary(rows) -> list[str]:
     parts = []
     for case in dict.fromkeys(r["case"] for r in rows):
-        no, fx, ss = (_find(rows, m, case) for m in ("no AA", "FXAA", "SSAA 2x2"))
+        no, fx, ss = (find_row(rows, m, case) for m in ("no AA", "FXAA", "SSAA 2x2"))
         if not (no and fx and ss):
             continue
         gap = no["errors"]["edge_err_levels"] - ss["errors"]["edge_err_levels"]
@@ -194,7 +183,7 @@ def _motion_summary(rows, o) -> list[str]:
     parts = []
     for case in dict.fromkeys(r["case"] for r in rows):
         fam = {r["samples"]: r for r in rows if r["case"] == case and r.get("samples")}
-        sharp = _find(rows, "no blur (sharp)", case)
+        sharp = find_row(rows, "no blur (sharp)", case)
         if o.motion_blur_samples not in fam or not sharp:
             continue
         e = lambda n: fam[n]["errors"]["moving_err_levels"]     # noqa: E731
@@ -214,7 +203,7 @@ def _idbuffer_summary(rows) -> list[str]:
     cells = []
     for r in rows:
         if r["setting"].startswith("ID probe"):
-            rays = _find(rows, f"exact rays {r['resolution']}²")
+            rays = find_row(rows, f"exact rays {r['resolution']}²")
             cells.append(f"{r['resolution']}²{' (default)' if r['resolution'] == n else ''}: "
                          f"{r['errors']['dist_err_mm_median']:.1f} mm median / "
                          f"{r['errors']['dist_err_mm_p95']:.1f} mm p95, "
@@ -244,7 +233,7 @@ def defaults_summary(results: dict) -> list[str]:
         cells = []
         for r in s["raycast"]["rows"]:
             if r["setting"] == "archwalk BVH":
-                tm = _find(s["raycast"]["rows"], "trimesh ray_triangle", r["case"])
+                tm = find_row(s["raycast"]["rows"], "trimesh ray_triangle", r["case"])
                 cells.append(f"{r['case']}: {r['median']:.1f} µs per ray "
                              f"({r['ratio']:.1e}x brute force"
                              + (f", {tm['median'] / r['median']:.0f}x faster than trimesh"
@@ -256,8 +245,8 @@ def defaults_summary(results: dict) -> list[str]:
     if "frame" in s:
         cells = []
         for case in dict.fromkeys(r["case"] for r in s["frame"]["rows"]):
-            hi = _find(s["frame"]["rows"], "preset high", case)
-            idle = _find(s["frame"]["rows"], "idle frame (present only)", case)
+            hi = find_row(s["frame"]["rows"], "preset high", case)
+            idle = find_row(s["frame"]["rows"], "idle frame (present only)", case)
             if hi and idle:
                 cells.append(f"{case}: high {hi['median']:.0f} ms "
                              f"({1000.0 / hi['median']:.1f} fps), idle {idle['median']:.2f} ms")

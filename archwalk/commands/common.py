@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 
+from archwalk.errors import InputError
 from archwalk.loaders.normalize import UNIT_SCALES
 from archwalk.loaders.options import LoadOptions
 
@@ -55,3 +57,22 @@ def load_scene_for_cli(path, args: argparse.Namespace, base: LoadOptions | None 
         for warning in scene.warnings:
             print(f"archwalk: warning: {warning}", file=sys.stderr)
     return scene
+
+
+def parse_number(text: str | None, option: str, default: float, lo: float | None = None,
+                 hi: float | None = None, open_lo: bool = False) -> float:
+    """The number a flag was given (``default`` when absent), checked against ``lo``/``hi``
+    (inclusive; ``open_lo``: exclusive below); InputError naming ``option`` otherwise."""
+    if text is None:
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(option, f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise InputError(option, f"{text!r} is not a finite number")
+    if lo is not None and (value < lo or (open_lo and value == lo)):
+        raise InputError(option, f"{value:g} must be {'>' if open_lo else '>='} {lo:g}")
+    if hi is not None and value > hi:
+        raise InputError(option, f"{value:g} must be <= {hi:g}")
+    return value

@@ -29,7 +29,7 @@ def add_image_arguments(parser: argparse.ArgumentParser) -> None:
 def image_options_from_args(args: argparse.Namespace, options):
     """A copy of ``options`` (`RenderOptions`) with the flags the user gave applied: the preset
     first, then the flags that override it.  Raises `InputError` for a bad value."""
-    from archwalk.commands.render import parse_number
+    from archwalk.commands.common import parse_number
 
     options = effect_options_from_args(args, options)
     options = apply_ssao_arguments(args, options)

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import re
 
@@ -80,23 +79,6 @@ def parse_size(text: str) -> tuple[int, int]:
         raise InputError("--size", f"{w}x{h} is {w * h} pixels, more than the {MAX_PIXELS} "
                          "(4096x4096) allowed")
     return w, h
-
-
-def parse_number(text: str | None, option: str, default: float, lo: float | None = None,
-                 hi: float | None = None, open_lo: bool = False) -> float:
-    if text is None:
-        return default
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError(option, f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise InputError(option, f"{text!r} is not a finite number")
-    if lo is not None and (value < lo or (open_lo and value == lo)):
-        raise InputError(option, f"{value:g} must be {'>' if open_lo else '>='} {lo:g}")
-    if hi is not None and value > hi:
-        raise InputError(option, f"{value:g} must be <= {hi:g}")
-    return value
 
 
 def parse_point(text: str | None, option: str) -> np.ndarray | None:

@@ -42,7 +42,7 @@ def apply_ssao_arguments(args: argparse.Namespace, options):
         changes["ssao_samples"] = samples
     text = getattr(args, "ssao_radius", None)
     if text is not None:
-        from archwalk.commands.render import parse_number
+        from archwalk.commands.common import parse_number
 
         changes["ssao_radius_m"] = parse_number(text, "--ssao-radius", 0.5, lo=0.0,
                                                 hi=MAX_RADIUS_M, open_lo=True)

@@ -359,11 +359,3 @@ class IdProbeCollider:
     def release(self) -> None:
         self.probe.release()
 
-
-def __getattr__(name):
-    # AsyncIdProbeCollider lives in its own module; keep ``from idprobe import ...`` working.
-    if name == "AsyncIdProbeCollider":
-        from archwalk.render.idprobe_async import AsyncIdProbeCollider
-
-        return AsyncIdProbeCollider
-    raise AttributeError(name)

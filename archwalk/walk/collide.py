@@ -14,7 +14,7 @@ A collider answers, in the scene frame (metres, float64):
   motion; `BothCollider` compares the ray and ID-buffer answers here.
 * optional ``begin_frame(body, wish, frame_s, speed, mode)`` — called by the `Controller` once
   per frame before its steps; asynchronous colliders
-  (`archwalk.render.idprobe.AsyncIdProbeCollider`) submit their probes ahead of the body here.
+  (`archwalk.render.idprobe_async.AsyncIdProbeCollider`) submit their probes ahead of the body here.
 
 `RayCollider` wraps the BVH `RayCaster` (or the brute-force `SoupCaster`); the ID-buffer
 colliders live with the renderer (`archwalk.render.idprobe.IdProbeCollider`, synchronous, and

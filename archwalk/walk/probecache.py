@@ -16,7 +16,7 @@ around it) together with the box each was taken in, and answers the body's queri
   square and the height range: the highest sample in the footprint.
 * a query no cached probe contains gets `HOLD`: the body must not move that way yet.  This is
   what makes late answers safe: the body never moves into space no probe has seen.  The probes
-  are submitted ahead of the body (`archwalk.render.idprobe.AsyncIdProbeCollider`), wide and
+  are submitted ahead of the body (`archwalk.render.idprobe_async.AsyncIdProbeCollider`), wide and
   deep enough for the motion of the frames until they come back, so holds happen only on the
   first frames, after a teleport, and for a frame or two after a sharp turn.
 """
