@@ -1,9 +1,10 @@
 """The one typed options tree, shared by the CLI, the panel and the saved state file.
 
 Each section is a dataclass owned by the module it configures (units and defaults are in each
-one's docstring); this module composes them and turns the tree into JSON and back.  Unknown keys
-in a saved file are ignored and wrongly typed values fall back to the default, so an old or
-hand-edited settings file never stops the viewer from starting.
+one's declarations, `archwalk.options_schema`); this module composes them and turns the tree
+into JSON and back.  Unknown keys in a saved file are ignored and wrongly typed or out-of-range
+values fall back to the default with one warning line, so an old or hand-edited settings file
+never stops the viewer from starting.
 """
 
 from __future__ import annotations
@@ -11,10 +12,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import typing
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from archwalk import options_schema as schema
 from archwalk.app.options import SunOptions, ViewerOptions
 from archwalk.loaders.options import LoadOptions
 from archwalk.render.options import RenderOptions
@@ -34,32 +36,28 @@ def to_dict(obj) -> dict:
     return dataclasses.asdict(obj)
 
 
-def _coerce(value, default, hint):
-    """Return ``value`` if it fits the field's type, else ``default``."""
-    origin = typing.get_origin(hint)
-    args = typing.get_args(hint)
-    if dataclasses.is_dataclass(default):
-        return from_dict(type(default), value) if isinstance(value, dict) else default
-    if value is None:
-        return None if (origin is typing.Union or type(None) in args) else default
-    kinds = tuple(a for a in args if a is not type(None)) or (hint,)
-    for kind in kinds:
-        if kind is float and isinstance(value, (int, float)) and not isinstance(value, bool):
-            return float(value)
-        if kind is int and isinstance(value, int) and not isinstance(value, bool):
-            return value
-        if kind in (str, bool) and isinstance(value, kind):
-            return value
-    return default
-
-
-def from_dict(cls, data: dict):
-    """Build dataclass ``cls`` from a dict, keeping defaults for missing or malformed entries."""
+def from_dict(cls, data: dict, warn=None, section: str = ""):
+    """Build dataclass ``cls`` from a dict, keeping defaults for missing entries; a wrongly
+    typed or out-of-range value (by its `archwalk.options_schema` declaration) keeps the
+    default too, and ``warn("SECTION.FIELD = VALUE <problem>; using DEFAULT")`` is called for
+    it.  For `Settings`, each section is read the same way."""
     obj = cls()
-    hints = typing.get_type_hints(cls)
-    for f in dataclasses.fields(cls):
-        if f.name in data:
-            setattr(obj, f.name, _coerce(data[f.name], getattr(obj, f.name), hints[f.name]))
+    if cls is Settings:
+        for f in dataclasses.fields(cls):
+            part = data.get(f.name, {})
+            if isinstance(part, dict):
+                setattr(obj, f.name, from_dict(type(getattr(obj, f.name)), part, warn, f.name))
+            elif warn is not None:
+                warn(f"{f.name} = {part!r} is not an object of settings; using the defaults")
+        return obj
+    for name, spec in schema.specs(cls):
+        if name in data:
+            value, problem = schema.from_json(spec, data[name])
+            if problem is None:
+                setattr(obj, name, value)
+            elif warn is not None:
+                warn(f"{section}.{name} = {json.dumps(data[name])} {problem}; "
+                     f"using {json.dumps(spec.default)}")
     return obj
 
 
@@ -73,14 +71,19 @@ def default_path() -> Path:
     return Path(platformdirs.user_config_dir("archwalk")) / "settings.json"
 
 
-def load(path: Path | None = None) -> Settings:
-    """Read saved settings; a missing or unreadable file gives the defaults."""
-    path = path or default_path()
+def load(path: Path | None = None, warn=None) -> Settings:
+    """Read saved settings; a missing or unreadable file gives the defaults, and each wrongly
+    typed or out-of-range value its default with one line through ``warn`` (default:
+    ``archwalk: warning: settings.json: ...`` on stderr)."""
+    path = Path(path or default_path())
+    if warn is None:
+        def warn(line):
+            print(f"archwalk: warning: {path.name}: {line}", file=sys.stderr)
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return Settings()
-    return from_dict(Settings, data) if isinstance(data, dict) else Settings()
+    return from_dict(Settings, data, warn) if isinstance(data, dict) else Settings()
 
 
 def save(settings: Settings, path: Path | None = None) -> Path:

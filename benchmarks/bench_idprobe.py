@@ -26,7 +26,7 @@ from archwalk.bench.idbuffer import body_boxes  # shared with `archwalk bench`
 from archwalk.loaders import load_scene
 from archwalk.loaders.options import LoadOptions
 from archwalk.render.context import create_offscreen_context
-from archwalk.render.idprobe import IdProbe
+from archwalk.probe.idprobe import IdProbe
 from archwalk.walk.collide import RayCollider
 from archwalk.walk.raycast import RayCaster
 
@@ -98,8 +98,8 @@ def main():
 
 def walk_costs(ctx, scene, caster):
     """Controller cost per 60 fps frame, 4 s along the hall and up the stairs, per collider."""
-    from archwalk.render.idprobe import IdProbeCollider
-    from archwalk.render.idprobe_async import AsyncIdProbeCollider
+    from archwalk.probe.sync_collider import IdProbeCollider
+    from archwalk.probe.async_collider import AsyncIdProbeCollider
     from archwalk.walk.collide import BothCollider
     from archwalk.walk.controller import Controller
     from archwalk.walk.input import FrameInput

@@ -24,8 +24,8 @@ What it writes (all from the project's own offscreen renderer, EGL, no display n
 * the block between ``<!-- generated:framegraph -->`` markers in docs/architecture.md: the
   passes in execution order with what they read and write, from the frame graph itself;
 * the blocks between ``<!-- generated:settings -->`` and ``<!-- generated:presets -->``
-  markers in docs/user-guide.md: every settings field with its default and docstring, and the
-  quality presets of archwalk/render/presets.py.
+  markers in docs/user-guide.md: every settings field with its default, range, flag and help
+  (its declaration, `archwalk.options_schema`), and the quality presets of archwalk/render/presets.py.
 
 Deterministic apart from llvmpipe's rounding; keep docs/images under 2 MB (tests/test_docs.py
 checks it).  ``--sections-only`` regenerates the two text blocks and no pictures.
@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import inspect
 import os
 import re
 import subprocess
@@ -424,40 +423,12 @@ def _replace_block(path: Path, tag: str, body: str) -> None:
     print(f"updated the {tag} block of {path.relative_to(REPO)}")
 
 
-def field_docs(cls) -> dict[str, str]:
-    """``name: text`` entries of an options dataclass docstring (continuation lines joined;
-    ``a, b: text`` documents both)."""
-    out: dict[str, str] = {}
-    current: list[str] = []
-    for line in (inspect.getdoc(cls) or "").splitlines():
-        m = re.match(r"^(\w+(?:\s*,\s*\w+)*):\s+(.*)$", line.strip()) if not line.startswith("    ") else None
-        if m and all(n.strip() in {f.name for f in dataclasses.fields(cls)} for n in m.group(1).split(",")):
-            current = [n.strip() for n in m.group(1).split(",")]
-            for n in current:
-                out[n] = m.group(2).strip()
-        elif current and line.strip():
-            for n in current:
-                out[n] += " " + line.strip()
-        else:
-            current = []
-    return out
-
-
 def settings_table() -> str:
+    """Every settings field from its declaration (`archwalk.options_schema.markdown_table`)."""
+    from archwalk.options_schema import markdown_table
     from archwalk.settings import Settings
 
-    lines = ["| section | field | default | meaning |", "|---|---|---|---|"]
-    for section in dataclasses.fields(Settings):
-        cls = section.default_factory
-        docs = field_docs(cls)
-        default = cls()
-        for f in dataclasses.fields(cls):
-            text = docs.get(f.name, "").replace("|", "\\|")
-            text = re.sub(r"\s*Default\s+\S+?(\s+\([^)]*\))?\.(?=\s|$)", "", text)
-            text = text.replace("``", "`").strip() or "—"
-            value = getattr(default, f.name)
-            lines.append(f"| `{section.name}` | `{f.name}` | `{value!r}` | {text} |")
-    return "\n".join(lines) + "\n"
+    return markdown_table([(f.name, f.default_factory) for f in dataclasses.fields(Settings)])
 
 
 def presets_table() -> str:
@@ -484,16 +455,14 @@ def framegraph_block(session: Session) -> str:
     try:
         cam = default_exterior_camera(session.scene)
         stats = r.render(cam, (320, 180))
-        passes = list(r.graph.passes)
-        shadow = getattr(r, "shadow_pass", None)
         rows = []
-        if shadow is not None:
-            rows.append((shadow.name, "scene, sun direction", "shadow map (owned by the pass, "
-                         "cached until the sun or the scene changes)"))
-        for p in passes:
-            reads = list(p.reads) + [f"{n}?" for n in getattr(p, "optional_reads", ())]
-            writes = [f"{d.name} ({d.format}{'' if d.size == 'full' else ', ' + d.size})"
-                      for d in p.writes]
+        for p in r.graph.passes:      # what each pass declared in its setup for this frame
+            d = r.graph.declaration(p)
+            reads = list(d.reads) + [f"{n}?" for n in d.optional_reads]
+            writes = [f"{w.name} ({w.format}{'' if w.size == 'full' else ', ' + w.size})"
+                      for w in d.writes]
+            writes += [f"{i.name} (imported: drawn again when its cache key changes)"
+                       for i in d.imports]
             rows.append((p.name, ", ".join(reads) or "scene", ", ".join(writes)))
         run = stats.passes_run
         skipped = stats.passes_skipped

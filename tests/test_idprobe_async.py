@@ -15,7 +15,7 @@ from archwalk.walk.input import FrameInput
 from archwalk.walk.options import WalkOptions
 from archwalk.walk.raycast import RayCaster
 from archwalk.walk.shapes import SceneBuilder
-from archwalk.walk.probecache import HOLD, ProbeCache
+from archwalk.probe.cache import HOLD, ProbeCache
 from archwalk.walk.collide import SweepBox
 
 FPS = 60.0
@@ -40,7 +40,7 @@ def clearance(c, caster) -> float:
 
 
 def test_async_walks_match_ray_walks_and_never_penetrate(ctx, house):
-    from archwalk.render.idprobe_async import AsyncIdProbeCollider
+    from archwalk.probe.async_collider import AsyncIdProbeCollider
 
     scene, caster = house
     walks = [((1.2, 1.7, 3.6), 0.0, 4.0),      # up the stairs
@@ -64,7 +64,7 @@ def test_async_walks_match_ray_walks_and_never_penetrate(ctx, house):
 
 
 def test_async_thin_wall_fast_long_frames(ctx):
-    from archwalk.render.idprobe_async import AsyncIdProbeCollider
+    from archwalk.probe.async_collider import AsyncIdProbeCollider
 
     sb = SceneBuilder()
     sb.floor("floor", -10, 10, -40, 10)
@@ -105,20 +105,43 @@ def test_cache_holds_outside_what_it_has_seen():
     assert cache.sweep(turned) is HOLD  # a direction no probe looked along
 
 
-@pytest.mark.parametrize("kind", ["ray", "idbuffer", "both"])
-def test_viewer_collider_kinds_stop_at_the_wall(ctx, kind):
-    from archwalk.render.idprobe_async import viewer_collider
+@pytest.mark.parametrize("kind,asynchronous,label,latency", [
+    ("ray", True, "ray", 0),
+    ("idbuffer", True, "idbuffer (async, 2-frame latency)", 2),
+    ("idbuffer", False, "idbuffer (sync, reads back every step)", 0),
+    ("both", True, "both (rays move; ID buffer compared 2 steps late)", 0),
+])
+def test_factory_collider_kinds_stop_at_the_wall(ctx, kind, asynchronous, label, latency):
+    from archwalk.probe.factory import describe, make_collider
 
     sb = SceneBuilder()
     sb.floor("floor", -5, 5, -5, 5)
     sb.box("wall", (-5, 0, -3.2), (5, 3, -3.0))
     scene = sb.build()
-    collider, release = viewer_collider(kind, ctx, scene, RayCaster.from_scene(scene), WalkOptions())
+    collider, resources = make_collider(kind, scene, RayCaster.from_scene(scene), WalkOptions(),
+                                        ctx, asynchronous=asynchronous)
     try:
         c = Controller(WalkOptions(), collider)
         for _ in range(200):
             c.update(FrameInput(frame_s=1 / 60, forward=1.0))
         assert 0.0 <= (c.eye_m[2] + 3.0) - R <= 0.02
         assert c.stats["disagreements"] == 0
+        # The async latency is counted from the frames between submission and read-back.
+        assert describe(c.collider) == (label, latency)
     finally:
-        release()
+        for res in resources:
+            res.release()
+
+
+def test_factory_refuses_unknown_kinds_and_missing_contexts():
+    from archwalk.probe.factory import describe, make_collider
+
+    sb = SceneBuilder()
+    sb.floor("floor", -1, 1, -1, 1)
+    scene = sb.build()
+    caster = RayCaster.from_scene(scene)
+    with pytest.raises(ValueError, match="unknown collision method"):
+        make_collider("sonar", scene, caster, WalkOptions())
+    with pytest.raises(ValueError, match="needs a GL context"):
+        make_collider("idbuffer", scene, caster, WalkOptions())
+    assert describe(None) == ("none", None)

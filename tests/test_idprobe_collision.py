@@ -47,7 +47,7 @@ def simple_scene():
 
 
 def test_sweep_distance_and_object_analytic(ctx):
-    from archwalk.render.idprobe import IdProbe
+    from archwalk.probe.idprobe import IdProbe
 
     scene = simple_scene()
     probe = IdProbe(ctx, scene, resolution=32)
@@ -70,7 +70,7 @@ def test_sweep_distance_and_object_analytic(ctx):
 
 
 def test_probe_pixels_match_rays_in_the_house(ctx, house):
-    from archwalk.render.idprobe import IdProbe
+    from archwalk.probe.idprobe import IdProbe
 
     desc, scene, caster = house
     rng = np.random.default_rng(11)
@@ -105,7 +105,8 @@ def test_probe_pixels_match_rays_in_the_house(ctx, house):
 
 
 def test_idbuffer_walks_match_ray_walks(ctx, house):
-    from archwalk.render.idprobe import IdProbe, IdProbeCollider
+    from archwalk.probe.idprobe import IdProbe
+    from archwalk.probe.sync_collider import IdProbeCollider
 
     desc, scene, caster = house
     probe = IdProbe(ctx, scene, resolution=32)
@@ -139,7 +140,7 @@ def test_idbuffer_walks_match_ray_walks(ctx, house):
 
 
 def test_object_under_crosshair_with_latency(ctx):
-    from archwalk.render.idprobe import IdProbe
+    from archwalk.probe.idprobe import IdProbe
 
     scene = simple_scene()
     probe = IdProbe(ctx, scene, resolution=16, ring=3)
@@ -160,7 +161,8 @@ def test_object_under_crosshair_with_latency(ctx):
 
 
 def test_idbuffer_fly_up_stops_under_the_ceiling(ctx, house):
-    from archwalk.render.idprobe import IdProbe, IdProbeCollider
+    from archwalk.probe.idprobe import IdProbe
+    from archwalk.probe.sync_collider import IdProbeCollider
 
     desc, scene, caster = house
     ceiling = desc["levels"][0]["ceiling_y"]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from archwalk.loaders import load_scene
-from archwalk.render.idprobe import IdProbe
+from archwalk.probe.idprobe import IdProbe
 from archwalk.render.options import RenderOptions
 from archwalk.render.renderer import Renderer
 from archwalk.views import default_exterior_camera

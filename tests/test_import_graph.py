@@ -129,6 +129,16 @@ def test_walking_never_imports_gl_the_renderer_or_the_window(layer):
             continue
         for name in imported_names(path, module):
             if name.split(".")[0] in ("moderngl", "glfw", "imgui_bundle") or \
-                    name.startswith(("archwalk.render", "archwalk.app")):
+                    name.startswith(("archwalk.render", "archwalk.app", "archwalk.probe")):
                 offending.append(f"{module} imports {name}")
+    assert not offending, offending
+
+
+def test_the_renderer_never_imports_walking_or_the_gpu_colliders():
+    # GPU collision lives in archwalk.probe, which imports both render and walk, not the reverse.
+    modules = module_files()
+    offending = [f"{module} imports {name}" for module, path in modules.items()
+                 if module == "archwalk.render" or module.startswith("archwalk.render.")
+                 for name in imported_names(path, module)
+                 if name.startswith(("archwalk.walk", "archwalk.probe", "archwalk.app"))]
     assert not offending, offending

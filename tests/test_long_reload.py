@@ -22,7 +22,7 @@ import pytest
 from imgcheck import quad, scene_of
 from archwalk.camera import Camera
 from archwalk.render import gldebug
-from archwalk.render.idprobe import IdProbe
+from archwalk.probe.idprobe import IdProbe
 from archwalk.render.options import RenderOptions
 from archwalk.render.renderer import Renderer
 from archwalk.scene import Material, Texture

@@ -84,6 +84,7 @@ def test_recorded_session_walks_in_opens_panel_and_toggles_ssao(
     stats = stats_of(result)
     assert stats["frames"] == len(frames)
     assert stats["panel_visible"] is False and stats["render"]["ssao"] is False
+    assert stats["collision"] == "ray" and stats["collision_latency_frames"] == 0
     # The camera is in the hall (house.json's room box), having turned left by 90 degrees.
     hall = rooms(repo_root)["Hall"]
     eye = stats["camera"]["position_m"]

@@ -113,6 +113,33 @@ def test_collision_switch_keeps_the_pose_and_counts_comparisons(viewer):
     assert "compared" not in v.controller.stats, v.controller.stats
 
 
+def test_idbuffer_collision_in_the_viewer_is_the_asynchronous_probe(viewer):
+    import glfw
+
+    from archwalk.probe.async_collider import AsyncIdProbeCollider
+
+    v = viewer
+    assert v.stats.collision == "ray" and v.stats.collision_latency_frames == 0
+    v.push("set:walk.collision=idbuffer")
+    steps(v)
+    assert v.collision_error == "", v.collision_error
+    assert isinstance(v.controller.collider, AsyncIdProbeCollider), v.controller.collider
+    start = v.controller.eye_m
+    for _ in range(10):           # W held: the first two frames hold still, then it walks
+        v.collector.held.add(glfw.KEY_W)
+        steps(v)
+    v.collector.held.clear()
+    assert np.linalg.norm((v.controller.eye_m - start)[[0, 2]]) > 0.0
+    # 10 frames, one probe set each, read back 2 frames after submission.
+    assert v.stats.collision == "idbuffer (async, 2-frame latency)", v.stats.collision
+    assert v.stats.collision_latency_frames == 2
+    assert v.stats.collision_text() == ("collision idbuffer (async, 2-frame latency), "
+                                        "measured 2 frames late")
+    v.push("set:walk.collision=ray")
+    steps(v)
+    assert v.stats.collision == "ray"
+
+
 def test_help_overlay_and_fullscreen_toggle(viewer):
     v = viewer
     steps(v, 2)

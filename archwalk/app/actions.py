@@ -94,11 +94,14 @@ class ViewerActions:
         return {"render": s.render, "walk": s.walk, "viewer": s.viewer, "sun": self.sun}
 
     def _apply_set(self, event: str) -> None:
-        section, name, value = ev.apply_set(event, self._sections())
+        try:
+            section, name, value = ev.apply_set(event, self._sections())
+        except InputError as exc:
+            if event.startswith("set:walk.collision="):   # shown in the Walk section too
+                self.collision_error = exc.one_line()
+            raise
         ctrl = self.controller
         if section == "render":
-            if name == "preset":
-                self._apply_preset(value)
             self.invalidate()
         elif section == "sun":
             self._update_sun()
@@ -118,22 +121,6 @@ class ViewerActions:
                 self.set_collision(str(value))
             else:
                 setattr(ctrl.options, name, value)
-
-    def _apply_preset(self, name: str) -> None:
-        """Apply the renderer's quality preset ``name`` if it defines how (a function
-        ``apply_preset(options, name)`` or a PRESETS table of field values)."""
-        from archwalk.render import options as ro
-
-        apply = getattr(ro, "apply_preset", None)
-        if callable(apply):
-            apply(self.settings.render, name)
-            return
-        table = getattr(ro, "PRESETS", None) or getattr(ro, "QUALITY_PRESETS", None) or {}
-        values = table.get(name)
-        if isinstance(values, dict):
-            for key, value in values.items():
-                if hasattr(self.settings.render, key):
-                    setattr(self.settings.render, key, value)
 
     def _update_sun(self) -> None:
         from archwalk.app.sun_control import apply_to_render
@@ -166,14 +153,20 @@ class ViewerActions:
         self._update_sun()
 
     # -- collision ----------------------------------------------------------------------------
+    # The ID-buffer collider never waits for the GPU (answers 2 frames late); False: the
+    # synchronous probe, a read-back stall per physics step (benchmarks compare the two).
+    collision_probe_async = True
+
     def set_collision(self, kind: str) -> None:
         """Switch the collision method, keeping the visitor's exact state."""
-        from archwalk.app.walker import make_collider, with_collider
+        from archwalk.app.walker import with_collider
+        from archwalk.probe.factory import make_collider
 
         self.collision_error = ""
         try:
             collider, resources = make_collider(kind, self.scene, self.caster,
-                                                self.controller.options, self.surface.ctx)
+                                                self.controller.options, self.surface.ctx,
+                                                asynchronous=self.collision_probe_async)
         except ValueError as exc:
             self.collision_error = str(exc)
             self.settings.walk.collision = self.controller.options.collision
@@ -219,6 +212,10 @@ class ViewerActions:
         self.scene, self.caster = model.scene, model.caster
         self.controller = make_controller(model.scene, self.settings, caster=model.caster,
                                           spawn=model.spawn)
+        from archwalk.app.sun_control import adopt_site
+
+        if adopt_site(self.sun, model.scene.site):
+            self._update_sun()
         self.settings.walk.collision = "ray"
         self.current_path = model.path
         self.title_name = os.path.basename(model.path)

@@ -7,7 +7,8 @@ Events the viewer understands besides the controller's ("toggle_fly", "toggle_no
 * ``toggle_panel`` (F1), ``toggle_help`` (H), ``toggle_fullscreen`` (F11);
 * ``set:SECTION.FIELD=VALUE`` — set one option: SECTION is ``render``, ``walk``, ``viewer`` or
   ``sun`` (`archwalk.app.options.SunOptions`); VALUE is ``true``/``false`` for a switch, a
-  number, or text (the rest of the line).  Example: ``set:render.ssao=false``;
+  number, or text (the rest of the line), checked against the option's declared range or
+  choices (`archwalk.options_schema`).  Example: ``set:render.ssao=false``;
 * ``open:PATH`` / ``drop:PATH`` — load a model in the background (File > Open, a file dropped
   on the window); a bad file shows its error in the panel, the current model stays;
 * ``reload`` — load the current model again;
@@ -22,8 +23,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import typing
 
+from archwalk import options_schema as schema
 from archwalk.errors import InputError
 
 SECTIONS = ("render", "walk", "viewer", "sun")
@@ -40,29 +41,11 @@ def set_event(section: str, name: str, value) -> str:
     return f"set:{section}.{name}={text}"
 
 
-def parse_value(text: str, current, hint):
-    """``text`` as the type of the field (``hint``; ``current`` its present value)."""
-    kinds = typing.get_args(hint) or (hint,)
-    if bool in kinds or isinstance(current, bool):
-        low = text.strip().lower()
-        if low in ("true", "1", "on", "yes"):
-            return True
-        if low in ("false", "0", "off", "no"):
-            return False
-        raise ValueError(f"expected true or false, got {text!r}")
-    if int in kinds or (isinstance(current, int) and float not in kinds):
-        return int(text.strip())
-    if float in kinds or isinstance(current, float):
-        value = float(text.strip())
-        if not math.isfinite(value):
-            raise ValueError(f"expected a finite number, got {text!r}")
-        return value
-    return text
-
-
 def apply_set(event: str, sections: dict) -> tuple[str, str, object]:
     """Apply ``set:SECTION.FIELD=VALUE`` to ``sections`` (name -> options dataclass);
-    returns (section, field, new value).  InputError (one line) for anything malformed."""
+    returns (section, field, new value).  The value is parsed and checked by the field's
+    declaration (`archwalk.options_schema`: type, range, choices); InputError (one line) for
+    anything malformed or out of range, and the option keeps its value."""
     body = event[len("set:"):]
     key, sep, text = body.partition("=")
     section, dot, name = key.strip().partition(".")
@@ -72,14 +55,12 @@ def apply_set(event: str, sections: dict) -> tuple[str, str, object]:
     if target is None:
         raise InputError("event", f"{event!r}: unknown section {section!r} "
                                   f"(one of {', '.join(sorted(sections))})")
-    fields = {f.name: f for f in dataclasses.fields(target)}
-    if name not in fields:
+    if name not in {f.name for f in dataclasses.fields(target)}:
         raise InputError("event", f"{event!r}: {section} has no option {name!r}")
-    hints = typing.get_type_hints(type(target))
     try:
-        value = parse_value(text, getattr(target, name), hints[name])
+        value = schema.parse_text(schema.spec_of(type(target), name), text)
     except ValueError as exc:
-        raise InputError("event", f"{event!r}: {exc}") from None
+        raise InputError("event", f"{event!r}: {section}.{name} = {text.strip()!r} {exc}") from None
     setattr(target, name, value)
     return section, name, value
 

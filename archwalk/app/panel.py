@@ -9,32 +9,26 @@ next frame and re-renders the scene only for options that change the picture.  `
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import shutil
 import sys
-import typing
 
+from archwalk import options_schema as schema
 from archwalk.app import panel_tools
 from archwalk.app.events import set_event
+from archwalk.app.options import SunOptions, ViewerOptions
+from archwalk.app.panel_tools import option_slider
+from archwalk.render.options import RenderOptions
 from archwalk.render.presets import PRESET_NAMES, preset_values
+from archwalk.walk.options import WalkOptions
 
 PANEL_WIDTH = 380
 LABEL_WIDTH = 130   # pixels kept right of each field for its label
 MODEL_FILTERS = ["Models (.glb .gltf .obj .ply .stl .dae .json)",
                  "*.glb *.gltf *.obj *.ply *.stl *.dae *.json", "All files", "*"]
-# Slider ranges of render options by name; other numbers get a plain drag field.
-_RANGES = {
-    "fov_y_deg": (20.0, 120.0), "exposure": (0.05, 8.0), "anisotropy": (1.0, 16.0),
-    "ssao_samples": (4, 64), "ssao_radius_m": (0.05, 3.0), "ssao_bias_m": (0.0, 0.2),
-    "ssao_intensity": (0.1, 4.0), "motion_blur_samples": (2, 64),
-    "motion_blur_shutter": (0.0, 1.0), "motion_blur_max_px": (1.0, 128.0),
-}
-# Options with a few allowed values: a drop-down.
-_CHOICES = {"shadow_map_size": (512, 1024, 2048, 4096)}
-# Quality presets used when the renderer defines none (only options it has are set).
-# Shown in the Sun section, or internal: not in View.
-_VIEW_HIDDEN = {"sun_azimuth_deg", "sun_elevation_deg", "fov_y_deg", "reversed_z"}
+def _label(cls, name: str) -> str:
+    """The panel label of option ``name`` of ``cls`` (its declaration)."""
+    return schema.spec_of(cls, name).label
 
 
 def dialog_available() -> bool:
@@ -153,30 +147,28 @@ class Panel:
             if name != "enabled" and not sun.enabled:
                 app.push(set_event("sun", "enabled", True))
 
-        changed, on = imgui.checkbox("Sun from place and time", sun.enabled)
+        changed, on = imgui.checkbox(_label(SunOptions, "enabled"), sun.enabled)
         if changed:
             put("enabled", on)
         names = [p.name for p in PLACES]
         current = names.index(sun.place) if sun.place in names else -1
-        changed, index = imgui.combo("City", current, names)
+        changed, index = imgui.combo(_label(SunOptions, "place"), current, names)
         if changed and 0 <= index < len(PLACES):
             p = PLACES[index]
             for name, value in (("place", p.name), ("latitude_deg", p.latitude_deg),
                                 ("longitude_deg", p.longitude_deg), ("time_zone", p.time_zone)):
                 put(name, value)
-        changed, lat = imgui.input_float("Latitude", sun.latitude_deg, 0.1, 1.0, "%.4f")
-        if changed and -90.0 <= lat <= 90.0:
-            put("latitude_deg", lat)
-            put("place", "")
-        changed, lon = imgui.input_float("Longitude", sun.longitude_deg, 0.1, 1.0, "%.4f")
-        if changed and -180.0 <= lon <= 180.0:
-            put("longitude_deg", lon)
-            put("place", "")
-        changed, zone = imgui.input_text("Time zone", sun.time_zone,
+        for name in ("latitude_deg", "longitude_deg"):
+            spec = schema.spec_of(SunOptions, name)
+            changed, deg = imgui.input_float(spec.label, getattr(sun, name), 0.1, 1.0, "%.4f")
+            if changed and spec.problem(deg) is None:
+                put(name, deg)
+                put("place", "")
+        changed, zone = imgui.input_text(_label(SunOptions, "time_zone"), sun.time_zone,
                                          imgui.InputTextFlags_.enter_returns_true)
         if changed:
             put("time_zone", zone.strip())
-        changed, day = imgui.input_text("Date", sun.local_date,
+        changed, day = imgui.input_text(_label(SunOptions, "local_date"), sun.local_date,
                                         imgui.InputTextFlags_.enter_returns_true)
         if changed:
             put("local_date", day.strip())
@@ -184,11 +176,11 @@ class Panel:
             minutes = sun_control.minutes_of(sun.local_time)
         except Exception:  # noqa: BLE001 - a bad saved time shows as midnight until moved
             minutes = 0.0
-        changed, minutes = imgui.slider_float("Time", minutes, 0.0, 24 * 60 - 1,
-                                              sun_control.clock_of(minutes))
+        changed, minutes = imgui.slider_float(_label(SunOptions, "local_time"), minutes, 0.0,
+                                              24 * 60 - 1, sun_control.clock_of(minutes))
         if changed:
             put("local_time", sun_control.clock_of(minutes))
-        changed, north = imgui.slider_float("North (deg)", sun.north_deg, -180.0, 180.0, "%.1f")
+        changed, north = option_slider(imgui, SunOptions, "north_deg", sun.north_deg, "%.1f")
         if changed:
             put("north_deg", north)
         label = "Stop" if sun.animate else "Animate day"
@@ -196,7 +188,8 @@ class Panel:
             put("animate", not sun.animate)
         imgui.same_line()
         imgui.set_next_item_width(100)
-        changed, speed = imgui.slider_float("h/s", sun.animate_hours_per_s, 0.1, 6.0, "%.1f")
+        changed, speed = option_slider(imgui, SunOptions, "animate_hours_per_s",
+                                       sun.animate_hours_per_s, "%.1f")
         if changed:
             put("animate_hours_per_s", speed)
         if state.error:
@@ -224,51 +217,40 @@ class Panel:
         if changed and 0 <= index < len(names):
             for key, value in preset_values(names[index]).items():
                 app.push(set_event("render", key, value))
-        changed, fov = imgui.slider_float("Field of view", r.fov_y_deg, 20.0, 120.0, "%.0f deg")
+        changed, fov = option_slider(imgui, RenderOptions, "fov_y_deg", r.fov_y_deg, "%.0f deg")
         if changed:
             app.push(set_event("render", "fov_y_deg", fov))
-        changed, sens = imgui.slider_float("Mouse (deg/px)", v.mouse_sensitivity_deg_px,
-                                           0.01, 1.0, "%.3f")
+        changed, sens = option_slider(imgui, ViewerOptions, "mouse_sensitivity_deg_px",
+                                      v.mouse_sensitivity_deg_px, "%.3f")
         if changed:
             app.push(set_event("viewer", "mouse_sensitivity_deg_px", sens))
-        changed, inv = imgui.checkbox("Invert Y", v.invert_y)
+        changed, inv = imgui.checkbox(_label(ViewerOptions, "invert_y"), v.invert_y)
         if changed:
             app.push(set_event("viewer", "invert_y", inv))
-        changed, speed = imgui.slider_float("Walk speed", w.walk_speed_m_s, 0.2, 10.0, "%.1f m/s")
+        changed, speed = option_slider(imgui, WalkOptions, "walk_speed_m_s", w.walk_speed_m_s,
+                                       "%.1f m/s")
         if changed:
             app.push(set_event("walk", "walk_speed_m_s", speed))
         imgui.separator()
         imgui.text_disabled("effects")
-        hints = typing.get_type_hints(type(r))
-        for f in dataclasses.fields(r):
-            if f.name in _VIEW_HIDDEN or f.name == "preset":
-                continue
-            self._render_field(imgui, f.name, getattr(r, f.name), hints[f.name])
+        for name, spec in schema.specs(RenderOptions):
+            if spec.panel:
+                self._render_field(imgui, name, getattr(r, name), spec)
 
-    def _render_field(self, imgui, name: str, value, hint) -> None:
-        label = name.replace("_", " ")
-        push = self.app.push
-        if name in _CHOICES:
-            options = list(_CHOICES[name])
+    def _render_field(self, imgui, name: str, value, spec) -> None:
+        """One render option's widget, by its declaration: a drop-down for choices, a
+        checkbox for a switch, a slider over the declared range for a number."""
+        if spec.choices is not None:
+            options = list(spec.choices)
             index = options.index(value) if value in options else -1
-            changed, index = imgui.combo(label, index, [str(o) for o in options])
+            changed, index = imgui.combo(spec.label, index, [str(o) for o in options])
             new = options[index] if 0 <= index < len(options) else value
-        elif isinstance(value, bool):
-            changed, new = imgui.checkbox(label, value)
-        elif isinstance(value, int):
-            lo, hi = _RANGES.get(name, (0, 64))
-            changed, new = imgui.slider_int(label, value, int(lo), int(hi))
-        elif isinstance(value, float):
-            if name in _RANGES:
-                lo, hi = _RANGES[name]
-                changed, new = imgui.slider_float(label, value, float(lo), float(hi), "%.3f")
-            else:
-                changed, new = imgui.drag_float(label, value, 0.01, 0.0, 0.0, "%.3f")
-        elif isinstance(value, str):
-            changed, new = imgui.input_text(label, value, imgui.InputTextFlags_.enter_returns_true)
+        elif spec.kind is bool:
+            changed, new = imgui.checkbox(spec.label, value)
+        elif spec.kind in (int, float):
+            changed, new = option_slider(imgui, RenderOptions, name, value, "%.3f")
         else:
-            return
+            changed, new = imgui.input_text(spec.label, value,
+                                            imgui.InputTextFlags_.enter_returns_true)
         if changed:
-            push(set_event("render", name, new))
-
-
+            self.app.push(set_event("render", name, new))

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from archwalk import options_schema as schema
 from archwalk.app.events import set_event, start_at_event
+from archwalk.walk.options import WalkOptions
 
 HELP_LINES = (
     ("W A S D / arrows", "walk (Shift: run)"),
@@ -25,7 +27,7 @@ HELP_LINES = (
     ("Ctrl+Q", "quit"),
     ("gamepad", "left stick walks, right stick looks, A jumps, Y walk/fly"),
 )
-MODES = ("walk", "fly", "noclip")
+MODES = schema.choices_of(WalkOptions, "mode")
 SECTIONS = ("file", "sun", "view", "walk", "stats", "inspect")
 
 
@@ -36,7 +38,20 @@ def header(imgui, app, label: str, default_open: bool = False) -> bool:
         imgui.set_next_item_open(True, imgui.Cond_.always)
     flags = imgui.TreeNodeFlags_.default_open if default_open else 0
     return imgui.collapsing_header(label, flags)
-COLLISIONS = ("ray", "idbuffer", "both")
+COLLISIONS = schema.choices_of(WalkOptions, "collision")
+
+
+def option_slider(imgui, cls, name: str, value, fmt: str = "%.3f"):
+    """A slider for field ``name`` of options class ``cls`` over its declared range
+    (`archwalk.options_schema.slider_range`), labelled by its declaration; returns (changed,
+    value), the value clamped to the range in double precision (ImGui's float32 ends can lie
+    a hair outside it, which a ``set:`` event would refuse)."""
+    lo, hi = schema.slider_range(cls, name)
+    label = schema.spec_of(cls, name).label
+    if schema.spec_of(cls, name).kind is int:
+        return imgui.slider_int(label, int(value), int(lo), int(hi))
+    changed, new = imgui.slider_float(label, float(value), float(lo), float(hi), fmt)
+    return changed, min(max(float(new), float(lo)), float(hi))
 
 
 def memory_mb() -> float:
@@ -68,11 +83,12 @@ class Tools:
             return
         ctrl, w = app.controller, app.settings.walk
         mode = MODES.index(ctrl.mode) if ctrl.mode in MODES else 0
-        changed, mode = imgui.combo("Mode", mode, list(MODES))
+        changed, mode = imgui.combo(schema.spec_of(WalkOptions, "mode").label, mode, list(MODES))
         if changed:
             app.push(set_event("walk", "mode", MODES[mode]))
         method = COLLISIONS.index(w.collision) if w.collision in COLLISIONS else 0
-        changed, method = imgui.combo("Collision", method, list(COLLISIONS))
+        changed, method = imgui.combo(schema.spec_of(WalkOptions, "collision").label, method,
+                                      list(COLLISIONS))
         if changed:
             app.push(set_event("walk", "collision", COLLISIONS[method]))
         s = ctrl.stats
@@ -80,7 +96,7 @@ class Tools:
                    + (f" of {s['compared']}" if "compared" in s else ""))
         if app.collision_error:
             imgui.text_colored(imgui.ImVec4(1.0, 0.45, 0.4, 1.0), app.collision_error)
-        changed, eye = imgui.slider_float("Eye height", w.eye_height_m, 0.5, 2.5, "%.2f m")
+        changed, eye = option_slider(imgui, WalkOptions, "eye_height_m", w.eye_height_m, "%.2f m")
         if changed:
             app.push(set_event("walk", "eye_height_m", eye))
         if imgui.button("Teleport to start"):
@@ -91,7 +107,7 @@ class Tools:
             app.pick_mode = None if picking else "teleport"
         if picking:
             imgui.text_disabled("click a floor in the view")
-        self._doors(imgui, getattr(ctrl, "spawn", None))
+        self._doors(imgui, ctrl.spawn)
         if app.pick_message:
             imgui.text_wrapped(app.pick_message)
         p = ctrl.eye_m
@@ -138,6 +154,7 @@ class Tools:
             for name, why in fs.passes_skipped.items():
                 imgui.text_disabled(f"  {name:<14} skipped: {why}")
             imgui.text(f"rendered {app.stats.rendered} of {app.stats.frames} frames")
+        imgui.text(app.stats.collision_text())
         scene = app.scene
         imgui.text(f"scene: {len(scene.objects)} objects, {scene.triangle_count:,} triangles, "
                    f"{len(scene.materials)} materials")

@@ -132,7 +132,6 @@ def preview_controller(scene, settings):
                             pitch_deg=camera.pitch_deg,
                             look_deg_per_px=settings.viewer.mouse_sensitivity_deg_px,
                             invert_y=settings.viewer.invert_y, origin_m=scene.origin_m)
-    controller.spawn = None     # no spawn search yet (`make_controller` sets the real one)
     return controller
 
 

@@ -18,6 +18,10 @@ class LoopStats:
     fps:         presented frames per second over the last measuring interval (about 0.5 s).
     rendered_fps: rendered frames per second over that interval: 0 while the view stands still
                  (the loop keeps waking to read input, but draws nothing).
+    collision:   which collider moves the visitor ("ray", "idbuffer (async, 2-frame latency)",
+                 ...; "none" while collision is prepared), `archwalk.probe.factory.describe`.
+    collision_latency_frames: how many frames late its answers are, as measured at its last
+                 read-back (0: answers in the step that asks; None: not known yet).
     """
 
     frames: int = 0
@@ -27,6 +31,8 @@ class LoopStats:
     screenshots: list[str] = field(default_factory=list)
     fps: float = 0.0
     rendered_fps: float = 0.0
+    collision: str = "none"
+    collision_latency_frames: float | None = None
     _interval_start_s: float = field(default_factory=time.perf_counter, repr=False)
     _interval_frames: int = field(default=0, repr=False)
     _interval_rendered: int = field(default=0, repr=False)
@@ -49,6 +55,18 @@ class LoopStats:
             self._interval_frames = self._interval_rendered = 0
             return True
         return False
+
+    def note_collider(self, collider) -> None:
+        """Record which collider runs and its latency (call once per frame)."""
+        from archwalk.probe.factory import describe
+
+        self.collision, self.collision_latency_frames = describe(collider)
+
+    def collision_text(self) -> str:
+        """``collision idbuffer (async, 2-frame latency), measured 2 frames late`` (Stats panel)."""
+        late = self.collision_latency_frames
+        return f"collision {self.collision}" + ("" if late is None else
+                                                 f", measured {late:g} frames late")
 
     def rate_text(self) -> str:
         """The frame rate for the title bar: the rendered rate, or "idle" while nothing is

@@ -91,3 +91,28 @@ def choose_place(sun: SunOptions, name: str) -> None:
     sun.place = place.name
     sun.latitude_deg, sun.longitude_deg = place.latitude_deg, place.longitude_deg
     sun.time_zone = place.time_zone
+
+
+# The place name shown while the sun stands where the model's file says the site is.
+MODEL_SITE_PLACE = "model site"
+
+
+def adopt_site(sun: SunOptions, site) -> bool:
+    """Take place and north from the model's ``site`` (`archwalk.scene.SitePlace`, from an IFC
+    file's IfcSite and TrueNorth) when the user has not chosen a place: ``sun`` still holds
+    the default place and north, or a previous model's site.  Returns whether it changed
+    ``sun``.  The time zone stays (a file states no zone); a model without a site changes
+    nothing."""
+    if site is None or (site.latitude_deg is None and site.north_deg is None):
+        return False
+    default = SunOptions()
+    untouched = (sun.place, sun.latitude_deg, sun.longitude_deg, sun.north_deg) == \
+        (default.place, default.latitude_deg, default.longitude_deg, default.north_deg)
+    if not (untouched or sun.place == MODEL_SITE_PLACE):
+        return False
+    if site.latitude_deg is not None and site.longitude_deg is not None:
+        sun.latitude_deg, sun.longitude_deg = float(site.latitude_deg), float(site.longitude_deg)
+    if site.north_deg is not None:
+        sun.north_deg = float(site.north_deg)
+    sun.place = MODEL_SITE_PLACE
+    return True

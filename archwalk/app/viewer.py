@@ -41,6 +41,7 @@ from archwalk.app.routing import InputRouter
 from archwalk.app.screenshot import take_screenshot
 from archwalk.app.startup import PREPARING_WAIT_S, StartupActions, look_only
 from archwalk.app.stats import LoopStats
+from archwalk.app.sun_control import adopt_site
 from archwalk.app.window import GlfwSurface, GlfwWindow
 from archwalk.settings import Settings
 from archwalk.walk.input import FrameInput
@@ -118,7 +119,8 @@ class Viewer(StartupActions, ViewerActions):
         self.out = out or sys.stdout
         self.stats = LoopStats()
         self.window = self.surface = self.renderer = self.ui = None
-        self.sun = sun or getattr(settings, "sun", None) or SunOptions()
+        self.sun = sun or settings.sun
+        adopt_site(self.sun, scene.site)  # an IFC model's place and north
         self.current_path = scene.source_path or ""
         self.recent_files = load_recent()
         self.load_job = None
@@ -268,6 +270,7 @@ class Viewer(StartupActions, ViewerActions):
             advance(self.sun, frame.frame_s)
             self._update_sun()
         self.controller.update(frame if self.walkable else look_only(frame))
+        self.stats.note_collider(self.controller.collider if self.walkable else None)
         self.stats.frames += 1
         self.frame_times_ms.append(frame_s * 1000.0)
         size = self.surface.size()

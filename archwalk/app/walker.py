@@ -38,27 +38,6 @@ def make_controller(scene, settings: Settings, replayer=None, caster=None, spawn
     return controller
 
 
-def make_collider(kind: str, scene, caster, walk_options, ctx=None):
-    """(collider, GL objects to release) for collision method ``kind``: "ray" (the exact CPU
-    caster), "idbuffer" (an object-ID probe rendered with ``ctx``, the window's context) or
-    "both" (moves with the rays, compares the ID buffer every step and counts disagreements).
-    ValueError for another kind or an ID-buffer method without a context."""
-    from archwalk.walk.collide import BothCollider, RayCollider
-
-    ray = RayCollider(caster, max_slope_deg=walk_options.max_slope_deg)
-    if kind == "ray":
-        return ray, []
-    if kind not in ("idbuffer", "both"):
-        raise ValueError(f"unknown collision method {kind!r} (ray, idbuffer or both)")
-    if ctx is None:
-        raise ValueError(f"collision {kind!r} needs a GL context")
-    from archwalk.render.idprobe import IdProbe, IdProbeCollider
-
-    probe = IdProbe(ctx, scene, resolution=min(max(int(walk_options.idprobe_resolution), 4), 512))
-    idc = IdProbeCollider(probe, max_slope_deg=walk_options.max_slope_deg)
-    return (idc if kind == "idbuffer" else BothCollider(ray, idc)), [probe]
-
-
 def with_collider(controller, collider):
     """A new `Controller` like ``controller`` (options, exact pose, mode, spawn, mouse settings)
     that collides with ``collider``."""
@@ -70,5 +49,5 @@ def with_collider(controller, collider):
                      look_deg_per_px=controller.look_deg_per_px, invert_y=controller.invert_y,
                      origin_m=controller.origin_m)
     new.restore(state)
-    new.spawn = getattr(controller, "spawn", None)
+    new.spawn = controller.spawn
     return new

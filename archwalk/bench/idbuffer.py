@@ -1,4 +1,4 @@
-"""`archwalk bench` section ``idbuffer``: the GPU object-ID probe (`archwalk.render.idprobe`)
+"""`archwalk bench` section ``idbuffer``: the GPU object-ID probe (`archwalk.probe.idprobe`)
 against exact CPU ray casts, on the sample house, after benchmarks/bench_idprobe.py.
 
 At random body poses in the house's rooms the body's motion box (0.52 m x 1.45 m, 1.5 m deep)
@@ -58,7 +58,7 @@ def _errors(hits, refs) -> dict:
 
 
 def run(ctx, scene, house_json: Path, quick: bool, log=print) -> tuple[list[dict], list[str]]:
-    from archwalk.render.idprobe import IdProbe
+    from archwalk.probe.idprobe import IdProbe
     from archwalk.walk.collide import RayCollider
     from archwalk.walk.raycast import RayCaster
 
@@ -107,4 +107,5 @@ def run(ctx, scene, house_json: Path, quick: bool, log=print) -> tuple[list[dict
     return rows, ["the depth test is reset to GL's default before probing: IdProbe does not set "
                   "it, and after a reversed-Z Renderer frame (depth_func '>') it finds nothing",
                   f"{count} poses; the asynchronous read-back answers {latency} frames later "
-                  "(a ring of pixel-pack buffers); collision uses the synchronous sweep"]
+                  "(a ring of pixel-pack buffers); the viewer's collision uses it, "
+                  "`archwalk walk` the synchronous sweep"]

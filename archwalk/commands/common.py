@@ -1,43 +1,56 @@
 """Command-line pieces shared by the sub-commands (info, render, walk, view): the loading flags
-``--units``, ``--up`` and ``--no-cache``, and loading a model with a progress bar."""
+``--units``, ``--up`` and ``--no-cache``, flags declared by `archwalk.options_schema`, ``--size``,
+and loading a model with a progress bar."""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
+import re
 
+from archwalk import options_schema as schema
 from archwalk.errors import InputError
-from archwalk.loaders.normalize import UNIT_SCALES
 from archwalk.loaders.options import LoadOptions
+
+LOAD_FLAGS = ("units", "up", "use_cache")
 
 
 def add_load_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ``--units m|cm|mm|in|ft``, ``--up y|z`` and ``--no-cache`` to ``parser``."""
-    group = parser.add_argument_group("loading")
-    group.add_argument("--units", choices=list(UNIT_SCALES), default=None,
-                       help="the file's length unit (default: the format's own unit; for "
-                            "unitless formats guessed from the model's size among m, cm, mm)")
-    group.add_argument("--up", choices=["y", "z"], default=None,
-                       help="the file's up axis (default: the format's convention, "
-                            "+Y for glTF/OBJ/three.js)")
-    group.add_argument("--no-cache", dest="use_cache", action="store_false", default=True,
-                       help="do not read or write the cache of normalised scenes")
+    schema.add_flags(parser.add_argument_group("loading"), LoadOptions, LOAD_FLAGS)
+
+
+def options_from_args(args: argparse.Namespace, base, names):
+    """A copy of ``base`` (an options dataclass) with the flags of fields ``names`` that the
+    user gave applied (`archwalk.options_schema`); `InputError` naming the flag for a bad
+    value."""
+    try:
+        changes = schema.values_from_args(args, type(base), names)
+    except schema.FlagError as exc:
+        raise InputError(exc.flag, exc.message) from None
+    return dataclasses.replace(base, **changes)
 
 
 def load_options_from_args(args: argparse.Namespace, base: LoadOptions | None = None) -> LoadOptions:
     """`LoadOptions` from parsed flags; values the user did not give keep ``base``'s (default:
     the dataclass defaults)."""
-    options = LoadOptions() if base is None else dataclasses.replace(base)
-    units = getattr(args, "units", None)
-    up = getattr(args, "up", None)
-    if units is not None:
-        options.units = units
-    if up is not None:
-        options.up = up
-    if getattr(args, "use_cache", True) is False:
-        options.use_cache = False
-    return options
+    return options_from_args(args, LoadOptions() if base is None else base, LOAD_FLAGS)
+
+
+def parse_size(text: str, max_side: int, max_pixels: int | None = None,
+               option: str = "--size") -> tuple[int, int]:
+    """``"1280x720"`` -> (1280, 720) pixels: each side 1..``max_side``, and at most
+    ``max_pixels`` in all when given; `InputError` naming ``option`` otherwise."""
+    m = re.fullmatch(r"\s*(\d+)\s*[xX*]\s*(\d+)\s*", text or "")
+    if not m:
+        raise InputError(option, f"{text!r} is not WIDTHxHEIGHT in pixels, e.g. 1280x720")
+    w, h = int(m.group(1)), int(m.group(2))
+    if not (1 <= w <= max_side and 1 <= h <= max_side):
+        raise InputError(option, f"{w}x{h}: each side must be 1..{max_side} pixels")
+    if max_pixels is not None and w * h > max_pixels:
+        raise InputError(option, f"{w}x{h} is {w * h} pixels, more than the "
+                         f"{max_pixels} allowed")
+    return w, h
 
 
 def load_scene_for_cli(path, args: argparse.Namespace, base: LoadOptions | None = None,
@@ -57,22 +70,3 @@ def load_scene_for_cli(path, args: argparse.Namespace, base: LoadOptions | None 
         for warning in scene.warnings:
             print(f"archwalk: warning: {warning}", file=sys.stderr)
     return scene
-
-
-def parse_number(text: str | None, option: str, default: float, lo: float | None = None,
-                 hi: float | None = None, open_lo: bool = False) -> float:
-    """The number a flag was given (``default`` when absent), checked against ``lo``/``hi``
-    (inclusive; ``open_lo``: exclusive below); InputError naming ``option`` otherwise."""
-    if text is None:
-        return default
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError(option, f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise InputError(option, f"{text!r} is not a finite number")
-    if lo is not None and (value < lo or (open_lo and value == lo)):
-        raise InputError(option, f"{value:g} must be {'>' if open_lo else '>='} {lo:g}")
-    if hi is not None and value > hi:
-        raise InputError(option, f"{value:g} must be <= {hi:g}")
-    return value

@@ -21,6 +21,10 @@ up axis (and whether they were guessed), the load warnings, and where the visito
 * ``textures``: [{"name", "status": "found"|"missing", "path": str|null, "width": int|null,
   "height": int|null, "materials": [material names using it]}] — one per distinct texture.
 * ``warnings``: [str].
+* ``storeys``: [{"name", "elevation_m"}] lowest first (file-frame height of each storey's
+  level, metres); ``rooms``: [{"name", "long_name", "storey"}]; ``site``: null or
+  {"latitude_deg", "longitude_deg", "north_deg"} (each may be null).  IFC models only; other
+  formats give [] and null.
 * ``spawn``: where the visitor starts (`archwalk.walk.spawn`), or null for a model of more than
   ``INFO_SPAWN_MAX_TRIANGLES`` triangles (the search needs the collision structure, seconds to
   build there): {"eye_m": [x, y, z] file frame metres, "yaw_deg" (0 looks north along -Z, 90
@@ -131,7 +135,39 @@ def describe(scene, file) -> dict:
         "materials": materials,
         "textures": textures,
         "warnings": list(scene.warnings),
+        "storeys": [{"name": st.name, "elevation_m": float(st.elevation_m)}
+                    for st in getattr(scene, "storeys", [])],
+        "rooms": [{"name": r.name, "long_name": r.long_name, "storey": r.storey}
+                  for r in getattr(scene, "rooms", [])],
+        "site": _site(getattr(scene, "site", None)),
     }
+
+
+def _site(site) -> dict | None:
+    if site is None:
+        return None
+    return {"latitude_deg": site.latitude_deg, "longitude_deg": site.longitude_deg,
+            "north_deg": site.north_deg}
+
+
+def _building_lines(info: dict) -> list[str]:
+    """Storeys, rooms and site (IFC); nothing for models without them."""
+    lines = []
+    if info["storeys"]:
+        lines.append(f"storeys ({len(info['storeys'])}):")
+        lines.extend(f"  {st['name']}: elevation {st['elevation_m']:.3f} m"
+                     for st in info["storeys"])
+    if info["rooms"]:
+        lines.append(f"rooms ({len(info['rooms'])}):")
+        lines.extend(f"  {r['name']} {r['long_name']}".rstrip()
+                     + (f" ({r['storey']})" if r["storey"] else "") for r in info["rooms"])
+    site = info["site"]
+    if site is not None:
+        place = ("-" if site["latitude_deg"] is None
+                 else f"{site['latitude_deg']:.6f}, {site['longitude_deg']:.6f}")
+        north = "-" if site["north_deg"] is None else f"{site['north_deg']:.2f} deg"
+        lines.append(f"site:      latitude, longitude {place}; true north {north}")
+    return lines
 
 
 def _spawn(scene) -> dict | None:
@@ -199,6 +235,7 @@ def format_text(info: dict) -> str:
         lines.append(f"  {tex['status']:<7} {tex['path'] or tex['name']}{size}")
     lines.append(f"warnings ({len(info['warnings'])}):")
     lines.extend(f"  {w}" for w in info["warnings"])
+    lines.extend(_building_lines(info))
     if "spawn" in info:
         lines.extend(_spawn_lines(info["spawn"], info["triangle_count"]))
     return "\n".join(lines) + "\n"

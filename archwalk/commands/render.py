@@ -16,6 +16,10 @@ What the file holds, by ``--aov``:
 * ``id``: 16-bit greyscale PNG of object index + 1 (0 = sky; ids above 65535 are written as
   65535); a table ``id<TAB>name`` of the objects in the image goes to stdout (in the
   ``--stats`` JSON as ``ids`` instead).
+* ``irradiance`` (OUT must end with .tif/.tiff): float32 TIFF of three pages R, G, B — the
+  linear irradiance in E / pi units lighting each pixel's surface besides the direct sun
+  (before SSAO): the baked bounce light with ``--gi``, else the hemisphere ambient; sky = 0
+  (`archwalk.commands.gi_render`).
 * ``ao``: 8-bit greyscale PNG of the blurred ambient occlusion, 255 = unoccluded (all 255 with
   ``--no-ssao``).  ``ao-raw``: the same before the blur — at half width and height unless
   full-resolution SSAO is set.
@@ -27,8 +31,14 @@ override it), ``--no-shadows``, ``--shadow-map-size N``, ``--no-fxaa``, ``--moti
 ``--motion-blur-samples N``; ``--prev-eye X,Y,Z`` / ``--prev-target X,Y,Z`` give the previous
 frame's camera (defaults: ``--eye`` / ``--target``) and turn motion blur on for a blurred still.
 
+Bounce light (`archwalk.commands.gi_render`): ``--gi`` bakes the probe grid for the scene and
+the sun (through the cache in ``<cache>/gi``; ``--no-cache`` bakes afresh) and lights the frame
+with it instead of the hemisphere ambient; ``--gi-quality low|medium|high``.  Off by default,
+so that images stay those of the analytic ambient unless asked.
+
 ``--stats`` prints the frame's `FrameStats` as one JSON object on stdout (per-pass times measured
-with ctx.finish() bracketing), plus ``camera`` (eye, forward direction, fov) and ``image`` (the path written).
+with ctx.finish() bracketing), plus ``gi`` with ``--gi`` (bake_s, cached, probes,
+active_probes, rays, mrays_per_s), ``camera`` (eye, forward direction, fov) and ``image`` (the path written).
 """
 
 from __future__ import annotations
@@ -36,16 +46,16 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 
 import numpy as np
 
-from archwalk.commands.common import add_load_arguments, load_scene_for_cli
+from archwalk.commands.common import add_load_arguments, load_scene_for_cli, parse_size
 from archwalk.commands.effects import add_previous_camera_arguments
+from archwalk.commands.gi_render import add_gi_arguments, gi_options_from_args
 from archwalk.commands.image_flags import add_image_arguments, image_options_from_args
 from archwalk.errors import InputError
 
-AOV_CHOICES = ("beauty", "albedo", "normal", "depth", "id", "ao", "ao-raw")
+AOV_CHOICES = ("beauty", "albedo", "normal", "depth", "id", "ao", "ao-raw", "irradiance")
 MAX_SIDE = 8192
 MAX_PIXELS = 4096 * 4096   # the G-buffer takes ~36 bytes a pixel: 0.6 GB at this size
 IMAGE_EXTENSIONS = (".png", ".tif", ".tiff")
@@ -63,24 +73,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="what to write (default beauty)")
     parser.add_argument("--stats", action="store_true", help="print frame statistics as JSON")
     add_image_arguments(parser)
+    add_gi_arguments(parser)
     add_previous_camera_arguments(parser)
     add_load_arguments(parser)
 
 
 # -- argument validation -------------------------------------------------------------------
-def parse_size(text: str) -> tuple[int, int]:
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text or "")
-    if not m:
-        raise InputError("--size", f"{text!r} is not WIDTHxHEIGHT in pixels, e.g. 1280x720")
-    w, h = int(m.group(1)), int(m.group(2))
-    if not (1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE):
-        raise InputError("--size", f"{w}x{h}: each side must be 1..{MAX_SIDE} pixels")
-    if w * h > MAX_PIXELS:
-        raise InputError("--size", f"{w}x{h} is {w * h} pixels, more than the {MAX_PIXELS} "
-                         "(4096x4096) allowed")
-    return w, h
-
-
 def parse_point(text: str | None, option: str) -> np.ndarray | None:
     if text is None:
         return None
@@ -159,14 +157,18 @@ def save_image(image, path: str) -> None:
 def run(args: argparse.Namespace) -> int:
     from archwalk.render.options import RenderOptions
 
-    size = parse_size(args.size)
+    size = parse_size(args.size, MAX_SIDE, MAX_PIXELS)
     options = image_options_from_args(args, RenderOptions())   # bad flags fail before the load
+    options = gi_options_from_args(args, options)
     fov = options.fov_y_deg
     eye = parse_point(args.eye, "--eye")
     target = parse_point(args.target, "--target")
     if eye is not None and target is not None and np.linalg.norm(target - eye) < 1e-6:
         raise InputError("--target", "must differ from --eye")
     ext = check_output(args.output)
+    if args.aov == "irradiance" and ext not in (".tif", ".tiff"):
+        raise InputError("-o", f"{args.output}: --aov irradiance is written as a float32 TIFF "
+                               "(.tif/.tiff)")
     prev_eye = parse_point(args.prev_eye, "--prev-eye")
     prev_target = parse_point(args.prev_target, "--prev-target")
 
@@ -181,19 +183,38 @@ def run(args: argparse.Namespace) -> int:
     from archwalk.render.context import create_offscreen_context
     from archwalk.render.renderer import Renderer
 
+    grid, gi_stats = None, None
+    if options.gi:
+        from archwalk.commands.gi_render import bake_for_render
+
+        grid, gi_stats = bake_for_render(scene, options, use_cache=args.use_cache is not False)
     ctx = create_offscreen_context()
     renderer = Renderer(ctx, options)
     try:
         renderer.set_scene(scene)
+        renderer.set_irradiance(grid)
         if previous is not None:
             renderer.pass_named("motion_blur").previous_camera = previous
-        aov = args.aov.replace("-", "_")      # the renderer's name: ao-raw -> ao_raw
-        stats = renderer.render(camera, size, output=aov, profile=args.stats)
-        data = renderer.read_aov(aov)
+        if args.aov == "irradiance":
+            stats = renderer.render(camera, size, output="depth", extra_outputs=("normal",),
+                                    profile=args.stats)
+            depth, normal = renderer.read_aov("depth"), renderer.read_aov("normal")
+        else:
+            aov = args.aov.replace("-", "_")      # the renderer's name: ao-raw -> ao_raw
+            stats = renderer.render(camera, size, output=aov, profile=args.stats)
+            data = renderer.read_aov(aov)
     finally:
         renderer.release()
         ctx.release()
-    save_image(encode_aov(args.aov, data, ext), args.output)
+    if args.aov == "irradiance":
+        from archwalk.commands.gi_render import pixel_irradiance, save_irradiance_tiff
+        from archwalk.render.frame import sun_direction
+
+        sun = sun_direction(options.sun_azimuth_deg, options.sun_elevation_deg)
+        save_irradiance_tiff(pixel_irradiance(grid, camera, depth, normal, scene.origin_m, sun),
+                             args.output)
+    else:
+        save_image(encode_aov(args.aov, data, ext), args.output)
 
     ids = {}
     if args.aov == "id":
@@ -203,6 +224,8 @@ def run(args: argparse.Namespace) -> int:
     if args.stats:
         out = stats.to_dict()
         out["image"] = os.path.abspath(args.output)
+        if gi_stats is not None:
+            out["gi"] = gi_stats
         out["camera"] = {"eye_m": [float(c) for c in camera.position_m],
                          "forward": [float(c) for c in camera.forward()],
                          "fov_y_deg": camera.fov_y_deg}

@@ -27,8 +27,12 @@ import os
 import sys
 from pathlib import Path
 
+from archwalk import options_schema as schema
+from archwalk.app.options import ViewerOptions
 from archwalk.commands.image_flags import add_image_arguments, image_options_from_args
 from archwalk.errors import InputError
+
+VIEWER_FLAGS = ("fullscreen", "vsync")
 
 _SCRIPTING_HELP = """\
 keys: W/A/S/D or arrows move, Shift runs, Space/C up/down in fly mode (Space jumps when
@@ -42,16 +46,16 @@ folder; ARCHWALK_SCREENSHOT_DIR overrides) and their paths printed on stdout."""
 
 
 def parse_size(text: str) -> tuple[int, int]:
-    """``"1280x720"`` -> (1280, 720); both at least 1 pixel, at most 16384."""
-    parts = text.lower().replace("*", "x").split("x")
+    """``"1280x720"`` -> (1280, 720): the window size, each side 1..16384 pixels (the range of
+    `ViewerOptions.width`/``height``); argparse's type for ``--size``
+    (`archwalk.commands.common.parse_size` does the parsing)."""
+    from archwalk.app.options import MAX_WINDOW_SIDE_PX
+    from archwalk.commands.common import parse_size as parse_pixels
+
     try:
-        w, h = (int(p) for p in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT in pixels, e.g. 1280x720, "
-                                         f"not {text!r}") from None
-    if not (1 <= w <= 16384 and 1 <= h <= 16384):
-        raise argparse.ArgumentTypeError(f"size {text!r} is out of range (1..16384 pixels)")
-    return w, h
+        return parse_pixels(text, MAX_WINDOW_SIDE_PX)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(exc.message) from None
 
 
 def parse_frame_list(text: str) -> frozenset[int]:
@@ -97,10 +101,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     win = parser.add_argument_group("window")
     win.add_argument("--size", type=parse_size, metavar="WxH", default=None,
                      help="initial window size in screen pixels (default 1280x720 or saved)")
-    win.add_argument("--fullscreen", action="store_true",
-                     help="open full-screen on the primary monitor")
-    win.add_argument("--no-vsync", dest="vsync", action="store_false", default=None,
-                     help="do not wait for the display refresh")
+    schema.add_flags(win, ViewerOptions, VIEWER_FLAGS)
     win.add_argument("--panel", dest="panel", action="store_true", default=None,
                      help="show the panel (F1) from the start (default: only with no FILE)")
     win.add_argument("--no-panel", dest="panel", action="store_false",
@@ -206,20 +207,19 @@ def _scene_or_error(path: str, args, settings, gui: bool):
         return sample, exc.one_line()
 
 
-def settings_from_args(args):
-    """The saved settings with this command line's flags applied on top."""
-    from archwalk import settings as settings_mod
-    from archwalk.commands.common import load_options_from_args
+def settings_from_args(args, saved=None):
+    """The saved settings (``saved``, default: read them) with this command line's flags
+    applied on top."""
+    import copy
 
-    settings = settings_mod.load()
+    from archwalk import settings as settings_mod
+    from archwalk.commands.common import load_options_from_args, options_from_args
+
+    settings = settings_mod.load() if saved is None else copy.deepcopy(saved)
     settings.load = load_options_from_args(args, settings.load)
-    v = settings.viewer
+    settings.viewer = options_from_args(args, settings.viewer, VIEWER_FLAGS)
     if args.size is not None:
-        v.width, v.height = args.size
-    if args.fullscreen:
-        v.fullscreen = True
-    if args.vsync is not None:
-        v.vsync = args.vsync
+        settings.viewer.width, settings.viewer.height = args.size
     # The same flags, checks and messages as 'archwalk render'.
     settings.render = image_options_from_args(args, settings.render)
     return settings
@@ -270,7 +270,7 @@ def run(args) -> int:
     path = Path(args.file) if args.file else sample_house_path()
     _check_paths(args)
     loaded = settings_mod.load()
-    settings = settings_from_args(args)
+    settings = settings_from_args(args, loaded)
     from_cli = copy.deepcopy(settings)
     scene, error = _scene_or_error(os.fspath(path), args, settings, started_without_terminal(args))
     panel = args.panel if args.panel is not None else (not args.file or bool(args.panel_open))

@@ -14,7 +14,9 @@ Prints (``--json``: one object with these keys): ``start_m`` / ``end_m`` (eye, f
 the object in the way, or null), ``floor_y_m`` (file-frame height of the last floor stood on, or
 null), ``min_clearance_m`` (the smallest distance between the body above step height and any
 triangle along the path; null when nothing came within 2 m), ``steps``, ``simulated_s``,
-``mode``, ``collision``, ``disagreements`` and ``compared`` (ray vs ID buffer, "both" only).
+``mode``, ``collision``, ``disagreements`` and ``compared`` (ray vs ID buffer, "both" only),
+``rooms`` (the rooms passed through, in order: `archwalk.walk.room_lookup.rooms_along` at
+``ROOM_PROBE_M`` above the feet; empty for models without rooms, i.e. all but IFC).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from archwalk.errors import InputError
 CLEARANCE_REACH_M = 2.0
 STUCK_WINDOW_S = 0.5
 STUCK_PROGRESS_M = 0.01
+ROOM_PROBE_M = 0.5  # rooms are looked up this far above the feet (inside a room's volume)
 
 
 def _vector(text: str, flag: str) -> np.ndarray:
@@ -73,21 +76,23 @@ def _check(args) -> None:
         raise InputError("--fps", f"must be between 1 and 1000, got {args.fps}")
 
 
-def make_collider(kind: str, scene, caster, options):
-    """(collider, GL resources to release) for ``--collision``."""
-    from archwalk.walk.collide import BothCollider, RayCollider
+def _offscreen_collider(kind: str, scene, caster, options):
+    """`archwalk.probe.factory.make_collider` for ``--collision``, on an offscreen EGL context of
+    its own (released with the rest), with the synchronous ID-buffer probe: exact per-step
+    answers, and a simulated walk draws no frames a late read-back could overlap with."""
+    from archwalk.probe.factory import make_collider as make
 
-    ray = RayCollider(caster, max_slope_deg=options.max_slope_deg)
     if kind == "ray":
-        return ray, []
+        return make(kind, scene, caster, options)
     from archwalk.render.context import create_offscreen_context
-    from archwalk.render.idprobe import IdProbe, IdProbeCollider
 
     ctx = create_offscreen_context()
-    probe = IdProbe(ctx, scene, resolution=min(max(int(options.idprobe_resolution), 4), 512))
-    idc = IdProbeCollider(probe, max_slope_deg=options.max_slope_deg)
-    collider = idc if kind == "idbuffer" else BothCollider(ray, idc)
-    return collider, [probe, ctx]
+    try:
+        collider, resources = make(kind, scene, caster, options, ctx, asynchronous=False)
+    except BaseException:
+        ctx.release()
+        raise
+    return collider, resources + [ctx]
 
 
 def _clearance(controller, caster) -> float:
@@ -113,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     options.collision = args.collision
     if args.speed is not None:
         options.walk_speed_m_s = float(args.speed)
-    collider, resources = make_collider(args.collision, scene, caster, options)
+    collider, resources = _offscreen_collider(args.collision, scene, caster, options)
     try:
         if replay:
             ctrl = replay.make_controller(collider, origin_m=scene.origin_m)
@@ -172,6 +177,7 @@ def _simulate(ctrl, frames, vertical, caster, args, scene, options, FrameInput) 
     if frames is None:
         max_t = args.distance / speed * 4.0 + 2.0
     prev = ctrl.eye_m
+    path = [ctrl.feet_m]
     index = 0
     while True:
         if frames is not None:
@@ -193,6 +199,7 @@ def _simulate(ctrl, frames, vertical, caster, args, scene, options, FrameInput) 
         delta = eye - prev
         travelled += float(np.linalg.norm(delta if fly else delta[[0, 2]]))
         prev = eye
+        path.append(ctrl.feet_m)
         clearance = min(clearance, _clearance(ctrl, caster))
         history.append((sim_t, travelled))
         if frames is None:
@@ -218,7 +225,16 @@ def _simulate(ctrl, frames, vertical, caster, args, scene, options, FrameInput) 
         "min_clearance_m": None if not math.isfinite(clearance) else clearance,
         "steps": stats["steps"], "simulated_s": sim_t,
         "disagreements": stats.get("disagreements", 0), "compared": stats.get("compared", 0),
+        "rooms": _rooms_passed(scene, path),
     }
+
+
+def _rooms_passed(scene, feet_path) -> list[str]:
+    from archwalk.walk.room_lookup import rooms_along
+
+    if not getattr(scene, "rooms", None):
+        return []
+    return rooms_along(scene, np.asarray(feet_path) + np.array([0.0, ROOM_PROBE_M, 0.0]))
 
 
 def format_text(r: dict) -> str:
@@ -240,6 +256,8 @@ def format_text(r: dict) -> str:
                           else f"{r['min_clearance_m']:.3f} m (minimum along the path)"),
         f"steps       {r['steps']} ({r['simulated_s']:.2f} s simulated)",
     ]
+    if r.get("rooms"):
+        lines.append("rooms       " + ", ".join(r["rooms"]))
     if r["collision"] == "both":
         lines.append(f"id buffer   {r['disagreements']} disagreements in {r['compared']} compared steps")
     return "\n".join(lines) + "\n"

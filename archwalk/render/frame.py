@@ -3,6 +3,7 @@ camera-relative), the visible draws after culling, the sun, and counters for `Fr
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import asdict, dataclass, field
 
@@ -35,6 +36,27 @@ def set_uniforms(program, values: dict) -> None:
             program[name].value = value
 
 
+class CameraHistory:
+    """The previous frame's camera (a deep copy) and size (pixels): motion blur's input.  The
+    renderer owns one and calls `remember` after each frame; `rewind` undoes that before the
+    same frame is rendered again (an AOV read back later), so it gets the same blur."""
+
+    def __init__(self):
+        self.previous_camera = None
+        self.previous_size: tuple[int, int] | None = None
+        self._before = None
+
+    def remember(self, camera, size) -> None:
+        self._before = (self.previous_camera, self.previous_size)
+        self.previous_camera = copy.deepcopy(camera)
+        self.previous_size = (int(size[0]), int(size[1]))
+
+    def rewind(self) -> None:
+        if self._before is not None:
+            self.previous_camera, self.previous_size = self._before
+            self._before = None
+
+
 @dataclass
 class Frame:
     """Inputs of one frame, built by the renderer, read by the passes."""
@@ -58,13 +80,16 @@ class Frame:
     shadow_draw_calls: int = 0
     shadow_triangles: int = 0
     objects_occluded: int = 0         # in the frustum but hidden behind others (render.occlusion)
-    shadow: object = None             # ShadowLookup of the sun's map (passes/shadow_map.py) or None
+    history: CameraHistory = field(default_factory=CameraHistory)   # the frame before
+    irradiance: object = None         # baked bounce light on the GPU (render.irradiance) or None
 
     @classmethod
-    def build(cls, size, camera, gpu_scene, options, reversed_z, near_m, far_m):
+    def build(cls, size, camera, gpu_scene, options, reversed_z, near_m, far_m,
+              history: CameraHistory | None = None):
         w, h = size
         frame = cls(size=(w, h), camera=camera, gpu_scene=gpu_scene, options=options,
                     reversed_z=reversed_z, near_m=near_m, far_m=far_m,
+                    history=history if history is not None else CameraHistory(),
                     sun_dir=sun_direction(options.sun_azimuth_deg, options.sun_elevation_deg))
         origin = gpu_scene.origin_m if gpu_scene is not None else np.zeros(3)
         frame.view_rel = camera.view_matrix_relative(origin)

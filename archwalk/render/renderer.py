@@ -21,17 +21,16 @@ import time
 
 import numpy as np
 
-from archwalk.render.frame import Frame, FrameStats
+from archwalk.render.frame import CameraHistory, Frame, FrameStats
 from archwalk.render.framegraph import FrameGraph
 from archwalk.render.gl_extras import GLExtras
 from archwalk.render.gpu_timing import METHOD_NONE, PassTimer, probe_timer_queries
 from archwalk.render.gpu_scene import GpuScene
+from archwalk.render.irradiance import GpuIrradiance
 from archwalk.render.options import RenderOptions
 from archwalk.render.passes import FullscreenProgram, GBufferPass, GlassPass, LightingPass, TonemapPass
 from archwalk.render.passes import AOBlurPass, AOUpsamplePass, SSAOPass
 from archwalk.render.passes import FxaaPass, MotionBlurPass, ShadowMapPass
-from archwalk.render.passes.shadow_map import shadow_map_size
-from archwalk.render.postchain import wire_post_chain
 from archwalk.render.passes.ssao import read_ao_texture
 from archwalk.render.projection import boxes_outside_frustum, depth_to_distance
 from archwalk.render.projection import projection_matrix
@@ -40,12 +39,12 @@ from archwalk.views import far_plane_for_bounds
 
 AOVS = ("beauty", "albedo", "normal", "depth", "id", "ao", "ao_raw")
 AO_AOVS = ("ao", "ao_raw")     # all 1 when SSAO is off (no pass runs for them)
-# The LDR chain: whichever of these runs last writes "beauty" (archwalk.render.postchain).
-POST_CHAIN = ("tonemap", "fxaa", "motion_blur")
-# The passes in execution order; the frame graph runs those the requested output needs.
-# A new pass (SSAO, blur, shadows, FXAA, motion blur) is one class + its GLSL, listed here.
-PIPELINE = (GBufferPass, GlassPass, SSAOPass, AOBlurPass, AOUpsamplePass, LightingPass,
-            TonemapPass, FxaaPass, MotionBlurPass)
+# The passes in execution order; each frame the graph runs those the requested output needs.
+# A new pass is one class + its GLSL, listed here at its place (a pass reads only what an
+# earlier one wrote); an LDR post-process joins the chain, whose last running pass writes
+# "beauty" (docs/architecture.md, "How to add a render pass").
+PIPELINE = (ShadowMapPass, GBufferPass, GlassPass, SSAOPass, AOBlurPass, AOUpsamplePass,
+            LightingPass, TonemapPass, FxaaPass, MotionBlurPass)
 MAX_SIZE = 8192
 
 
@@ -59,19 +58,19 @@ def albedo_to_srgb8(stored: np.ndarray) -> np.ndarray:
 class Renderer:
     """Owns every GL object it creates; `release` frees them all."""
 
-    def __init__(self, ctx, options: RenderOptions | None = None):
+    def __init__(self, ctx, options: RenderOptions | None = None, pipeline=PIPELINE):
+        """``pipeline``: the pass classes in execution order, each made as ``cls(ctx)``."""
         self.ctx = ctx
         self.options = options or RenderOptions()
         self._extras = GLExtras.load(ctx)
         self.reversed_z_available = self._extras is not None
         self.graph = FrameGraph(ctx, float_depth=self._float_depth if self._extras else None)
-        for cls in PIPELINE:
+        for cls in pipeline:
             self.graph.add_pass(cls(ctx))
         self._present = FullscreenProgram(ctx, "present.frag.glsl")
-        # the sun's shadow map: a fixed-size texture cached across frames, so not in the graph
-        self.shadow_pass = ShadowMapPass(
-            ctx, shadow_map_size(getattr(self.options, "shadow_map_size", 2048)))
+        self.camera_history = CameraHistory()     # motion blur's input: the frame before
         self.gpu_scene: GpuScene | None = None
+        self.irradiance: GpuIrradiance | None = None    # baked bounce light (set_irradiance)
         self._last: tuple | None = None      # (camera copy, size, reversed_z, near, far, sinks)
         self._graph_reversed_z = self._uses_reversed_z()
         self._timer: PassTimer | None = None    # made (and probed) by the first profiled frame
@@ -87,6 +86,11 @@ class Renderer:
     def pass_named(self, name: str):
         return next(p for p in self.graph.passes if p.name == name)
 
+    @property
+    def shadow_pass(self):
+        """The sun's shadow-map pass (owner of the imported ``shadow_map`` resource)."""
+        return self.pass_named("shadow_map")
+
     # -- scene ---------------------------------------------------------------------------
     def set_scene(self, scene) -> None:
         """Upload ``scene`` (releasing the previous one); None clears it."""
@@ -96,6 +100,17 @@ class Renderer:
         self._last = None
         if scene is not None:
             self.gpu_scene = GpuScene(self.ctx, scene, anisotropy=self.options.anisotropy)
+
+    def set_irradiance(self, grid) -> None:
+        """Use the baked bounce light ``grid`` (an `archwalk.gi.probes.ProbeGrid` in the current
+        scene's frame, baked for the sun the options give) in place of the hemisphere ambient;
+        None goes back to the ambient.  The previous grid's textures are released."""
+        if self.irradiance is not None:
+            self.irradiance.release()
+            self.irradiance = None
+        self._last = None
+        if grid is not None:
+            self.irradiance = GpuIrradiance(self.ctx, grid)
 
     # -- frame ---------------------------------------------------------------------------
     def _cull(self, frame: Frame) -> tuple[int, int]:
@@ -168,47 +183,24 @@ class Renderer:
         if reversed_z != self._graph_reversed_z:
             self.graph.invalidate()    # the depth texture's storage differs: reallocate
             self._graph_reversed_z = reversed_z
-        for p in self.graph.passes:     # passes whose resources follow the options (SSAO)
-            if hasattr(p, "configure"):
-                p.configure(self.options)
         if not self.options.ssao:       # no pass produces AO: read_aov gives all-1 images
             sinks = tuple(s for s in sinks if s not in AO_AOVS) or ("beauty",)
         self.graph.set_size((w, h))
         near, far = self.near_far(camera)
-        frame = Frame.build((w, h), camera, self.gpu_scene, self.options, reversed_z, near, far)
+        frame = Frame.build((w, h), camera, self.gpu_scene, self.options, reversed_z, near, far,
+                            history=self.camera_history)
+        frame.irradiance = self.irradiance
         n_visible, n_culled = self._cull(frame)
-        folded = self._wire_post_chain(frame)
         plan = self.graph.compile(sinks, frame)
-        # before clip control changes: the shadow map's projection uses GL's default clip z
-        self.shadow_pass.enabled = bool(getattr(self.options, "shadows", True))
-        self.shadow_pass.size_px = shadow_map_size(getattr(self.options, "shadow_map_size", 2048))
-        if any(p.name == "lighting" for p in plan.run):
-            shadow_skipped, shadow_ms = self.shadow_pass.run(frame, profile=profile)
-        else:
-            shadow_skipped, shadow_ms = "output not needed", None
         self._probe_ms = 0.0
         timer = self._pass_timer() if profile else None    # (probes GL before clip control)
         probe_ms = self._probe_ms
-        if reversed_z:
-            self._extras.clip_zero_to_one(True)
-        try:
-            timings = self.graph.execute(plan, frame, profile=profile, timer=timer)
-        finally:
-            if reversed_z:
-                self._extras.clip_zero_to_one(False)
-        self.pass_named("motion_blur").remember(frame)
+        timings = self.graph.execute(
+            plan, frame, profile=profile, timer=timer,
+            clip_zero_to_one=self._extras.clip_zero_to_one if reversed_z else None)
+        self.camera_history.remember(camera, (w, h))
         passes_run = [p.name for p in plan.run]
         skipped = dict(plan.skipped)
-        if "beauty" in sinks:      # (a depth-only frame needs no post chain at all)
-            for name, why in folded.items():
-                if name in skipped:
-                    skipped[name] = why
-        if shadow_skipped is None:
-            passes_run.insert(0, "shadow_map")
-            if shadow_ms is not None:
-                timings = {"shadow_map": shadow_ms, **timings}
-        else:
-            skipped = {"shadow_map": shadow_skipped, **skipped}
         self._last = (_copy_camera(camera), (w, h), reversed_z, near, far, sinks)
         return FrameStats(
             size=(w, h), output=output, passes_run=passes_run,
@@ -221,26 +213,6 @@ class Renderer:
             shadow_draw_calls=frame.shadow_draw_calls, shadow_triangles=frame.shadow_triangles,
             textured_draw_calls=frame.textured_draw_calls,
             objects_occluded=frame.objects_occluded)
-
-    def _wire_post_chain(self, frame) -> dict:
-        """Set the LDR chain's inputs and outputs for ``frame`` (`archwalk.render.postchain`);
-        returns {pass name: why it is folded into another}.  The tone map folds into the
-        lighting pass when ``options.fold_tonemap`` (the default; glass is composited in
-        lighting, see `archwalk.render.passes.glass`): one full-screen pass boundary less,
-        ~2.5 / 8.5 ms at 640x360 / 1280x720 on llvmpipe (benchmarks/bench_frame.py)."""
-        lighting, tonemap = self.pass_named("lighting"), self.pass_named("tonemap")
-        rest = [self.pass_named(n) for n in POST_CHAIN[1:]]
-        fold = bool(getattr(self.options, "fold_tonemap", True))
-        if fold:
-            _, folded = wire_post_chain([lighting] + rest, frame)
-            tonemap.enabled = False
-            tonemap.writes = lighting.writes     # the same image: listed as folded, not run
-            folded[tonemap.name] = "folded into lighting"
-        else:
-            lighting.set_fold(None)
-            tonemap.enabled = True
-            _, folded = wire_post_chain([tonemap] + rest, frame)
-        return folded
 
     def _pass_timer(self) -> PassTimer:
         """The per-pass timer; the first call runs the `gpu_timer_queries` capability probe."""
@@ -257,7 +229,7 @@ class Renderer:
             raise RuntimeError("nothing rendered yet")
         if name not in self.graph.produced:
             camera, size, _, _, _, sinks = self._last
-            self.pass_named("motion_blur").rewind()    # the same frame again, same blur
+            self.camera_history.rewind()    # the same frame again, the same blur
             self.render(camera, size, output=name, extra_outputs=sinks)
 
     # -- output --------------------------------------------------------------------------
@@ -324,13 +296,13 @@ class Renderer:
         if self.gpu_scene is not None:
             self.gpu_scene.release()
             self.gpu_scene = None
+        if self.irradiance is not None:
+            self.irradiance.release()
+            self.irradiance = None
         self.graph.release()
         if self._timer is not None:
             self._timer.release()
             self._timer = None
-        if self.shadow_pass is not None:
-            self.shadow_pass.release()
-            self.shadow_pass = None
         if self._present is not None:
             self._present.release()
             self._present = None

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import re
 from importlib import resources
+from pathlib import Path, PurePath
 
 _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$')
 # Mesa: "0:12(3): error: ..."; NVIDIA: "0(12) : error ..."
@@ -22,7 +23,14 @@ class ShaderError(RuntimeError):
     """A GLSL file is missing, includes itself, or does not compile; the message names the file."""
 
 
-def read_shader_file(name: str) -> str:
+def read_shader_file(name) -> str:
+    """A file of archwalk/shaders by name, or any file given as a `pathlib.Path` (a pass kept
+    outside the package; its ``#include``s still come from archwalk/shaders)."""
+    if isinstance(name, PurePath):
+        try:
+            return Path(name).read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ShaderError(f"shader file {str(name)!r} cannot be read ({exc})") from None
     try:
         return resources.files("archwalk.shaders").joinpath(name).read_text(encoding="utf-8")
     except (FileNotFoundError, OSError) as exc:
@@ -39,12 +47,12 @@ def load_source(name: str, defines: dict | None = None) -> tuple[str, list[str]]
 
     def expand(fname: str, stack: tuple[str, ...]):
         if fname in stack:
-            raise ShaderError(f"shader include cycle: {' -> '.join(stack + (fname,))}")
+            raise ShaderError(f"shader include cycle: {' -> '.join(map(str, stack + (fname,)))}")
         if fname in done:
             return
         done.add(fname)
         number = len(files)
-        files.append(fname)
+        files.append(str(fname))
         lines.append(f"#line 1 {number}")
         for lineno, line in enumerate(read_shader_file(fname).splitlines(), start=1):
             match = _INCLUDE.match(line)

@@ -14,12 +14,14 @@ A collider answers, in the scene frame (metres, float64):
   motion; `BothCollider` compares the ray and ID-buffer answers here.
 * optional ``begin_frame(body, wish, frame_s, speed, mode)`` — called by the `Controller` once
   per frame before its steps; asynchronous colliders
-  (`archwalk.render.idprobe_async.AsyncIdProbeCollider`) submit their probes ahead of the body here.
+  (`archwalk.probe.async_collider.AsyncIdProbeCollider`) submit their probes ahead of the body here.
+* ``label`` and ``latency_frames`` — what the viewer's stats show: which collider runs and how
+  many frames late its answers are (`archwalk.probe.factory.describe`).
 
 `RayCollider` wraps the BVH `RayCaster` (or the brute-force `SoupCaster`); the ID-buffer
-colliders live with the renderer (`archwalk.render.idprobe.IdProbeCollider`, synchronous, and
-`AsyncIdProbeCollider`, read back frames late through `archwalk.walk.probecache`) because they
-own GL objects, and this package stays free of GL imports.
+colliders live in `archwalk.probe` (`IdProbeCollider`, synchronous, and
+`AsyncIdProbeCollider`, read back frames late) because they own GL objects, and this package
+stays free of GL imports.
 """
 
 from __future__ import annotations
@@ -109,6 +111,8 @@ class RayCollider:
 
     exact = True
     name = "ray"
+    label = "ray"
+    latency_frames = 0
 
     def __init__(self, caster, *, sweep_resolution: int = 32, max_slope_deg: float = 45.0):
         self.caster = caster
@@ -182,12 +186,13 @@ class BothCollider:
     ``object_mismatches``.  Counts are in ``stats``.
 
     Where the ID-buffer collider can work asynchronously (``submit`` / ``collect`` /
-    ``drain``, as `archwalk.render.idprobe.IdProbeCollider`), the comparison does not stall:
+    ``drain``, as `archwalk.probe.sync_collider.IdProbeCollider`), the comparison does not stall:
     each step's probe is submitted with the ray answer attached and compared when it is read
     back, the probe's latency later; `finish` compares the ones still in flight."""
 
     exact = True
     name = "both"
+    latency_frames = 0  # the body moves with the rays: no late answers
 
     def __init__(self, ray: RayCollider, idbuffer, *, tolerance_m: float = 0.05):
         self.ray = ray
@@ -195,6 +200,13 @@ class BothCollider:
         self.tolerance_m = float(tolerance_m)
         self.stats = {"compared": 0, "disagreements": 0, "max_distance_error_m": 0.0,
                       "object_mismatches": 0}
+
+    @property
+    def label(self) -> str:
+        probe = getattr(self.idbuffer, "probe", None)
+        late = getattr(probe, "latency_frames", None)
+        when = "every step" if late is None else f"{late} steps late"
+        return f"both (rays move; ID buffer compared {when})"
 
     def contacts(self, a, b, radius):
         return self.ray.contacts(a, b, radius)

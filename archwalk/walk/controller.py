@@ -59,7 +59,7 @@ class Controller:
               the starting mode.
     collider: None (nothing collides), a raw caster with ``capsule_contacts``/``cast_batch``
               (wrapped in `RayCollider`), or a collider from `archwalk.walk.collide` /
-              `archwalk.render.idprobe`.
+              `archwalk.probe`.
     eye_m:    starting eye position, file frame, metres.  yaw_deg/pitch_deg: see `Camera`.
     look_deg_per_px: mouse sensitivity.  invert_y: mouse up looks down.
     origin_m: the scene frame's origin in the file frame (``Scene.origin_m``).
@@ -85,6 +85,9 @@ class Controller:
         self.spawn_eye_m = np.asarray(eye_m, dtype=np.float64).reshape(3).copy()
         self.spawn_yaw_deg = _finite(yaw_deg)
         self.spawn_pitch_deg = _finite(pitch_deg)
+        # The `archwalk.walk.spawn.Spawn` the start came from (why, the doors found), when the
+        # caller searched for one; the spawn pose itself is spawn_eye_m / spawn_yaw_deg.
+        self.spawn = None
         self.teleport(self.spawn_eye_m, yaw_deg, pitch_deg)
 
     # -- pose -------------------------------------------------------------------------------

@@ -22,7 +22,6 @@ llvmpipe that is one full-size pass less per frame, and the blur runs on a quart
 
 from __future__ import annotations
 
-from archwalk.render.framegraph import ResourceDesc
 from archwalk.render.passes.base import FullscreenProgram, RenderPass
 from archwalk.render.passes.ssao import SKY_MASK
 
@@ -32,10 +31,9 @@ from archwalk.render.passes.ssao import SKY_MASK
 DEPTH_TOLERANCE = 0.03
 
 
-def lighting_ao_source(options) -> str | None:
-    """The AO resource the lighting pass reads under ``options`` (None: SSAO off)."""
-    if not options.ssao:
-        return None
+def lighting_ao_source(options) -> str:
+    """The AO resource the lighting pass reads (when produced) under ``options``' SSAO size and
+    blur; with ``ssao`` off no pass produces it."""
     if not options.ssao_half_res:
         return "ao"
     return "ao_half" if options.ssao_blur else "ao_raw"
@@ -46,41 +44,40 @@ class AOBlurPass(RenderPass):
     sky's value, then the blur draws depth-tested against SSAO's sky mark (same size as both)."""
 
     name = "ssao_blur"
-    reads = ("ao_raw", SKY_MASK)
 
     def __init__(self, ctx):
         super().__init__(ctx)
-        self.half_res = True
         self.programs = {
             True: FullscreenProgram(ctx, "ssao_blur.frag.glsl",
                                     {"HALF_GRID": 1, "TAP_LO": -1, "TAP_HI": 2}),
             False: FullscreenProgram(ctx, "ssao_blur.frag.glsl", {"TAP_LO": -1, "TAP_HI": 2}),
         }
 
-    def configure(self, options) -> None:
-        """Take ``ssao``, ``ssao_half_res`` and ``ssao_blur`` from a `RenderOptions`."""
-        self.half_res = bool(options.ssao_half_res)
-        self.enabled = bool(options.ssao) and bool(options.ssao_blur)
+    def setup(self, frame, builder) -> None:
+        options = frame.options
+        builder.read("ao_raw")
+        builder.read(SKY_MASK)
+        if options.ssao_half_res:
+            builder.write("ao_half", "rgba16f", "half")
+        else:
+            builder.read("depth")
+            builder.write("ao", "r8", "full")
+        if not (options.ssao and options.ssao_blur):
+            builder.skip("disabled")
 
-    @property
-    def writes(self) -> tuple:
-        # disabled it declares "ao", so a frame wanting AO reports it "disabled", not unneeded
-        if self.half_res and self.enabled:
-            return (ResourceDesc("ao_half", "rgba16f", "half"),)
-        return (ResourceDesc("ao", "r8", "full"),)
-
-    def render(self, frame, graph) -> None:
-        out = self.writes[0].name
+    def execute(self, frame, graph) -> None:
+        half_res = bool(frame.options.ssao_half_res)
+        out = graph.declaration(self).writes[0].name
         fbo = graph.framebuffer([out], SKY_MASK)
         fbo.use()
         fbo.depth_mask = False            # the mark stays; the colour gets the sky's value
         fbo.clear(1.0, 0.0, 0.0, 0.0)     # (AO 1, no depth plane), as the shader writes it
         values = frame.common_uniforms()
-        values.update({"u_step": 2 if self.half_res else 1, "u_tolerance": DEPTH_TOLERANCE})
+        values.update({"u_step": 2 if half_res else 1, "u_tolerance": DEPTH_TOLERANCE})
         textures = {"u_src": graph.texture("ao_raw")}
-        if not self.half_res:
+        if not half_res:
             textures["u_depth"] = graph.texture("depth")
-        self.programs[self.half_res].draw(fbo, textures, values, depth_func="<")
+        self.programs[half_res].draw(fbo, textures, values, depth_func="<")
 
     def release(self) -> None:
         for program in self.programs.values():
@@ -93,25 +90,27 @@ class AOUpsamplePass(RenderPass):
     for frames that ask for the AO AOV while SSAO runs at half size."""
 
     name = "ao_upsample"
-    writes = (ResourceDesc("ao", "r8", "full"),)
 
     def __init__(self, ctx):
         super().__init__(ctx)
-        self.source = "ao_half"
-        self.reads = (self.source, "depth")
         self.program = FullscreenProgram(ctx, "ssao_blur.frag.glsl", {"TAP_LO": 0, "TAP_HI": 1})
 
-    def configure(self, options) -> None:
-        source = lighting_ao_source(options)
-        self.enabled = source in ("ao_half", "ao_raw")
-        self.source = source if self.enabled else "ao_half"
-        self.reads = (self.source, "depth")
+    def setup(self, frame, builder) -> None:
+        options = frame.options
+        if not options.ssao_half_res:
+            return            # SSAO or its blur writes the full-size "ao": nothing to declare
+        builder.read(lighting_ao_source(options))
+        builder.read("depth")
+        builder.write("ao", "r8", "full")
+        if not options.ssao:
+            builder.skip("disabled")
 
-    def render(self, frame, graph) -> None:
+    def execute(self, frame, graph) -> None:
         values = frame.common_uniforms()
         values.update({"u_step": 2, "u_tolerance": DEPTH_TOLERANCE})
+        source = graph.declaration(self).reads[0]
         self.program.draw(graph.framebuffer(["ao"]),
-                          {"u_src": graph.texture(self.source), "u_depth": graph.texture("depth")},
+                          {"u_src": graph.texture(source), "u_depth": graph.texture("depth")},
                           values)
 
     def release(self) -> None:

@@ -1,10 +1,16 @@
 """The pass interface and the shared full-screen triangle.
 
-A pass declares ``name``, ``reads`` (resource names), ``optional_reads`` (used when produced this
-frame: check ``graph.available(name)``) and ``writes`` (`ResourceDesc`s), and implements
-``render(frame, graph)`` — getting its textures and framebuffers from the graph.
-``enabled`` switches it off by choice; ``active(frame)`` says whether this frame needs it.
-Adding a pass = a subclass here + its GLSL file + one `FrameGraph.add_pass` call.
+Each frame the graph calls ``setup(frame, builder)``: the pass declares what it reads and
+writes (`archwalk.render.framegraph.PassBuilder`), from ``frame`` and ``frame.options`` — a
+pass keeps no copy of the options — and says ``builder.skip(reason)`` when the frame gives it
+nothing to do.  If it runs, ``execute(frame, graph)`` draws, getting its textures and
+framebuffers from the graph (``graph.declaration(self)`` holds what it declared, with the LDR
+chain's names filled in).
+
+A pass whose reads and writes never change may list them as ``reads``, ``optional_reads`` and
+``writes`` (`ResourceDesc`s) and use ``enabled`` / ``active(frame)``: the default `setup`
+declares those.  Adding a pass = a subclass + its GLSL file + one line in the renderer's
+``PIPELINE`` (docs/architecture.md, "How to add a render pass").
 """
 
 from __future__ import annotations
@@ -15,23 +21,46 @@ from archwalk.render.shaders import build_program
 
 class RenderPass:
     name: str = ""
+    # a pass with fixed reads and writes may list them here instead of declaring in `setup`
     reads: tuple[str, ...] = ()
     optional_reads: tuple[str, ...] = ()
     writes: tuple = ()
+    # True: draws with GL's default clip depth range even while the frame uses reversed-Z
+    # (the shadow map's projection is made for it)
+    gl_default_clip: bool = False
 
     def __init__(self, ctx):
         self.ctx = ctx
         self.enabled = True
 
+    def setup(self, frame, builder) -> None:
+        """Declare this frame's reads and writes on ``builder``; the default declares the
+        class's fixed lists and skips the pass when it is not ``enabled`` or not `active`."""
+        for name in self.reads:
+            builder.read(name)
+        for name in self.optional_reads:
+            builder.read_optional(name)
+        for d in self.writes:
+            builder.write(d.name, d.format, d.size)
+        if not self.enabled:
+            builder.skip("disabled")
+        elif not self.active(frame):
+            builder.skip("nothing to do this frame")
+
     def active(self, frame) -> bool:
-        """False when this frame gives the pass nothing to do (it is then skipped)."""
+        """For the default `setup`: False when this frame gives the pass nothing to do."""
         return True
 
     def set_size(self, size: tuple[int, int]) -> None:
         """Frame size changed (the graph reallocates the textures; passes keep what they own)."""
 
+    def execute(self, frame, graph) -> None:
+        """Draw this frame (only called when the graph runs the pass); a pass may implement
+        ``render(frame, graph)`` instead."""
+        self.render(frame, graph)
+
     def render(self, frame, graph) -> None:
-        raise NotImplementedError
+        raise NotImplementedError(f"pass {self.name!r} implements neither execute nor render")
 
     def release(self) -> None:
         """Free what the pass itself created (programs, vertex arrays)."""
@@ -78,9 +107,10 @@ class FullscreenProgram:
 
 
 class FullscreenPass(RenderPass):
-    """A pass that is one `FullscreenProgram` reading ``reads`` as samplers ``u_<name>``."""
+    """A pass that is one `FullscreenProgram`: each resource it reads is sampler ``u_<name>``,
+    the LDR chain's image before it ``u_source``; it writes what it declared."""
 
-    fragment: str = ""
+    fragment = ""      # a file of archwalk/shaders, or a pathlib.Path to one elsewhere
 
     def __init__(self, ctx):
         super().__init__(ctx)
@@ -89,9 +119,13 @@ class FullscreenPass(RenderPass):
     def uniforms(self, frame) -> dict:
         return {}
 
-    def render(self, frame, graph) -> None:
-        fbo = graph.framebuffer([d.name for d in self.writes])
-        textures = {f"u_{name}": graph.texture(name) for name in self.reads}
+    def execute(self, frame, graph) -> None:
+        d = graph.declaration(self)
+        fbo = graph.framebuffer([w.name for w in d.writes])
+        textures = {f"u_{name}": graph.texture(name) for name in d.reads
+                    if name != d.chain_source}
+        if d.chain_source is not None:
+            textures["u_source"] = graph.texture(d.chain_source)
         values = frame.common_uniforms()
         values.update(self.uniforms(frame))
         self.fullscreen.draw(fbo, textures, values)

@@ -1,9 +1,9 @@
 """FXAA 3.11 pass (quality preset 12, subpixel 0.75, edge thresholds 0.166 / 0.0833) on the
 tone-mapped LDR image, before any UI.  GLSL: fxaa.frag.glsl.
 
-Its input and output names are set per frame by `archwalk.render.postchain.wire_post_chain`
-(tone map -> FXAA -> motion blur, the last one that runs writes "beauty"), so a disabled FXAA
-costs nothing and the final image keeps its name.
+A pass of the LDR chain (`archwalk.render.framegraph`: the last chain pass that runs writes
+"beauty"), so a disabled FXAA costs nothing and the final image keeps its name.  When motion
+blur runs too, it does FXAA on its still pixels and folds this pass.
 
 Two draws (GL >= 4.5, or any context with ``split_edges``): a cheap one copies the image and
 marks the pixels FXAA would change in a depth target (``fxaa_edges``, FXAA's own step 1: local
@@ -25,36 +25,33 @@ EDGES = ResourceDesc("fxaa_edges", "depth")     # 1 where FXAA changes the pixel
 
 class FxaaPass(RenderPass):
     name = "fxaa"
-    chain_output = "ldr_aa"     # what it writes when a later pass reads it
 
     def __init__(self, ctx):
         super().__init__(ctx)
-        self.reads = ("ldr",)
-        self.writes = (ResourceDesc(self.chain_output, "rgba8"), EDGES)
         self.fullscreen = FullscreenProgram(ctx, "fxaa.frag.glsl")
         self.edge_mask = FullscreenProgram(ctx, "fxaa.frag.glsl", {"EDGE_MASK": 1})
         self.split_edges = True
 
-    def configure(self, options) -> None:
-        """Follow `RenderOptions.fxaa` (called by the renderer before each frame)."""
-        self.enabled = bool(options.fxaa)
+    def setup(self, frame, builder) -> None:
+        builder.read_chain()
+        builder.write_chain("rgba8")
+        builder.write(EDGES.name, EDGES.format)
+        if not frame.options.fxaa:
+            builder.skip("disabled")
 
-    def set_io(self, source: str, target: str) -> None:
-        """Read LDR image ``source``, write ``target`` (both RGBA8 frame-sized resources)."""
-        self.reads = (source,)
-        self.writes = (ResourceDesc(target, "rgba8"), EDGES)
-
-    def render(self, frame, graph) -> None:
-        source = graph.texture(self.reads[0])
+    def execute(self, frame, graph) -> None:
+        declared = graph.declaration(self)
+        source = graph.texture(declared.chain_source)
+        target = declared.chain_target
         w, h = source.size
         textures, values = {"u_source": source}, {"u_texel": (1.0 / w, 1.0 / h)}
         # the edge walk and the final re-sample read between texels
         source.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
         try:
             if not self.split_edges:
-                self.fullscreen.draw(graph.framebuffer([self.writes[0].name]), textures, values)
+                self.fullscreen.draw(graph.framebuffer([target]), textures, values)
                 return
-            fbo = graph.framebuffer([self.writes[0].name], EDGES.name)
+            fbo = graph.framebuffer([target], EDGES.name)
             # every pixel written, its mark too: no clear needed
             self.edge_mask.draw(fbo, textures, values, depth_func="1", depth_write=True)
             # the triangle's depth (0, or 0.5 without clip control) is below the mark's 1 only

@@ -98,7 +98,7 @@ class GBufferPass(RenderPass):
         return {"u_base_color": material.base_color, "u_alpha_cutoff": cutoff,
                 "u_object_id": item.object_index + 1}
 
-    def render(self, frame, graph) -> None:
+    def execute(self, frame, graph) -> None:
         ctx = self.ctx
         with_id = graph.output_needed(self, "id")
         fbo = graph.framebuffer(["albedo", "normal"] + (["id"] if with_id else []), "depth")

@@ -37,7 +37,7 @@ class GlassPass(RenderPass):
     def active(self, frame) -> bool:
         return bool(frame.blend_draws)
 
-    def render(self, frame, graph) -> None:
+    def execute(self, frame, graph) -> None:
         ctx = self.ctx
         fbo = graph.framebuffer(["glass_over"], "depth")
         fbo.depth_mask = False

@@ -1,9 +1,13 @@
 """Camera motion blur by depth reprojection (GPU Gems 3 ch. 27).  GLSL: motion_blur.frag.glsl.
 
-The pass keeps the previous frame's camera (`remember`, called by the renderer after every
-frame, or `previous_camera` set directly for an offscreen still).  It is *inactive* — skipped,
-and the image is exactly the un-blurred one — when there is no previous camera or the camera
-did not move (same position, angles and field of view).
+The previous frame's camera and size are a frame input (``frame.history``, a
+`archwalk.render.frame.CameraHistory` the renderer keeps; `MotionBlurPass.previous_camera` sets
+it for an offscreen still).  The pass has nothing to do — skipped, and the image is exactly
+the un-blurred one — when there is no previous camera, the size changed, or the camera did not
+move (same position, angles and field of view).  Options: ``motion_blur``,
+``motion_blur_samples``, ``motion_blur_shutter``, ``motion_blur_max_px`` (clamped into range:
+a bad settings file must not crash).  When FXAA is on as well this pass folds it and does FXAA
+on the pixels that move less than half a pixel.
 
 Precision: the reprojection matrix takes offsets from the *current* eye (what the depth
 reconstruction gives, world axes) to the previous frame's clip space:
@@ -13,14 +17,13 @@ the CPU, so the large absolute coordinates of a georeferenced model cancel befor
 
 from __future__ import annotations
 
-import copy
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from archwalk.camera import perspective
 from archwalk.render.frame import mat_bytes
-from archwalk.render.framegraph import ResourceDesc
 from archwalk.render.options import RenderOptions
 from archwalk.render.passes.base import FullscreenProgram, RenderPass
 
@@ -111,104 +114,117 @@ def still_pixels_possible(frame, previous, shutter: float, max_blur_px: float) -
     return bool((length - (0.25 + 0.05 * length)).min() < 0.5)
 
 
+@dataclass(frozen=True)
+class BlurSettings:
+    """This frame's motion-blur parameters from `RenderOptions`, clamped into range."""
+
+    samples: int
+    shutter: float
+    max_blur_px: float
+
+    @classmethod
+    def of(cls, options) -> "BlurSettings":
+        d = RenderOptions
+        return cls(samples=int(_clamped(options.motion_blur_samples, 2, 64, d.motion_blur_samples)),
+                   shutter=_clamped(options.motion_blur_shutter, 0.0, 1.0, d.motion_blur_shutter),
+                   max_blur_px=_clamped(options.motion_blur_max_px, 0.0, 256.0,
+                                        d.motion_blur_max_px))
+
+
+def camera_moved(frame, settings: BlurSettings) -> bool:
+    """Whether ``frame`` has a previous frame of the same size seen from another pose (and the
+    settings blur at all)."""
+    prev, prev_size = frame.history.previous_camera, frame.history.previous_size
+    if prev is None or settings.shutter <= 0.0 or settings.max_blur_px <= 0.0:
+        return False
+    if prev_size is not None and tuple(prev_size) != tuple(frame.size):
+        return False        # a resize is not a camera motion
+    return camera_pose(prev) != camera_pose(frame.camera)
+
+
 # 1 where a pixel keeps its un-blurred value and FXAA changes it (the FXAA draw's depth test)
 STILL_EDGES = "motion_blur_still_edges"
-STILL_EDGES_DESC = ResourceDesc(STILL_EDGES, "depth")
+_NOT_GIVEN = object()
 
 
 class MotionBlurPass(RenderPass):
-    """LDR image + ``depth`` -> the blurred LDR image; with ``with_fxaa`` (set by
-    `archwalk.render.postchain` when FXAA runs too) the pixels that move less than half a pixel
-    get FXAA in the same pass instead."""
+    """LDR image + ``depth`` -> the blurred LDR image; with FXAA folded in, the pixels that move
+    less than half a pixel get FXAA in the same pass instead."""
 
     name = "motion_blur"
-    chain_output = "ldr_mb"
 
     def __init__(self, ctx, velocity_out: bool = False):
         """``velocity_out``: write the velocity (pixels, RGBA32F: x, y, length) instead of the
         blurred image — a debug/test variant."""
         super().__init__(ctx)
-        self.enabled = False               # off by default: it makes some users sick
-        self.samples = 20
-        self.shutter = 0.5
-        self.max_blur_px = 32.0
-        self.previous_camera = None
-        self._previous_size = None
-        self._used = None
         self.velocity_out = velocity_out
-        self.with_fxaa = False
+        self.samples = BlurSettings.of(RenderOptions()).samples   # this frame's (after setup)
         self.fxaa_compiled_in = False     # the last frame drew with FXAA for still pixels
-        fmt = "rgba32f" if velocity_out else "rgba8"
-        self._format = fmt
-        self.reads = ("ldr", "depth")
-        self.writes = (ResourceDesc(self.chain_output, fmt), STILL_EDGES_DESC)
+        self._format = "rgba32f" if velocity_out else "rgba8"
+        self._given_previous = _NOT_GIVEN
         # one per (sample count, with_fxaa): the count is a compile-time constant
         self._programs: dict[tuple, FullscreenProgram] = {}
         self._fxaa = None      # FXAA for the still pixels, made on the first frame that needs it
 
-    def set_io(self, source: str, target: str) -> None:
-        self.reads = (source, "depth")
-        self.writes = (ResourceDesc(target, self._format), STILL_EDGES_DESC)
+    @property
+    def previous_camera(self):
+        """The camera the next frame blurs from.  Setting it (an offscreen still, a new model:
+        None) replaces the renderer's history for that frame."""
+        return None if self._given_previous is _NOT_GIVEN else self._given_previous
 
-    def configure(self, options) -> None:
-        """Follow `RenderOptions` (motion_blur, motion_blur_samples, motion_blur_shutter,
-        motion_blur_max_px); called by the renderer before each frame."""
-        self.enabled = bool(options.motion_blur)
-        # values from a settings file are clamped into range (a bad file must not crash)
-        self.samples = int(_clamped(options.motion_blur_samples, 2, 64, RenderOptions.motion_blur_samples))
-        self.shutter = _clamped(options.motion_blur_shutter, 0.0, 1.0, RenderOptions.motion_blur_shutter)
-        self.max_blur_px = _clamped(options.motion_blur_max_px, 0.0, 256.0,
-                                    RenderOptions.motion_blur_max_px)
+    @previous_camera.setter
+    def previous_camera(self, camera) -> None:
+        self._given_previous = camera
 
-    def active(self, frame) -> bool:
-        prev = self.previous_camera
-        if prev is None or self.shutter <= 0.0 or self.max_blur_px <= 0.0:
-            return False
-        if self._previous_size is not None and tuple(self._previous_size) != tuple(frame.size):
-            return False        # a resize is not a camera motion
-        return camera_pose(prev) != camera_pose(frame.camera)
+    def setup(self, frame, builder) -> None:
+        if self._given_previous is not _NOT_GIVEN:
+            frame.history.previous_camera = self._given_previous
+            self._given_previous = _NOT_GIVEN
+        settings = BlurSettings.of(frame.options)
+        self.samples = settings.samples
+        builder.read_chain()
+        builder.read("depth")
+        builder.write_chain(self._format)
+        builder.write(STILL_EDGES, "depth")
+        if not frame.options.motion_blur:
+            builder.skip("disabled")
+        elif not camera_moved(frame, settings):
+            builder.skip("nothing to do this frame")
+        elif not self.velocity_out:
+            builder.fold("fxaa")
 
-    def remember(self, frame) -> None:
-        """Keep this frame's camera as the next frame's previous one."""
-        self._used = (self.previous_camera, self._previous_size)
-        self.previous_camera = copy.deepcopy(frame.camera)
-        self._previous_size = tuple(frame.size)
-
-    def rewind(self) -> None:
-        """Undo the last `remember` (before rendering the same frame again, e.g. for an AOV)."""
-        if self._used is not None:
-            self.previous_camera, self._previous_size = self._used
-            self._used = None
-
-    def render(self, frame, graph) -> None:
-        source = graph.texture(self.reads[0])
-        fbo = graph.framebuffer([self.writes[0].name])
+    def execute(self, frame, graph) -> None:
+        settings = BlurSettings.of(frame.options)
+        previous = frame.history.previous_camera
+        declared = graph.declaration(self)
+        source = graph.texture(declared.chain_source)
+        fbo = graph.framebuffer([declared.chain_target])
         w, h = frame.size
         values = frame.common_uniforms()
         values.update({
-            "u_reproject": mat_bytes(reprojection_from_ndc(frame, self.previous_camera)),
+            "u_reproject": mat_bytes(reprojection_from_ndc(frame, previous)),
             "u_inv_depth": inverse_depth_coefficients(frame),
             "u_size": (float(w), float(h)),
-            "u_shutter": self.shutter,
-            "u_max_blur_px": self.max_blur_px,
+            "u_shutter": settings.shutter,
+            "u_max_blur_px": settings.max_blur_px,
             "u_texel": (1.0 / w, 1.0 / h),
         })
         # FXAA's code costs its texture fetches on llvmpipe even where no pixel takes it
-        with_fxaa = (self.with_fxaa and not self.velocity_out and still_pixels_possible(
-            frame, self.previous_camera, self.shutter, self.max_blur_px))
+        with_fxaa = ("fxaa" in graph.folded_into(self) and still_pixels_possible(
+            frame, previous, settings.shutter, settings.max_blur_px))
         self.fxaa_compiled_in = with_fxaa
         if with_fxaa:     # FXAA's edge walk reads between texels; the blur taps are texelFetch
             source.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
         textures = {"u_source": source, "u_depth": graph.texture("depth")}
         try:
-            program = self._program(self.samples, with_fxaa)
+            program = self._program(settings.samples, with_fxaa)
             if not with_fxaa:
                 program.draw(fbo, textures, values)
                 return
             # the blur writes every pixel and marks the still ones FXAA changes (no clear
             # needed); FXAA overwrites those: the triangle's depth (0, or 0.5 without clip
             # control) is below the mark's 1 only
-            fbo = graph.framebuffer([self.writes[0].name], STILL_EDGES)
+            fbo = graph.framebuffer([declared.chain_target], STILL_EDGES)
             program.draw(fbo, textures, values, depth_func="1", depth_write=True)
             if self._fxaa is None:
                 self._fxaa = FullscreenProgram(self.ctx, "fxaa.frag.glsl")

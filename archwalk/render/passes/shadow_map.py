@@ -8,15 +8,16 @@
 * **Culling is off**: architectural models are full of single-sided planes (a floor slab, a
   roof quad) whose sun-facing side must cast; front-face culling would let light through them.
   Acne is handled in the lookup instead (normal offset + slope-scaled bias, lighting shader).
-* **Cache**: the map is re-rendered only when its key changes — the GPU scene object, the sun
-  direction, the map size; a frame that reuses it reports ``shadow_map`` as skipped ("cached").
-* **Owned texture**: the map is not a frame-sized resource, so the pass owns it (not the frame
-  graph); the lighting pass receives it through ``frame.shadow`` (a `ShadowLookup`).
+* **Imported resource**: the map is not frame-sized, so the pass owns its texture and declares
+  it to the frame graph as the imported resource ``shadow_map`` with a cache key — the GPU
+  scene object, the sun direction, the map size.  The graph re-runs the pass only when the key
+  changes (a frame that reuses the map reports it "cached: sun and scene unchanged"); the
+  lighting pass reads it optionally and gets a `ShadowLookup` from `ShadowMapPass.lookup`.
+  Options: ``shadows``, ``shadow_map_size``.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,8 @@ SHADOW_MAP_SIZES = (512, 1024, 2048, 4096)
 # Below this sun elevation (sin) the sun contributes nothing (render/sky.py: sun_radiance fades
 # out by sin = -0.02), so no shadow map is needed.
 SUN_SET_SIN = -0.02
+RESOURCE = "shadow_map"
+CACHED = "cached: sun and scene unchanged"
 
 
 def shadow_map_size(value) -> int:
@@ -64,12 +67,11 @@ class ShadowLookup:
 
 class ShadowMapPass(RenderPass):
     name = "shadow_map"
-    reads = ()
-    writes = ()
+    gl_default_clip = True      # the fit's projection is made for GL's default depth range
 
-    def __init__(self, ctx, size_px: int = 2048):
+    def __init__(self, ctx):
         super().__init__(ctx)
-        self.size_px = int(size_px)
+        self.size_px = 2048           # of the texture it holds (set each frame in setup)
         self.programs = {
             False: build_program(ctx, "shadow_map.vert.glsl", "shadow_map.frag.glsl"),
             True: build_program(ctx, "shadow_map.vert.glsl", "shadow_map.frag.glsl",
@@ -78,7 +80,6 @@ class ShadowMapPass(RenderPass):
         self.texture = None
         self.fbo = None
         self.fit: ShadowFit | None = None
-        self._key = None
         self._groups_for = None       # the GpuScene the caster groups were made for
         self._ranges: list[tuple[int, int, int]] = []   # (first, count, triangles), merged
         self._masked: list = []       # DrawItems of textured MASK materials
@@ -116,40 +117,17 @@ class ShadowMapPass(RenderPass):
         return np.array([d.lo for d in items]), np.array([d.hi for d in items])
 
     # -- per frame -----------------------------------------------------------------------
-    def skip_reason(self, frame) -> str | None:
-        """Why the map is not drawn this frame (None: it must be drawn)."""
-        if not self.enabled:
-            return "disabled"
+    def setup(self, frame, builder) -> None:
+        self.size_px = shadow_map_size(frame.options.shadow_map_size)
         scene = frame.gpu_scene
-        if scene is None or scene.vbo is None:
-            return "no scene"
-        if frame.sun_dir[1] < SUN_SET_SIN:
-            return "sun below the horizon"
-        if self._key is not None and self._key == self._cache_key(frame):
-            return "cached: sun and scene unchanged"
-        return None
-
-    def _cache_key(self, frame):
-        return (frame.gpu_scene, tuple(float(c) for c in frame.sun_dir),
-                self.size_px)
-
-    def run(self, frame, profile: bool = False) -> tuple[str | None, float | None]:
-        """Draw the map if needed and set ``frame.shadow`` (a `ShadowLookup` or None).
-        Returns (skip reason or None if drawn, milliseconds when profiled and drawn)."""
-        reason = self.skip_reason(frame)
-        ms = None
-        if reason is None:
-            if profile:
-                self.ctx.finish()
-                t0 = time.perf_counter()
-            self.render(frame, None)
-            if profile:
-                self.ctx.finish()
-                ms = (time.perf_counter() - t0) * 1000.0
-        usable = self.enabled and self.fit is not None and self._key is not None \
-            and reason in (None, "cached: sun and scene unchanged")
-        frame.shadow = self.lookup(frame) if usable else None
-        return reason, ms
+        key = (scene, tuple(float(c) for c in frame.sun_dir), self.size_px)
+        builder.write_imported(RESOURCE, self, key, CACHED)
+        if not frame.options.shadows:
+            builder.skip("disabled")
+        elif scene is None or scene.vbo is None:
+            builder.skip("no scene")
+        elif frame.sun_dir[1] < SUN_SET_SIN:
+            builder.skip("sun below the horizon")
 
     def _ensure_target(self) -> None:
         if self.texture is not None and self.texture.size == (self.size_px, self.size_px):
@@ -162,7 +140,7 @@ class ShadowMapPass(RenderPass):
         self.texture.repeat_x = self.texture.repeat_y = False
         self.fbo = ctx.framebuffer(depth_attachment=self.texture)
 
-    def render(self, frame, graph) -> None:
+    def execute(self, frame, graph) -> None:
         """Draw the casters into the map (GL default clip control must be active)."""
         ctx = self.ctx
         scene = frame.gpu_scene
@@ -173,7 +151,6 @@ class ShadowMapPass(RenderPass):
         self.fbo.depth_mask = True
         self.fbo.use()
         self.fbo.clear(depth=1.0)
-        self._key = self._cache_key(frame)
         self.renders += 1
         if self.fit is None:
             return
@@ -213,11 +190,6 @@ class ShadowMapPass(RenderPass):
                             texel_m=self.fit.texel_m, depth_range_m=self.fit.depth_range_m,
                             size_px=self.size_px)
 
-    def invalidate(self) -> None:
-        """Forget the cached map (the next frame redraws it)."""
-        self._key = None
-        self._groups_for = None
-
     def _release_target(self) -> None:
         if self.fbo is not None:
             self.fbo.release()
@@ -225,7 +197,7 @@ class ShadowMapPass(RenderPass):
         if self.texture is not None:
             self.texture.release()
             self.texture = None
-        self._key = None
+        self.fit = None
 
     def release(self) -> None:
         self._release_target()

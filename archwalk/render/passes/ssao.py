@@ -11,20 +11,20 @@ is in front of it (minus ``bias``) *and* above the pixel's tangent plane, weight
 check that fades occluders whose depth differs from the pixel's by more than the radius.
 Sky pixels (nothing drawn) get 1 without sampling.
 
-Options (`RenderOptions`): ``ssao``, ``ssao_samples`` (4..64), ``ssao_radius_m``,
-``ssao_bias_m``, ``ssao_intensity`` (an exponent on the visibility), ``ssao_half_res``,
-``ssao_blur``.  The renderer calls `configure` before each frame's plan, since what the pass
-writes depends on them (half resolution; with the blur off at full resolution it also writes
-``ao`` itself, through a second colour attachment, so no pass is spent on a copy).
+Options (`RenderOptions`, read from ``frame.options`` each frame): ``ssao``, ``ssao_samples``
+(4..64), ``ssao_radius_m``, ``ssao_bias_m``, ``ssao_intensity`` (an exponent on the
+visibility), ``ssao_half_res``, ``ssao_blur``.  What the pass writes depends on them (half
+resolution; with the blur off at full resolution it also writes ``ao`` itself, through a second
+colour attachment, so no pass is spent on a copy).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from archwalk.render.framegraph import ResourceDesc
 from archwalk.render.passes.base import FullscreenProgram, RenderPass
 
 MIN_SAMPLES, MAX_SAMPLES = 4, 64
@@ -92,22 +92,35 @@ def read_ao_texture(texture) -> np.ndarray:
 SKY_MASK = "ao_sky_mask"
 
 
+@dataclass(frozen=True)
+class SSAOSettings:
+    """This frame's SSAO parameters from `RenderOptions`, clamped into range."""
+
+    samples: int
+    radius_m: float
+    bias_m: float
+    intensity: float
+    half_res: bool
+    blur: bool
+
+    @classmethod
+    def of(cls, options) -> "SSAOSettings":
+        return cls(samples=min(MAX_SAMPLES, max(MIN_SAMPLES, int(options.ssao_samples))),
+                   radius_m=max(1e-4, float(options.ssao_radius_m)),
+                   bias_m=max(0.0, float(options.ssao_bias_m)),
+                   intensity=max(0.0, float(options.ssao_intensity)),
+                   half_res=bool(options.ssao_half_res), blur=bool(options.ssao_blur))
+
+
 class SSAOPass(RenderPass):
     """``depth`` + ``normal`` -> ``ao_raw`` (full or half size, RGBA16F) and its sky mark
     ``ao_sky_mask``: two draws, the mark (and the sky's value everywhere) and then SSAO
     depth-tested against the mark."""
 
     name = "ssao"
-    reads = ("depth", "normal")
 
     def __init__(self, ctx):
         super().__init__(ctx)
-        self.samples = 16
-        self.radius_m = 0.5
-        self.bias_m = 0.025
-        self.intensity = 2.0
-        self.half_res = True
-        self.blur = True
         self.fullscreen = FullscreenProgram(ctx, "ssao.frag.glsl")
         self.sky_mask = FullscreenProgram(ctx, "ssao.frag.glsl", {"SKY_MASK": 1})
         angles = noise_angles()
@@ -117,43 +130,35 @@ class SSAOPass(RenderPass):
         self.noise.filter = (ctx.NEAREST, ctx.NEAREST)
         self._kernel_cache: dict[int, bytes] = {}
 
-    def configure(self, options) -> None:
-        """Take the ``ssao*`` fields of a `RenderOptions` (called before each frame's plan)."""
-        self.enabled = bool(options.ssao)
-        samples = int(options.ssao_samples)
-        self.samples = min(MAX_SAMPLES, max(MIN_SAMPLES, samples))
-        self.radius_m = max(1e-4, float(options.ssao_radius_m))
-        self.bias_m = max(0.0, float(options.ssao_bias_m))
-        self.intensity = max(0.0, float(options.ssao_intensity))
-        self.half_res = bool(options.ssao_half_res)
-        self.blur = bool(options.ssao_blur)
+    def setup(self, frame, builder) -> None:
+        options = frame.options
+        size = "half" if options.ssao_half_res else "full"
+        builder.read("depth")
+        builder.read("normal")
+        builder.write("ao_raw", "rgba16f", size)
+        builder.write(SKY_MASK, "depth", size)
+        if not options.ssao_blur and not options.ssao_half_res:   # no blur pass: "ao" is here
+            builder.write("ao", "r8", "full")
+        if not frame.options.ssao:
+            builder.skip("disabled")
 
-    @property
-    def writes(self) -> tuple:
-        size = "half" if self.half_res else "full"
-        out = (ResourceDesc("ao_raw", "rgba16f", size), ResourceDesc(SKY_MASK, "depth", size))
-        # With the blur pass off at full size this pass writes "ao" too.  So it does while
-        # disabled (nothing runs then): the frame graph then reports it "disabled" rather than
-        # "output not needed" when lighting asks for "ao".
-        if (not self.blur and not self.half_res) or not self.enabled:
-            out += (ResourceDesc("ao", "r8", "full"),)
-        return out
-
-    def _kernel_bytes(self) -> bytes:
-        data = self._kernel_cache.get(self.samples)
+    def _kernel_bytes(self, samples: int) -> bytes:
+        data = self._kernel_cache.get(samples)
         if data is None:
             kernel = np.zeros((MAX_SAMPLES, 3), np.float32)
-            kernel[: self.samples] = ssao_kernel(self.samples)
-            data = self._kernel_cache[self.samples] = kernel.tobytes()
+            kernel[:samples] = ssao_kernel(samples)
+            data = self._kernel_cache[samples] = kernel.tobytes()
         return data
 
-    def render(self, frame, graph) -> None:
-        fbo = graph.framebuffer([d.name for d in self.writes if d.name != SKY_MASK], SKY_MASK)
+    def execute(self, frame, graph) -> None:
+        settings = SSAOSettings.of(frame.options)
+        colour = [d.name for d in graph.declaration(self).writes if d.name != SKY_MASK]
+        fbo = graph.framebuffer(colour, SKY_MASK)
         values = frame.common_uniforms()
         values.update({
-            "u_kernel": self._kernel_bytes(), "u_samples": self.samples,
-            "u_radius": self.radius_m, "u_bias": self.bias_m, "u_intensity": self.intensity,
-            "u_step": 2 if self.half_res else 1,
+            "u_kernel": self._kernel_bytes(settings.samples), "u_samples": settings.samples,
+            "u_radius": settings.radius_m, "u_bias": settings.bias_m,
+            "u_intensity": settings.intensity, "u_step": 2 if settings.half_res else 1,
         })
         textures = {"u_depth": graph.texture("depth"), "u_normal": graph.texture("normal"),
                     "u_noise": self.noise}

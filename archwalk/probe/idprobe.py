@@ -24,11 +24,12 @@ Read-back without stalling: each submission renders into the probe's framebuffer
 3).  `IdProbe.poll` maps the oldest slot, submitted ``ring - 1`` submissions earlier, by when
 the GPU has long finished it: **the latency is ``ring - 1`` = 2 frames** when submitting once
 per frame.  `IdProbe.sweep` / `IdProbe.pick` read back at once instead (a stall, the price of
-an answer in the same physics step; the CLI and `IdProbeCollider` use them).
+an answer in the same physics step; ``archwalk walk`` and `IdProbeCollider` use them).
 
-Colliders: `IdProbeCollider` (synchronous: exact per-step answers, stalls; ``archwalk walk
---collision idbuffer``) and `archwalk.render.idprobe_async.AsyncIdProbeCollider` (never stalls: probes ahead of the body,
-read 2 frames late, answered from `archwalk.walk.probecache.ProbeCache`; for the viewer).
+Colliders (`archwalk.probe.sync_collider.IdProbeCollider`, synchronous: exact per-step
+answers, stalls; `archwalk.probe.async_collider.AsyncIdProbeCollider`, never stalls: probes
+ahead of the body, read 2 frames late) and the one factory choosing between them
+(`archwalk.probe.factory.make_collider`) live beside this module.
 `archwalk.walk.collide.BothCollider` compares rays with the probe through the ring, no stall.
 
 The probe owns GL objects: call `release()`.
@@ -36,7 +37,6 @@ The probe owns GL objects: call `release()`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import moderngl
@@ -44,7 +44,7 @@ import numpy as np
 
 from archwalk.camera import perspective
 from archwalk.render.shaders import build_program
-from archwalk.walk.collide import GroundHit, SweepBox, SweepHit, round_travel
+from archwalk.walk.collide import SweepBox, SweepHit, round_travel
 
 DEFAULT_RESOLUTION = 32
 DEFAULT_RING = 3
@@ -304,58 +304,3 @@ def nearest_in(image: ProbeImage) -> SweepHit | None:
             if float(-cand @ box.forward) > 0.05:
                 normal = cand / np.linalg.norm(cand)
     return SweepHit(nearest, obj, normal, float(travel[row, col]))
-
-
-class IdProbeCollider:
-    """A collider answering from the ID buffer alone (`archwalk.walk.collide` interface):
-    ``sweep`` for horizontal motion, a down-looking box for ``ground``; no exact contacts,
-    so the body limits its motion by the sweep (``exact = False``)."""
-
-    exact = False
-    name = "idbuffer"
-
-    def __init__(self, probe: IdProbe, *, max_slope_deg: float = 45.0):
-        self.probe = probe
-        self.min_normal_y = math.cos(math.radians(max_slope_deg)) - 1e-9
-
-    def sweep(self, box: SweepBox) -> SweepHit | None:
-        return self.probe.sweep(box)
-
-    def ground(self, feet, radius_m, up_m, down_m) -> GroundHit | None:
-        half = 0.7 * float(radius_m)
-        centre = np.asarray(feet, float) + np.array([0.0, up_m, 0.0])
-        box = SweepBox(centre, np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, -1.0]),
-                       half, half, float(up_m + down_m))
-        hit = self.probe.sweep(box)
-        if hit is None:
-            return None
-        n = np.asarray(hit.normal, float)  # faces back up the down-looking sweep
-        n = -n if n[1] < 0 else n
-        return GroundHit(float(centre[1] - hit.distance_m), n, hit.object_index,
-                         bool(n[1] >= self.min_normal_y))
-
-    def observe(self, feet, direction, box) -> None:
-        """Nothing to compare."""
-
-    # -- asynchronous use (BothCollider compares without stalling) ------------------------
-    def submit(self, box: SweepBox, tag) -> None:
-        """Start a sweep probe of ``box``; its answer comes back from `collect` with ``tag``
-        `IdProbe.latency_frames` submissions later."""
-        self.probe.submit_sweep(box, tag=("collider", tag))
-
-    def _answers(self, images) -> list:
-        return [(nearest_in(img), img.tag[1]) for img in images
-                if img is not None and img.kind == "sweep" and isinstance(img.tag, tuple)
-                and len(img.tag) == 2 and img.tag[0] == "collider"]
-
-    def collect(self) -> list:
-        """[(SweepHit or None, tag)] of the submission read back now (none or one)."""
-        return self._answers([self.probe.poll()])
-
-    def drain(self) -> list:
-        """[(SweepHit or None, tag)] of every submission still in flight."""
-        return self._answers(self.probe.drain())
-
-    def release(self) -> None:
-        self.probe.release()
-

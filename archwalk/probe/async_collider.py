@@ -1,16 +1,20 @@
 """`AsyncIdProbeCollider`: collision from the object-ID probe without ever waiting for the GPU.
 
-See `archwalk.render.idprobe` for the probe itself and `archwalk.walk.probecache` for how late
+The viewer's collider for ``collision = "idbuffer"`` (`archwalk.probe.factory.make_collider`).
+See `archwalk.probe.idprobe` for the probe itself and `archwalk.probe.cache` for how late
 answers are made safe (a query no read-back probe covers makes the body hold still).
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
-from archwalk.render.idprobe import DEFAULT_RESOLUTION, IdProbe
+from archwalk.probe.cache import HOLD, ProbeCache
+from archwalk.probe.idprobe import DEFAULT_RESOLUTION, IdProbe
+from archwalk.walk.body import SKIN_M, UP
 from archwalk.walk.collide import GroundHit, SweepBox, SweepHit
 
 
@@ -33,10 +37,6 @@ class AsyncIdProbeCollider:
     def __init__(self, ctx, scene, *, resolution: int = DEFAULT_RESOLUTION,
                  latency_frames: int = 2, max_slope_deg: float = 45.0,
                  lateral_margin_m: float = 0.15):
-        from collections import deque
-
-        from archwalk.walk.probecache import ProbeCache
-
         self.latency_frames = max(1, int(latency_frames))
         self.probe = IdProbe(ctx, scene, resolution=resolution,
                              ring=PROBES_PER_FRAME * (self.latency_frames + 1))
@@ -45,12 +45,16 @@ class AsyncIdProbeCollider:
         self.margin = float(lateral_margin_m)
         self.frame = 0
         self._pending = deque()
-        self.stats = {"holds": 0, "probes": 0}
+        # measured_latency_frames: frames between a probe's submission and its read-back, at
+        # the last read-back (None until one came back).
+        self.stats = {"holds": 0, "probes": 0, "measured_latency_frames": None}
+
+    @property
+    def label(self) -> str:
+        return f"idbuffer (async, {self.latency_frames}-frame latency)"
 
     def begin_frame(self, body, wish, frame_s: float, speed: float, mode: str) -> None:
         """Submit this frame's probes around ``body`` and take in those now old enough."""
-        from archwalk.walk.body import SKIN_M, UP
-
         self.frame += 1
         o = body.o
         R = body.radius + SKIN_M
@@ -86,8 +90,9 @@ class AsyncIdProbeCollider:
                               R + self.margin, R + self.margin, 0.3 + look + fall)
             self._submit(("sweep",), up_box)
         while self._pending and self._pending[0][0] <= self.frame - self.latency_frames:
-            _, slot, kinds, box = self._pending.popleft()
+            submitted, slot, kinds, box = self._pending.popleft()
             image = self.probe.read(slot)
+            self.stats["measured_latency_frames"] = self.frame - submitted
             if image is not None:
                 for kind in kinds:
                     self.cache.add(kind, box, image.distance_m, image.ids)
@@ -98,8 +103,6 @@ class AsyncIdProbeCollider:
         self.stats["probes"] += 1
 
     def sweep(self, box: SweepBox) -> SweepHit | None:
-        from archwalk.walk.probecache import HOLD
-
         hit = self.cache.sweep(box)
         if hit is HOLD:
             self.stats["holds"] += 1
@@ -107,8 +110,6 @@ class AsyncIdProbeCollider:
         return hit
 
     def ground(self, feet, radius_m, up_m, down_m) -> GroundHit | None:
-        from archwalk.walk.probecache import HOLD
-
         hit = self.cache.ground(feet, 0.7 * float(radius_m), up_m, down_m, self.min_normal_y)
         if hit is HOLD:
             self.stats["holds"] += 1
@@ -121,22 +122,3 @@ class AsyncIdProbeCollider:
     def release(self) -> None:
         self.probe.release()
 
-
-def viewer_collider(kind: str, ctx, scene, caster, options):
-    """The collider for ``WalkOptions.collision`` in an interactive viewer, none of which waits
-    for the GPU: "ray" -> `RayCollider`; "idbuffer" -> `AsyncIdProbeCollider`; "both" ->
-    `BothCollider` (moves with the rays, compares through the probe ring).  ``caster``: the
-    scene's `RayCaster`.  Returns (collider, release) where ``release()`` frees its GL objects."""
-    from archwalk.render.idprobe import IdProbeCollider
-    from archwalk.walk.collide import BothCollider, RayCollider
-
-    res = min(max(int(options.idprobe_resolution), 4), 512)
-    ray = RayCollider(caster, max_slope_deg=options.max_slope_deg)
-    if kind == "idbuffer":
-        collider = AsyncIdProbeCollider(ctx, scene, resolution=res,
-                                        max_slope_deg=options.max_slope_deg)
-        return collider, collider.release
-    if kind == "both":
-        probe = IdProbe(ctx, scene, resolution=res)
-        return BothCollider(ray, IdProbeCollider(probe, max_slope_deg=options.max_slope_deg)), probe.release
-    return ray, (lambda: None)

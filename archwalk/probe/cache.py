@@ -16,8 +16,8 @@ around it) together with the box each was taken in, and answers the body's queri
   square and the height range: the highest sample in the footprint.
 * a query no cached probe contains gets `HOLD`: the body must not move that way yet.  This is
   what makes late answers safe: the body never moves into space no probe has seen.  The probes
-  are submitted ahead of the body (`archwalk.render.idprobe_async.AsyncIdProbeCollider`), wide and
-  deep enough for the motion of the frames until they come back, so holds happen only on the
+  are submitted ahead of the body (`archwalk.probe.async_collider.AsyncIdProbeCollider`), wide
+  and deep enough for the motion of the frames until they come back, so holds happen only on the
   first frames, after a teleport, and for a frame or two after a sharp turn.
 """
 
@@ -34,27 +34,38 @@ EPS_M = 1e-6
 GRAZE_M = 0.005
 
 
+# (8, 3): each corner as (lateral sign, vertical sign, fraction of the depth), in the order
+# box_corners returns them.
+_CORNER_STEPS = np.array([(sx, sy, depth) for sx in (-1.0, 1.0) for sy in (-1.0, 1.0)
+                          for depth in (0.0, 1.0)])
+
+
+def _cross(a, b) -> np.ndarray:
+    """a x b for two (3,) vectors (np.cross's own overhead is most of the cache's time)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def _frame(box: SweepBox):
     f = np.asarray(box.forward, float)
     u = np.asarray(box.up, float)
-    return f, u, np.cross(f, u)
+    return f, u, _cross(f, u)
 
 
 def box_corners(box: SweepBox) -> np.ndarray:
     """(8, 3) corners of a sweep box, scene frame."""
     f, u, r = _frame(box)
-    out = []
-    for sx in (-1, 1):
-        for sy in (-1, 1):
-            for depth in (0.0, box.far_m):
-                out.append(box.centre + sx * box.half_width_m * r + sy * box.half_height_m * u
-                           + depth * f)
-    return np.asarray(out)
+    s = _CORNER_STEPS
+    return (np.asarray(box.centre, float) + (s[:, 0:1] * box.half_width_m) * r
+            + (s[:, 1:2] * box.half_height_m) * u + (s[:, 2:3] * box.far_m) * f)
 
 
-def contains(outer: SweepBox, inner: SweepBox, eps: float = 1e-6) -> bool:
+def contains(outer: SweepBox, inner: SweepBox, eps: float = 1e-6, inner_corners=None) -> bool:
+    """Whether all 8 corners of ``inner`` (``inner_corners``: `box_corners` of it, when the
+    caller has them) lie inside ``outer``."""
     f, u, r = _frame(outer)
-    rel = box_corners(inner) - outer.centre
+    corners = box_corners(inner) if inner_corners is None else inner_corners
+    rel = corners - outer.centre
     return bool(np.all(np.abs(rel @ r) <= outer.half_width_m + eps)
                 and np.all(np.abs(rel @ u) <= outer.half_height_m + eps)
                 and np.all(rel @ f >= -eps) and np.all(rel @ f <= outer.far_m + eps))
@@ -125,8 +136,9 @@ class ProbeCache:
 
     def sweep(self, query: SweepBox):
         """`SweepHit` (distance = travel + radius), None (free) or `HOLD`."""
+        corners = box_corners(query)
         for e in self._entries["sweep"]:
-            if contains(e.box, query):
+            if contains(e.box, query, inner_corners=corners):
                 answer = self._sweep_in(e, query)
                 if answer is not HOLD:
                     return answer
@@ -177,8 +189,9 @@ class ProbeCache:
         centre = np.asarray(feet, float) + np.array([0.0, up_m, 0.0])
         query = SweepBox(centre, np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, -1.0]),
                          half_m, half_m, up_m + down_m)
+        corners = box_corners(query)
         for e in self._entries["ground"]:
-            if contains(e.box, query):
+            if contains(e.box, query, inner_corners=corners):
                 if e.spacing_m > half_m:
                     return HOLD  # fewer than ~4 samples would fall in the footprint
                 rel = (e.points - centre).reshape(-1, 3)
