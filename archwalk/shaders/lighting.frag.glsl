@@ -1,9 +1,12 @@
 // Deferred sun + sky lighting into a linear HDR target; the sky where nothing was drawn.
 // With HAS_SHADOWS the sun term is scaled by the shadow map's visibility (inc_shadow.glsl).
+// With HAS_GI the baked bounce light (inc_gi.glsl) replaces the hemisphere ambient; SSAO then
+// multiplies the baked term (short-range occlusion), never the hemisphere ambient as well.
 #include "inc_color.glsl"
 #include "inc_sky.glsl"
 #include "inc_depth.glsl"
 #include "inc_shadow.glsl"
+#include "inc_gi.glsl"
 
 in vec2 v_uv;
 uniform sampler2D u_albedo;
@@ -79,6 +82,14 @@ void main() {
 #ifdef HAS_SHADOWS
     sun_vis = sun_visibility(world_offset(v_uv, d), n, u_sun_dir);
 #endif
+#ifdef HAS_GI
+    // the night floor is not part of the bake: kept as the least light, as the ambient keeps it
+    vec3 baked = max(baked_irradiance(gi_scene_point(world_offset(v_uv, d)), normalize(n)),
+                     u_ambient_floor);
+    out_hdr = finish(albedo * (u_sun_radiance * max(dot(n, u_sun_dir), 0.0) * sun_vis
+                               + baked * ao));
+#else
     out_hdr = finish(shade_surface_occluded(albedo, n, u_sun_dir, sun_vis, ao));
+#endif
 #endif
 }

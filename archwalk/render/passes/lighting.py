@@ -6,11 +6,17 @@ drew: premultiplied colour + (1 - opacity) x what was lit), into the linear HDR 
 The ambient (sky) term is multiplied by the SSAO result when an SSAO pass produced it this
 frame: full-size ``ao``, or at half resolution ``ao_half`` / ``ao_raw``, which this pass
 upsamples depth-aware itself (four fetches; see `archwalk.render.passes.ao_blur`).  The sun term
-is multiplied by the sun's shadow-map visibility when ``frame.shadow`` is set (shadow_map pass).
+is multiplied by the sun's shadow-map visibility when the shadow_map pass made the imported
+resource ``shadow_map`` available.
 
-With the tone map folded in (``set_fold``; the renderer does so unless ``fold_tonemap`` is off)
-the pass also tone-maps and writes the RGBA8 LDR image the tone-map pass would have written: on
-llvmpipe a full-screen pass boundary costs more than the tone map's arithmetic.
+With baked bounce light (``frame.irradiance``, a `archwalk.render.irradiance.GpuIrradiance` the
+renderer holds after `Renderer.set_irradiance`) the program variant HAS_GI replaces the
+hemisphere ambient by the probes' irradiance at each pixel's surface (inc_gi.glsl), which SSAO
+multiplies instead; without one the shader is the same as before, bit for bit.
+
+With the tone map folded in (``options.fold_tonemap``, the default) the pass also tone-maps,
+heads the LDR chain and folds the tonemap pass: on llvmpipe a full-screen pass boundary costs
+more than the tone map's arithmetic.
 
 Sky and surfaces are two draws (GL >= 4.5, where reading a depth texture that is attached but
 not written is well defined): each full-screen triangle lies at the far plane and is
@@ -23,42 +29,34 @@ first use and kept."""
 
 from __future__ import annotations
 
-from archwalk.render.framegraph import ResourceDesc
 from archwalk.render.passes.ao_blur import DEPTH_TOLERANCE, lighting_ao_source
 from archwalk.render.passes.base import FullscreenProgram, RenderPass
+from archwalk.render.passes.shadow_map import RESOURCE as SHADOW_MAP
+
+G_BUFFER = ("albedo", "normal", "depth")     # read as u_albedo, u_normal, u_depth
 
 
 class LightingPass(RenderPass):
     name = "lighting"
-    reads = ("albedo", "normal", "depth")
     fragment = "lighting.frag.glsl"
 
     def __init__(self, ctx):
         super().__init__(ctx)
-        self.writes = (ResourceDesc("hdr", "rgba16f"),)
-        self.optional_reads = ("glass_over",)
-        self.fold_tonemap = False
-        self.ao_source: str | None = None
         self._programs: dict[tuple, FullscreenProgram] = {}
         self.split_sky = ctx.version_code >= 450
         self._program()       # the plain variant: a bad shader fails early
 
-    def configure(self, options) -> None:
-        """Which AO resource to read (a `RenderOptions`; called before each frame's plan)."""
-        self.ao_source = lighting_ao_source(options)
-        # With SSAO off "ao" stays wanted, so the frame graph reports the SSAO pass "disabled"
-        # (it declares "ao" while disabled) rather than "output not needed".
-        self.optional_reads = (self.ao_source or "ao", "glass_over")
-
-    def set_fold(self, target: str | None) -> None:
-        """Write the tone-mapped LDR image ``target`` (RGBA8) instead of ``hdr``; None: HDR."""
-        self.fold_tonemap = target is not None
-        self.writes = ((ResourceDesc(target, "rgba8"),) if target is not None
-                       else (ResourceDesc("hdr", "rgba16f"),))
-
-    def set_io(self, source, target: str) -> None:
-        """As the head of the post chain (`archwalk.render.postchain`): write ``target``."""
-        self.set_fold(target)
+    def setup(self, frame, builder) -> None:
+        for name in G_BUFFER:
+            builder.read(name)
+        builder.read_optional(lighting_ao_source(frame.options))
+        builder.read_optional("glass_over")
+        builder.read_optional(SHADOW_MAP)
+        if frame.options.fold_tonemap:
+            builder.write_chain("rgba8")
+            builder.fold("tonemap")
+        else:
+            builder.write("hdr", "rgba16f")
 
     def _program(self, *defines: str) -> FullscreenProgram:
         """The variant compiled with ``defines`` (names of lighting.frag.glsl's switches)."""
@@ -67,20 +65,23 @@ class LightingPass(RenderPass):
             self._programs[key] = FullscreenProgram(self.ctx, self.fragment, dict.fromkeys(key, 1))
         return self._programs[key]
 
-    def render(self, frame, graph) -> None:
-        targets = [d.name for d in self.writes]
-        textures = {f"u_{name}": graph.texture(name) for name in self.reads}
+    def execute(self, frame, graph) -> None:
+        declared = graph.declaration(self)
+        targets = [d.name for d in declared.writes]
+        fold_tonemap = declared.chain_format is not None
+        textures = {f"u_{name}": graph.texture(name) for name in G_BUFFER}
         values = frame.common_uniforms()
-        if self.fold_tonemap:
+        if fold_tonemap:
             values["u_exposure"] = float(frame.options.exposure)
-        has_ao = self.ao_source is not None and graph.available(self.ao_source)
-        ao_half = has_ao and self.ao_source != "ao"
+        ao_source = lighting_ao_source(frame.options)
+        has_ao = graph.available(ao_source)
+        ao_half = has_ao and ao_source != "ao"
         values["u_has_ao"] = 1 if has_ao else 0
         if has_ao:
-            textures["u_ao"] = graph.texture(self.ao_source)
+            textures["u_ao"] = graph.texture(ao_source)
             if ao_half:
                 values["u_ao_tolerance"] = DEPTH_TOLERANCE
-        shadow = getattr(frame, "shadow", None)
+        shadow = graph.imported(SHADOW_MAP).lookup(frame) if graph.available(SHADOW_MAP) else None
         if shadow is not None:
             textures["u_shadow_map"] = shadow.texture
             if not has_ao:
@@ -91,9 +92,13 @@ class LightingPass(RenderPass):
         glass = graph.available("glass_over")
         if glass:
             textures["u_glass_over"] = graph.texture("glass_over")
+        baked = frame.irradiance
+        if baked is not None:
+            textures.update(baked.textures)
+            values.update(baked.uniforms)
         switches = [name for name, on in (("HAS_SHADOWS", shadow is not None),
-                                          ("TONEMAP", self.fold_tonemap), ("AO_HALF", ao_half),
-                                          ("GLASS", glass)) if on]
+                                          ("TONEMAP", fold_tonemap), ("AO_HALF", ao_half),
+                                          ("GLASS", glass), ("HAS_GI", baked is not None)) if on]
         if not self.split_sky:
             self._program(*switches).draw(graph.framebuffer(targets), textures, values)
             return

@@ -1,0 +1,87 @@
+"""Baked bounce light on the GPU: a `archwalk.gi.probes.ProbeGrid` as textures for the lighting
+pass (inc_gi.glsl evaluates `archwalk.gi.probes.sample` from them, per pixel).
+
+Three float32 textures, probe ``p`` at row ``p // PROBES_PER_ROW``, column ``p % PROBES_PER_ROW``
+of a block layout (so thousands of probes stay far inside GL's texture size limit):
+
+* ``probes`` (RGBA32F, one texel per probe): relocated position (scene frame, metres) and 1 / 0
+  for active / switched off;
+* ``sh`` (RGBA32F, 9 texels per probe): the cosine-convolved L2 SH coefficients, RGB in E / pi
+  units (`archwalk.gi.lights`);
+* ``moments`` (RG32F, an M x M tile per probe): mean and mean-square hit distance (m, m^2) over
+  the probe's octahedral map, texel (u, v) of the tile = ``moments[p, v, u]``.
+
+The shader reads them with texelFetch and does `sample`'s clamped bilinear moment lookup itself,
+so it needs no border texels and its answer is the numpy one up to float32 rounding.  Only
+attributes of the grid are used: the renderer does not import ``archwalk.gi``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+PROBES_PER_ROW = 128      # keep equal to GI_PROBES_PER_ROW in inc_gi.glsl
+SH_COUNT = 9
+
+
+def _rows(count: int) -> int:
+    return max(1, -(-count // PROBES_PER_ROW))
+
+
+def probe_texels(grid) -> np.ndarray:
+    """(rows, PROBES_PER_ROW, 4) float32: position xyz + active flag per probe."""
+    count = grid.positions.shape[0]
+    out = np.zeros((_rows(count) * PROBES_PER_ROW, 4), np.float32)
+    out[:count, :3] = grid.positions
+    out[:count, 3] = np.asarray(grid.active, bool)
+    return out.reshape(-1, PROBES_PER_ROW, 4)
+
+
+def sh_texels(grid) -> np.ndarray:
+    """(rows, PROBES_PER_ROW * 9, 4) float32: the 9 RGB coefficients of each probe side by side."""
+    count = grid.sh.shape[0]
+    out = np.zeros((_rows(count) * PROBES_PER_ROW, SH_COUNT, 4), np.float32)
+    out[:count, :, :3] = grid.sh
+    return out.reshape(-1, PROBES_PER_ROW * SH_COUNT, 4)
+
+
+def moment_texels(grid) -> np.ndarray:
+    """(rows * M, PROBES_PER_ROW * M, 2) float32: each probe's M x M moment tile."""
+    count, m = grid.moments.shape[0], grid.moments.shape[1]
+    out = np.zeros((_rows(count) * PROBES_PER_ROW, m, m, 2), np.float32)
+    out[:count] = grid.moments
+    tiles = out.reshape(-1, PROBES_PER_ROW, m, m, 2)             # (row, col, v, u, 2)
+    return np.ascontiguousarray(tiles.transpose(0, 2, 1, 3, 4)).reshape(-1, PROBES_PER_ROW * m, 2)
+
+
+class GpuIrradiance:
+    """The textures and uniforms of one baked grid; `release` frees the textures."""
+
+    def __init__(self, ctx, grid):
+        self.probe_count = int(grid.positions.shape[0])
+        self.textures = {
+            "u_gi_probes": self._texture(ctx, probe_texels(grid)),
+            "u_gi_sh": self._texture(ctx, sh_texels(grid)),
+            "u_gi_moments": self._texture(ctx, moment_texels(grid)),
+        }
+        counts = np.asarray(grid.counts, np.int64)
+        self.uniforms = {
+            "u_gi_origin": tuple(float(c) for c in grid.origin_m),
+            "u_gi_counts": tuple(int(c) for c in counts),
+            "u_gi_spacing": float(grid.spacing_m),
+            "u_gi_bias": float(grid.normal_bias_m),
+            "u_gi_moment_res": int(grid.moments.shape[1]),
+        }
+
+    @staticmethod
+    def _texture(ctx, texels: np.ndarray):
+        h, w, components = texels.shape
+        tex = ctx.texture((w, h), components, np.ascontiguousarray(texels).tobytes(), dtype="f4")
+        tex.filter = (ctx.NEAREST, ctx.NEAREST)
+        tex.repeat_x = tex.repeat_y = False
+        return tex
+
+    def release(self) -> None:
+        for tex in self.textures.values():
+            tex.release()
+        self.textures = {}

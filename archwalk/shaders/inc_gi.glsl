@@ -1,0 +1,108 @@
+// Baked bounce light (issue 19): the probe grid of archwalk/gi/probes.py as textures
+// (archwalk/render/irradiance.py), compiled in with HAS_GI.  baked_irradiance is
+// archwalk.gi.probes.sample written again in GLSL, step for step (cage, then blend): the 8
+// probes of the grid cell around x + n * bias, weighted trilinear x ((dir.n + 1) / 2)^2 + 0.2
+// x Chebyshev^3 (distance moments), weights under 0.2 crushed, switched-off probes 0, each
+// probe's SH clamped at 0.  E / pi units, linear RGB, scene frame (metres).
+// tests/test_render_gi.py checks it against the numpy `sample`: change both together.
+#ifdef HAS_GI
+uniform sampler2D u_gi_probes;    // per probe: position (scene frame), active 1 / 0
+uniform sampler2D u_gi_sh;        // per probe: 9 texels of RGB SH coefficients
+uniform sampler2D u_gi_moments;   // per probe: an M x M tile of (mean, mean^2) distance
+uniform vec3 u_gi_origin;         // probe (0, 0, 0) before relocation, scene frame
+uniform ivec3 u_gi_counts;        // probes per axis
+uniform float u_gi_spacing;       // metres between probes
+uniform float u_gi_bias;          // metres the lookup point moves along the normal
+uniform int u_gi_moment_res;      // M
+uniform vec3 u_eye_offset;        // scene origin - eye (Frame.common_uniforms)
+const int GI_PROBES_PER_ROW = 128;   // irradiance.PROBES_PER_ROW
+
+// The scene-frame position of the surface at camera-relative world offset p.
+vec3 gi_scene_point(vec3 p) {
+    return p - u_eye_offset;
+}
+
+ivec2 gi_block(int p) {
+    return ivec2(p % GI_PROBES_PER_ROW, p / GI_PROBES_PER_ROW);
+}
+
+vec3 gi_sh_irradiance(int p, vec3 n) {
+    ivec2 b = gi_block(p);
+    ivec2 t = ivec2(b.x * 9, b.y);
+    vec3 c0 = texelFetch(u_gi_sh, t, 0).rgb;
+    vec3 c1 = texelFetch(u_gi_sh, t + ivec2(1, 0), 0).rgb;
+    vec3 c2 = texelFetch(u_gi_sh, t + ivec2(2, 0), 0).rgb;
+    vec3 c3 = texelFetch(u_gi_sh, t + ivec2(3, 0), 0).rgb;
+    vec3 c4 = texelFetch(u_gi_sh, t + ivec2(4, 0), 0).rgb;
+    vec3 c5 = texelFetch(u_gi_sh, t + ivec2(5, 0), 0).rgb;
+    vec3 c6 = texelFetch(u_gi_sh, t + ivec2(6, 0), 0).rgb;
+    vec3 c7 = texelFetch(u_gi_sh, t + ivec2(7, 0), 0).rgb;
+    vec3 c8 = texelFetch(u_gi_sh, t + ivec2(8, 0), 0).rgb;
+    return c0 * 0.282095 + 0.488603 * (c1 * n.y + c2 * n.z + c3 * n.x)
+         + 1.092548 * (c4 * n.x * n.y + c5 * n.y * n.z + c7 * n.x * n.z)
+         + c6 * 0.315392 * (3.0 * n.z * n.z - 1.0) + c8 * 0.546274 * (n.x * n.x - n.y * n.y);
+}
+
+// Bilinear (mean, mean^2) of probe p towards unit d, clamped at the map's edge.
+vec2 gi_moments(int p, vec3 d) {
+    int m = u_gi_moment_res;
+    float fm = float(m);
+    float s = abs(d.x) + abs(d.y) + abs(d.z);
+    vec2 uv = d.xy / s;
+    if (d.z < 0.0) {
+        uv = vec2((1.0 - abs(uv.y)) * (uv.x >= 0.0 ? 1.0 : -1.0),
+                  (1.0 - abs(uv.x)) * (uv.y >= 0.0 ? 1.0 : -1.0));
+    }
+    vec2 f = clamp((uv + 1.0) * 0.5 * fm - 0.5, 0.0, fm - 1.0);
+    ivec2 i = min(ivec2(f), ivec2(m - 2));
+    vec2 a = f - vec2(i);
+    ivec2 t = gi_block(p) * m + i;
+    vec2 m00 = texelFetch(u_gi_moments, t, 0).rg;
+    vec2 m10 = texelFetch(u_gi_moments, t + ivec2(1, 0), 0).rg;
+    vec2 m01 = texelFetch(u_gi_moments, t + ivec2(0, 1), 0).rg;
+    vec2 m11 = texelFetch(u_gi_moments, t + ivec2(1, 1), 0).rg;
+    return (m00 * (1.0 - a.x) + m10 * a.x) * (1.0 - a.y) + (m01 * (1.0 - a.x) + m11 * a.x) * a.y;
+}
+
+// Baked irradiance (E / pi) at scene-frame point x with unit normal n.
+vec3 baked_irradiance(vec3 x, vec3 n) {
+    vec3 q = x + n * u_gi_bias;
+    vec3 g = (q - u_gi_origin) / u_gi_spacing;
+    ivec3 base = clamp(ivec3(floor(g)), ivec3(0), max(u_gi_counts - 2, ivec3(0)));
+    vec3 alpha = clamp(g - vec3(base), 0.0, 1.0);
+    float wsum = 0.0;
+    vec3 acc = vec3(0.0);
+    for (int corner = 0; corner < 8; ++corner) {
+        ivec3 off = ivec3(corner & 1, (corner >> 1) & 1, (corner >> 2) & 1);
+        ivec3 idx = min(base + off, u_gi_counts - 1);
+        vec3 tri3 = mix(1.0 - alpha, alpha, vec3(off));
+        int p = idx.x + u_gi_counts.x * (idx.y + u_gi_counts.y * idx.z);
+        vec4 probe = texelFetch(u_gi_probes, gi_block(p), 0);
+        if (probe.w < 0.5) {
+            continue;
+        }
+        vec3 dir = probe.xyz - q;
+        float dist = length(dir);
+        if (dist > 1e-9) {
+            dir /= dist;
+        }
+        float facing = (dot(dir, n) + 1.0) * 0.5;
+        float w = facing * facing + 0.2;
+        vec2 mom = gi_moments(p, -dir);
+        if (dist > mom.x) {
+            float variance = abs(mom.y - mom.x * mom.x);
+            float e = dist - mom.x;
+            float cheb = variance / (variance + e * e);
+            w *= max(cheb * cheb * cheb, 0.0);
+        }
+        w = max(w, 1e-6);
+        if (w < 0.2) {
+            w *= w * w / 0.04;     // crush tiny weights: they are light through walls
+        }
+        w *= tri3.x * tri3.y * tri3.z;
+        wsum += w;
+        acc += w * max(gi_sh_irradiance(p, n), vec3(0.0));
+    }
+    return wsum > 0.0 ? acc / wsum : vec3(0.0);
+}
+#endif

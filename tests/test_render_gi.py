@@ -1,0 +1,206 @@
+"""The lighting pass with baked bounce light (inc_gi.glsl) against `archwalk.gi.probes.sample`
+evaluated in numpy at each pixel's surface, through the lighting model of tests/imgcheck.py."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import imgcheck
+from archwalk.camera import Camera
+from archwalk.gi.bake import BakeSettings, bake
+from archwalk.gi.lights import SunSky
+from archwalk.gi.probes import sample
+from archwalk.gi.surfaces import LightScene
+from archwalk.render.frame import sun_direction
+from archwalk.render.options import RenderOptions
+from archwalk.render.renderer import Renderer
+from archwalk.scene import Material, Primitive
+from archwalk.walk.shapes import box_triangles
+
+W, H = 96, 72
+ALBEDO = np.array([0.8, 0.7, 0.6])
+WALL_M = 0.2
+SUN_AZ_DEG, SUN_EL_DEG = 90.0, 30.0     # from +x, through the window in the east wall
+# shadows off: the sun term is then the analytic sun * cos everywhere; SSAO and FXAA off: the
+# pixel is exactly albedo * (sun + baked) of its own G-buffer texel
+OPTIONS = dict(sun_azimuth_deg=SUN_AZ_DEG, sun_elevation_deg=SUN_EL_DEG, shadows=False,
+               ssao=False, fxaa=False)
+
+
+def _room_triangles():
+    """Solid 0.2 m slabs (outward faces) around the room [0, 4] x [0, 3] x [0, 4], with a
+    1.6 m x 1.4 m window in the east (+x) wall."""
+    t, x1 = WALL_M, 4.0
+    parts = [box_triangles((-t, -t, -t), (x1 + t, 0, 4 + t)),
+             box_triangles((-t, 3, -t), (x1 + t, 3 + t, 4 + t)),
+             box_triangles((-t, 0, -t), (0, 3, 4 + t)),
+             box_triangles((0, 0, -t), (x1, 3, 0)), box_triangles((0, 0, 4), (x1, 3, 4 + t)),
+             box_triangles((x1, 0, -t), (x1 + t, 0.8, 4 + t)),
+             box_triangles((x1, 2.2, -t), (x1 + t, 3, 4 + t)),
+             box_triangles((x1, 0.8, -t), (x1 + t, 2.2, 1.2)),
+             box_triangles((x1, 0.8, 2.8), (x1 + t, 2.2, 4 + t))]
+    return np.concatenate(parts)
+
+
+def _room_scene():
+    tris = _room_triangles().astype(np.float32)
+    n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    prim = Primitive(tris.reshape(-1, 3), np.repeat(n, 3, axis=0).astype(np.float32), None,
+                     np.arange(tris.shape[0] * 3, dtype=np.uint32).reshape(-1, 3), 0)
+    return imgcheck.scene_of([("room", [prim])], [Material("plaster", (*ALBEDO, 1.0))])
+
+
+@pytest.fixture(scope="module")
+def room():
+    scene = _room_scene()
+    light = SunSky.from_sun(sun_direction(SUN_AZ_DEG, SUN_EL_DEG))
+    grid = bake(LightScene.from_scene(scene), light,
+                BakeSettings(rays_per_probe=64, bounces=3), bounds=((0, 0, 0), (4, 3, 4))).grid
+    return scene, grid
+
+
+def _camera():
+    # inside, near the west wall, looking east-north-east at the window wall, floor and ceiling
+    return Camera(position_m=[0.6, 1.5, 3.4], yaw_deg=60.0, pitch_deg=-10.0, fov_y_deg=80.0)
+
+
+def _render(ctx, scene, grid, camera, *, reset: bool = False):
+    r = Renderer(ctx, RenderOptions(**OPTIONS))
+    try:
+        r.set_scene(scene)
+        r.set_irradiance(grid)
+        if reset:
+            r.set_irradiance(None)
+        r.render(camera, (W, H))
+        return {name: r.read_aov(name) for name in ("beauty", "normal", "depth", "id")}
+    finally:
+        r.release()
+
+
+def _surface_points(camera, depth):
+    """(H, W, 3) scene-frame points of the pixels from the depth AOV (view-axis metres)."""
+    t = math.tan(math.radians(camera.fov_y_deg) / 2.0)
+    xs = (2.0 * (np.arange(W) + 0.5) / W - 1.0) * t * W / H
+    ys = (1.0 - 2.0 * (np.arange(H) + 0.5) / H) * t
+    view = np.stack(np.broadcast_arrays(xs[None, :], ys[:, None], -np.ones((H, W))), axis=-1)
+    view = view * np.where(np.isfinite(depth), depth, 0.0)[..., None]
+    view_to_world = camera.rotation_matrix()[:3, :3].T
+    return view @ view_to_world.T + np.asarray(camera.position_m, np.float64)
+
+
+def test_baked_light_matches_numpy_sample_at_the_pixels(ctx, room):
+    scene, grid = room
+    cam = _camera()
+    out = _render(ctx, scene, grid, cam)
+    surface = out["id"] > 0
+    assert surface.mean() > 0.8        # the view is mostly walls, floor and ceiling
+    normals = out["normal"].astype(np.float64)
+    points = _surface_points(cam, out["depth"].astype(np.float64))
+    sel = np.flatnonzero(surface.ravel())
+    n_flat = normals.reshape(-1, 3)[sel]
+    baked = sample(grid, points.reshape(-1, 3)[sel], n_flat)
+    baked = np.maximum(baked, imgcheck.AMBIENT_FLOOR)
+    sun = sun_direction(SUN_AZ_DEG, SUN_EL_DEG)
+    cos = np.maximum(n_flat @ sun, 0.0)[:, None]
+    albedo = imgcheck.gbuffer_albedo(ALBEDO)
+    hdr = albedo * (imgcheck.sun_radiance(sun[1]) * cos + baked)
+    expected = np.zeros((H, W, 3))
+    expected.reshape(-1, 3)[sel] = imgcheck.to_display(hdr)
+    actual = np.where(surface[..., None], out["beauty"].astype(np.float64), 0.0)
+    imgcheck.assert_close(actual, expected, 1.5, "gi_baked_vs_sample", mask=surface)
+    # and the baked term is not the hemisphere ambient it replaces: the room is darker
+    ambient = np.array([imgcheck.ambient(n, sun[1]) for n in n_flat])
+    hdr_ambient = albedo * (imgcheck.sun_radiance(sun[1]) * cos + ambient)
+    assert float(np.mean(imgcheck.to_display(hdr_ambient) - imgcheck.to_display(hdr))) > 10.0
+
+
+def test_without_a_grid_the_image_is_the_ambient_one_bit_for_bit(ctx, room):
+    scene, grid = room
+    cam = _camera()
+    r = Renderer(ctx, RenderOptions(**OPTIONS))
+    try:
+        r.set_scene(scene)
+        r.render(cam, (W, H))
+        plain = r.read_aov("beauty")
+    finally:
+        r.release()
+    reset = _render(ctx, scene, grid, cam, reset=True)["beauty"]
+    imgcheck.assert_close(reset, plain, 0.0, "gi_reset_bit_identical")
+    with_gi = _render(ctx, scene, grid, cam)["beauty"]
+    assert np.abs(with_gi.astype(int) - plain.astype(int)).max() > 10
+
+
+# -- archwalk render --gi ---------------------------------------------------------------------
+def _write_room_obj(path):
+    tris = _room_triangles()
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in tris.reshape(-1, 3)]
+    lines += [f"f {3 * i + 1} {3 * i + 2} {3 * i + 3}" for i in range(tris.shape[0])]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _cli(args, env):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "archwalk", "render", *args], env=env,
+                          capture_output=True, text=True, timeout=240)
+
+
+def _read_pages(path):
+    from PIL import Image
+
+    with Image.open(path) as im:
+        pages = []
+        for i in range(3):
+            im.seek(i)
+            assert im.mode == "F"
+            pages.append(np.array(im, np.float32))
+    return np.stack(pages, axis=-1)
+
+
+def test_render_cli_gi_irradiance_aov_relights_the_beauty_image(tmp_path, subprocess_env):
+    import json
+
+    from PIL import Image
+
+    model = tmp_path / "room.obj"
+    _write_room_obj(model)
+    view = ["--size", "64x48", "--eye", "0.6,1.5,3.4", "--target", "4,1.0,1.2", "--fov", "80",
+            "--sun-azimuth", str(SUN_AZ_DEG), "--sun-elevation", str(SUN_EL_DEG),
+            "--no-shadows", "--no-ssao", "--no-fxaa", "--gi", "--gi-quality", "low"]
+    run = _cli([str(model), "-o", str(tmp_path / "irr.tif"), "--aov", "irradiance", "--stats",
+                *view], subprocess_env)
+    assert run.returncode == 0, run.stderr
+    gi = json.loads(run.stdout)["gi"]
+    assert gi["cached"] is False and gi["probes"] > 0 and gi["rays"] > 0 and gi["mrays_per_s"] > 0
+    for name in ("beauty", "normal", "albedo"):
+        run = _cli([str(model), "-o", str(tmp_path / f"{name}.png"), "--aov", name, *view],
+                   subprocess_env)
+        assert run.returncode == 0, run.stderr
+    irradiance = _read_pages(tmp_path / "irr.tif")
+    beauty = np.array(Image.open(tmp_path / "beauty.png"), np.float64)
+    normal = np.array(Image.open(tmp_path / "normal.png"), np.float64) / 127.5 - 1.0
+    albedo = imgcheck.gbuffer_albedo(
+        imgcheck.srgb_decode(np.array(Image.open(tmp_path / "albedo.png"), np.float64) / 255.0))
+    surface = irradiance.max(axis=-1) > 0
+    assert surface.mean() > 0.8
+    # where the surface faces away from the sun the GPU's pixel is albedo * baked alone: the CPU
+    # AOV must be the GPU's baked term (sunlit pixels add the 8-bit normal PNG's rounding)
+    sun = sun_direction(SUN_AZ_DEG, SUN_EL_DEG)
+    away = surface & (normal @ sun < -0.05)
+    assert away.sum() > 300
+    hdr = albedo[away] * irradiance[away]
+    imgcheck.assert_close(beauty[away], imgcheck.to_display(hdr), 1.0, "gi_cli_irradiance_relit")
+
+
+def test_render_cli_bad_gi_quality_is_one_line(tmp_path, subprocess_env):
+    model = tmp_path / "room.obj"
+    _write_room_obj(model)
+    run = _cli([str(model), "-o", str(tmp_path / "x.png"), "--gi-quality", "ultra"], subprocess_env)
+    assert run.returncode == 2
+    assert "--gi-quality" in run.stderr and "Traceback" not in run.stderr
+    assert len(run.stderr.strip().splitlines()) == 1
