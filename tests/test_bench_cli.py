@@ -120,7 +120,7 @@ def test_markdown_and_plots_from_results(tmp_path):
     lines = section_table("ssao", results["sections"]["ssao"])
     assert len({line.count("|") for line in lines}) == 1      # every row has every column
     assert set(SECTIONS) == {"ssao", "ssao-calibration", "aa", "motion", "idbuffer", "raycast",
-                             "frame"}
+                             "frame", "scale"}
 
 
 def test_rewriting_the_report_keeps_the_hand_written_sections(tmp_path, monkeypatch):

@@ -13,6 +13,7 @@ motion    reprojection blur 4..32 samples        mean of 32 sub-frames (accumula
 idbuffer  ID probe 16²..128²                     exact BVH rays on a 512² grid
 raycast   BVH, trimesh, Embree                   brute-force Möller–Trumbore; leak test
 frame     quality presets, idle frame            (timing only; depth-only draw baseline)
+scale     loading 1..5 M-triangle estates        F3D on the same files; numpy normals
 ========  ====================================  =========================================
 
 `run_bench` returns plain dicts (see `archwalk.bench.measure.row`); `archwalk.bench.report`
@@ -26,7 +27,7 @@ from pathlib import Path
 
 from archwalk.bench.measure import load_average, machine
 
-SECTIONS = ("ssao", "ssao-calibration", "aa", "motion", "idbuffer", "raycast", "frame")
+SECTIONS = ("ssao", "ssao-calibration", "aa", "motion", "idbuffer", "raycast", "frame", "scale")
 _GL_SECTIONS = {"ssao", "ssao-calibration", "aa", "motion", "idbuffer", "frame"}
 
 
@@ -83,6 +84,9 @@ def run_bench(sections=SECTIONS, quick: bool = False, log=print) -> dict:
             elif name == "raycast":
                 from archwalk.bench import raycast
                 rows, notes = raycast.run(quick, log)
+            elif name == "scale":
+                from archwalk.bench import scale
+                rows, notes = scale.run(quick, log)
             else:
                 from archwalk.bench import frame
                 rows, notes = frame.run(ctx, house, quick, log)

@@ -16,6 +16,10 @@ EXTRA_COLUMNS = {   # section: (row key, column title, format)
     "motion": (("pass_ms", "blur pass ms", ".2f"),),
     "raycast": (("build_s", "build s", ".3f"), ("batch_rays_per_s", "batch rays/s", ".3g"),
                 ("leak_rays", "leak rays", "d")),
+    "scale": (("triangles", "triangles", ".3g"), ("load_s", "load_scene s", ".2f"),
+              ("us_per_triangle", "µs/triangle", ".2f"), ("s_per_mtri", "cached s/M tri", ".3f"),
+              ("bvh_s_per_mtri", "BVH s/M tri", ".2f"),
+              ("peak_mb", "peak MB", ".0f"), ("bytes_per_triangle", "peak B/triangle", ".0f")),
 }
 TITLES = {
     "ssao": "SSAO against ray-traced AO",
@@ -25,6 +29,7 @@ TITLES = {
     "idbuffer": "ID-buffer collision probe against exact ray casts",
     "raycast": "Ray casting: BVH against brute force, trimesh and Embree",
     "frame": "Whole frame per quality preset, and the idle frame",
+    "scale": "Loading real-size models: first and cached load, normals, BVH, memory, beside F3D",
 }
 
 

@@ -6,15 +6,16 @@ Where: ``platformdirs.user_cache_dir("archwalk")/scenes``; ``ARCHWALK_CACHE_DIR`
 
 Key: blake2b over ``CACHE_FORMAT_VERSION``, the package version, a fingerprint of the loader
 code (size and mtime of ``archwalk/loaders/*.py``, so a fixed reader never serves stale
-results), the file's absolute path (its MTL/.bin/textures are found relative to it), a blake2b
-digest of the file's bytes (streamed), and every `LoadOptions` field that changes the result
-(all but ``use_cache``).  The entry also records each dependency's (path, size, mtime_ns) — MTL,
+results), the file's absolute path (its MTL/.bin/textures are found relative to it), the size
+and CRC-32 of the file's bytes (streamed; `file_digest`), and every `LoadOptions` field that
+changes the result (all but ``use_cache``).  The entry also records each dependency's (path, size, mtime_ns) — MTL,
 .bin, texture files — and is dropped when any of them changed, appeared or vanished.
 
 Format: one uncompressed ``<key>.npz`` (``np.savez``; loaded with ``allow_pickle=False``) holding
 the primitives' arrays concatenated (positions, normals, uvs, indices), the textures' pixels
-concatenated, the objects' world transforms, the origin, and a JSON ``meta`` document (as a
-uint8 array) with names, materials, counts and warnings.  Written to a temp file and moved into
+concatenated, the objects' world transforms, the origin, the rooms' triangles concatenated,
+and a JSON ``meta`` document (as a uint8 array) with names, materials, counts, warnings,
+storeys and site.  Written to a temp file and moved into
 place with ``os.replace`` so a crash never leaves half an entry; an entry that cannot be read is
 deleted and rebuilt, never an error.  Beyond ``CACHE_MAX_BYTES`` the least recently used entries
 are deleted.
@@ -30,6 +31,7 @@ import os
 import tempfile
 import time
 import typing
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -37,9 +39,9 @@ import numpy as np
 import archwalk
 from archwalk import scene as scene_module
 from archwalk.loaders.options import LoadOptions
-from archwalk.scene import Material, Primitive, Scene, SceneObject, Texture
+from archwalk.scene import Material, Primitive, Room, Scene, SceneObject, Texture
 
-CACHE_FORMAT_VERSION = 1
+CACHE_FORMAT_VERSION = 2  # 2: storeys, rooms (their triangles) and site
 CACHE_MAX_BYTES = 2 * 1024**3
 _HASH_BLOCK = 4 * 1024 * 1024
 _OPTIONS_NOT_IN_KEY = {"use_cache"}
@@ -56,12 +58,16 @@ def cache_dir() -> Path:
 
 
 def file_digest(path) -> str:
-    """blake2b hex digest of a file's bytes, read in 4 MiB blocks."""
-    h = hashlib.blake2b(digest_size=20)
+    """``"<size>:<crc32>"`` of a file's bytes, read in 4 MiB blocks.  CRC-32 is no cryptographic
+    digest, but it catches every change a cache of one's own files meets (any edit, any burst
+    error; the length is in the key as well) at ~4 GB/s, 5x blake2b's ~0.8 GB/s on the 2-core
+    machine: hashing an 88 MB OBJ took 0.13 s of a 0.25 s cached load with blake2b."""
+    crc = size = 0
     with open(path, "rb") as fh:
         while block := fh.read(_HASH_BLOCK):
-            h.update(block)
-    return h.hexdigest()
+            crc = zlib.crc32(block, crc)
+            size += len(block)
+    return f"{size}:{crc:08x}"
 
 
 def _code_fingerprint() -> list:
@@ -113,6 +119,11 @@ def _encode(value, textures: dict[int, int]):
         return {"$texture": textures[id(value)]}
     if isinstance(value, enum.Enum):
         return {"$enum": type(value).__name__, "value": value.value}
+    if dataclasses.is_dataclass(value) and not isinstance(value, type) \
+            and getattr(scene_module, type(value).__name__, None) is type(value):
+        # Plain-data records of the scene model (Storey, SitePlace): their fields by name.
+        return {"$dataclass": type(value).__name__,
+                "fields": _plain_fields(value, set(), textures)}
     if isinstance(value, tuple):
         return {"$tuple": [_encode(v, textures) for v in value]}
     if isinstance(value, list):
@@ -132,6 +143,11 @@ def _decode(value, textures: list[Texture]):
             return getattr(scene_module, value["$enum"])(value["value"])
         if "$tuple" in value:
             return tuple(_decode(v, textures) for v in value["$tuple"])
+        if "$dataclass" in value:
+            cls = getattr(scene_module, value["$dataclass"])
+            if not dataclasses.is_dataclass(cls):
+                raise ValueError("unknown record type")
+            return _build(cls, value["fields"], textures)
         raise ValueError("unknown tagged value")
     if isinstance(value, list):
         return [_decode(v, textures) for v in value]
@@ -206,10 +222,14 @@ def _pack(scene: Scene):
         "transforms": np.array([o.world_transform for o in scene.objects], dtype=np.float64
                                ).reshape(-1, 4, 4),
         "origin": np.asarray(scene.origin_m, dtype=np.float64).reshape(3),
+        "room_triangles": _concat([r.triangles for r in scene.rooms], (0, 3, 3), np.float32),
     }
     meta = {
         "version": CACHE_FORMAT_VERSION,
-        "scene": _plain_fields(scene, {"objects", "materials", "origin_m"}, texture_index),
+        "scene": _plain_fields(scene, {"objects", "materials", "origin_m", "rooms"},
+                               texture_index),
+        "rooms": [dict(_plain_fields(r, {"triangles"}, texture_index), t=len(r.triangles))
+                  for r in scene.rooms],
         "textures": [dict(_plain_fields(t, {"rgba"}, texture_index), shape=list(t.rgba.shape))
                      for t in textures],
         "materials": [_plain_fields(m, set(), texture_index) for m in scene.materials],
@@ -259,7 +279,7 @@ def load(key: str) -> Scene | None:
 _ARRAY_LAYOUT = {"positions": (np.float32, 2, 3), "normals": (np.float32, 2, 3),
                  "uvs": (np.float32, 2, 2), "indices": (np.uint32, 2, 3),
                  "pixels": (np.uint8, 1, None), "transforms": (np.float64, 3, 4),
-                 "origin": (np.float64, 1, 3)}
+                 "origin": (np.float64, 1, 3), "room_triangles": (np.float32, 3, 3)}
 
 
 def _unpack(arrays: dict, meta: dict) -> Scene:
@@ -303,7 +323,18 @@ def _unpack(arrays: dict, meta: dict) -> Scene:
         objects.append(_build(SceneObject, obj_meta, textures, primitives=prims,
                               world_transform=transform))
     return _build(Scene, meta["scene"], textures, objects=objects, materials=materials,
-                  origin_m=arrays["origin"])
+                  origin_m=arrays["origin"], rooms=_unpack_rooms(arrays, meta))
+
+
+def _unpack_rooms(arrays: dict, meta: dict) -> list[Room]:
+    triangles, t, rooms = arrays["room_triangles"], 0, []
+    for room_meta in meta.get("rooms", []):
+        count = int(room_meta.pop("t"))
+        if t + count > len(triangles):
+            raise ValueError("room data truncated")
+        rooms.append(_build(Room, room_meta, [], triangles=triangles[t:t + count]))
+        t += count
+    return rooms
 
 
 def _remove(path: Path) -> None:

@@ -31,7 +31,7 @@ Steps, in order:
    georeferenced model at x ~ 5e5 m keeps sub-millimetre precision.
 5. **Normals.**  File normals are rotated and renormalised; missing ones are computed with hard
    edges split at ``options.crease_angle_deg`` (`archwalk.loaders.normals`), after welding
-   bit-identical vertices (`weld`) so that triangle soups such as STL can be smoothed.
+   bit-identical vertices (`normals.weld`) so that triangle soups such as STL can be smoothed.
 """
 
 from __future__ import annotations
@@ -41,10 +41,11 @@ import os
 import numpy as np
 
 from archwalk.errors import InputError
-from archwalk.loaders.normals import compute_normals, face_normals, smooth_vertex_normals
+from archwalk.loaders.normals import (degenerate_count, smooth_vertex_normals, use_compiled,
+                                      weld_and_compute_normals)
 from archwalk.loaders.options import LoadOptions
 from archwalk.loaders.raw import Progress, RawScene
-from archwalk.scene import Material, Primitive, Scene, SceneObject
+from archwalk.scene import Material, Primitive, Room, Scene, SceneObject, Storey
 
 UNIT_SCALES = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 GUESSED_UNITS = ("mm", "cm", "m")  # tie-break order: first wins
@@ -54,7 +55,7 @@ MAX_FILE_COORD = 1e11
 MAX_SIZE_M = 1e7
 DEGENERATE_WARN_FRACTION = 0.01
 # Formats whose specification fixes the up axis; for the others it is a convention (guessed).
-FORMATS_WITH_DEFINED_UP = {"gltf", "threejs", "3mf", "dae"}
+FORMATS_WITH_DEFINED_UP = {"gltf", "threejs", "3mf", "dae", "ifc"}
 # Formats without an up convention: the up axis is guessed from the model's shape.
 UP_GUESSED_FROM_SHAPE = {"ply", "off"}
 Z_UP_GUESS_RATIO = 0.9
@@ -147,16 +148,18 @@ def normalize(raw: RawScene, path, options: LoadOptions | None = None,
     objects = [SceneObject(name=o.name, world_transform=_world(o.world_transform, linear))
                for o in raw.objects]
     total = sum(len(p[2]) for p in prims)
+    # One choice for the whole model: the compiled kernels' fixed cost is paid once.
+    compiled = use_compiled(sum(len(p[2]) for p in prims if p[3].normals is None))
     done = degenerate = 0
     for obj_index, positions, indices, rprim, material in prims:
         local = positions @ linear.T - origin
-        degenerate += int(np.count_nonzero(face_normals(local, indices)[1] == 0.0))
+        degenerate += degenerate_count(local, indices, compiled)
         uvs = _clean_uvs(rprim.uvs, len(local), objects[obj_index].name, warnings)
         normals = _clean_normals(rprim.normals, rotation, local, indices,
                                  objects[obj_index].name, warnings)
         if normals is None:
-            local, indices, uvs = weld(local, indices, uvs)
-            local, normals, uvs, indices = compute_normals(local, indices, crease, uvs=uvs)
+            local, normals, uvs, indices = weld_and_compute_normals(local, indices, crease,
+                                                                     uvs, compiled)
         objects[obj_index].primitives.append(Primitive(
             positions=np.ascontiguousarray(local, dtype=np.float32),
             normals=np.ascontiguousarray(normals, dtype=np.float32),
@@ -174,10 +177,29 @@ def normalize(raw: RawScene, path, options: LoadOptions | None = None,
                                  "area")
     if degenerate and degenerate >= DEGENERATE_WARN_FRACTION * total:
         warnings.append(f"{degenerate} of {total} triangles have zero area (kept; they draw nothing)")
+    storeys = sorted((Storey(name=st.name, elevation_m=float(st.elevation) * scale)
+                      for st in raw.storeys), key=lambda st: st.elevation_m)
     return Scene(objects=objects, materials=materials, origin_m=origin, source_path=source,
                  source_format=raw.format, unit_scale=scale, units=units,
                  units_guessed=guessed_units, up_axis=up, up_guessed=up_guessed,
-                 warnings=_dedupe(warnings))
+                 warnings=_dedupe(warnings), storeys=storeys,
+                 rooms=_rooms(raw, linear, origin), site=raw.site)
+
+
+def _rooms(raw: RawScene, linear: np.ndarray, origin: np.ndarray) -> list[Room]:
+    """The raw room volumes as triangles in the scene frame (same scale, rotation and origin as
+    the drawn geometry); rooms with no triangles or non-finite vertices are dropped."""
+    out = []
+    for room in raw.rooms:
+        positions = np.asarray(room.positions, dtype=np.float64).reshape(-1, 3)
+        indices = np.asarray(room.indices, dtype=np.int64).reshape(-1, 3)
+        if not len(indices) or not np.all(np.isfinite(positions)) \
+                or indices.min() < 0 or indices.max() >= len(positions):
+            continue
+        local = positions @ linear.T - origin
+        out.append(Room(name=room.name, long_name=room.long_name, storey=room.storey,
+                        triangles=np.ascontiguousarray(local[indices], dtype=np.float32)))
+    return out
 
 
 def _validated_primitives(raw: RawScene, source: str, materials: list[Material],
@@ -218,20 +240,6 @@ def _validated_primitives(raw: RawScene, source: str, materials: list[Material],
                 material = fallback_material
             out.append((obj_index, positions, indices, rprim, material))
     return out
-
-
-def weld(positions: np.ndarray, indices: np.ndarray, uvs: np.ndarray | None):
-    """Merge vertices with bit-identical position (and uv), so that triangle soups (STL, some
-    PLY/OBJ exports) can be smoothed; `compute_normals` splits them again at hard edges.
-    Returns (positions, indices int64 (M,3), uvs); unused vertices are dropped."""
-    columns = positions if uvs is None else np.hstack([positions, uvs])
-    columns = np.ascontiguousarray(columns, dtype=np.float64) + 0.0  # -0.0 -> 0.0
-    rows = columns.view(np.dtype((np.void, columns.dtype.itemsize * columns.shape[1]))).ravel()
-    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
-    if len(first) == len(positions):
-        return positions, indices, uvs
-    new_indices = inverse.ravel()[indices]
-    return positions[first], new_indices, None if uvs is None else uvs[first]
 
 
 def _world(transform, linear: np.ndarray) -> np.ndarray:

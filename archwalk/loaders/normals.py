@@ -24,6 +24,16 @@ face direction instead, which is exact for flat fans and faceted for a high-vale
 Degenerate (zero-area) triangles have no direction: they add nothing to their neighbours and
 their own corners get the vertex's plain angle-weighted normal, or +Y if that is zero too, so no
 normal is ever NaN.
+
+Two implementations of the corner pass and of `weld` give the same result (normals equal to
+~1e-16, identical vertex splitting): the vectorised numpy code below, which is the reference, and
+the numba kernels of `archwalk.loaders._normals_kernel` (about 10x faster).  The kernels cost a
+fixed ~1.1 s to import numba and load them from numba's disk cache, and 8-15 s to compile on
+a cold cache (2-core machine, idle to busy), so `use_compiled` takes them only where that pays: from
+``COMPILED_MIN_TRIANGLES`` triangles needing normals when they are cached (or already loaded in
+this process: from ``COMPILED_LOADED_MIN_TRIANGLES``), from ``COMPILED_COLD_MIN_TRIANGLES`` when
+they would have to compile first.  The viewer's warm-up process compiles them on a first start,
+so later starts take the compiled path.
 """
 
 from __future__ import annotations
@@ -34,6 +44,59 @@ DEFAULT_CREASE_DEG = 40.0
 MAX_PAIRWISE_VALENCE = 48
 _PAIR_CHUNK = 4_000_000  # corner pairs per vectorised batch (bounds memory to ~200 MB)
 _FALLBACK = np.array([0.0, 1.0, 0.0])
+_DEGENERATE_CHUNK = 65_536  # triangles per batch of `degenerate_count`
+# Break-even points of the compiled path (see the module docstring; numpy costs ~2.5 µs and the
+# kernels ~0.25 µs per triangle here): fixed cost / saving per triangle.
+COMPILED_MIN_TRIANGLES = 400_000         # ~1.1 s (numba import + cache load) / 2.3 µs
+COMPILED_LOADED_MIN_TRIANGLES = 20_000   # kernels already in this process: no fixed cost left
+COMPILED_COLD_MIN_TRIANGLES = 8_000_000  # 8-15 s compile (busy machine) / 2.3 µs: 3.5-6.5 M
+
+
+def _kernel_module():
+    """`archwalk.loaders._normals_kernel`, or None when numba cannot be imported."""
+    try:
+        import archwalk.loaders._normals_kernel as kernels
+    except Exception:  # noqa: BLE001 - a broken numba install: the numpy path still works
+        return None
+    return kernels
+
+
+def use_compiled(triangles: int) -> bool:
+    """Whether `compute_normals` / `weld_and_compute_normals` should use the compiled kernels
+    for a scene with ``triangles`` triangles that need normals (thresholds in the module
+    docstring).  Imports numba only for models big enough to possibly take that path."""
+    if triangles < COMPILED_LOADED_MIN_TRIANGLES:
+        return False
+    import sys
+
+    kernel_module = sys.modules.get("archwalk.loaders._normals_kernel")
+    if kernel_module is not None and kernel_module.corner_normals.signatures:
+        return True
+    if triangles < COMPILED_MIN_TRIANGLES:
+        return False
+    if triangles >= COMPILED_COLD_MIN_TRIANGLES:
+        return _kernel_module() is not None
+    if not _cache_index_seen():
+        return False       # cold for certain: not even numba's import (~0.45 s) is spent
+    kernel_module = _kernel_module()
+    return kernel_module is not None and kernel_module.kernels_cached()
+
+
+def _cache_index_seen() -> bool:
+    """Whether numba's disk cache may hold the kernels: an index file of ``corner_normals`` in
+    one of the places numba writes it (``NUMBA_CACHE_DIR``, ``__pycache__`` beside the source,
+    the user's cache folder).  A quick look without importing numba; `kernels_cached` decides."""
+    import os
+    from pathlib import Path
+
+    pattern = "_normals_kernel.corner_normals-*.nbi"
+    override = os.environ.get("NUMBA_CACHE_DIR")
+    if override:
+        return any(Path(override).rglob(pattern))
+    if any((Path(__file__).resolve().parent / "__pycache__").glob(pattern)):
+        return True
+    user_cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "numba"
+    return user_cache.is_dir() and any(user_cache.rglob(pattern))
 
 
 def face_normals(positions: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -80,6 +143,31 @@ def degenerate_mask(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
     return face_normals(positions, indices)[1] == 0.0
 
 
+def degenerate_count(positions: np.ndarray, indices: np.ndarray, compiled: bool = False) -> int:
+    """The number of zero-area triangles (as `degenerate_mask`); ``compiled``: with the numba
+    kernel (the caller has decided, see `use_compiled`)."""
+    kernels = _kernel_module() if compiled else None
+    if kernels is not None:
+        return int(kernels.degenerate_faces(np.ascontiguousarray(positions, dtype=np.float64),
+                                            np.ascontiguousarray(indices, dtype=np.int64)))
+    # The test of `face_normals` without its normals, in chunks that stay in the CPU's cache and
+    # with the cross product written out (np.cross is slow): 3x faster on 500k triangles.
+    p = np.asarray(positions, dtype=np.float64)
+    tri = np.asarray(indices)
+    count = 0
+    for s in range(0, len(tri), _DEGENERATE_CHUNK):
+        t = tri[s:s + _DEGENERATE_CHUNK]
+        a = p[t[:, 0]]
+        e1, e2 = p[t[:, 1]] - a, p[t[:, 2]] - a
+        cx = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
+        cy = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
+        cz = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+        length = np.sqrt(cx * cx + cy * cy + cz * cz)
+        scale = np.einsum("ij,ij->i", e1, e1) + np.einsum("ij,ij->i", e2, e2)
+        count += int(np.count_nonzero(~(length > 1e-12 * scale)))
+    return count
+
+
 def smooth_vertex_normals(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
     """Angle-weighted vertex normals without splitting, (N,3) float64 unit length; vertices that
     touch no non-degenerate triangle get +Y."""
@@ -105,6 +193,7 @@ def compute_normals(
     indices: np.ndarray,
     crease_angle_deg: float = DEFAULT_CREASE_DEG,
     uvs: np.ndarray | None = None,
+    compiled: bool | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
     """Split vertices at hard edges and compute their normals.
 
@@ -113,35 +202,85 @@ def compute_normals(
                carried over to the copies.
     Returns (positions (K,3) float64, normals (K,3) float64 unit, uvs (K,2) or None,
     indices (M,3) uint32) with K >= number of used vertices; triangle order is unchanged.
+    ``compiled``: True for the numba kernels, False for the numpy reference, None to let
+    `use_compiled` decide (the results are the same).
     """
-    pos = np.asarray(positions, dtype=np.float64)
-    tri = np.asarray(indices, dtype=np.int64).reshape(-1, 3)
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    tri = np.ascontiguousarray(np.asarray(indices).reshape(-1, 3), dtype=np.int64)
     m = len(tri)
     if m == 0:
         empty_uv = None if uvs is None else np.zeros((0, 2), dtype=np.asarray(uvs).dtype)
         return np.zeros((0, 3)), np.zeros((0, 3)), empty_uv, np.zeros((0, 3), np.uint32)
+    if tri.min() < 0 or tri.max() >= len(pos):
+        raise ValueError("indices outside the vertex array")
 
-    unit, _ = face_normals(pos, tri)
+    cos_crease = np.cos(np.radians(float(crease_angle_deg)))
     corner_vertex = tri.ravel()
-    corner_face = np.repeat(np.arange(m), 3)
-    corner_normal, representative = _corner_normals(
-        corner_vertex, unit[corner_face], corner_angles(pos, tri).ravel(),
-        np.cos(np.radians(float(crease_angle_deg))))
+    kernels = _kernel_module() if (use_compiled(m) if compiled is None else compiled) else None
+    if kernels is not None:
+        corner_normal = np.empty((3 * m, 3))
+        representative = np.empty(3 * m, dtype=np.int64)
+        kernels.corner_normals(pos, tri, float(cos_crease), MAX_PAIRWISE_VALENCE, corner_normal,
+                               representative)
+        first, corner_id, lost_count = kernels.split_vertices(representative, corner_normal)
+        if lost_count:
+            _repair_lost(corner_normal, corner_vertex, pos, tri)
+    else:
+        unit, _ = face_normals(pos, tri)
+        corner_face = np.repeat(np.arange(m), 3)
+        corner_normal, representative = _corner_normals(
+            corner_vertex, unit[corner_face], corner_angles(pos, tri).ravel(), cos_crease)
+        _repair_lost(corner_normal, corner_vertex, pos, tri)
+        is_rep = representative == np.arange(3 * m)
+        new_id = np.cumsum(is_rep) - 1
+        first = np.flatnonzero(is_rep)
+        corner_id = new_id[representative].astype(np.uint32)
 
-    # Corners that found nothing (degenerate faces) take the vertex's plain smooth normal; such
-    # corners at one vertex were merged with each other, so they stay consistent.
+    out_vertex = corner_vertex[first]
+    out_uv = None if uvs is None else np.asarray(uvs)[out_vertex]
+    return pos[out_vertex], corner_normal[first], out_uv, corner_id.reshape(m, 3)
+
+
+def _repair_lost(corner_normal, corner_vertex, pos, tri) -> None:
+    """Corners that found nothing (degenerate faces) take the vertex's plain smooth normal; such
+    corners at one vertex were merged with each other, so they stay consistent."""
     lost = ~np.any(corner_normal != 0.0, axis=1)
     if np.any(lost):
         smooth = smooth_vertex_normals(pos, tri)
         corner_normal[lost] = smooth[corner_vertex[lost]]
 
-    is_rep = representative == np.arange(3 * m)
-    new_id = np.cumsum(is_rep) - 1
-    first = np.flatnonzero(is_rep)
-    out_vertex = corner_vertex[first]
-    out_uv = None if uvs is None else np.asarray(uvs)[out_vertex]
-    return (pos[out_vertex], corner_normal[first], out_uv,
-            new_id[representative].reshape(m, 3).astype(np.uint32))
+
+def weld(positions: np.ndarray, indices: np.ndarray, uvs: np.ndarray | None,
+         compiled: bool = False):
+    """Merge vertices with bit-identical position (and uv), so that triangle soups (STL, some
+    PLY/OBJ exports) can be smoothed; `compute_normals` splits them again at hard edges.
+    Returns (positions, indices int64 (M,3), uvs), the inputs themselves when no two vertices
+    are equal.  The numpy path orders the merged vertices by their bytes, the compiled one
+    (``compiled=True``) keeps their order of first occurrence, which its corner pass reads about
+    1.4x faster; `compute_normals`' result does not depend on the vertex order."""
+    columns = positions if uvs is None else np.hstack([positions, uvs])
+    columns = np.ascontiguousarray(columns, dtype=np.float64) + 0.0  # -0.0 -> 0.0
+    kernels = _kernel_module() if compiled else None
+    if kernels is not None:
+        new_id, first = kernels.weld_rows(columns.view(np.uint64))
+        if len(first) == len(positions):
+            return positions, indices, uvs
+        return (positions[first], new_id[indices], None if uvs is None else uvs[first])
+    rows = columns.view(np.dtype((np.void, columns.dtype.itemsize * columns.shape[1]))).ravel()
+    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+    if len(first) == len(positions):
+        return positions, indices, uvs
+    new_indices = inverse.ravel()[indices]
+    return positions[first], new_indices, None if uvs is None else uvs[first]
+
+
+def weld_and_compute_normals(positions, indices, crease_angle_deg: float = DEFAULT_CREASE_DEG,
+                             uvs=None, compiled: bool | None = None):
+    """`weld`, then `compute_normals` (same arguments and result as the latter)."""
+    if compiled is None:
+        compiled = use_compiled(len(indices))
+    positions, indices, uvs = weld(positions, indices, uvs, compiled=compiled)
+    return compute_normals(positions, indices, crease_angle_deg, uvs=uvs, compiled=compiled)
 
 
 def _corner_normals(corner_vertex, corner_fn, corner_weight, cos_crease):

@@ -12,7 +12,9 @@ batches (also the coherent order of batches of 8192 and more), the capsule conta
 afterwards a scene's collision loads from the cache.  Scenes store float32 triangles (see
 `archwalk.walk.bvh.BVH`), so only that storage is compiled; the any-hit queries
 (`RayCaster.occluded_batch`, used by `archwalk bench`) and float64 triangles compile on their
-first use as before.  ``python -m archwalk.walk.warmup`` runs it in a process of its own and
+first use as before.  Its last step compiles the loader's normals kernels
+(`archwalk.loaders._normals_kernel`), which loading takes only once they are cached
+(`archwalk.loaders.normals.use_compiled`); `kernels_cached` counts them too.  ``python -m archwalk.walk.warmup`` runs it in a process of its own and
 prints one progress line per step (``step K N what``, then ``done``): the viewer does that on a
 first start so that compilation, which holds the interpreter lock for much of its time, never
 freezes the window (`archwalk.app.loading.precompile`).  `kernels_cached` answers, without compiling
@@ -61,7 +63,8 @@ def _queries(caster) -> None:
     caster.sphere_contacts(np.zeros(3), 0.5)
 
 
-STEPS = ("importing numba", "building a collision tree", "ray queries", "big ray batches")
+STEPS = ("importing numba", "building a collision tree", "ray queries", "big ray batches",
+         "normals kernels")
 
 
 def compile_kernels(progress=None) -> None:
@@ -83,6 +86,12 @@ def compile_kernels(progress=None) -> None:
     o = rng.uniform(-10.0, 10.0, (_BIG_RAYS, 3))
     d = rng.normal(size=(_BIG_RAYS, 3))
     big.cast_batch(o, d, 30.0)
+    step(4)
+    # The loader's normals kernels (archwalk.loaders.normals.use_compiled takes them only once
+    # they are cached, for models without normals): compiled here so that the next start has them.
+    from archwalk.loaders._normals_kernel import compile_kernels as compile_normals
+
+    compile_normals()
 
 
 def _dispatchers() -> list:
@@ -118,7 +127,9 @@ def kernels_cached() -> bool:
             if not any(isinstance(key, tuple) and len(key) > 1 and key[1] == magic
                        for key in index):
                 return False
-        return True
+        from archwalk.loaders import _normals_kernel
+
+        return _normals_kernel.kernels_cached()
     except Exception:  # noqa: BLE001 - numba internals differ: treat the cache as cold
         return False
 

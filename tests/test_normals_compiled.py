@@ -1,0 +1,119 @@
+"""The compiled normals (archwalk.loaders._normals_kernel) against the numpy code they replace,
+which stays in archwalk/loaders/normals.py as the reference (compiled=False): the same normals
+within 1e-6, the same vertex splitting, on random meshes with creases, fans and degenerate
+faces, and on the sample house."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from archwalk.loaders import normals as N
+
+pytest.importorskip("numba")
+
+
+def _folded_grid(rng, n: int):
+    """An n x n grid of quads on random fold lines (creases of 0..120 degrees), jittered, with a
+    few triangles collapsed to zero area; (positions (V,3), indices (M,3))."""
+    xs, zs = np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0), indexing="ij")
+    folds = rng.uniform(0, n, 3)
+    height = sum(np.abs(xs - f) * rng.uniform(0.0, 1.7) for f in folds)
+    pos = np.stack([xs, height, zs], axis=-1).reshape(-1, 3)
+    pos += rng.normal(scale=0.02, size=pos.shape)
+    v = np.arange((n + 1) * (n + 1)).reshape(n + 1, n + 1)
+    a, b, c, d = v[:-1, :-1].ravel(), v[1:, :-1].ravel(), v[1:, 1:].ravel(), v[:-1, 1:].ravel()
+    tri = np.concatenate([np.stack([a, c, b], 1), np.stack([a, d, c], 1)])
+    tri = tri[rng.permutation(len(tri))]
+    collapsed = rng.choice(len(tri), len(tri) // 50, replace=False)
+    tri[collapsed, 2] = tri[collapsed, 0]               # a repeated corner: zero area
+    return pos, tri
+
+
+def _fan_and_cylinder(rng, segments: int):
+    """A flat fan of ``segments`` triangles (its centre is past MAX_PAIRWISE_VALENCE) capping a
+    cylinder of the same segments, plus a cone apex: the quantised fan path."""
+    t = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+    ring0 = np.stack([np.cos(t), np.zeros_like(t), np.sin(t)], 1)
+    ring1 = ring0 + [0.0, 2.0, 0.0]
+    pos = np.concatenate([ring0, ring1, [[0.0, 2.0, 0.0], [0.0, 3.0, 0.0]]])
+    i = np.arange(segments)
+    j = (i + 1) % segments
+    top, apex = 2 * segments, 2 * segments + 1
+    sides = np.concatenate([np.stack([i, j + segments, j], 1), np.stack([i, i + segments,
+                                                                          j + segments], 1)])
+    cap = np.stack([np.full(segments, top), j + segments, i + segments], 1)
+    cone = np.stack([np.full(segments, apex), j + segments, i + segments], 1)
+    tri = np.concatenate([sides, cap, cone])
+    return pos + rng.normal(scale=1e-3, size=pos.shape), tri
+
+
+def _compare(pos, tri, crease, uvs=None):
+    ref = N.compute_normals(pos, tri, crease, uvs=uvs, compiled=False)
+    got = N.compute_normals(pos, tri, crease, uvs=uvs, compiled=True)
+    assert got[0].shape == ref[0].shape, "different vertex splitting"
+    np.testing.assert_array_equal(got[3], ref[3])
+    np.testing.assert_array_equal(got[0], ref[0])
+    assert np.max(np.abs(got[1] - ref[1])) <= 1e-6
+    if uvs is not None:
+        np.testing.assert_array_equal(got[2], ref[2])
+    assert np.all(np.isfinite(got[1]))
+
+
+@pytest.mark.parametrize("seed", range(4))
+# (Not 0 degrees: there a face's dot product with itself or a coplanar neighbour is compared
+# with exactly 1, a tie that the last bit of rounding decides differently in numpy's matmul.)
+@pytest.mark.parametrize("crease", [1.0, 20.0, 40.0, 89.0, 150.0])
+def test_compiled_matches_numpy_on_folded_grids(seed, crease):
+    rng = np.random.default_rng(seed)
+    pos, tri = _folded_grid(rng, 24)
+    uvs = rng.uniform(size=(len(pos), 2))
+    _compare(pos, tri, crease, uvs)
+
+
+@pytest.mark.parametrize("segments", [8, 16, 64, 200])
+def test_compiled_matches_numpy_on_fans_and_cylinders(segments):
+    pos, tri = _fan_and_cylinder(np.random.default_rng(segments), segments)
+    for crease in (10.0, 40.0, 60.0):
+        _compare(pos, tri, crease)
+
+
+def test_compiled_weld_merges_the_same_vertices():
+    rng = np.random.default_rng(5)
+    pos, tri = _folded_grid(rng, 16)
+    soup = pos[tri].reshape(-1, 3)                      # every corner its own vertex
+    soup_tri = np.arange(len(soup)).reshape(-1, 3)
+    soup[::7] *= -0.0 + 1.0                             # -0.0 and 0.0 must weld alike
+    ref = N.weld(soup, soup_tri, None, compiled=False)
+    got = N.weld(soup, soup_tri, None, compiled=True)
+    assert len(got[0]) == len(ref[0]) == len(np.unique(soup, axis=0))
+    np.testing.assert_array_equal(got[0][got[1]], ref[0][ref[1]])   # same triangles
+    a = N.weld_and_compute_normals(soup, soup_tri, 40.0, compiled=False)
+    b = N.weld_and_compute_normals(soup, soup_tri, 40.0, compiled=True)
+    np.testing.assert_array_equal(a[3], b[3])
+    assert np.max(np.abs(a[1] - b[1])) <= 1e-6
+
+
+def test_degenerate_count_matches_the_mask():
+    rng = np.random.default_rng(2)
+    pos, tri = _folded_grid(rng, 20)
+    expected = int(np.count_nonzero(N.degenerate_mask(pos, tri)))
+    assert expected > 0
+    assert N.degenerate_count(pos, tri, compiled=True) == expected
+    assert N.degenerate_count(pos, tri, compiled=False) == expected
+
+
+def test_compiled_matches_numpy_on_the_sample_house():
+    from archwalk.app.assets import sample_house_path
+    from archwalk.loaders import load_scene
+    from archwalk.loaders.options import LoadOptions
+
+    house = load_scene(sample_house_path(), LoadOptions(use_cache=False))
+    for _, prim in house.primitives():
+        pos, tri, _ = N.weld(prim.positions.astype(np.float64), prim.indices.astype(np.int64),
+                             None)
+        _compare(pos, tri, N.DEFAULT_CREASE_DEG)
+
+
+def test_small_models_stay_on_the_numpy_path():
+    assert not N.use_compiled(N.COMPILED_LOADED_MIN_TRIANGLES - 1)
