@@ -97,6 +97,48 @@ class SceneObject:
 
 
 @dataclass
+class Storey:
+    """A building storey (IFC IfcBuildingStorey): ``name`` and ``elevation_m``, the height of its
+    placement in the file frame (metres, +Y up: the file-frame y of its floor level)."""
+
+    name: str
+    elevation_m: float
+
+
+@dataclass
+class Room:
+    """A room's volume (IFC IfcSpace): never drawn, never collided with.
+
+    name / long_name: the file's short name ("101") and long name ("Bedroom"), "" if none.
+    storey:    the name of the storey it belongs to, "" if none.
+    triangles: (T, 3, 3) float32, its closed surface in the scene frame (metres, +Y up);
+               `archwalk.walk.room_lookup` tests points against it.
+    """
+
+    name: str
+    long_name: str
+    storey: str
+    triangles: np.ndarray
+
+    @property
+    def label(self) -> str:
+        """What a user reads: the long name when there is one, else the name."""
+        return self.long_name or self.name
+
+
+@dataclass
+class SitePlace:
+    """Where the model stands on Earth (IFC IfcSite / TrueNorth / IfcMapConversion); a field the
+    file does not give is None.  latitude_deg north positive, longitude_deg east positive;
+    north_deg: where true north lies in the model, degrees clockwise seen from above from the
+    file frame's -Z axis (the meaning of `archwalk.app.options.SunOptions.north_deg`)."""
+
+    latitude_deg: float | None = None
+    longitude_deg: float | None = None
+    north_deg: float | None = None
+
+
+@dataclass
 class Scene:
     """A loaded, normalised model.
 
@@ -108,6 +150,9 @@ class Scene:
                   ``units_guessed`` whether it was guessed from the model's size.
     up_axis:      "y" or "z" — the file's up axis before normalisation; ``up_guessed`` likewise.
     warnings:     problems that did not stop the load (missing MTL, missing texture, ...).
+    storeys:      the building's storeys, lowest first (IFC only; empty for other formats).
+    rooms:        room volumes, not drawn, not collided with (IFC IfcSpace; else empty).
+    site:         the model's place on Earth and its true north, or None (IFC only).
     """
 
     objects: list[SceneObject]
@@ -121,6 +166,9 @@ class Scene:
     up_axis: str = "y"
     up_guessed: bool = False
     warnings: list[str] = field(default_factory=list)
+    storeys: list[Storey] = field(default_factory=list)
+    rooms: list[Room] = field(default_factory=list)
+    site: SitePlace | None = None
 
     @property
     def triangle_count(self) -> int:

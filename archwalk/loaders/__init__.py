@@ -27,6 +27,8 @@ READERS: dict[str, str] = {
     ".off": "archwalk.loaders.trimesh_formats",
     ".3mf": "archwalk.loaders.trimesh_formats",
     ".dae": "archwalk.loaders.trimesh_formats",
+    ".ifc": "archwalk.loaders.ifc",
+    ".ifczip": "archwalk.loaders.ifc",
 }
 
 # Share of the progress bar for each stage (reading dominates; hashing is ~0.1 s per 100 MB).

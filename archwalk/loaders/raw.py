@@ -14,7 +14,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from archwalk.scene import Material
+from archwalk.scene import Material, SitePlace
 
 # progress(fraction in [0, 1], message) — called now and then by slow readers.
 Progress = Optional[Callable[[float, str], None]]
@@ -37,6 +37,23 @@ class RawObject:
 
 
 @dataclass
+class RawRoom:
+    """A room volume (IFC IfcSpace), kept out of the drawn and collided geometry."""
+
+    name: str
+    long_name: str
+    storey: str
+    positions: np.ndarray            # (N, 3) float64, file units, file axes
+    indices: np.ndarray              # (M, 3) int, validated < N
+
+
+@dataclass
+class RawStorey:
+    name: str
+    elevation: float                 # file units, along the file's up axis
+
+
+@dataclass
 class RawScene:
     objects: list[RawObject]
     materials: list[Material]
@@ -46,3 +63,7 @@ class RawScene:
     warnings: list[str] = field(default_factory=list)
     # Other files the scene was read from (MTL, .bin, textures): the cache checks them too.
     dependencies: list[str] = field(default_factory=list)
+    # Building data (IFC): storeys, room volumes and the site's place; empty for other formats.
+    storeys: list[RawStorey] = field(default_factory=list)
+    rooms: list[RawRoom] = field(default_factory=list)
+    site: SitePlace | None = None
