@@ -17,6 +17,7 @@ from archwalk.app.walker import make_controller
 from archwalk.errors import InputError
 from archwalk.settings import Settings
 from archwalk.walk.shapes import SceneBuilder
+from archwalk.walk.storeys import RoomLine
 
 
 class FakeImgui:
@@ -67,6 +68,7 @@ def app():
     events = []
     ctrl = make_controller(scene, Settings())
     return SimpleNamespace(controller=ctrl, settings=Settings(), collision_error="",
+                           scene=scene, caster=None, room_line=RoomLine(),
                            pick_mode=None, pick_message="", push=events.append, events=events,
                            run_options=SimpleNamespace(panel_sections=()),
                            panel=SimpleNamespace(draws=2))

@@ -108,6 +108,9 @@ class Tools:
         if picking:
             imgui.text_disabled("click a floor in the view")
         self._doors(imgui, ctrl.spawn)
+        self._storeys(imgui)
+        if app.room_line.text:
+            imgui.text(f"room: {app.room_line.text}")
         if app.pick_message:
             imgui.text_wrapped(app.pick_message)
         p = ctrl.eye_m
@@ -124,6 +127,25 @@ class Tools:
                 self.app.push(start_at_event(door.eye_m, door.yaw_deg))
             imgui.same_line()
             imgui.text(door.label())
+
+    def _storeys(self, imgui) -> None:
+        """A "go to" button per storey of an IFC model: it sends ``start_at:`` with a standing
+        pose on that storey's floor (`archwalk.walk.storeys.storey_eye`), facing as now."""
+        app = self.app
+        for k, storey in enumerate(app.scene.storeys):
+            if not imgui.button(f"Go to {storey.name} ({storey.elevation_m:.2f} m)##storey{k}"):
+                continue
+            if app.caster is None:
+                app.pick_message = "collision is still being prepared: try again in a moment"
+                continue
+            from archwalk.walk.storeys import storey_eye
+
+            eye = storey_eye(app.scene, app.caster, storey, app.controller.options)
+            if eye is None:
+                app.pick_message = f"no floor to stand on found on {storey.name}"
+            else:
+                app.push(start_at_event(eye, app.controller.yaw_deg))
+                app.pick_message = f"went to {storey.name}"
 
     # -- Stats --------------------------------------------------------------------------------
     def stats(self, imgui) -> None:

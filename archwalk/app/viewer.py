@@ -45,6 +45,7 @@ from archwalk.app.sun_control import adopt_site
 from archwalk.app.window import GlfwSurface, GlfwWindow
 from archwalk.settings import Settings
 from archwalk.walk.input import FrameInput
+from archwalk.walk.storeys import RoomLine
 
 # While nothing moves, wait for events at most this long between frames (keeps an idle viewer
 # near 0 % CPU without vsync) — short enough that the FPS counter and replays stay responsive.
@@ -132,6 +133,7 @@ class Viewer(StartupActions, ViewerActions):
         self.tape_points: list = []
         self.inspect_wanted = False
         self.inspected: dict | None = None
+        self.room_line = RoomLine()           # the IFC room under the visitor, on screen
         self.profile = False
         self.last_frame_stats = None
         self.frame_times_ms: collections.deque = collections.deque(maxlen=_FRAME_HISTORY)
@@ -270,6 +272,7 @@ class Viewer(StartupActions, ViewerActions):
             advance(self.sun, frame.frame_s)
             self._update_sun()
         self.controller.update(frame if self.walkable else look_only(frame))
+        self._update_room_line(now)
         self.stats.note_collider(self.controller.collider if self.walkable else None)
         self.stats.frames += 1
         self.frame_times_ms.append(frame_s * 1000.0)
@@ -363,10 +366,21 @@ class Viewer(StartupActions, ViewerActions):
 
             self.first_frame_s = process_age_s()
 
+    def _update_room_line(self, now_s: float) -> None:
+        """The room under the visitor (IFC models, while walking), a few times a second; a
+        changed line is presented even on a still frame (a shown line alone redraws nothing)."""
+        if self.walkable and self.scene.rooms and self.ui is not None:
+            changed = self.room_line.update(self.scene, self.controller.eye_m,
+                                            self.controller.options.eye_height_m, now_s)
+        else:
+            changed = self.room_line.clear()
+        if changed:
+            self._needs_present = True
+
     def _draw_ui(self, size: tuple[int, int]) -> None:
-        """The panel, help, status line and message box over the presented image, in the
-        window's pixels."""
-        if not self._overlays_shown():
+        """The panel, help, status line (or the room under the visitor) and message box over
+        the presented image, in the window's pixels."""
+        if not (self._overlays_shown() or (self.ui is not None and self.room_line.text)):
             return
         from archwalk.app.panel_tools import draw_help
         from archwalk.app.startup import draw_message, draw_status
@@ -378,7 +392,7 @@ class Viewer(StartupActions, ViewerActions):
             self.panel.draw(wh)
         if self.help_visible:
             draw_help(self.ui.imgui, ww, wh)
-        status = self._status_line()
+        status = self._status_line() or self.room_line.text
         if status:
             draw_status(self.ui.imgui, ww, wh, status)
         if self.startup_error:
