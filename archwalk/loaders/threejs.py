@@ -38,9 +38,10 @@ from archwalk.errors import InputError
 from archwalk.loaders.gltf import unique_name
 from archwalk.loaders.gltf_mesh import (MAX_INSTANCED_VERTICES, MAX_SCENE_VERTICES,
                                         compact_vertices, rows_times, transform_geometry)
-from archwalk.loaders.gltf_uri import UriError, describe, read_uri
-from archwalk.loaders.images import TextureError, decode_texture
+from archwalk.loaders.gltf_uri import UriError, describe
+from archwalk.loaders.images import TextureError
 from archwalk.loaders.raw import Progress, RawObject, RawPrimitive, RawScene
+from archwalk.loaders.texture_files import texture_from_uri
 from archwalk.loaders.threejs_legacy_read import is_legacy
 from archwalk.loaders.threejs_legacy_read import read_document as read_legacy
 from archwalk.loaders.threejs_geometry import (GeometryError, LocalGeometry, typed_array,
@@ -223,7 +224,7 @@ class _Reader:
         if uuid in self._images:
             return self._images[uuid]
         spec = self.image_specs.get(uuid)
-        label, texture, path = f"image {uuid!r}", None, None
+        label, texture = f"image {uuid!r}", None
         try:
             if spec is None:
                 raise UriError("is not in 'images'")
@@ -234,10 +235,7 @@ class _Reader:
                 raise UriError("has no url string (raw pixel data and cube maps are not read)")
             label = describe(url) if not url.lower().startswith("data:") else \
                 str(spec.get("name") or f"image {uuid}")
-            data, path = read_uri(url, self.base_dir)
-            if path is not None:
-                self.dependencies.append(path)
-            texture = decode_texture(data, label, source_path=path)
+            texture = texture_from_uri(url, self.base_dir, label, self.dependencies)
         except (UriError, TextureError) as exc:
             self.warn(f"texture '{label}' ({where}): {exc}; materials using it show their base "
                       "colour")

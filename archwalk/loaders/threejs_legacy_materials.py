@@ -12,9 +12,10 @@ import os
 import numpy as np
 
 from archwalk.errors import InputError
-from archwalk.loaders.gltf_uri import UriError, describe, is_data_uri, read_uri
-from archwalk.loaders.images import TextureError, decode_texture
+from archwalk.loaders.gltf_uri import UriError, describe, is_data_uri
+from archwalk.loaders.images import TextureError
 from archwalk.loaders.mtl import srgb_to_linear
+from archwalk.loaders.texture_files import texture_from_uri
 from archwalk.scene import AlphaMode, Material, Texture
 
 class MaterialRef:
@@ -66,10 +67,7 @@ class LegacyContext:
             return self._textures[resolved]
         label, texture = describe(uri), None
         try:
-            data, file_path = read_uri(resolved, self.base_dir)
-            if file_path is not None:
-                self.dependencies.append(file_path)
-            texture = decode_texture(data, label, source_path=file_path)
+            texture = texture_from_uri(resolved, self.base_dir, label, self.dependencies)
         except (UriError, TextureError) as exc:
             self.warn(f"texture '{label}' ({where}): {exc}; materials using it show their "
                       "colour")
