@@ -160,9 +160,15 @@ def add_flags(parser, cls, names) -> None:
     for name in names:
         spec = spec_of(cls, name)
         if spec.kind is bool:
-            action = "store_false" if spec.flag.startswith("--no-") else "store_true"
-            parser.add_argument(spec.flag, dest=name, action=action, default=None,
-                                help=flag_help(spec))
+            # the declared flag and its opposite (--gi / --no-gi): a saved setting can be
+            # turned either way for one run
+            off = spec.flag.startswith("--no-")
+            opposite = "--" + spec.flag[5:] if off else "--no-" + spec.flag[2:]
+            parser.add_argument(spec.flag, dest=name, action="store_false" if off else
+                                "store_true", default=None, help=flag_help(spec))
+            parser.add_argument(opposite, dest=name, action="store_true" if off else
+                                "store_false", default=None,
+                                help=("turn on: " if off else "turn off: ") + spec.label)
         else:
             parser.add_argument(spec.flag, dest=name, metavar=spec.metavar, default=None,
                                 help=flag_help(spec))

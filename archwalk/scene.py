@@ -42,7 +42,7 @@ class Texture:
 
 @dataclass
 class Material:
-    """Surface description.  Colours are linear RGB in [0, 1]."""
+    """Surface description.  Colours are linear RGB in [0, 1], except ``emissive_rgb``."""
 
     name: str
     base_color: tuple[float, float, float, float] = (0.8, 0.8, 0.8, 1.0)
@@ -54,6 +54,20 @@ class Material:
     metallic: float = 0.0
     # Name of a texture the file referred to but that could not be read (warned at load).
     missing_texture: str | None = None
+    # Light the surface gives off itself, added to the light it reflects and never shadowed or
+    # occluded: linear RGB radiance, >= 0 and not bounded by 1, in the unit of the lighting
+    # pass's HDR output, where 1 is the radiance a white Lambertian surface reflects under an
+    # irradiance of pi (E / pi = 1; the sun at full strength gives 1.8 of it, render/sky.py),
+    # so an emission of 1.8 is as bright as white paper in full sun.  (0, 0, 0) = none.
+    emissive_rgb: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    # sRGB-encoded image multiplied with emissive_rgb, sampled with the primitive's uvs (the
+    # ones the base colour texture uses; loaders drop an emissive texture that needs others).
+    emissive_texture: Texture | None = None
+
+    @property
+    def emissive(self) -> bool:
+        """True when the surface gives off light (a nonzero ``emissive_rgb``)."""
+        return any(c > 0.0 for c in self.emissive_rgb)
 
 
 @dataclass

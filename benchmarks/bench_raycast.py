@@ -1,20 +1,26 @@
 """Benchmark of the BVH ray caster (`archwalk.walk.raycast.RayCaster`).
 
-For closed noisy geodesic spheres of about 50k, 500k and 2M triangles (and assets/house.glb when it
-exists), with the vertices rounded to float32 as a loaded scene's positions are (the caster then
-stores its triangles float32), plus one 500k row with the float64 values (its float64 storage
-path), it measures: build seconds, microseconds per 9-ray collision query (a 3x3 patch of
-parallel rays: one cast_batch of 9 at random places ("cold": every query misses the caches), the
-same patch moving 1 cm per query as the controller moves ("path"), 9 cast() calls, and the same
-call with 9 zero directions, answered without any traversal ("call": the Python and dispatch cost
-inside every query)), batch rays/s (random interior origins and directions), bytes per
-triangle, and the leak count of the watertightness test (rays from inside aimed exactly at
+For closed noisy geodesic spheres of about 50k, 500k and 2M triangles (robustness: watertightness
+is tested on them), and for real architecture (archwalk/bench/raycast_arch.py): assets/house.glb,
+the house with every triangle split in four until it has at least 500k ("house split"), and the
+house placed 3x3 on a ground plane ("site 3x3"), rays starting inside the rooms of
+assets/house.json; spheres with the vertices rounded to float32 as a loaded scene's positions are
+(the caster then stores its triangles float32), plus one 500k row with the float64 values (its
+float64 storage path), it measures: build seconds, microseconds per 9-ray collision query (a 3x3
+patch of parallel rays: one cast_batch of 9 at random places ("cold": every query misses the
+caches), the same patch moving 1 cm per query as the controller moves ("path"), 9 cast() calls, and
+the same call with 9 zero directions, answered without any traversal ("call": the Python and
+dispatch cost inside every query)), batch rays/s (random interior origins and directions), bytes
+per triangle, and the leak count of the watertightness test (rays from inside aimed exactly at
 vertices and edge points).  Baselines measured in the same run: trimesh's pure-numpy ray module
-(trimesh.ray.ray_triangle, needs rtree; small batches), a brute-force numpy Möller–Trumbore
-(small sizes), and Embree through embreex when importable (`pip install embreex`): its build, its
-9-ray query (cold and along the path) and its batch are timed in alternating rounds with
-archwalk's, and the median of the rounds' ratios is reported, which a slow stretch of the shared
-machine moves less than either time; its leaks are counted on the same aimed rays.
+(trimesh.ray.ray_triangle, needs rtree; small batches), a brute-force numpy Möller–Trumbore (small
+sizes), and Embree through embreex when importable (`pip install embreex`): its build, its 9-ray
+query (cold and along the path) and its batch are timed in alternating rounds with archwalk's, and
+the median of the rounds' ratios is reported, which a slow stretch of the shared machine moves less
+than either time; its leaks are counted on the same aimed rays, and its batch hits are compared
+with archwalk's ray by ray (hit mismatch: one hits and the other misses, or the distances differ by
+more than 1 mm + 1e-5 of the distance).  On the architecture scenes also the rays per second of a
+bounce-light bake (quality low) of the same triangles, the caster's real workload, next to both.
 Also the JIT cost: first run with a fresh numba cache, then import + first calls with it warm.
 
     PYTHONPATH=. python benchmarks/bench_raycast.py [--quick] [--json OUT]
@@ -46,8 +52,10 @@ from archwalk.walk.raycast import RayCaster  # noqa: E402
 
 # ---------------------------------------------------------------- scenes
 # shared with `archwalk bench` (section raycast)
-from archwalk.bench.raycast import aimed_rays, geodesic_sphere  # noqa: E402
+from archwalk.bench.raycast import aimed_rays, embree_query, embree_scene  # noqa: E402
+from archwalk.bench.raycast import geodesic_sphere  # noqa: E402
 from archwalk.bench.raycast import brute_force as brute_force_numpy  # noqa: E402
+from archwalk.bench import raycast_arch  # noqa: E402
 
 
 def _unit(v):
@@ -84,26 +92,6 @@ def trimesh_caster(verts, faces):
         return None
     mesh = trimesh.Trimesh(verts, faces, process=False)
     return RayMeshIntersector(mesh)
-
-
-def embree_scene(verts, faces):
-    """An Embree scene (embreex, float32) over the mesh, or None when embreex is missing.  Used
-    directly, not through trimesh's wrapper, whose Python would dominate a 9-ray query."""
-    try:
-        from embreex import rtcore_scene
-        from embreex.mesh_construction import TriangleMesh
-    except ImportError:
-        return None
-    scene = rtcore_scene.EmbreeScene()
-    TriangleMesh(scene, verts.astype(np.float32), faces.astype(np.int32))
-    return scene
-
-
-def embree_query(scene, o, d):
-    """Nearest hits as a caller of Embree gets them: float32 rays in, distance, triangle and
-    geometric normal out (the conversion is part of the query, as it is for any caller)."""
-    res = scene.run(o.astype(np.float32), d.astype(np.float32), output=1)
-    return res["tfar"], res["primID"], res["Ng"]
 
 
 def effective_cores() -> float:
@@ -145,8 +133,12 @@ def time_queries(row, key, embree_key, ratio_key, caster, em, origins, dirs):
     row[ratio_key] = ratio
 
 
-def measure(name, tris, verts, faces, args, rng):
+def measure(name, tris, verts, faces, args, rng, rooms=None):
+    """One scene's row.  ``rooms`` ((R, 2, 3) boxes, scene frame): rays start inside them (the
+    architecture scenes, open meshes: no leak test); None: inside the central 30 % of the box
+    (the closed spheres)."""
     row = {"scene": name, "triangles": int(len(tris))}
+    closed = rooms is None
     build = []
     for _ in range(2):
         t = time.perf_counter()
@@ -160,10 +152,14 @@ def measure(name, tris, verts, faces, args, rng):
     # 9-ray collision query: a 3x3 patch of parallel rays 0.1 m apart, one random direction, from
     # a random interior point (like the controller's ground and wall probes).
     n_q = 500
-    q_o = centre + rng.uniform(-0.3, 0.3, size=(n_q, 1, 3)) * half
-    q_o = q_o + (np.stack(np.meshgrid([-0.1, 0, 0.1], [-0.1, 0, 0.1], [0.0]), -1).reshape(9, 3))
-    q_d = np.repeat(rng.normal(size=(n_q, 1, 3)), 9, axis=1)
-    q_o, q_d = np.ascontiguousarray(q_o), np.ascontiguousarray(q_d)
+    if closed:
+        q_o = centre + rng.uniform(-0.3, 0.3, size=(n_q, 1, 3)) * half
+        q_o = q_o + (np.stack(np.meshgrid([-0.1, 0, 0.1], [-0.1, 0, 0.1], [0.0]), -1)
+                     .reshape(9, 3))
+        q_d = np.repeat(rng.normal(size=(n_q, 1, 3)), 9, axis=1)
+        q_o, q_d = np.ascontiguousarray(q_o), np.ascontiguousarray(q_d)
+    else:
+        q_o, q_d = raycast_arch.query_patches(rooms, n_q, rng)
     caster.cast_batch(q_o[0], q_d[0])
     em = None
     if verts is not None:
@@ -183,14 +179,16 @@ def measure(name, tris, verts, faces, args, rng):
         / n_q * 1e6
     # The same query as the controller issues it: the patch moves 1 cm per physics step along a
     # path (1.2 m/s at 120 Hz), so consecutive queries find the nodes they need in cache.
-    path = centre + rng.uniform(-0.2, 0.2, size=3) * half \
-        + np.linspace(0, 0.01 * n_q, n_q)[:, None] * _unit(rng.normal(size=3))
+    start = (centre + rng.uniform(-0.2, 0.2, size=3) * half if closed
+             else raycast_arch.room_origins(rooms, 1, rng)[0])
+    path = start + np.linspace(0, 0.01 * n_q, n_q)[:, None] * _unit(rng.normal(size=3))
     p_o = np.ascontiguousarray(path[:, None, :] + q_o[0] - q_o[0].mean(axis=0))
     p_d = np.ascontiguousarray(np.repeat(q_d[:1], n_q, axis=0))
     time_queries(row, "query9_path_us", "embree_query9_path_us", "query9_path_vs_embree", caster,
                  em, p_o, p_d)
-    n = args.batch
-    o = centre + rng.uniform(-0.3, 0.3, size=(n, 3)) * half
+    n = args.batch if closed else args.arch_batch
+    o = (centre + rng.uniform(-0.3, 0.3, size=(n, 3)) * half if closed
+         else raycast_arch.room_origins(rooms, n, rng))
     d = rng.normal(size=(n, 3))
     dist, tri, _ = caster.cast_batch(o, d)
     if em is None:
@@ -210,14 +208,19 @@ def measure(name, tris, verts, faces, args, rng):
             numba.set_num_threads(threads)
         row["batch_rays_per_s_1thread"] = n / a
         row["batch_1thread_vs_embree"] = 1.0 / ratio
+        tfar, prim, _ = embree_query(em, o, d)
+        row["embree_hit_mismatch"], row["embree_other_triangle"] = raycast_arch.hit_agreement(
+            dist, tri, tfar.astype(np.float64) * np.linalg.norm(d, axis=1), prim)
     row["batch_hit_fraction"] = float(np.mean(tri >= 0))
-    if verts is not None:
+    if not closed:
+        row["bake_rays_per_s"] = raycast_arch.bake_rays_per_s(tris)
+    if verts is not None and closed:
         lo_, ld = aimed_rays(verts, faces, args.leak_rays, 5)
         row["leaks"] = int(np.count_nonzero(caster.cast_batch(lo_, ld)[1] < 0))
         row["leak_rays"] = args.leak_rays
     # Baselines on small batches.
     small = 20 if len(tris) > 100_000 else 200
-    tm = trimesh_caster(verts, faces) if verts is not None else None
+    tm = trimesh_caster(verts, faces) if verts is not None and closed else None
     if tm is not None:
         tm.intersects_location(o[:2], d[:2], multiple_hits=False)
         dt = best_of(lambda: tm.intersects_location(o[:small], d[:small], multiple_hits=False), 1)
@@ -237,7 +240,7 @@ def measure(name, tris, verts, faces, args, rng):
         both = np.isfinite(ref)
         row["max_rel_distance_error_vs_brute"] = float(np.max(
             np.abs(dist[:small][both] - ref[both]) / ref[both])) if both.any() else 0.0
-    if em is not None:
+    if em is not None and closed:
         row["embree_leaks"] = int(np.count_nonzero(embree_query(em, lo_, ld)[1] < 0))
     return row
 
@@ -280,11 +283,18 @@ def fmt(v, spec):
     return "-" if v is None else format(v, spec)
 
 
+def fmt_leaks(r, key, rays_key):
+    return f"{r[key]}/{r[rays_key]}" if key in r else "-"
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="50k and 500k only, fewer rays")
+    ap.add_argument("--quick", action="store_true",
+                    help="50k and 500k spheres, the house and the 500k house only, fewer rays")
     ap.add_argument("--batch", type=int, default=1_000_000, help="rays per batch measurement")
     ap.add_argument("--leak-rays", type=int, default=100_000)
+    ap.add_argument("--arch-batch", type=int, default=200_000,
+                    help="rays per batch measurement on the architecture scenes")
     ap.add_argument("--no-jit", action="store_true", help="skip the JIT cost measurement")
     ap.add_argument("--json", metavar="OUT", help="also write the results as JSON")
     args = ap.parse_args()
@@ -305,15 +315,15 @@ def main() -> int:
         verts = verts.astype(np.float32).astype(np.float64)     # as a loaded scene's positions
         results["rows"].append(measure(name, verts[faces], verts, faces, args, rng))
         print(f"done {name}", file=sys.stderr)
-    house = ROOT / "assets" / "house.glb"
-    if house.exists():
-        try:
-            from archwalk.loaders import load_scene
-            scene = load_scene(house)
-            tris, _, _ = scene.triangle_soup()
-            results["rows"].append(measure("house.glb", tris, None, None, args, rng))
-        except Exception as exc:  # the loader is someone else's code: report, don't die
-            print(f"house.glb skipped: {exc}", file=sys.stderr)
+    cache = {}
+    for name in ("house", "house split", "site 3x3"):
+        if args.quick and name == "site 3x3":
+            continue
+        tris, rooms = raycast_arch.scene_named(name, cache)
+        verts = tris.reshape(-1, 3)
+        faces = np.arange(len(verts)).reshape(-1, 3)
+        results["rows"].append(measure(name, tris, verts, faces, args, rng, rooms=rooms))
+        print(f"done {name}", file=sys.stderr)
     results["load_end"] = list(os.getloadavg())
     if not args.no_jit:
         results["jit"] = jit_cost()
@@ -342,8 +352,8 @@ def main() -> int:
               "archwalk/Embree, archwalk on every core and on one)\n")
         print("| scene | Embree build s | Embree 9-ray us (cold) | ratio | Embree 9-ray us (path) "
               "| ratio | Embree Mrays/s | ratio | archwalk 1-thread Mrays/s | ratio "
-              "| Embree leaks |")
-        print("|---|---|---|---|---|---|---|---|---|---|---|")
+              "| Embree leaks | hit mismatch | other triangle | bake Mrays/s |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in results["rows"]:
             if "embree_query9_us" not in r:
                 continue
@@ -351,7 +361,10 @@ def main() -> int:
                   f"| {r['query9_vs_embree']:.2f} | {r['embree_query9_path_us']:.1f} "
                   f"| {r['query9_path_vs_embree']:.2f} | {r['embree_rays_per_s'] / 1e6:.2f} "
                   f"| {r['batch_vs_embree']:.2f} | {r['batch_rays_per_s_1thread'] / 1e6:.2f} "
-                  f"| {r['batch_1thread_vs_embree']:.2f} | {r['embree_leaks']}/{r['leak_rays']} |")
+                  f"| {r['batch_1thread_vs_embree']:.2f} "
+                  f"| {fmt_leaks(r, 'embree_leaks', 'leak_rays')} "
+                  f"| {r['embree_hit_mismatch']:.2e} | {r['embree_other_triangle']:.2e} "
+                  f"| {fmt(r.get('bake_rays_per_s') and r['bake_rays_per_s'] / 1e6, '.2f')} |")
     for r in results["rows"]:
         if "max_rel_distance_error_vs_brute" in r:
             print(f"\n{r['scene']}: max relative distance error vs numpy brute force "

@@ -462,7 +462,8 @@ def framegraph_block(session: Session) -> str:
             writes = [f"{w.name} ({w.format}{'' if w.size == 'full' else ', ' + w.size})"
                       for w in d.writes]
             writes += [f"{i.name} (imported: drawn again when its cache key changes)"
-                       for i in d.imports]
+                       if i.cached_reason else f"{i.name} (imported: the pass's own state, "
+                       "drawn every frame the pass runs)" for i in d.imports]
             rows.append((p.name, ", ".join(reads) or "scene", ", ".join(writes)))
         run = stats.passes_run
         skipped = stats.passes_skipped

@@ -22,6 +22,7 @@ def test_quick_raycast_section_writes_well_formed_json(tmp_path, capsys, monkeyp
     import archwalk.bench.raycast as raycast
 
     monkeypatch.setattr(raycast, "SIZES", (("sphere 8k", 20),))
+    monkeypatch.setattr(raycast, "ARCH_SCENES_QUICK", ())    # tests/test_bench_raycast_arch.py
     out = tmp_path / "out.json"
     assert main(["bench", "--quick", "--only", "raycast", "--json", str(out)]) == 0
     results = json.loads(out.read_text())
@@ -120,7 +121,7 @@ def test_markdown_and_plots_from_results(tmp_path):
     lines = section_table("ssao", results["sections"]["ssao"])
     assert len({line.count("|") for line in lines}) == 1      # every row has every column
     assert set(SECTIONS) == {"ssao", "ssao-calibration", "aa", "motion", "idbuffer", "raycast",
-                             "frame", "scale"}
+                             "frame", "scale", "gi"}
 
 
 def test_rewriting_the_report_keeps_the_hand_written_sections(tmp_path, monkeypatch):
@@ -128,6 +129,7 @@ def test_rewriting_the_report_keeps_the_hand_written_sections(tmp_path, monkeypa
     from archwalk.commands.bench import HAND_WRITTEN_MARK
 
     monkeypatch.setattr(raycast, "SIZES", (("sphere 8k", 20),))
+    monkeypatch.setattr(raycast, "ARCH_SCENES_QUICK", ())    # tests/test_bench_raycast_arch.py
     results, md = tmp_path / "r.json", tmp_path / "report.md"
     assert main(["bench", "--quick", "--only", "raycast", "--json", str(results)]) == 0
     hand = f"{HAND_WRITTEN_MARK}\n\n## Measured by hand\n\nA table.\n"

@@ -4,10 +4,9 @@ the viewer's handler puts the visitor at that door's standing pose, facing it.""
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
+from panel_fakes import commands_of, fake_viewer, state_of
 from spawn_houses import Door, House, add_house, ground
 
 from archwalk.app.actions import ViewerActions
@@ -17,7 +16,6 @@ from archwalk.app.walker import make_controller
 from archwalk.errors import InputError
 from archwalk.settings import Settings
 from archwalk.walk.shapes import SceneBuilder
-from archwalk.walk.storeys import RoomLine
 
 
 class FakeImgui:
@@ -65,18 +63,16 @@ def app():
     ground(sb)
     add_house(sb, house)
     scene = sb.build(origin_m=(1000.0, 0.0, -500.0))
-    events = []
-    ctrl = make_controller(scene, Settings())
-    return SimpleNamespace(controller=ctrl, settings=Settings(), collision_error="",
-                           scene=scene, caster=None, room_line=RoomLine(),
-                           pick_mode=None, pick_message="", push=events.append, events=events,
-                           run_options=SimpleNamespace(panel_sections=()),
-                           panel=SimpleNamespace(draws=2))
+    return fake_viewer(scene, make_controller(scene, Settings()))
+
+
+def _walk_section(app, imgui) -> None:
+    Tools(commands_of(app)).walk(imgui, state_of(app))
 
 
 def test_a_button_per_door_and_the_reason(app):
     fake = FakeImgui()
-    Tools(app).walk(fake)
+    _walk_section(app, fake)
     spawn = app.controller.spawn
     assert [d.facade for d in spawn.entrances] == ["east", "south"]   # the wider door first
     assert [b for b in fake.buttons if b.startswith("Start at door")] == [
@@ -88,7 +84,7 @@ def test_a_button_per_door_and_the_reason(app):
 def test_start_at_a_door_sends_and_applies_its_pose(app):
     door = app.controller.spawn.entrances[1]
     app.events.clear()
-    Tools(app).walk(FakeImgui(click="Start at door 2##door1"))
+    _walk_section(app, FakeImgui(click="Start at door 2##door1"))
     assert app.events == [start_at_event(door.eye_m, door.yaw_deg)]
 
     class Handler(ViewerActions):

@@ -55,6 +55,24 @@ def expected_floor(sun_dir, lit: bool):
     return imgcheck.to_display(albedo * imgcheck.ambient(n, sun_dir[1]))[1]
 
 
+def inside_patch_px(cam, patch):
+    """(H, W): how far (pixels) each pixel centre lies inside the floor quadrilateral ``patch``
+    (4 points, file frame, in the order 0, 1, 3, 2 around it) as ``cam`` sees it: > 0 inside,
+    < 0 outside (convex: the nearest of the four edges)."""
+    quad_px = np.array([project(cam, (W, H), p) for p in patch[[0, 1, 3, 2]]])
+    yy, xx = np.mgrid[0:H, 0:W] + 0.5
+    pts = np.stack([xx, yy], axis=-1)
+    signed = []
+    for i in range(4):
+        a, b = quad_px[i], quad_px[(i + 1) % 4]
+        edge = b - a
+        normal = np.array([-edge[1], edge[0]]) / np.linalg.norm(edge)
+        signed.append((pts - a) @ normal)
+    signed = np.stack(signed)
+    signed *= np.sign(np.median(signed[:, H // 2, W // 2]))  # inside positive
+    return signed.min(axis=0)
+
+
 def render_beauty(ctx, scene, cam, **opts):
     opts.setdefault("fxaa", False)
     opts.setdefault("ssao", False)    # AO darkens contacts: not what these tests look at
@@ -108,20 +126,7 @@ def test_window_casts_a_patch_of_the_predicted_shape(ctx):
     lit_value, dark_value = expected_floor(sun, True), expected_floor(sun, False)
     floor = ids == 1
     lit = floor & (img[..., 1] > 0.5 * (lit_value + dark_value))
-    # predicted mask: pixel centres inside the projected quadrilateral (convex: same side of
-    # every edge), in pixel space
-    quad_px = np.array([project(cam, (W, H), p) for p in patch[[0, 1, 3, 2]]])
-    yy, xx = np.mgrid[0:H, 0:W] + 0.5
-    pts = np.stack([xx, yy], axis=-1)
-    signed = []
-    for i in range(4):
-        a, b = quad_px[i], quad_px[(i + 1) % 4]
-        edge = b - a
-        normal = np.array([-edge[1], edge[0]]) / np.linalg.norm(edge)
-        signed.append((pts - a) @ normal)
-    signed = np.stack(signed)
-    signed *= np.sign(np.median(signed[:, H // 2, W // 2]))  # inside positive
-    inside_depth = signed.min(axis=0)    # > 0 inside, distance to the nearest edge in px
+    inside_depth = inside_patch_px(cam, patch)
     predicted = inside_depth > 0
     assert predicted.sum() > 2000, "the patch should cover thousands of pixels"
     # compare near the patch only (beyond the wall's shadow the floor is lit too), and away

@@ -160,9 +160,11 @@ def test_stats_present_and_outputs(ctx):
         # no glass in the scene, motion blur off by default
         # the full-size AO exists only for the AO AOV (lighting upsamples the half-size AO);
         # the tone map is done by the lighting pass (so nothing reads "hdr"), and with no
-        # glass in the scene the glass pass has nothing to draw
+        # glass in the scene the glass pass has nothing to draw; a still (no frame time)
+        # keeps the fixed exposure under the default auto-exposure mode "window"
         assert stats.passes_skipped == {"ao_upsample": "output not needed",
                                         "glass": "nothing to do this frame",
+                                        "auto_exposure": "fixed exposure for a still",
                                         "tonemap": "folded into lighting",
                                         "motion_blur": "disabled"}
         assert set(stats.pass_ms) == set(stats.passes_run) and "ctx.finish()" in stats.timing_method
@@ -176,8 +178,8 @@ def test_stats_present_and_outputs(ctx):
         stats = r.render(Camera(position_m=[0, 2, 0]), (W, H), output="depth")
         assert stats.passes_run == ["gbuffer"]
         assert set(stats.passes_skipped) == {"shadow_map", "ssao", "ssao_blur", "ao_upsample",
-                                             "lighting", "glass", "tonemap", "fxaa",
-                                             "motion_blur"}
+                                             "lighting", "glass", "auto_exposure", "tonemap",
+                                             "fxaa", "motion_blur"}
         assert set(stats.passes_skipped.values()) == {"output not needed"}
         imgcheck.assert_close(r.read_aov("beauty"), beauty, 0, "beauty_after_depth")
         with pytest.raises(ValueError):

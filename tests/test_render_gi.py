@@ -118,6 +118,46 @@ def test_baked_light_matches_numpy_sample_at_the_pixels(ctx, room):
     assert float(np.mean(imgcheck.to_display(hdr_ambient) - imgcheck.to_display(hdr))) > 10.0
 
 
+def test_outside_and_at_the_margin_of_the_grid_the_gpu_blends_to_the_ambient_as_numpy(ctx):
+    # A grid over the west strip of the room only (x 0..1.5, the blend to the ambient up to
+    # x 2.25): the view east sees pixels inside the grid, in its margin and beyond it.
+    from archwalk.gi.probes import cage
+
+    scene = _room_scene()
+    light = SunSky.from_sun(sun_direction(SUN_AZ_DEG, SUN_EL_DEG))
+    grid = bake(LightScene.from_scene(scene), light, BakeSettings(rays_per_probe=32, bounces=2),
+                bounds=((0, 0, 0), (1.5, 3, 4))).grid
+    cam = _camera()
+    out = _render(ctx, scene, grid, cam)
+    surface = out["id"] > 0
+    normals = out["normal"].astype(np.float64)
+    points = _surface_points(cam, out["depth"].astype(np.float64))
+    sel = np.flatnonzero(surface.ravel())
+    n_flat = normals.reshape(-1, 3)[sel]
+    p_flat = points.reshape(-1, 3)[sel]
+    share = cage(grid, p_flat, n_flat)[2]
+    assert (share == 0).sum() > 1000 and ((share > 0.05) & (share < 0.95)).sum() > 100
+    assert (share == 1).sum() > 100
+    baked = np.maximum(sample(grid, p_flat, n_flat), imgcheck.AMBIENT_FLOOR)
+    sun = sun_direction(SUN_AZ_DEG, SUN_EL_DEG)
+    cos = np.maximum(n_flat @ sun, 0.0)[:, None]
+    albedo = imgcheck.gbuffer_albedo(ALBEDO)
+    expected = np.zeros((H, W, 3))
+    expected.reshape(-1, 3)[sel] = imgcheck.to_display(
+        albedo * (imgcheck.sun_radiance(sun[1]) * cos + baked))
+    actual = np.where(surface[..., None], out["beauty"].astype(np.float64), 0.0)
+    imgcheck.assert_close(actual, expected, 1.5, "gi_outside_grid_vs_sample", mask=surface)
+    # beyond the margin the pixel is the renderer's own hemisphere ambient (its sky model)
+    outside = np.zeros(H * W, bool)
+    outside[sel[share == 0]] = True
+    ambient = np.array([imgcheck.ambient(n, sun[1]) for n in n_flat[share == 0]])
+    hdr = albedo * (imgcheck.sun_radiance(sun[1]) * cos[share == 0] + ambient)
+    want = np.zeros((H, W, 3))
+    want.reshape(-1, 3)[outside] = imgcheck.to_display(hdr)
+    imgcheck.assert_close(np.where(outside.reshape(H, W)[..., None], actual, 0.0), want, 1.5,
+                          "gi_outside_grid_is_ambient", mask=outside.reshape(H, W))
+
+
 def test_without_a_grid_the_image_is_the_ambient_one_bit_for_bit(ctx, room):
     scene, grid = room
     cam = _camera()

@@ -5,14 +5,13 @@ visitor ("Living room — Ground floor").  IFC (x, y, z) in metres is the file f
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 
 pytest.importorskip("ifcopenshell")
 
 import ifc_authoring as house  # noqa: E402
+from panel_fakes import commands_of, fake_viewer, state_of  # noqa: E402
 from test_panel_doors import FakeImgui  # noqa: E402
 
 from archwalk.app.actions import ViewerActions  # noqa: E402
@@ -75,25 +74,24 @@ def test_a_storey_with_no_floor_near_its_elevation_has_no_pose(scene, caster):
 
 
 def _app(scene, caster, events):
-    options = WalkOptions()
-    ctrl = Controller(options, caster, eye_m=ifc_to_file(5.0, -2.0, 1.7),
-                      yaw_deg=30.0)
-    return SimpleNamespace(scene=scene, caster=caster, controller=ctrl, settings=SimpleNamespace(
-        walk=options), collision_error="", pick_mode=None, pick_message="", push=events.append,
-        run_options=SimpleNamespace(panel_sections=()), panel=SimpleNamespace(draws=2),
-        room_line=RoomLine())
+    ctrl = Controller(WalkOptions(), caster, eye_m=ifc_to_file(5.0, -2.0, 1.7), yaw_deg=30.0)
+    return fake_viewer(scene, ctrl, caster, events=events)
+
+
+def _walk_section(app, imgui) -> None:
+    Tools(commands_of(app)).walk(imgui, state_of(app))
 
 
 def test_panel_go_to_storey_buttons_send_a_start_at_pose_on_that_floor(scene, caster):
     events = []
     app = _app(scene, caster, events)
     fake = FakeImgui()
-    Tools(app).walk(fake)
+    _walk_section(app, fake)
     assert [b for b in fake.buttons if b.startswith("Go to")] == [
         "Go to Ground floor (0.00 m)##storey0", "Go to Upper floor (3.00 m)##storey1"]
     assert events == []
 
-    Tools(app).walk(FakeImgui(click="Go to Upper floor (3.00 m)##storey1"))
+    _walk_section(app, FakeImgui(click="Go to Upper floor (3.00 m)##storey1"))
     assert len(events) == 1 and events[0].startswith("start_at:")
     x, y, z, yaw = parse_pose(events[0][len("start_at:"):])
     assert yaw == pytest.approx(30.0)         # facing as before
@@ -112,7 +110,7 @@ def test_panel_go_to_storey_before_collision_is_ready_says_so(scene):
     events = []
     app = _app(scene, RayCaster.from_scene(scene), events)
     app.caster = None
-    Tools(app).walk(FakeImgui(click="Go to Ground floor (0.00 m)##storey0"))
+    _walk_section(app, FakeImgui(click="Go to Ground floor (0.00 m)##storey0"))
     assert events == [] and "still being prepared" in app.pick_message
 
 
@@ -142,7 +140,7 @@ def test_panel_shows_the_room_line(scene, caster):
     app = _app(scene, caster, [])
     app.room_line.text = "Living room — Ground floor"
     fake = FakeImgui()
-    Tools(app).walk(fake)
+    _walk_section(app, fake)
     assert "room: Living room — Ground floor" in fake.texts
 
 

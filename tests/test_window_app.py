@@ -78,8 +78,9 @@ def test_recorded_session_walks_in_opens_panel_and_toggles_ssao(
     record(replay, frames)
     shots = tmp_path / "shots"
     env = dict(subprocess_env, ARCHWALK_SCREENSHOT_DIR=str(shots))
+    # fixed exposure: the screenshots compare panel and SSAO states, not an adapting exposure
     result = run_app([str(house), "--replay", str(replay), "--size", f"{W}x{H}", "--no-vsync",
-                      "--print-stats"], env, repo_root, xvfb_display)
+                      "--print-stats", "--auto-exposure", "off"], env, repo_root, xvfb_display)
     assert result.returncode == 0, result.stderr
     stats = stats_of(result)
     assert stats["frames"] == len(frames)

@@ -170,23 +170,24 @@ def test_typing_in_a_panel_field_does_not_walk_and_picks_take_view_clicks():
     assert dropped == [["/tmp/x.glb"]]
 
 
-def test_command_line_values_are_not_saved():
+def test_only_options_the_session_changed_are_saved():
     from archwalk.commands.view import persistable
     from archwalk.settings import Settings
 
     loaded = Settings()
     loaded.render.exposure = 1.3
-    from_cli = Settings()
-    from_cli.render.exposure = 1.3
-    from_cli.render.fov_y_deg = 90.0                       # --fov 90
     current = Settings()
-    current.render.exposure, current.render.fov_y_deg = 2.0, 90.0   # panel changed exposure
+    current.render.exposure, current.render.fov_y_deg = 2.0, 90.0   # --fov 90; panel: exposure
     current.walk.walk_speed_m_s = 3.0
-    saved = persistable(current, loaded, from_cli)
+    changed = {("render", "exposure"), ("walk", "walk_speed_m_s")}
+    saved = persistable(current, loaded, changed)
     assert saved.render.fov_y_deg == 60.0                  # flag only: not saved
     assert saved.render.exposure == 2.0 and saved.walk.walk_speed_m_s == 3.0
     current.render.fov_y_deg = 80.0                        # the panel moved it on: saved
-    assert persistable(current, loaded, from_cli).render.fov_y_deg == 80.0
+    assert persistable(current, loaded, changed | {("render", "fov_y_deg")}).render.fov_y_deg == 80.0
+    # Set back to the value a flag or a recording gave: still a change of the session.
+    current.render.fov_y_deg = 90.0
+    assert persistable(current, loaded, {("render", "fov_y_deg")}).render.fov_y_deg == 90.0
 
 
 def test_install_and_uninstall_desktop(tmp_path, subprocess_env, repo_root):
@@ -219,18 +220,11 @@ def test_install_and_uninstall_desktop(tmp_path, subprocess_env, repo_root):
 def test_open_without_a_dialog_program_is_a_panel_line(monkeypatch):
     from archwalk.app import panel as panel_mod
 
-    class App:
-        current_path = ""
-        events = []
-
-        def push(self, event):
-            self.events.append(event)
-
     monkeypatch.setattr(panel_mod.sys, "platform", "linux")
     monkeypatch.setattr(panel_mod.shutil, "which", lambda name: None)
     assert not panel_mod.dialog_available()
-    p = panel_mod.Panel(App())
-    p._open_dialog()
+    p = panel_mod.Panel(commands=None)
+    p.open_dialog()
     assert p.dialog is None and "no file dialog" in p.dialog_error
     assert "drop a file" in p.dialog_error
 

@@ -76,8 +76,10 @@ def test_window_opens_renders_screenshots_and_closes(xvfb_display, subprocess_en
                                                      house, tmp_path):
     shots = tmp_path / "shots"
     env = dict(subprocess_env, ARCHWALK_SCREENSHOT_DIR=str(shots))
+    # compared with an offscreen still, which has the fixed exposure: the same in the window
     result = run_viewer([str(house), "--frames", "20", "--screenshot-at", "10",
-                         "--size", f"{W}x{H}", "--print-stats"], env, repo_root, xvfb_display)
+                         "--size", f"{W}x{H}", "--print-stats", "--auto-exposure", "off"],
+                        env, repo_root, xvfb_display)
     assert result.returncode == 0, result.stderr
     paths = screenshots_of(result)
     assert len(paths) == 1 and paths[0].parent == shots and paths[0].is_file()

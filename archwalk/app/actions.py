@@ -19,6 +19,9 @@ from archwalk.app import events as ev
 from archwalk.errors import InputError
 
 RECENT_MAX = 8
+# Walk options a collider takes when it is built (`archwalk.probe.factory.make_collider`);
+# the controller and body read every other one live.
+_COLLIDER_OPTIONS = ("max_slope_deg", "idprobe_resolution")
 
 
 def recent_path():
@@ -89,38 +92,54 @@ class ViewerActions:
         elif event == "reset_settings":
             self.reset_settings()
 
+    # -- options: the one path every change takes ----------------------------------------------
     def _sections(self) -> dict:
         s = self.settings
-        return {"render": s.render, "walk": s.walk, "viewer": s.viewer, "sun": self.sun}
+        return {"render": s.render, "walk": s.walk, "viewer": s.viewer, "sun": self.sun,
+                "load": s.load}
 
     def _apply_set(self, event: str) -> None:
         try:
-            section, name, value = ev.apply_set(event, self._sections())
+            section, name, value = ev.parse_set(event, self._sections())
+            self.assign_options([(section, name, value)])
         except InputError as exc:
             if event.startswith("set:walk.collision="):   # shown in the Walk section too
                 self.collision_error = exc.one_line()
             raise
-        ctrl = self.controller
-        if section == "render":
-            self.invalidate()
-        elif section == "sun":
-            self._update_sun()
-        elif section == "viewer":
-            if name == "mouse_sensitivity_deg_px":
-                ctrl.look_deg_per_px = float(value)
-            elif name == "invert_y":
-                ctrl.invert_y = bool(value)
-        elif section == "walk":
-            if name == "mode":
-                try:
-                    ctrl.set_mode(str(value))
-                except ValueError as exc:
-                    self.settings.walk.mode = ctrl.mode
-                    raise InputError("event", str(exc)) from None
-            elif name == "collision":
-                self.set_collision(str(value))
-            else:
-                setattr(ctrl.options, name, value)
+
+    def assign_options(self, changes) -> None:
+        """Set each (section, name, value) of ``changes`` (checked values) in the one settings
+        tree, note it in ``changed_options`` (what the session changed: saved at exit), then let
+        what depends on them follow, once per change of kind.  Everything else
+        reads the tree by reference: the renderer its render options, the controller the walk
+        options and the viewer options' mouse settings (`archwalk.app.walker`)."""
+        sections = self._sections()
+        follow: dict = {}
+        for section, name, value in changes:
+            setattr(sections[section], name, value)
+            self.changed_options.add((section, name))
+            if section == "render":
+                follow["render"] = self.invalidate
+            elif section == "sun":
+                follow["sun"] = self._update_sun
+            elif (section, name) == ("walk", "mode"):
+                follow["mode"] = lambda v=value: self._set_mode(str(v))
+            elif (section, name) == ("walk", "collision"):
+                follow["collision"] = lambda v=value: self.set_collision(str(v))
+            elif section == "walk" and name in ("door_opening", "door_words"):
+                follow["caster"] = self._rebuild_caster
+            elif section == "walk" and name in _COLLIDER_OPTIONS and "collision" not in follow:
+                # colliders are built from these: build the current kind again
+                follow["collision"] = lambda: self.set_collision(self.settings.walk.collision)
+        for react in follow.values():
+            react()
+
+    def _set_mode(self, mode: str) -> None:
+        try:
+            self.controller.set_mode(mode)
+        except ValueError as exc:
+            self.settings.walk.mode = self.controller.mode
+            raise InputError("event", str(exc)) from None
 
     def _update_sun(self) -> None:
         from archwalk.app.sun_control import apply_to_render
@@ -129,28 +148,15 @@ class ViewerActions:
         self.invalidate()
 
     def reset_settings(self) -> None:
-        """Every option back to its default; the window keeps its size and the visitor its
-        place (mode and collision go back to walk / ray)."""
-        from archwalk.app.options import SunOptions
-        from archwalk.settings import Settings
+        """Every option back to its default (through `assign_options`); the window keeps its
+        size and the visitor its place (mode and collision go back to their defaults)."""
+        from archwalk import options_schema as schema
 
-        fresh = Settings()
-        fresh.viewer.width, fresh.viewer.height = self.settings.viewer.width, self.settings.viewer.height
-        for f in dataclasses.fields(fresh):
-            target, source = getattr(self.settings, f.name), getattr(fresh, f.name)
-            for g in dataclasses.fields(source):
-                setattr(target, g.name, getattr(source, g.name))
-        for g in dataclasses.fields(SunOptions):
-            setattr(self.sun, g.name, getattr(SunOptions(), g.name))
-        ctrl = self.controller
-        for g in dataclasses.fields(self.settings.walk):
-            if g.name not in ("mode", "collision"):
-                setattr(ctrl.options, g.name, getattr(self.settings.walk, g.name))
-        ctrl.look_deg_per_px = self.settings.viewer.mouse_sensitivity_deg_px
-        ctrl.invert_y = self.settings.viewer.invert_y
-        ctrl.set_mode("walk")
-        self.set_collision("ray")
-        self._update_sun()
+        changes = [(section, name, spec.default)
+                   for section, options in self._sections().items()
+                   for name, spec in schema.specs(type(options))
+                   if (section, name) not in (("viewer", "width"), ("viewer", "height"))]
+        self.assign_options(changes)
 
     # -- collision ----------------------------------------------------------------------------
     # The ID-buffer collider never waits for the GPU (answers 2 frames late); False: the
@@ -176,6 +182,32 @@ class ViewerActions:
         self.controller.options.collision = kind
         self.settings.walk.collision = kind
         self._collision_resources = resources
+
+    def _rebuild_caster(self) -> None:
+        """Door opening switched on where the caster has no doors, or other door names: build
+        the caster again in the background (`_poll_caster` swaps it in, the visitor keeping
+        their place).  Switched off, a caster with doors closes them and needs nothing new."""
+        from archwalk.app.loading import start_caster
+        from archwalk.walk.door_caster import DoorCaster
+
+        if self.caster is None:
+            return         # walking is being prepared: that job reads the options as they are
+        if self.settings.walk.door_opening == "off" and not isinstance(self.caster, DoorCaster):
+            return
+        self.caster_job = start_caster(self.scene, self.settings.walk)
+
+    def _poll_caster(self) -> None:
+        job = self.caster_job
+        if job is None or not job.done:
+            return
+        self.caster_job = None
+        if job.scene is not self.scene:
+            return                                   # another model opened meanwhile
+        if job.error:
+            self.collision_error = job.error
+            return
+        self.caster = job.caster
+        self.set_collision(self.settings.walk.collision)   # the same method, the new caster
 
     def _release_collision(self) -> None:
         for res in getattr(self, "_collision_resources", []):
@@ -208,6 +240,8 @@ class ViewerActions:
         from archwalk.app.walker import make_controller
 
         self.renderer.set_scene(model.scene)      # releases the previous scene's GL objects
+        self.bounce.new_scene()                   # its bounce light is baked afresh
+        self.renderer.set_irradiance(None)
         self._release_collision()
         self.scene, self.caster = model.scene, model.caster
         self.controller = make_controller(model.scene, self.settings, caster=model.caster,

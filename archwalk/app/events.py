@@ -5,8 +5,8 @@ Events the viewer understands besides the controller's ("toggle_fly", "toggle_no
 "teleport_spawn") and "screenshot":
 
 * ``toggle_panel`` (F1), ``toggle_help`` (H), ``toggle_fullscreen`` (F11);
-* ``set:SECTION.FIELD=VALUE`` — set one option: SECTION is ``render``, ``walk``, ``viewer`` or
-  ``sun`` (`archwalk.app.options.SunOptions`); VALUE is ``true``/``false`` for a switch, a
+* ``set:SECTION.FIELD=VALUE`` — set one option: SECTION is ``render``, ``walk``, ``viewer``,
+  ``sun`` (`archwalk.app.options.SunOptions`) or ``load`` (for the next model opened); VALUE is ``true``/``false`` for a switch, a
   number, or text (the rest of the line), checked against the option's declared range or
   choices (`archwalk.options_schema`).  Example: ``set:render.ssao=false``;
 * ``open:PATH`` / ``drop:PATH`` — load a model in the background (File > Open, a file dropped
@@ -27,7 +27,7 @@ import math
 from archwalk import options_schema as schema
 from archwalk.errors import InputError
 
-SECTIONS = ("render", "walk", "viewer", "sun")
+SECTIONS = ("render", "walk", "viewer", "sun", "load")
 
 
 def set_event(section: str, name: str, value) -> str:
@@ -41,11 +41,11 @@ def set_event(section: str, name: str, value) -> str:
     return f"set:{section}.{name}={text}"
 
 
-def apply_set(event: str, sections: dict) -> tuple[str, str, object]:
-    """Apply ``set:SECTION.FIELD=VALUE`` to ``sections`` (name -> options dataclass);
-    returns (section, field, new value).  The value is parsed and checked by the field's
-    declaration (`archwalk.options_schema`: type, range, choices); InputError (one line) for
-    anything malformed or out of range, and the option keeps its value."""
+def parse_set(event: str, sections: dict) -> tuple[str, str, object]:
+    """Parse ``set:SECTION.FIELD=VALUE`` against ``sections`` (name -> options dataclass) and
+    return (section, field, value), changing nothing.  The value is parsed and checked by the
+    field's declaration (`archwalk.options_schema`: type, range, choices); InputError (one
+    line) for anything malformed or out of range."""
     body = event[len("set:"):]
     key, sep, text = body.partition("=")
     section, dot, name = key.strip().partition(".")
@@ -61,7 +61,14 @@ def apply_set(event: str, sections: dict) -> tuple[str, str, object]:
         value = schema.parse_text(schema.spec_of(type(target), name), text)
     except ValueError as exc:
         raise InputError("event", f"{event!r}: {section}.{name} = {text.strip()!r} {exc}") from None
-    setattr(target, name, value)
+    return section, name, value
+
+
+def apply_set(event: str, sections: dict) -> tuple[str, str, object]:
+    """`parse_set`, then set the option in ``sections``; an event that does not parse leaves
+    every option as it was."""
+    section, name, value = parse_set(event, sections)
+    setattr(sections[section], name, value)
     return section, name, value
 
 

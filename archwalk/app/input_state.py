@@ -7,7 +7,7 @@ mouse-delta bookkeeping testable without a display.
 Key map (physical keys, US layout names):
   W/S or Up/Down: forward/back;  A/D or Left/Right: strafe;  Shift: run;
   Space/C: up/down in fly mode (Space is also jump in walk mode);  Tab: walk/fly;  N: noclip;
-  Home: back to the spawn point;  F12: screenshot;  F1: panel;  H: help;  F11: full screen;
+  Home: back to the spawn point;  E: open or close the door in front;  F12: screenshot;  F1: panel;  H: help;  F11: full screen;
   left click: capture the mouse for looking;
   Esc: release the mouse (never quits);  Ctrl+Q / Cmd+Q or closing the window: quit.
 """
@@ -29,6 +29,7 @@ _EVENTS = {
     glfw.KEY_TAB: "toggle_fly",
     glfw.KEY_N: "toggle_noclip",
     glfw.KEY_HOME: "teleport_spawn",
+    glfw.KEY_E: "use_door",
     glfw.KEY_F12: "screenshot",
     glfw.KEY_F1: "toggle_panel",
     glfw.KEY_H: "toggle_help",

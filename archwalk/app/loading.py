@@ -76,7 +76,7 @@ class LoadJob(_WorkerProgress):
 def prepare_model(path: str, load_options, walk_options, progress=None) -> LoadedModel:
     """Load and prepare ``path`` on the calling thread (InputError for a bad file)."""
     from archwalk.loaders import load_scene
-    from archwalk.walk.raycast import RayCaster
+    from archwalk.walk.door_caster import walk_caster, without_doors
     from archwalk.walk.spawn import find_spawn
 
     scene = load_scene(path, load_options, progress=progress)
@@ -84,8 +84,8 @@ def prepare_model(path: str, load_options, walk_options, progress=None) -> Loade
                (lambda fraction, message: progress(1.0, f"preparing collision: {message}")))
     if progress is not None:
         progress(1.0, "building the collision structure")
-    caster = RayCaster.from_scene(scene)
-    spawn = find_spawn(scene, walk_options, caster)
+    caster = walk_caster(scene, walk_options)  # door leaves swing unless door_opening is "off"
+    spawn = find_spawn(scene, walk_options, without_doors(caster))
     return LoadedModel(os.fspath(path), scene, caster, spawn.eye_m, float(spawn.yaw_deg), spawn)
 
 
@@ -226,9 +226,39 @@ def _walking(scene, settings, replayer):
     import numpy as np
 
     from archwalk.app.walker import make_controller
-    from archwalk.walk.raycast import RayCaster
+    from archwalk.walk.door_caster import walk_caster
 
-    caster = RayCaster.from_scene(scene)
+    caster = walk_caster(scene, settings.walk)  # door leaves swing unless door_opening is "off"
     controller = make_controller(scene, settings, replayer, caster=caster)
     caster.cast(np.zeros(3), np.array([0.0, -1.0, 0.0]))
     return caster, controller
+
+
+@dataclass
+class CasterJob(CollisionJob):
+    """The caster walking uses, built again for ``scene`` (door opening switched on, other door
+    names) while the visitor walks on with the old one.  Poll ``done``; then ``caster`` or
+    ``error`` (one line); ``controller`` stays None (the viewer keeps its own)."""
+
+    scene: object = None
+
+
+def start_caster(scene, walk_options) -> CasterJob:
+    """Build `archwalk.walk.door_caster.walk_caster` for ``scene`` on a daemon thread."""
+    from archwalk.walk.door_caster import walk_caster
+
+    job = CasterJob(scene=scene)
+
+    def work() -> None:
+        try:
+            job.caster = walk_caster(scene, walk_options)
+        except MemoryError:
+            job.error = "not enough memory for the collision structure"
+        except Exception as exc:  # noqa: BLE001 - shown in the panel; the old caster stays
+            job.error = f"internal error while building collision: {type(exc).__name__}: {exc}"
+        finally:
+            job.done = True
+
+    job._thread = threading.Thread(target=work, name="archwalk-caster", daemon=True)
+    job._thread.start()
+    return job

@@ -1,10 +1,10 @@
 """The ImGui panel (F1): File, Sun and View sections here; Walk, Stats, Inspect and the help
 overlay in `archwalk.app.panel_tools`.
 
-The panel never changes anything directly: every widget that is touched sends a recordable
-event (`archwalk.app.events`) through ``app.push``; the viewer applies it at the start of the
-next frame and re-renders the scene only for options that change the picture.  ``app`` is the
-`archwalk.app.viewer.Viewer` (see the attributes used below).
+The panel reads a `archwalk.app.panel_state.PanelState` (a snapshot the viewer takes each
+frame it is drawn) and changes things only through `archwalk.app.panel_state.PanelCommands`:
+an option change is a recordable ``set:`` event the viewer applies at the start of the next
+frame, re-rendering the scene only for options that change the picture.
 """
 
 from __future__ import annotations
@@ -15,7 +15,6 @@ import sys
 
 from archwalk import options_schema as schema
 from archwalk.app import panel_tools
-from archwalk.app.events import set_event
 from archwalk.app.options import SunOptions, ViewerOptions
 from archwalk.app.panel_tools import option_slider
 from archwalk.render.options import RenderOptions
@@ -40,21 +39,27 @@ def dialog_available() -> bool:
 
 
 class Panel:
-    """Draws the panel for ``app`` once per frame while visible (`draw`)."""
+    """Draws the panel once per frame while visible (`draw`); ``commands`` (`PanelCommands`)
+    is how it acts."""
 
-    def __init__(self, app):
-        self.app = app
+    def __init__(self, commands):
+        self.commands = commands
         self.dialog = None          # a pending portable_file_dialogs.open_file
         self.dialog_error = ""
         self.path_text = ""
-        self.tools = panel_tools.Tools(app)
+        self.model_path = ""        # the model shown when last drawn (the dialog starts there)
+        self.tools = panel_tools.Tools(commands)
         self.draws = 0              # times drawn (1 during the first)
 
     # -- frame --------------------------------------------------------------------------------
-    def draw(self, window_h: int) -> None:
+    def draw(self, state, window_h: int, open_sections: frozenset = frozenset()) -> None:
+        """Draw from ``state``; ``open_sections`` (lower-case section names) are opened the
+        first time the panel is drawn (``--panel-open``, for screenshots and tests)."""
         from imgui_bundle import imgui
 
         self.draws += 1
+        self.model_path = state.model_path
+        opening = frozenset(open_sections) if self.draws == 1 else frozenset()
         self._poll_dialog()
         imgui.set_next_window_pos(imgui.ImVec2(8, 8), imgui.Cond_.first_use_ever)
         imgui.set_next_window_size(imgui.ImVec2(PANEL_WIDTH, max(200, window_h - 16)),
@@ -62,52 +67,55 @@ class Panel:
         expanded, _ = imgui.begin("archwalk  (F1 hides)")
         if expanded:
             imgui.push_item_width(-LABEL_WIDTH)
-            self._file(imgui)
-            self._sun(imgui)
-            self._view(imgui)
-            self.tools.walk(imgui)
-            self.tools.stats(imgui)
-            self.tools.inspect(imgui)
+            self._file(imgui, state, opening)
+            self._sun(imgui, state, opening)
+            self._view(imgui, state, opening)
+            self._bounce_light(imgui, state, opening)
+            self.tools.walk(imgui, state, opening)
+            self.tools.stats(imgui, state, opening)
+            self.tools.inspect(imgui, state, opening)
             if imgui.button("Reset all settings"):
-                self.app.push("reset_settings")
+                self.commands.reset_settings()
             imgui.pop_item_width()
         imgui.end()
 
     # -- File ---------------------------------------------------------------------------------
-    def _file(self, imgui) -> None:
-        app = self.app
-        if not panel_tools.header(imgui, app, "File", default_open=True):
+    def _file(self, imgui, state, opening) -> None:
+        do = self.commands
+        if not panel_tools.header(imgui, opening, "File", default_open=True):
             return
-        imgui.text_wrapped(f"Model: {os.path.basename(app.current_path) or '(none)'}")
+        imgui.text_wrapped(f"Model: {os.path.basename(state.model_path) or '(none)'}")
         if imgui.button("Open..."):
-            self._open_dialog()
+            self.open_dialog()
         imgui.same_line()
-        if imgui.button("Reload") and app.current_path:
-            app.push("reload")
+        if imgui.button("Reload") and state.model_path:
+            do.reload()
         imgui.set_next_item_width(-60)
         _, self.path_text = imgui.input_text("##path", self.path_text)
         imgui.same_line()
         if imgui.button("Load") and self.path_text.strip():
-            app.push("open:" + self.path_text.strip())
+            do.open_model(self.path_text.strip())
         imgui.text_disabled("or drop a file onto the window")
-        job = app.load_job
-        if job is not None and not job.done:
+        job = state.load_progress
+        if job is not None:
             imgui.progress_bar(job.fraction, imgui.ImVec2(-1, 0),
                                f"{os.path.basename(job.path)}: {job.message}")
-        for line in (self.dialog_error, app.load_error):
+        for line in (self.dialog_error, state.load_error):
             if line:
                 imgui.push_style_color(imgui.Col_.text, imgui.ImVec4(1.0, 0.45, 0.4, 1.0))
                 imgui.text_wrapped(line)
                 imgui.pop_style_color()
-        if app.recent_files and imgui.tree_node("Recent files"):
-            for path in list(app.recent_files):
+        if state.recent_files and imgui.tree_node("Recent files"):
+            for path in state.recent_files:
                 if imgui.selectable(os.path.basename(path) + f"##{path}", False)[0]:
-                    app.push("open:" + path)
+                    do.open_model(path)
                 if imgui.is_item_hovered():
                     imgui.set_tooltip(path)
             imgui.tree_pop()
 
-    def _open_dialog(self) -> None:
+    def open_dialog(self) -> None:
+        """Show the system's file dialog (the answer is polled each frame), or say in the
+        File section why there is none."""
         self.dialog_error = ""
         if self.dialog is not None:
             return
@@ -118,7 +126,7 @@ class Panel:
         try:
             from imgui_bundle import portable_file_dialogs as pfd
 
-            start = os.path.dirname(self.app.current_path) if self.app.current_path else ""
+            start = os.path.dirname(self.model_path) if self.model_path else ""
             self.dialog = pfd.open_file("Open a model", start, MODEL_FILTERS)
         except Exception as exc:  # noqa: BLE001 - a dialog that cannot start is a panel line
             self.dialog = None
@@ -130,22 +138,21 @@ class Panel:
         chosen = self.dialog.result()
         self.dialog = None
         if chosen:
-            self.app.push("open:" + chosen[0])
+            self.commands.open_model(chosen[0])
 
     # -- Sun ----------------------------------------------------------------------------------
-    def _sun(self, imgui) -> None:
+    def _sun(self, imgui, panel_state, opening) -> None:
         from archwalk.app import sun_control
         from archwalk.sun_places import PLACES
 
-        app = self.app
-        sun, state = app.sun, app.sun_state
-        if not panel_tools.header(imgui, app, "Sun"):
+        sun, state = panel_state.sun, panel_state.sun_state
+        if not panel_tools.header(imgui, opening, "Sun"):
             return
 
         def put(name, value):
-            app.push(set_event("sun", name, value))
+            self.commands.set_option("sun", name, value)
             if name != "enabled" and not sun.enabled:
-                app.push(set_event("sun", "enabled", True))
+                self.commands.set_option("sun", "enabled", True)
 
         changed, on = imgui.checkbox(_label(SunOptions, "enabled"), sun.enabled)
         if changed:
@@ -198,16 +205,16 @@ class Panel:
             imgui.text(f"azimuth {state.azimuth_deg:.2f} deg, elevation "
                        f"{state.elevation_deg:.2f} deg")
             imgui.text(f"sunrise {state.sunrise}, sunset {state.sunset} ({sun.time_zone})")
-        r = app.settings.render
+        r = panel_state.render
         imgui.text_disabled(f"renderer: azimuth {r.sun_azimuth_deg:.1f}, elevation "
                             f"{r.sun_elevation_deg:.1f} (model frame)")
 
     # -- View ---------------------------------------------------------------------------------
-    def _view(self, imgui) -> None:
-        app = self.app
-        if not panel_tools.header(imgui, app, "View"):
+    def _view(self, imgui, state, opening) -> None:
+        put = self.commands.set_option
+        if not panel_tools.header(imgui, opening, "View"):
             return
-        r, v, w = app.settings.render, app.settings.viewer, app.settings.walk
+        r, v, w = state.render, state.viewer, state.walk
         # the same presets as `archwalk render --preset`; none is selected once a setting differs
         names = list(PRESET_NAMES)
         matching = [n for n in names if all(getattr(r, k) == value
@@ -216,26 +223,51 @@ class Panel:
         changed, index = imgui.combo("Quality", index, names)
         if changed and 0 <= index < len(names):
             for key, value in preset_values(names[index]).items():
-                app.push(set_event("render", key, value))
+                put("render", key, value)
         changed, fov = option_slider(imgui, RenderOptions, "fov_y_deg", r.fov_y_deg, "%.0f deg")
         if changed:
-            app.push(set_event("render", "fov_y_deg", fov))
+            put("render", "fov_y_deg", fov)
         changed, sens = option_slider(imgui, ViewerOptions, "mouse_sensitivity_deg_px",
                                       v.mouse_sensitivity_deg_px, "%.3f")
         if changed:
-            app.push(set_event("viewer", "mouse_sensitivity_deg_px", sens))
+            put("viewer", "mouse_sensitivity_deg_px", sens)
         changed, inv = imgui.checkbox(_label(ViewerOptions, "invert_y"), v.invert_y)
         if changed:
-            app.push(set_event("viewer", "invert_y", inv))
+            put("viewer", "invert_y", inv)
         changed, speed = option_slider(imgui, WalkOptions, "walk_speed_m_s", w.walk_speed_m_s,
                                        "%.1f m/s")
         if changed:
-            app.push(set_event("walk", "walk_speed_m_s", speed))
+            put("walk", "walk_speed_m_s", speed)
         imgui.separator()
         imgui.text_disabled("effects")
         for name, spec in schema.specs(RenderOptions):
             if spec.panel:
                 self._render_field(imgui, name, getattr(r, name), spec)
+
+    # -- Bounce light -------------------------------------------------------------------------
+    def _bounce_light(self, imgui, state, opening) -> None:
+        """On/off and quality (`RenderOptions.gi`, ``gi_quality``), the bake's progress and
+        what the last bake cost (`archwalk.app.bounce_light`)."""
+        if not panel_tools.header(imgui, opening, "Bounce light"):
+            return
+        r = state.render
+        for name in ("gi", "gi_quality"):
+            self._render_field(imgui, name, getattr(r, name), schema.spec_of(RenderOptions, name))
+        b = state.bounce
+        if b.state == "baking":
+            imgui.progress_bar(b.fraction, imgui.ImVec2(-1, 0), f"baking: {b.message}")
+        elif b.state == "waiting":
+            imgui.text_disabled("the sun moved: baking again once it holds still")
+        elif b.state == "failed":
+            imgui.text_colored(imgui.ImVec4(1.0, 0.45, 0.4, 1.0), b.error)
+        elif b.state == "off":
+            imgui.text_disabled("off: sky light from the hemisphere, no bounces")
+        st = b.stats
+        if st and b.state != "off":
+            rate = f", {st['mrays_per_s']:.2f} M rays/s" if st.get("mrays_per_s") else ""
+            source = "read from the cache" if st.get("cached") else f"baked in {st['seconds']:.1f} s"
+            imgui.text_wrapped(f"{source}: {st['probes']:,} probes ({st['active_probes']:,} "
+                               f"active) {st['spacing_m']:.2f} m apart{rate}")
 
     def _render_field(self, imgui, name: str, value, spec) -> None:
         """One render option's widget, by its declaration: a drop-down for choices, a
@@ -253,4 +285,4 @@ class Panel:
             changed, new = imgui.input_text(spec.label, value,
                                             imgui.InputTextFlags_.enter_returns_true)
         if changed:
-            self.app.push(set_event("render", name, new))
+            self.commands.set_option("render", name, new)

@@ -1,8 +1,9 @@
 """The panel's Walk, Stats and Inspect sections, and the H help overlay (see `archwalk.app.panel`).
 
-Clicks into the view for "teleport to a clicked floor point" and the measuring tape are picked
-with the exact CPU ray caster by the viewer (`Viewer.pick_at`); this module only switches the
-pick mode and shows the answers.
+Each section draws from the frame's `archwalk.app.panel_state.PanelState` and acts through
+`archwalk.app.panel_state.PanelCommands`.  Clicks into the view for "teleport to a clicked floor
+point" and the measuring tape are picked with the exact CPU ray caster by the viewer
+(`Viewer.pick_at`); this module only switches the pick mode and shows the answers.
 """
 
 from __future__ import annotations
@@ -10,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from archwalk import options_schema as schema
-from archwalk.app.events import set_event, start_at_event
 from archwalk.walk.options import WalkOptions
 
 HELP_LINES = (
@@ -20,6 +20,7 @@ HELP_LINES = (
     ("Tab", "walk / fly"),
     ("N", "no-clip (through walls)"),
     ("Home", "back to the start"),
+    ("E", "open / close the door in front"),
     ("F1", "panel"),
     ("H", "this help"),
     ("F11", "full screen"),
@@ -28,13 +29,14 @@ HELP_LINES = (
     ("gamepad", "left stick walks, right stick looks, A jumps, Y walk/fly"),
 )
 MODES = schema.choices_of(WalkOptions, "mode")
-SECTIONS = ("file", "sun", "view", "walk", "stats", "inspect")
+SECTIONS = ("file", "sun", "view", "bounce-light", "walk", "stats", "inspect")
 
 
-def header(imgui, app, label: str, default_open: bool = False) -> bool:
-    """A collapsing section header; sections named in ``app.run_options.panel_sections`` are
-    opened the first time the panel is drawn (``--panel-open``, for screenshots and tests)."""
-    if label.lower() in app.run_options.panel_sections and app.panel.draws == 1:
+def header(imgui, opening: frozenset, label: str, default_open: bool = False) -> bool:
+    """A collapsing section header, opened now if its name (lower case, spaces as hyphens:
+    `SECTIONS`) is in ``opening`` (`archwalk.app.panel.Panel.draw`: ``--panel-open`` on the
+    first draw)."""
+    if label.lower().replace(" ", "-") in opening:
         imgui.set_next_item_open(True, imgui.Cond_.always)
     flags = imgui.TreeNodeFlags_.default_open if default_open else 0
     return imgui.collapsing_header(label, flags)
@@ -72,49 +74,56 @@ def memory_mb() -> float:
 
 
 class Tools:
-    def __init__(self, app):
-        self.app = app
-        self._bounds: tuple | None = None   # (scene, size in metres): computed once per scene
+    """The Walk, Stats and Inspect sections, acting through ``commands`` (`PanelCommands`)."""
+
+    def __init__(self, commands):
+        self.commands = commands
 
     # -- Walk ---------------------------------------------------------------------------------
-    def walk(self, imgui) -> None:
-        app = self.app
-        if not header(imgui, app, "Walk"):
+    def walk(self, imgui, state, opening: frozenset = frozenset()) -> None:
+        do = self.commands
+        if not header(imgui, opening, "Walk"):
             return
-        ctrl, w = app.controller, app.settings.walk
-        mode = MODES.index(ctrl.mode) if ctrl.mode in MODES else 0
+        w = state.walk
+        mode = MODES.index(state.mode) if state.mode in MODES else 0
         changed, mode = imgui.combo(schema.spec_of(WalkOptions, "mode").label, mode, list(MODES))
         if changed:
-            app.push(set_event("walk", "mode", MODES[mode]))
+            do.set_option("walk", "mode", MODES[mode])
         method = COLLISIONS.index(w.collision) if w.collision in COLLISIONS else 0
         changed, method = imgui.combo(schema.spec_of(WalkOptions, "collision").label, method,
                                       list(COLLISIONS))
         if changed:
-            app.push(set_event("walk", "collision", COLLISIONS[method]))
-        s = ctrl.stats
+            do.set_option("walk", "collision", COLLISIONS[method])
+        doors = schema.choices_of(WalkOptions, "door_opening")
+        index = doors.index(w.door_opening) if w.door_opening in doors else 0
+        changed, index = imgui.combo(schema.spec_of(WalkOptions, "door_opening").label, index,
+                                     list(doors))
+        if changed:
+            do.set_option("walk", "door_opening", doors[index])
+        s = state.collider_stats
         imgui.text(f"disagreements ray/idbuffer: {s.get('disagreements', 0)}"
                    + (f" of {s['compared']}" if "compared" in s else ""))
-        if app.collision_error:
-            imgui.text_colored(imgui.ImVec4(1.0, 0.45, 0.4, 1.0), app.collision_error)
+        if state.collision_error:
+            imgui.text_colored(imgui.ImVec4(1.0, 0.45, 0.4, 1.0), state.collision_error)
         changed, eye = option_slider(imgui, WalkOptions, "eye_height_m", w.eye_height_m, "%.2f m")
         if changed:
-            app.push(set_event("walk", "eye_height_m", eye))
+            do.set_option("walk", "eye_height_m", eye)
         if imgui.button("Teleport to start"):
-            app.push("teleport_spawn")
+            do.teleport_to_start()
         imgui.same_line()
-        picking = app.pick_mode == "teleport"
+        picking = state.pick_mode == "teleport"
         if imgui.button("Cancel click" if picking else "Teleport to a clicked floor"):
-            app.pick_mode = None if picking else "teleport"
+            do.set_pick_mode(None if picking else "teleport")
         if picking:
             imgui.text_disabled("click a floor in the view")
-        self._doors(imgui, ctrl.spawn)
-        self._storeys(imgui)
-        if app.room_line.text:
-            imgui.text(f"room: {app.room_line.text}")
-        if app.pick_message:
-            imgui.text_wrapped(app.pick_message)
-        p = ctrl.eye_m
-        imgui.text(f"eye {p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f} m  yaw {ctrl.yaw_deg:.0f}")
+        self._doors(imgui, state.spawn)
+        self._storeys(imgui, state.scene.storeys)
+        if state.room_text:
+            imgui.text(f"room: {state.room_text}")
+        if state.pick_message:
+            imgui.text_wrapped(state.pick_message)
+        p = state.eye_m
+        imgui.text(f"eye {p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f} m  yaw {state.yaw_deg:.0f}")
 
     def _doors(self, imgui, spawn) -> None:
         """Why the start is where it is, and a "start at" button per exterior door found
@@ -124,49 +133,34 @@ class Tools:
         imgui.text_wrapped(f"start: {spawn.reason}")
         for k, door in enumerate(spawn.entrances):
             if imgui.button(f"Start at door {k + 1}##door{k}"):
-                self.app.push(start_at_event(door.eye_m, door.yaw_deg))
+                self.commands.start_at(door.eye_m, door.yaw_deg)
             imgui.same_line()
             imgui.text(door.label())
 
-    def _storeys(self, imgui) -> None:
-        """A "go to" button per storey of an IFC model: it sends ``start_at:`` with a standing
-        pose on that storey's floor (`archwalk.walk.storeys.storey_eye`), facing as now."""
-        app = self.app
-        for k, storey in enumerate(app.scene.storeys):
-            if not imgui.button(f"Go to {storey.name} ({storey.elevation_m:.2f} m)##storey{k}"):
-                continue
-            if app.caster is None:
-                app.pick_message = "collision is still being prepared: try again in a moment"
-                continue
-            from archwalk.walk.storeys import storey_eye
-
-            eye = storey_eye(app.scene, app.caster, storey, app.controller.options)
-            if eye is None:
-                app.pick_message = f"no floor to stand on found on {storey.name}"
-            else:
-                app.push(start_at_event(eye, app.controller.yaw_deg))
-                app.pick_message = f"went to {storey.name}"
+    def _storeys(self, imgui, storeys) -> None:
+        """A "go to" button per storey of an IFC model (`PanelCommands.go_to_storey`)."""
+        for k, storey in enumerate(storeys):
+            if imgui.button(f"Go to {storey.name} ({storey.elevation_m:.2f} m)##storey{k}"):
+                self.commands.go_to_storey(k)
 
     # -- Stats --------------------------------------------------------------------------------
-    def stats(self, imgui) -> None:
+    def stats(self, imgui, state, opening: frozenset = frozenset()) -> None:
         from imgui_bundle import implot
 
-        app = self.app
-        if not header(imgui, app, "Stats"):
+        if not header(imgui, opening, "Stats"):
             return
-        times = np.asarray(app.frame_times_ms, dtype=np.float64)
-        rate = app.stats.rate_text()  # rendered frames per second, or "idle"
+        times = state.frame_times_ms
+        rate = state.rate_text  # rendered frames per second, or "idle"
         imgui.text(f"{rate}  (frame {times[-1]:.1f} ms)" if len(times) else rate)
         if len(times) > 1 and implot.begin_plot("##frames", imgui.ImVec2(-1, 110)):
             implot.setup_axes("frames (last seconds)", "ms",
                               implot.AxisFlags_.no_tick_labels, implot.AxisFlags_.auto_fit)
             implot.plot_line("frame ms", times)
             implot.end_plot()
-        changed, on = imgui.checkbox("Time each pass (slower)", app.profile)
+        changed, on = imgui.checkbox("Time each pass (slower)", state.profile)
         if changed:
-            app.profile = on
-            app.invalidate()
-        fs = app.last_frame_stats
+            self.commands.set_profile(on)
+        fs = state.frame_stats
         if fs is not None:
             imgui.text(f"draw calls {fs.draw_calls}, triangles {fs.triangles:,}")
             imgui.text(f"objects visible {fs.objects_visible}, culled {fs.objects_culled}")
@@ -175,39 +169,32 @@ class Tools:
                 imgui.text(f"  {name:<14} " + (f"{ms:6.2f} ms" if ms is not None else "ran"))
             for name, why in fs.passes_skipped.items():
                 imgui.text_disabled(f"  {name:<14} skipped: {why}")
-            imgui.text(f"rendered {app.stats.rendered} of {app.stats.frames} frames")
-        imgui.text(app.stats.collision_text())
-        scene = app.scene
-        imgui.text(f"scene: {len(scene.objects)} objects, {scene.triangle_count:,} triangles, "
-                   f"{len(scene.materials)} materials")
-        if self._bounds is None or self._bounds[0] is not scene:
-            lo, hi = scene.bounds_file()
-            self._bounds = (scene, np.asarray(hi) - np.asarray(lo))
-        size = self._bounds[1]
-        if np.all(np.isfinite(size)):
+            imgui.text(f"rendered {state.frames_rendered} of {state.frames} frames")
+        imgui.text(state.collision_text)
+        scene = state.scene
+        imgui.text(f"scene: {scene.objects} objects, {scene.triangles:,} triangles, "
+                   f"{scene.materials} materials")
+        size = scene.size_m
+        if all(np.isfinite(size)):
             imgui.text(f"size {size[0]:.1f} x {size[1]:.1f} x {size[2]:.1f} m")
-        imgui.text(f"memory {memory_mb():.0f} MiB")
+        imgui.text(f"memory {state.memory_mb:.0f} MiB")
 
     # -- Inspect ------------------------------------------------------------------------------
-    def inspect(self, imgui) -> None:
-        app = self.app
-        opened = header(imgui, app, "Inspect")
-        if opened != app.inspect_wanted:
-            app.inspect_wanted = opened
-            app.invalidate()     # the next render also writes the object-ID target
+    def inspect(self, imgui, state, opening: frozenset = frozenset()) -> None:
+        opened = header(imgui, opening, "Inspect")
+        self.commands.set_inspect(opened)   # the object-ID target is written only while open
         if not opened:
             return
-        found = app.inspected
+        found = state.inspected
         if found is None:
             imgui.text("crosshair: sky / nothing")
         else:
             imgui.text_wrapped(f"crosshair: {found['name']}")
             imgui.text_wrapped(f"material: {found['material']}")
-        measuring = app.pick_mode == "tape"
+        measuring = state.pick_mode == "tape"
         if imgui.button("Stop measuring" if measuring else "Measure (click two points)"):
-            app.pick_mode = None if measuring else "tape"
-            app.tape_points = []
-        pts = app.tape_points
+            self.commands.set_pick_mode(None if measuring else "tape")
+        pts = state.tape_points
         if measuring and len(pts) < 2:
             imgui.text_disabled(f"click point {len(pts) + 1} of 2 in the view")
         if len(pts) == 2:

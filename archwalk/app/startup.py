@@ -117,7 +117,7 @@ class StartupActions:
         self.startup_error = ""
         if answer == "open":
             self.panel_visible = True
-            self.panel._open_dialog()
+            self.panel.open_dialog()
 
 
 def preview_controller(scene, settings):
@@ -126,13 +126,9 @@ def preview_controller(scene, settings):
     from archwalk.views import default_exterior_camera
     from archwalk.walk.controller import Controller
 
-    walk = dataclasses.replace(settings.walk)
-    camera = default_exterior_camera(scene, settings.render.fov_y_deg, walk.eye_height_m)
-    controller = Controller(walk, None, eye_m=camera.position_m, yaw_deg=camera.yaw_deg,
-                            pitch_deg=camera.pitch_deg,
-                            look_deg_per_px=settings.viewer.mouse_sensitivity_deg_px,
-                            invert_y=settings.viewer.invert_y, origin_m=scene.origin_m)
-    return controller
+    camera = default_exterior_camera(scene, settings.render.fov_y_deg, settings.walk.eye_height_m)
+    return Controller(settings.walk, None, eye_m=camera.position_m, yaw_deg=camera.yaw_deg,
+                      pitch_deg=camera.pitch_deg, look=settings.viewer, origin_m=scene.origin_m)
 
 
 def look_only(frame: FrameInput) -> FrameInput:

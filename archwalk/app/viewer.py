@@ -35,6 +35,7 @@ from typing import TextIO
 import numpy as np
 
 from archwalk.app.actions import ViewerActions, load_recent
+from archwalk.app.door_view import DoorView
 from archwalk.app.input_state import InputCollector
 from archwalk.app.options import SunOptions
 from archwalk.app.routing import InputRouter
@@ -111,18 +112,47 @@ class Viewer(StartupActions, ViewerActions):
     def __init__(self, scene, settings: Settings, run: RunOptions | None = None, *,
                  title_name: str = "", out: TextIO | None = None, sun: SunOptions | None = None):
         from archwalk.app.startup import preview_controller
-        from archwalk.render.renderer import Renderer
 
         self.scene = scene
-        self.settings = settings
         self.run_options = run or RunOptions()
         self.title_name = title_name
         self.out = out or sys.stdout
         self.stats = LoopStats()
         self.window = self.surface = self.renderer = self.ui = None
+        self._recorder = self._replayer = None
+        self._collision_resources: list = []
+        if self.run_options.replay_path is not None:
+            from archwalk.walk.recording import Replayer
+
+            # Read (and validate) the whole recording before a window opens; the replay walks
+            # with the recorded settings (`archwalk.commands.view` saves them only where a
+            # recorded event changed them, as for one-off command-line flags).
+            self._replayer = Replayer(self.run_options.replay_path)
+            self._replay_frames = iter(self._replayer)
+            self._replayer.apply_settings(settings.walk, settings.viewer)
+        self.settings = settings
+        self.changed_options: set[tuple[str, str]] = set()   # by `assign_options`
         self.sun = sun or settings.sun
         adopt_site(self.sun, scene.site)  # an IFC model's place and north
-        self.current_path = scene.source_path or ""
+        self._init_panel_state()
+        # Collision (the caster, the spawn search) is prepared in the background once the
+        # window shows the model: a look-only view from outside until then.
+        self.caster = self.collision_job = self.caster_job = None
+        self.controller = preview_controller(scene, settings)
+        self.first_frame_s = self.walk_ready_s = None    # process age at those moments
+        try:
+            self._open_window()
+            self._init_sun()
+            self._start_collision()
+        except BaseException:
+            self.close()
+            raise
+        self.camera_start = self.pose()
+        self._init_loop()
+
+    def _init_panel_state(self) -> None:
+        """What the panel shows besides the settings (`archwalk.app.panel_state`)."""
+        self.current_path = self.scene.source_path or ""
         self.recent_files = load_recent()
         self.load_job = None
         self.load_error = self.collision_error = self.pick_message = ""
@@ -137,53 +167,53 @@ class Viewer(StartupActions, ViewerActions):
         self.profile = False
         self.last_frame_stats = None
         self.frame_times_ms: collections.deque = collections.deque(maxlen=_FRAME_HISTORY)
-        self._collision_resources: list = []
-        self._recorder = self._replayer = None
-        v = settings.viewer
-        if self.run_options.replay_path is not None:
-            from archwalk.walk.recording import Replayer
+        self._scene_summary = None            # (scene, `SceneSummary`) for the Stats section
+        from archwalk.app.bounce_light import BounceLight
 
-            # Read (and validate) the whole recording before a window opens.
-            self._replayer = Replayer(self.run_options.replay_path)
-            self._replay_frames = iter(self._replayer)
-        # Collision (the caster, the spawn search) is prepared in the background once the
-        # window shows the model: a look-only view from outside until then.
-        self.caster = self.collision_job = None
-        self.controller = preview_controller(scene, settings)
-        self.first_frame_s = self.walk_ready_s = None    # process age at those moments
-        try:
-            self.window = GlfwWindow(self._title(), v.width, v.height, vsync=v.vsync,
-                                     fullscreen=v.fullscreen)
-            self.surface = GlfwSurface(self.window)
-            self.renderer = Renderer(self.surface.ctx, settings.render)
-            self.renderer.set_scene(scene)
-            self.collector = InputCollector(self.window.set_cursor_captured)
-            if self.run_options.ui:
-                from archwalk.app.imgui_gl import ImGuiLayer
-                from archwalk.app.panel import Panel
+        self.bounce = BounceLight()           # bounce light baked in the background
+        self._door_view = DoorView()          # draws the door leaves where the controller has them
 
-                self.ui = ImGuiLayer(self.surface.ctx)
-                self.panel = Panel(self)
-            self.router = InputRouter(
-                self.collector, self.ui, visible=self._overlays_take_input,
-                pick=self._pick, drop=lambda paths: paths and self.push("drop:" + paths[0]))
-            self.window.connect(self.router)
-            self._gamepads = None
-            if self.run_options.gamepad and self._replayer is None:
-                from archwalk.app.gamepad import Gamepads
+    def _open_window(self) -> None:
+        """The window, its GL surface, the renderer with the scene, input, the ImGui layer."""
+        from archwalk.render.renderer import Renderer
 
-                self._gamepads = Gamepads(self.window.glfw)
-            if self.sun.enabled:
-                self._update_sun()
-            else:
-                from archwalk.app.sun_control import compute
+        v = self.settings.viewer
+        self.window = GlfwWindow(self._title(), v.width, v.height, vsync=v.vsync,
+                                 fullscreen=v.fullscreen)
+        self.surface = GlfwSurface(self.window)
+        self.renderer = Renderer(self.surface.ctx, self.settings.render)
+        self.renderer.set_scene(self.scene)
+        self.collector = InputCollector(self.window.set_cursor_captured)
+        if self.run_options.ui:
+            from archwalk.app.imgui_gl import ImGuiLayer
+            from archwalk.app.panel import Panel
+            from archwalk.app.panel_state import PanelCommands
 
-                self.sun_state = compute(self.sun)
-            self._start_collision()
-        except BaseException:
-            self.close()
-            raise
-        self.camera_start = self.pose()
+            self.ui = ImGuiLayer(self.surface.ctx)
+            self.panel = Panel(PanelCommands(self))
+        self.router = InputRouter(
+            self.collector, self.ui, visible=self._overlays_take_input,
+            pick=self._pick, drop=lambda paths: paths and self.push("drop:" + paths[0]))
+        self.window.connect(self.router)
+        self._gamepads = None
+        if self.run_options.gamepad and self._replayer is None:
+            from archwalk.app.gamepad import Gamepads
+
+            self._gamepads = Gamepads(self.window.glfw)
+        # The window system asks for a redraw (expose, un-hide): glfw's refresh callback.
+        self._refresh_callback = lambda _window: self._on_refresh()
+        self.window.glfw.set_window_refresh_callback(self.window.handle, self._refresh_callback)
+
+    def _init_sun(self) -> None:
+        if self.sun.enabled:
+            self._update_sun()
+        else:
+            from archwalk.app.sun_control import compute
+
+            self.sun_state = compute(self.sun)
+
+    def _init_loop(self) -> None:
+        """The frame loop's state: what was last rendered and presented (`_draw`)."""
         self._last_time_s = time.perf_counter()
         self._last_title_s = 0.0
         self._rendered_key: tuple | None = None  # camera + size of the last rendered image
@@ -199,9 +229,6 @@ class Viewer(StartupActions, ViewerActions):
         self._needs_present = True    # expose/refresh from the window system, or un-minimised
         # True: present and swap every frame as before (benchmarks compare the two)
         self.present_every_frame = False
-        # The window system asks for a redraw (expose, un-hide): glfw's refresh callback.
-        self._refresh_callback = lambda _window: self._on_refresh()
-        self.window.glfw.set_window_refresh_callback(self.window.handle, self._refresh_callback)
 
     # -- setup --------------------------------------------------------------------------------
     def _title(self, rate: str | None = None, mode: str | None = None) -> str:
@@ -222,6 +249,15 @@ class Viewer(StartupActions, ViewerActions):
         return {"position_m": [float(x) for x in camera.position_m],
                 "yaw_deg": float(camera.yaw_deg), "pitch_deg": float(camera.pitch_deg),
                 "mode": str(self.controller.mode)}
+
+    def panel_state(self):
+        """This frame's `archwalk.app.panel_state.PanelState`."""
+        from archwalk.app.panel_state import panel_state, scene_summary
+        from archwalk.app.panel_tools import memory_mb
+
+        if self._scene_summary is None or self._scene_summary[0] is not self.scene:
+            self._scene_summary = (self.scene, scene_summary(self.scene))
+        return panel_state(self, self._scene_summary[1], memory_mb())
 
     def invalidate(self) -> None:
         """Force a render on the next frame (after changing the scene or render options)."""
@@ -266,12 +302,17 @@ class Viewer(StartupActions, ViewerActions):
             self._recorder.write(frame)
         self._app_events(frame)
         self._poll_load()
+        self._poll_caster()
         if self.sun.animate:
             from archwalk.app.sun_control import advance
 
             advance(self.sun, frame.frame_s)
             self._update_sun()
+        self._poll_bounce()
         self.controller.update(frame if self.walkable else look_only(frame))
+        self.renderer.advance_time(frame.frame_s)   # auto exposure adapts over this time
+        if self._door_view.sync(self.controller, self.renderer):
+            self.invalidate()   # a door leaf moved: the still-view shortcut must not hide it
         self._update_room_line(now)
         self.stats.note_collider(self.controller.collider if self.walkable else None)
         self.stats.frames += 1
@@ -293,6 +334,14 @@ class Viewer(StartupActions, ViewerActions):
         self._update_title(now)
         limit = self.run_options.max_frames
         return limit is None or self.stats.frames < limit
+
+    def _poll_bounce(self) -> None:
+        """Show a bounce-light grid that has just been baked (or none, when switched off)."""
+        changed, grid = self.bounce.poll(self.scene, self.settings.render,
+                                         self.settings.load.use_cache, animating=self.sun.animate)
+        if changed:
+            self.renderer.set_irradiance(grid)
+            self.invalidate()
 
     def _wait_s(self) -> float:
         if self._replayer is not None or self.stats.frames == 0:
@@ -328,7 +377,7 @@ class Viewer(StartupActions, ViewerActions):
         camera = self.controller.camera(self.settings.render.fov_y_deg)
         key = (_camera_key(camera), size)
         last = self._rendered_key
-        if key != last or self._dirty or self._settle:
+        if key != last or self._dirty or self._settle or self.renderer.needs_another_frame():
             extra = ("id",) if self.inspect_wanted else ()
             self.last_frame_stats = self.renderer.render(camera, size, extra_outputs=extra,
                                                          profile=self.profile)
@@ -389,7 +438,7 @@ class Viewer(StartupActions, ViewerActions):
         self.ui.new_frame((ww, wh), size, self.frame_times_ms[-1] / 1000.0
                           if self.frame_times_ms else 1 / 60)
         if self.panel_visible:
-            self.panel.draw(wh)
+            self.panel.draw(self.panel_state(), wh, self.run_options.panel_sections)
         if self.help_visible:
             draw_help(self.ui.imgui, ww, wh)
         status = self._status_line() or self.room_line.text
@@ -436,6 +485,7 @@ class Viewer(StartupActions, ViewerActions):
         if self._recorder is not None:
             self._recorder.close()
             self._recorder = None
+        self.bounce.close()
         self._release_collision()
         if self.ui is not None:
             self.ui.release()

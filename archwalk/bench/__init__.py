@@ -14,6 +14,8 @@ idbuffer  ID probe 16²..128²                     exact BVH rays on a 512² gri
 raycast   BVH, trimesh, Embree                   brute-force Möller–Trumbore; leak test
 frame     quality presets, idle frame            (timing only; depth-only draw baseline)
 scale     loading 1..5 M-triangle estates        F3D on the same files; numpy normals
+gi        probe grid: spacing, rays, bounces     path-traced irradiance; a sealed room
+                                                 (leaks); lighting pass without a grid
 ========  ====================================  =========================================
 
 `run_bench` returns plain dicts (see `archwalk.bench.measure.row`); `archwalk.bench.report`
@@ -27,8 +29,9 @@ from pathlib import Path
 
 from archwalk.bench.measure import load_average, machine
 
-SECTIONS = ("ssao", "ssao-calibration", "aa", "motion", "idbuffer", "raycast", "frame", "scale")
-_GL_SECTIONS = {"ssao", "ssao-calibration", "aa", "motion", "idbuffer", "frame"}
+SECTIONS = ("ssao", "ssao-calibration", "aa", "motion", "idbuffer", "raycast", "frame", "scale",
+            "gi")
+_GL_SECTIONS = {"ssao", "ssao-calibration", "aa", "motion", "idbuffer", "frame", "gi"}
 
 
 def _asset_dir() -> Path:
@@ -82,8 +85,11 @@ def run_bench(sections=SECTIONS, quick: bool = False, log=print) -> dict:
                 from archwalk.bench import idbuffer
                 rows, notes = idbuffer.run(ctx, house, assets / "house.json", quick, log)
             elif name == "raycast":
-                from archwalk.bench import raycast
-                rows, notes = raycast.run(quick, log)
+                from archwalk.bench import raycast_arch
+                rows, notes = raycast_arch.run(quick, log)
+            elif name == "gi":
+                from archwalk.bench import gi
+                rows, notes = gi.run(ctx, house, assets / "house.json", quick, log)
             elif name == "scale":
                 from archwalk.bench import scale
                 rows, notes = scale.run(quick, log)

@@ -15,10 +15,11 @@ PRIMARY_ERROR = {   # section: (error key, axis title)
     "idbuffer": ("dist_err_mm_median", "median distance error (mm) vs 512² rays"),
     "raycast": ("leaks", "leaked rays (% of the rays aimed at vertices and edges)"),
     "frame": (None, "frame time (ms)"),
+    "gi": ("mean_rel", "mean relative error vs the path tracer"),
 }
 X_TITLES = {"ssao": "SSAO + blur pass time", "aa": "time per frame", "motion": "time per frame",
             "idbuffer": "time per query", "raycast": "time per single-ray query",
-            "frame": "time per frame"}
+            "frame": "time per frame", "gi": "bake time"}
 COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
            (140, 86, 75), (227, 119, 194), (127, 127, 127)]
 W, H = 900, 560

@@ -1,12 +1,28 @@
 """`archwalk bench` section ``raycast``: the project's BVH (`archwalk.walk.raycast.RayCaster`)
-against brute force, trimesh's ray module and (when importable) Embree through embreex.
+against brute force, trimesh's ray module and (when importable) Embree through embreex, on
+closed spheres and on real architecture.
 
-Scenes: closed noisy geodesic spheres of about 50k / 500k / 2M triangles (``--quick``: 50k),
-vertices rounded to float32 as in a loaded scene.
-Per method: build seconds, single-ray query time (µs, spread over different rays), batch rays/s,
-and the leak count of the watertightness test (rays from inside aimed exactly at vertices and
-edge points that report no hit) beside each; the distance error is the largest relative
-difference from brute force on the rays brute force evaluated.
+Spheres (robustness): closed noisy geodesic spheres of about 50k / 500k / 2M triangles
+(``--quick``: 50k), vertices rounded to float32 as in a loaded scene.  Per method: build
+seconds, single-ray query time (µs, spread over different rays), batch rays/s, and the leak
+count of the watertightness test (rays from inside aimed exactly at vertices and edge points
+that report no hit) beside each; the distance error is the largest relative difference from
+brute force on the rays brute force evaluated.  Embree is called directly (embreex's
+``EmbreeScene.run``, float32, as benchmarks/bench_raycast.py does), not through trimesh's
+wrapper, whose Python (about 130 µs per call) would hide the peer's own time.
+
+Architecture: the sample house (assets/house.glb), *house split*: the house with every triangle
+split in four until it has at least 500 000 (1 438 208: 5618 x 4^4), and a site of the house placed
+3x3 on a ground plane (``--quick``: the house alone).  Rays start inside the house's rooms
+(assets/house.json, a random point of a random room, every copy's rooms on the site).  Per scene:
+the 9-ray collision query (a 3x3 patch of parallel rays 0.1 m apart, one random direction per
+query, µs) and a batch of 200 000 random rays (rays/s), archwalk on every core against Embree on
+its one thread, in alternating rounds; the ratio is the median of the rounds' archwalk/Embree time
+ratios.  The batch's hits are compared ray by ray (*hit mismatch*: the fraction where one hits and
+the other misses, or the distances differ by more than 1 mm + 1e-5 of the distance; *other
+triangle*: the fraction of common hits on a different triangle).  Beside them the rays per second
+of a bounce-light bake on the same scene (`archwalk.gi.bake`, quality *low*, over `bake_bounds`:
+probe rays + shadow rays over its wall time), the caster's real workload.
 """
 
 from __future__ import annotations
@@ -23,6 +39,18 @@ REFERENCE = ("nearest hit by brute-force float64 Möller–Trumbore over every t
              "(distance error = max relative difference to it); leaks = aimed rays from inside "
              "the closed mesh (at vertices and edge points) that report no hit")
 SIZES = (("sphere 50k", 50), ("sphere 500k", 158), ("sphere 2M", 316))
+ARCH_SCENES = ("house", "house split", "site 3x3")
+ARCH_SCENES_QUICK = ("house",)
+ARCH_BATCH = 200_000          # rays per batch
+ARCH_QUERIES = 300            # 9-ray queries per round
+ARCH_ROUNDS = 5               # alternating rounds (``--quick``: 3)
+ARCH_BRUTE_RAYS = 20          # rays checked against brute force per scene
+SUBDIVIDED_AT_LEAST = 500_000
+SITE_SIDE = 3
+SITE_GAP_M = 10.0             # between neighbouring houses' boxes on the site
+BAKE_QUALITY = "low"          # the bake whose rays per second are reported beside the casters
+BAKE_SETTINGS = None          # a `BakeSettings` instead of BAKE_QUALITY's (tests: a tiny bake)
+EMBREE_ROW = "Embree (embreex, direct)"
 
 
 def geodesic_sphere(m: int, seed: int = 0, noise: float = 0.02):
@@ -111,21 +139,41 @@ def _rel_error(got, ref) -> float:
     return float(np.max(np.abs(got[both] - ref[both]) / ref[both]))
 
 
-def _trimesh_intersector(verts, faces, embree: bool):
+def _trimesh_intersector(verts, faces):
+    """trimesh's pure-numpy ray module over the mesh and its build seconds; (None, nan) when
+    trimesh or rtree (its broad phase) is missing."""
     try:
+        import rtree  # noqa: F401  ray_triangle's broad phase
         import trimesh
-        if embree:
-            import embreex  # noqa: F401
-            from trimesh.ray.ray_pyembree import RayMeshIntersector
-        else:
-            import rtree  # noqa: F401  ray_triangle's broad phase
-            from trimesh.ray.ray_triangle import RayMeshIntersector
+        from trimesh.ray.ray_triangle import RayMeshIntersector
     except ImportError:
         return None, math.nan
     t0 = time.perf_counter()
     caster = RayMeshIntersector(trimesh.Trimesh(verts, faces, process=False))
     caster.intersects_location(np.zeros((1, 3)), np.ones((1, 3)), multiple_hits=False)
     return caster, time.perf_counter() - t0        # the first query builds its tree
+
+
+def embree_scene(verts, faces):
+    """An Embree scene (embreex, float32) over the mesh, or None when embreex is missing.  Used
+    directly, not through trimesh's wrapper, whose Python would dominate a 9-ray query."""
+    try:
+        from embreex import rtcore_scene
+        from embreex.mesh_construction import TriangleMesh
+    except ImportError:
+        return None
+    scene = rtcore_scene.EmbreeScene()
+    TriangleMesh(scene, verts.astype(np.float32), faces.astype(np.int32))
+    return scene
+
+
+def embree_query(scene, o, d):
+    """Nearest hits as a caller of Embree gets them: float32 rays in, distance (in units of
+    |d|; inf-like 1e37 for a miss), triangle (-1 = miss) and geometric normal out (the
+    conversion is part of the query, as it is for any caller)."""
+    res = scene.run(np.ascontiguousarray(o, np.float32), np.ascontiguousarray(d, np.float32),
+                    output=1)
+    return res["tfar"], res["primID"], res["Ng"]
 
 
 def _trimesh_first(caster, o, d) -> np.ndarray:
@@ -139,6 +187,7 @@ def _trimesh_first(caster, o, d) -> np.ndarray:
 
 
 def run(quick: bool, log=print) -> tuple[list[dict], list[str]]:
+    """The sphere rows of the section (`archwalk.bench.raycast_arch.run` adds the houses)."""
     from archwalk.walk.raycast import RayCaster
 
     rows = []
@@ -188,31 +237,47 @@ def run(quick: bool, log=print) -> tuple[list[dict], list[str]]:
             "leaks": leaks, "max_rel_dist_err": _rel_error(dist[:n_small], ref)}, REFERENCE,
             "brute force (numpy)", base, triangles=n_tris, build_s=min(builds),
             batch_rays_per_s=rays_s, leak_rays=n_leak))
-        # -- trimesh's pure-numpy ray module, then Embree where installed
-        for label, embree in (("trimesh ray_triangle", False), ("embreex (Embree)", True)):
-            tm, build_s = _trimesh_intersector(verts, faces, embree)
-            if tm is None:
-                log(f"  {name}: {label} not importable, skipped")
-                continue
-            count = n_batch if embree else n_small
+        # -- trimesh's pure-numpy ray module (few rays: it is slow)
+        tm, build_s = _trimesh_intersector(verts, faces)
+        if tm is None:
+            log(f"  {name}: trimesh ray_triangle not importable (rtree missing), skipped")
+        else:
             single_t = _per_call_us(lambda i: _trimesh_first(tm, o[i:i + 1], d[i:i + 1]),
                                     range(n_small))
             t0 = time.perf_counter()
-            got = _trimesh_first(tm, o[:count], d[:count])
-            rs = count / (time.perf_counter() - t0)
-            nl = n_leak if embree else n_small_leak
-            tl = int(np.count_nonzero(~np.isfinite(_trimesh_first(tm, lo[:nl], ld[:nl]))))
-            rows.append(row(SECTION, name, label, single_t, "us", {
-                "leaks": tl, "max_rel_dist_err": _rel_error(got[:n_small], ref)}, REFERENCE,
+            got = _trimesh_first(tm, o[:n_small], d[:n_small])
+            rs = n_small / (time.perf_counter() - t0)
+            tl = int(np.count_nonzero(~np.isfinite(_trimesh_first(
+                tm, lo[:n_small_leak], ld[:n_small_leak]))))
+            rows.append(row(SECTION, name, "trimesh ray_triangle", single_t, "us", {
+                "leaks": tl, "max_rel_dist_err": _rel_error(got, ref)}, REFERENCE,
                 "brute force (numpy)", base, triangles=n_tris, build_s=build_s,
-                batch_rays_per_s=rs, leak_rays=nl))
+                batch_rays_per_s=rs, leak_rays=n_small_leak))
+        # -- Embree, called directly (embreex), where installed
+        t0 = time.perf_counter()
+        em = embree_scene(verts, faces)
+        if em is not None:
+            embree_query(em, o[:1], d[:1])               # Embree builds on the first query
+            em_build_s = time.perf_counter() - t0
+            single_t = _per_call_us(lambda i: embree_query(em, o[i:i + 1], d[i:i + 1]),
+                                    range(500))
+            t0 = time.perf_counter()
+            tfar, prim, _ = embree_query(em, o, d)
+            rs = n_batch / (time.perf_counter() - t0)
+            got = np.where(prim >= 0, tfar, np.inf).astype(np.float64)
+            el = int(np.count_nonzero(embree_query(em, lo, ld)[1] < 0))
+            rows.append(row(SECTION, name, EMBREE_ROW, single_t, "us", {
+                "leaks": el, "max_rel_dist_err": _rel_error(got[:n_small], ref)}, REFERENCE,
+                "brute force (numpy)", base, triangles=n_tris, build_s=em_build_s,
+                batch_rays_per_s=rs, leak_rays=n_leak))
         log(f"  raycast {name}: done")
-    notes = ["single-query time: one ray per call (cast() for the BVH, a 1-ray call through "
-             "trimesh's API for trimesh/Embree); brute force and trimesh evaluate few rays "
-             "(20..100) and few leak rays, so their leak counts are of fewer rays (leak rays "
-             "column)"]
+    notes = ["spheres: single-query time is one ray per call (cast() for the BVH, a 1-ray call "
+             "through trimesh's API for trimesh, embree_query for Embree); brute force and "
+             "trimesh evaluate few rays (20..100) and few leak rays, so their leak counts are "
+             "of fewer rays (leak rays column)"]
     try:
         import embreex  # noqa: F401
     except ImportError:
-        notes.append("embreex is not installed here: no Embree rows (pip install embreex)")
+        notes.append("embreex is not installed here: Embree is not measured, archwalk is "
+                     "reported alone (pip install embreex)")
     return rows, notes

@@ -15,11 +15,15 @@ EXTRA_COLUMNS = {   # section: (row key, column title, format)
     "aa": (("pass_ms", "FXAA pass ms", ".2f"),),
     "motion": (("pass_ms", "blur pass ms", ".2f"),),
     "raycast": (("build_s", "build s", ".3f"), ("batch_rays_per_s", "batch rays/s", ".3g"),
-                ("leak_rays", "leak rays", "d")),
+                ("leak_rays", "leak rays", "d"), ("batch_vs_embree", "batch x Embree", ".2f"),
+                ("bake_rays_per_s", "bake rays/s", ".3g")),
     "scale": (("triangles", "triangles", ".3g"), ("load_s", "load_scene s", ".2f"),
               ("us_per_triangle", "µs/triangle", ".2f"), ("s_per_mtri", "cached s/M tri", ".3f"),
               ("bvh_s_per_mtri", "BVH s/M tri", ".2f"),
               ("peak_mb", "peak MB", ".0f"), ("bytes_per_triangle", "peak B/triangle", ".0f")),
+    "gi": (("probes", "probes", "d"), ("rays_per_s", "rays/s", ".3g"),
+           ("lighting_gi_ms", "lighting pass ms", ".1f"),
+           ("lighting_ratio", "lighting x ambient", ".3f")),
 }
 TITLES = {
     "ssao": "SSAO against ray-traced AO",
@@ -30,6 +34,7 @@ TITLES = {
     "raycast": "Ray casting: BVH against brute force, trimesh and Embree",
     "frame": "Whole frame per quality preset, and the idle frame",
     "scale": "Loading real-size models: first and cached load, normals, BVH, memory, beside F3D",
+    "gi": "Bounce light: the baked probe grid against the path tracer",
 }
 
 
@@ -219,6 +224,38 @@ def _idbuffer_summary(rows) -> list[str]:
     return ["**ID probe** — " + "; ".join(cells) + "."] if cells else []
 
 
+def _gi_summary(rows, d=None) -> list[str]:
+    """The default bake's errors and costs (``d``, a `BakeSettings`; default: the viewer's
+    default quality), and a knee verdict along each of its three axes (rows that differ from
+    the default in that parameter only)."""
+    if d is None:
+        from archwalk.bench.gi import default_settings
+
+        d = default_settings()
+    base = next((r for r in rows if (r.get("spacing_m"), r.get("rays_per_probe"),
+                                     r.get("bounces")) == (d.spacing_m, d.rays_per_probe,
+                                                           d.bounces)), None)
+    if base is None:
+        return []
+    out = [f"**Bounce light** — default {base['setting']}: bake {base['median']:.1f} s, "
+           f"{base['probes']} probes, {base['rays_per_s'] / 1e6:.2f} M rays/s; mean relative "
+           f"error {base['errors']['mean_rel']:.3f} (p95 {base['errors']['p95_rel']:.3f}; the "
+           f"reference's own median relative standard error "
+           f"{base['reference_rel_stderr_median']:.3f}), leak ratio "
+           f"{base['errors']['leak_ratio']:.4f}; lighting pass {base['lighting_ratio']:.2f}x "
+           "the hemisphere ambient's."]
+    axes = (("rays_per_probe", "rays", lambda r: r["rays_per_probe"]),
+            ("bounces", "bounces", lambda r: r["bounces"]),
+            ("spacing_m", "probes", lambda r: r["probes"]))    # smaller spacing = dearer
+    for field, what, key in axes:
+        others = [f for f, _, _ in axes if f != field]
+        family = {key(r): (r["errors"]["mean_rel"], r["median"]) for r in rows
+                  if all(r.get(f) == base.get(f) for f in others)}
+        if len(family) > 1:
+            out.append(f"{what.capitalize()}: " + knee_verdict(family, key(base), what))
+    return [" ".join(out)]
+
+
 def defaults_summary(results: dict) -> list[str]:
     """Sentences, computed from the rows, on where the current defaults sit on each curve."""
     from archwalk.render.options import RenderOptions
@@ -247,6 +284,8 @@ def defaults_summary(results: dict) -> list[str]:
                              f"{int(r['errors']['leaks'])} leaks in {r['leak_rays']} aimed rays")
         if cells:
             out.append("**BVH** — " + "; ".join(cells) + ".")
+    if "gi" in s:
+        out += _gi_summary(s["gi"]["rows"])
     if "frame" in s:
         cells = []
         for case in dict.fromkeys(r["case"] for r in s["frame"]["rows"]):

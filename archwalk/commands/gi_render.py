@@ -38,10 +38,13 @@ def gi_options_from_args(args: argparse.Namespace, options):
 
 def bake_for_render(scene, options, use_cache: bool):
     """(probe grid, stats dict) for ``scene`` under the sun of ``options``: bake_s (wall time
-    of the bake or of the cache read), cached, probes, active_probes, rays (probe + shadow rays
-    traced; 0 from the cache) and mrays_per_s (None from the cache)."""
+    of the bake or of the cache read), bvh_s, bounds_s (finding the building), bounds_m (the
+    grid's box, scene frame), cached, probes, active_probes, rays (probe + shadow rays traced; 0
+    from the cache) and mrays_per_s (None from the cache).  The grid covers the building
+    (`archwalk.gi.extent.bake_bounds`); the site around it gets the hemisphere ambient."""
     from archwalk.gi.bake import bake
     from archwalk.gi.cache import bake_or_load
+    from archwalk.gi.extent import bake_bounds
     from archwalk.gi.lights import SunSky
     from archwalk.gi.quality import settings_for
     from archwalk.gi.surfaces import LightScene
@@ -53,16 +56,21 @@ def bake_for_render(scene, options, use_cache: bool):
     settings = settings_for(options.gi_quality)
     bvh_s = time.perf_counter() - started
     t0 = time.perf_counter()
+    bounds = bake_bounds(light_scene)
+    bounds_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
     if use_cache:
-        grid, result = bake_or_load(light_scene, light, settings)
+        grid, result = bake_or_load(light_scene, light, settings, bounds)
     else:
-        result = bake(light_scene, light, settings)
+        result = bake(light_scene, light, settings, bounds)
         grid = result.grid
     bake_s = time.perf_counter() - t0
     rays = result.rays if result is not None else 0
-    stats = {"bake_s": round(bake_s, 3), "bvh_s": round(bvh_s, 3), "cached": result is None,
+    stats = {"bake_s": round(bake_s, 3), "bvh_s": round(bvh_s, 3),
+             "bounds_s": round(bounds_s, 3), "cached": result is None,
              "probes": grid.probe_count, "active_probes": int(np.count_nonzero(grid.active)),
              "spacing_m": float(grid.spacing_m), "quality": options.gi_quality, "rays": int(rays),
+             "bounds_m": [[round(float(v), 3) for v in corner] for corner in bounds],
              "mrays_per_s": round(rays / bake_s / 1e6, 3) if result is not None and bake_s > 0
              else None}
     return grid, stats

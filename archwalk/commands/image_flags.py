@@ -1,8 +1,9 @@
 """The flags that shape the image, shared by ``archwalk render`` and the viewer so both accept
 the same options with the same checks and messages: ``--fov``, ``--exposure``,
-``--sun-azimuth``, ``--sun-elevation``, the SSAO flags (`archwalk.commands.ssao_flags`) and the
-preset and effect flags (`archwalk.commands.effects`).  Ranges, defaults and help come from
-the declarations in `archwalk.render.options.RenderOptions`."""
+``--auto-exposure``, ``--sun-azimuth``, ``--sun-elevation``, the SSAO flags
+(`archwalk.commands.ssao_flags`) and the preset and effect flags (`archwalk.commands.effects`).
+Ranges, defaults and help come from the declarations in
+`archwalk.render.options.RenderOptions`."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from archwalk.commands.effects import add_effect_arguments, effect_options_from_
 from archwalk.commands.ssao_flags import add_ssao_arguments, apply_ssao_arguments
 from archwalk.render.options import RenderOptions
 
-IMAGE_FLAGS = ("fov_y_deg", "exposure", "sun_azimuth_deg", "sun_elevation_deg")
+IMAGE_FLAGS = ("fov_y_deg", "exposure", "auto_exposure", "sun_azimuth_deg", "sun_elevation_deg")
 
 
 def add_image_arguments(parser: argparse.ArgumentParser) -> None:

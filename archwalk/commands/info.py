@@ -32,6 +32,11 @@ up axis (and whether they were guessed), the load warnings, and where the visito
   "empty"), "reason" (one line), "entrances": [{"door_m": [x, y, z] the middle of the door's
   opening on the facade at threshold level, "width_m", "height_m", "facade" (compass word),
   "eye_m", "yaw_deg" (where to stand outside it, facing it), "standoff_m"}]}.
+* ``door_leaves``: the door leaves that swing (`archwalk.walk.doors`, default door words), or
+  null when the spawn is not searched: [{"name" (the object's), "width_m", "height_m",
+  "thickness_m", "hinge_m": [x, y, z] file frame, the bottom of the hinge edge on the leaf's
+  middle plane, "hinge_rule" ("handle", "frame gap" or "default"), "max_open_deg":
+  [towards +t, towards -t]}].
 """
 
 from __future__ import annotations
@@ -59,7 +64,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     scene = load_scene_for_cli(args.file, args, print_warnings=False)  # listed in the report
     info = describe(scene, args.file)
-    info["spawn"] = _spawn(scene)
+    caster = _caster(scene)
+    info["spawn"] = None if caster is None else _spawn(scene, caster)
+    info["door_leaves"] = None if caster is None else _door_leaves(scene, caster)
     if args.json:
         json.dump(info, sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -170,12 +177,13 @@ def _building_lines(info: dict) -> list[str]:
     return lines
 
 
-def _spawn(scene) -> dict | None:
-    """The spawn search's answer (JSON-ready), or None for a very big model."""
+def _caster(scene):
+    """The walking caster (door leaves apart, `archwalk.walk.door_caster.walk_caster`) for the
+    spawn search and the door list, or None for a very big model."""
     if scene.triangle_count > INFO_SPAWN_MAX_TRIANGLES:
         return None
+    from archwalk.walk.door_caster import walk_caster
     from archwalk.walk.options import WalkOptions
-    from archwalk.walk.spawn import find_spawn
     from archwalk.walk.warmup import kernels_cached
 
     if sys.stderr.isatty() and not kernels_cached():
@@ -184,7 +192,40 @@ def _spawn(scene) -> dict | None:
         # Like the progress bars, only for a person at a terminal.
         print("archwalk: preparing the collision code for the spawn search (first run on this "
               "machine only; about a minute)", file=sys.stderr, flush=True)
-    return find_spawn(scene, WalkOptions()).to_json()
+    return walk_caster(scene, WalkOptions())
+
+
+def _spawn(scene, caster) -> dict:
+    """The spawn search's answer (JSON-ready)."""
+    from archwalk.walk.options import WalkOptions
+    from archwalk.walk.spawn import find_spawn
+
+    return find_spawn(scene, WalkOptions(), caster).to_json()
+
+
+def _door_leaves(scene, caster) -> list[dict]:
+    """The swinging door leaves ``caster`` found (JSON-ready, file frame)."""
+    doors = getattr(caster, "doors", None)
+    out = []
+    for leaf in [] if doors is None else doors.leaves:
+        edge = leaf.centre + leaf.hinge_end * 0.5 * leaf.width_m * leaf.width_axis
+        edge[1] = leaf.bottom_y_m
+        out.append({"name": leaf.name, "width_m": leaf.width_m, "height_m": leaf.height_m,
+                    "thickness_m": leaf.thickness_m,
+                    "hinge_m": [float(v) for v in scene.to_file_frame(edge)],
+                    "hinge_rule": leaf.hinge_rule,
+                    "max_open_deg": [leaf.max_open_deg[1], leaf.max_open_deg[-1]]})
+    return out
+
+
+def _door_lines(leaves: list[dict] | None) -> list[str]:
+    if not leaves:
+        return []
+    lines = [f"door leaves ({len(leaves)}):"]
+    for leaf in leaves:
+        lines.append(f"  {leaf['name']}: {leaf['width_m']:.2f} x {leaf['height_m']:.2f} m, "
+                     f"hinge at {_vec(leaf['hinge_m'])} m ({leaf['hinge_rule']})")
+    return lines
 
 
 def _spawn_lines(spawn: dict | None, triangles: int) -> list[str]:
@@ -238,4 +279,5 @@ def format_text(info: dict) -> str:
     lines.extend(_building_lines(info))
     if "spawn" in info:
         lines.extend(_spawn_lines(info["spawn"], info["triangle_count"]))
+    lines.extend(_door_lines(info.get("door_leaves")))
     return "\n".join(lines) + "\n"

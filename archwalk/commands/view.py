@@ -29,6 +29,7 @@ from pathlib import Path
 
 from archwalk import options_schema as schema
 from archwalk.app.options import ViewerOptions
+from archwalk.commands.gi_render import add_gi_arguments, gi_options_from_args
 from archwalk.commands.image_flags import add_image_arguments, image_options_from_args
 from archwalk.errors import InputError
 
@@ -107,8 +108,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     win.add_argument("--no-panel", dest="panel", action="store_false",
                      help="start with a clean view even with no FILE")
     win.add_argument("--panel-open", type=_sections, metavar="S[,S...]", default=frozenset(),
-                     help="panel sections to open at the start: file, sun, view, walk, stats, "
-                     "inspect (implies --panel)")
+                     help="panel sections to open at the start: file, sun, view, bounce-light, "
+                     "walk, stats, inspect (implies --panel)")
     desk = parser.add_argument_group("desktop integration (Linux)")
     desk.add_argument("--install-desktop", action="store_true",
                       help="add archwalk to the desktop's applications with an icon and open "
@@ -117,6 +118,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     desk.add_argument("--uninstall-desktop", action="store_true",
                       help="remove what --install-desktop added")
     add_image_arguments(parser)
+    add_gi_arguments(parser)
     script = parser.add_argument_group("scripting and tests")
     script.add_argument("--record", type=Path, metavar="FILE", default=None,
                         help="write every frame's keyboard and mouse input to FILE "
@@ -222,22 +224,20 @@ def settings_from_args(args, saved=None):
         settings.viewer.width, settings.viewer.height = args.size
     # The same flags, checks and messages as 'archwalk render'.
     settings.render = image_options_from_args(args, settings.render)
+    settings.render = gi_options_from_args(args, settings.render)
     return settings
 
 
-def persistable(current, loaded, from_cli):
-    """The settings to save: ``current`` except options the command line set (``from_cli``
-    differs from ``loaded``) and nothing changed since, which keep their ``loaded`` value."""
+def persistable(current, loaded, changed):
+    """The settings to save: ``loaded`` with the options named in ``changed`` ((section,
+    field) pairs: what the session changed, `ViewerActions.changed_options`) taken from
+    ``current``.  Command-line flags and a replayed recording's settings are one-off: they
+    reach the file only where the session changed that option afterwards."""
     import copy
-    import dataclasses
 
-    out = copy.deepcopy(current)
-    for section in dataclasses.fields(out):
-        cur, old, cli = (getattr(x, section.name) for x in (out, loaded, from_cli))
-        for f in dataclasses.fields(cur):
-            flag_value = getattr(cli, f.name)
-            if flag_value != getattr(old, f.name) and getattr(cur, f.name) == flag_value:
-                setattr(cur, f.name, getattr(old, f.name))
+    out = copy.deepcopy(loaded)
+    for section, name in changed:
+        setattr(getattr(out, section), name, getattr(getattr(current, section), name))
     return out
 
 
@@ -255,8 +255,6 @@ def _desktop(args) -> int:
 
 
 def run(args) -> int:
-    import copy
-
     from archwalk import settings as settings_mod
     from archwalk.app.window import check_display
 
@@ -271,7 +269,6 @@ def run(args) -> int:
     _check_paths(args)
     loaded = settings_mod.load()
     settings = settings_from_args(args, loaded)
-    from_cli = copy.deepcopy(settings)
     scene, error = _scene_or_error(os.fspath(path), args, settings, started_without_terminal(args))
     panel = args.panel if args.panel is not None else (not args.file or bool(args.panel_open))
     run_options = RunOptions(record_path=args.record, replay_path=args.replay,
@@ -291,12 +288,19 @@ def run(args) -> int:
         summary["startup_error"] = error
         summary["first_frame_s"] = viewer.first_frame_s
         summary["walk_ready_s"] = viewer.walk_ready_s
+        bounce = viewer.bounce.status()          # the last bake: seconds, probes, rays/s
+        summary["bounce_light"] = {"state": bounce.state, "error": bounce.error, **bounce.stats}
         opened_another = viewer.current_path != scene.source_path
         summary["render"] = settings_mod.to_dict(settings.render)
-        if not viewer.window.is_fullscreen():    # a window resized by hand opens so next time
-            settings.viewer.width, settings.viewer.height = viewer.window.window_size()
+        changed = set(viewer.changed_options)
+        size = viewer.window.window_size()
+        opened = (settings.viewer.width, settings.viewer.height)
+        if not viewer.window.is_fullscreen() and tuple(size) != opened:
+            # a window resized by hand opens so next time
+            settings.viewer.width, settings.viewer.height = size
+            changed |= {("viewer", "width"), ("viewer", "height")}
     try:
-        settings_mod.save(persistable(settings, loaded, from_cli))
+        settings_mod.save(persistable(settings, loaded, changed))
     except OSError as exc:
         print(f"archwalk: warning: cannot save the settings: {exc}", file=sys.stderr)
     if args.print_stats:

@@ -1,5 +1,6 @@
 """``archwalk walk FILE [--start X,Y,Z] [--dir X,Y,Z] [--distance M] [--mode walk|fly]
-[--collision ray|idbuffer|both] [--speed M_PER_S] [--fps N] [--json] [--replay FILE]``.
+[--collision ray|idbuffer|both] [--doors auto|key|off] [--speed M_PER_S] [--fps N] [--json]
+[--replay FILE]``.
 
 Simulates a visitor walking through the model with the same `Controller` the viewer uses: from
 ``--start`` (the eye, file frame, metres; default: the spawn point, `archwalk.walk.spawn`)
@@ -16,7 +17,10 @@ null), ``min_clearance_m`` (the smallest distance between the body above step he
 triangle along the path; null when nothing came within 2 m), ``steps``, ``simulated_s``,
 ``mode``, ``collision``, ``disagreements`` and ``compared`` (ray vs ID buffer, "both" only),
 ``rooms`` (the rooms passed through, in order: `archwalk.walk.room_lookup.rooms_along` at
-``ROOM_PROBE_M`` above the feet; empty for models without rooms, i.e. all but IFC).
+``ROOM_PROBE_M`` above the feet; empty for models without rooms, i.e. all but IFC),
+``doors_opened`` (the names of the objects whose door leaves opened, in order; ``--doors``:
+`WalkOptions.door_opening`, default "auto": a leaf swings open as the walk comes up to it,
+`archwalk.walk.door_motion`; the ID-buffer probe draws the leaves where they swung).
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ import numpy as np
 
 from archwalk.commands.common import add_load_arguments, load_scene_for_cli
 from archwalk.errors import InputError
+from archwalk.options_schema import spec_of
+from archwalk.walk.options import WalkOptions
 
 CLEARANCE_REACH_M = 2.0
 STUCK_WINDOW_S = 0.5
@@ -58,6 +64,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mode", choices=["walk", "fly"], default="walk")
     parser.add_argument("--collision", choices=["ray", "idbuffer", "both"], default="ray",
                         help="CPU ray casts, the GPU object-ID buffer, or both compared")
+    parser.add_argument("--doors", choices=spec_of(WalkOptions, "door_opening").choices,
+                        default=None, help="door leaves: open as the walk comes up to them "
+                        "(auto, the default), only on E (key; a straight walk presses none), "
+                        "or never (off: doors are walls)")
     parser.add_argument("--speed", type=float, default=None, metavar="M_PER_S",
                         help="walking speed (default: the settings' walk speed, 1.4)")
     parser.add_argument("--fps", type=float, default=60.0, metavar="N",
@@ -104,16 +114,18 @@ def _clearance(controller, caster) -> float:
 
 def run(args: argparse.Namespace) -> int:
     from archwalk import settings as settings_mod
+    from archwalk.walk.door_caster import walk_caster
     from archwalk.walk.input import FrameInput
-    from archwalk.walk.raycast import RayCaster
     from archwalk.walk.recording import Replayer
     from archwalk.walk.spawn import spawn_pose
 
     _check(args)
     replay = Replayer(args.replay) if args.replay else None
     scene = load_scene_for_cli(args.file, args)
-    caster = RayCaster.from_scene(scene)
     options = replay.options if replay else settings_mod.Settings().walk
+    if args.doors is not None:
+        options.door_opening = args.doors
+    caster = walk_caster(scene, options)  # scene frame; door leaves swing unless "off"
     options.mode = args.mode if not replay else options.mode
     options.collision = args.collision
     if args.speed is not None:
@@ -226,6 +238,7 @@ def _simulate(ctrl, frames, vertical, caster, args, scene, options, FrameInput) 
         "steps": stats["steps"], "simulated_s": sim_t,
         "disagreements": stats.get("disagreements", 0), "compared": stats.get("compared", 0),
         "rooms": _rooms_passed(scene, path),
+        "doors_opened": list(stats.get("doors_opened", [])),
     }
 
 
@@ -258,6 +271,8 @@ def format_text(r: dict) -> str:
     ]
     if r.get("rooms"):
         lines.append("rooms       " + ", ".join(r["rooms"]))
+    if r.get("doors_opened"):
+        lines.append("doors       opened " + ", ".join(r["doors_opened"]))
     if r["collision"] == "both":
         lines.append(f"id buffer   {r['disagreements']} disagreements in {r['compared']} compared steps")
     return "\n".join(lines) + "\n"

@@ -6,7 +6,10 @@ direct sun (a shadow ray).  Bounces then cost no more rays: bounce k gives each 
 ``albedo * (direct sun + irradiance of bounce k - 1 sampled at the hit)`` (the environment on a
 miss), projects it to cosine-convolved L2 SH, and so bounce k holds light that reflected up to k
 times before reaching the shaded point (DDGI's "infinite bounce" by iteration, done to
-convergence offline instead of across frames).
+convergence offline instead of across frames).  A hit outside the grid's box gets the
+hemisphere ambient there (`probes.sample`'s rule), as the renderer shows it.  Each bounce of a
+chunk is one compiled pass (`_bounce.bounce`: lookup at the hits, radiance and SH projection
+fused); the hits' cage weights are computed once for all bounces.
 
 Probes inside solids: a probe whose rays see the back of a triangle (its winding) 25 % of the
 time or more is inside something; it is moved through the closest back face it sees (at most
@@ -23,10 +26,12 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
+from ._bounce import bounce
 from ._sampling import direct_sun, random_rotations, sphere_fibonacci
-from .probes import SH_COSINE, ProbeGrid, blend, cage, sh_basis, texel_directions
+from .probes import ProbeGrid, cage, sh_basis, texel_directions
 
 _INSIDE_FRACTION = 0.25
 _MAX_RELOCATE = 0.45  # spacings
@@ -103,19 +108,27 @@ class _Rays:
         self.reflected_sun = self.albedo * direct_sun(ls.caster, self.points, self.normals, light)
         self.sky = light.environment(self.dirs[~self.hit])
         self.count = n * r + h.size
-        self._cage = None
+        self._cage = self._slots = self._miss = None
 
-    def radiance(self, previous: ProbeGrid | None) -> np.ndarray:
-        """(n * r, 3) radiance arriving along each ray, given the previous bounce's probes."""
-        out = np.empty((self.dirs.shape[0], 3))
-        out[~self.hit] = self.sky
-        reflected = self.reflected_sun
-        if previous is not None and self.points.shape[0]:
-            if self._cage is None:  # the probes' geometry is the same for every bounce
-                self._cage = cage(previous, self.points, self.normals)
-            reflected = reflected + self.albedo * blend(previous, *self._cage, self.normals)
-        out[self.hit] = reflected
-        return out
+    def cage(self, previous: ProbeGrid):
+        """`probes.cage` of the hits in ``previous``: the probes' geometry is the same for every
+        bounce, so it is computed once."""
+        if self._cage is None:
+            self._cage = cage(previous, self.points, self.normals)
+        return self._cage
+
+    def hit_slot(self) -> np.ndarray:
+        """(n * r,) int64: each ray's row in the per-hit arrays, -1 for a miss."""
+        if self._slots is None:
+            self._slots = np.where(self.hit, np.cumsum(self.hit) - 1, -1).astype(np.int64)
+        return self._slots
+
+    def miss_radiance(self) -> np.ndarray:
+        """(n * r, 3) the environment's radiance along each ray that misses (0 for hits)."""
+        if self._miss is None:
+            self._miss = np.zeros((self.dirs.shape[0], 3))
+            self._miss[~self.hit] = self.sky
+        return self._miss
 
 
 def _relocate(rays: _Rays, positions, spacing):
@@ -133,21 +146,46 @@ def _relocate(rays: _Rays, positions, spacing):
     return moved, inside
 
 
+@numba.njit(cache=True, parallel=True)
+def _moments_kernel(distance, dirs, texels, power, cutoff, out):
+    for p in numba.prange(distance.shape[0]):
+        for t in range(texels.shape[0]):
+            tx, ty, tz = texels[t, 0], texels[t, 1], texels[t, 2]
+            s0 = s1 = s2 = 0.0
+            for k in range(distance.shape[1]):
+                c = tx * dirs[p, k, 0] + ty * dirs[p, k, 1] + tz * dirs[p, k, 2]
+                if c <= cutoff:
+                    continue
+                w = c ** power
+                x = distance[p, k]
+                s0 += w
+                s1 += w * x
+                s2 += w * x * x
+            s0 = max(s0, 1e-12)
+            out[p, t, 0] = s1 / s0
+            out[p, t, 1] = s2 / s0
+
+
 def _moments(distance: np.ndarray, dirs: np.ndarray, texels: np.ndarray, power: float):
-    """(n, T, 2) cosine-power weighted mean and mean-square of ray distances per texel."""
-    w = np.maximum(np.matmul(texels[None].astype(np.float32), dirs.transpose(0, 2, 1)
-                             .astype(np.float32)), 0.0) ** np.float32(power)
-    d = np.stack([np.ones_like(distance), distance, distance * distance], axis=2)
-    sums = np.matmul(w, d.astype(np.float32)).astype(np.float64)  # (n, T, 3)
-    wsum = np.maximum(sums[..., 0], 1e-12)
-    return np.stack([sums[..., 1] / wsum, sums[..., 2] / wsum], axis=-1)
+    """(n, T, 2) cosine-power weighted mean and mean-square of ray distances (n, r) per texel
+    direction (T, 3), for ray directions (n, r, 3).  Rays whose weight is under 1e-6 of a
+    head-on ray's are skipped (they change the means by less than that, and skipping them
+    skips most of the powers)."""
+    out = np.empty((distance.shape[0], texels.shape[0], 2))
+    _moments_kernel(np.ascontiguousarray(distance, np.float64), np.ascontiguousarray(dirs,
+                    np.float64), np.ascontiguousarray(texels, np.float64), float(power),
+                    float(1e-6 ** (1.0 / power)), out)
+    return out
 
 
 def bake(light_scene, light, settings: BakeSettings = BakeSettings(), bounds=None,
          progress=None) -> BakeResult:
     """Bake bounce light for ``light_scene`` (`archwalk.gi.surfaces.LightScene`) under ``light``
     (`archwalk.gi.lights.SunSky`) on a grid over ``bounds`` ((lo, hi) scene frame, metres;
-    default the scene's bounds)."""
+    default the scene's bounds; `archwalk.gi.extent.bake_bounds` gives the building's, outside
+    which `probes.sample` is the hemisphere ambient).  ``timings``: trace_s (probe rays,
+    relocation, shadow rays) and bounces_s (the rest: distance moments, the rays' SH basis and
+    every bounce, `_bounce.bounce`)."""
     started = time.perf_counter()
     lo, hi = bounds if bounds is not None else light_scene.bounds()
     origin, spacing, counts = grid_layout(lo, hi, settings.spacing_m, settings.max_probes)
@@ -182,30 +220,23 @@ def bake(light_scene, light, settings: BakeSettings = BakeSettings(), bounds=Non
     moments = np.concatenate([_moments(r.distance, r.dirs.reshape(-1, settings.rays_per_probe, 3),
                                        texels, power) for r in chunks])
     basis = [sh_basis(r.dirs) for r in chunks]
+    ambient = (np.asarray(light.sky_radiance, np.float64), np.asarray(light.ground_radiance,
+                                                                        np.float64))
     grid = ProbeGrid(origin, spacing, counts, positions, active,
                      np.zeros((total, 9, 3), np.float32),
                      moments.reshape(total, m, m, 2).astype(np.float32),
-                     settings.normal_bias_spacings * spacing)
+                     settings.normal_bias_spacings * spacing, *ambient)
     previous = None
     for b in range(settings.bounces):
-        sh = [_project(r.radiance(previous), y, settings.rays_per_probe)
-              for r, y in zip(chunks, basis)]
+        sh = [bounce(r, previous, settings.rays_per_probe, y) for r, y in zip(chunks, basis)]
         grid = ProbeGrid(origin, spacing, counts, positions, active,
-                         np.concatenate(sh).astype(np.float32), grid.moments, grid.normal_bias_m)
+                         np.concatenate(sh).astype(np.float32), grid.moments, grid.normal_bias_m,
+                         *ambient)
         previous = grid
         report((steps - settings.bounces + b + 1) / steps, f"bounce {b + 1} of {settings.bounces}")
     seconds = time.perf_counter() - started
     return BakeResult(grid, rays_traced, seconds, int(total - active.sum()),
                       {"trace_s": traced_s, "bounces_s": seconds - traced_s})
-
-
-def _project(radiance: np.ndarray, basis: np.ndarray, rays_per_probe: int) -> np.ndarray:
-    """(n, 9, 3) cosine-convolved SH irradiance from radiance (n * r, 3) on directions whose
-    SH basis is (n * r, 9): Monte Carlo over an even spread, weight 4 pi / r."""
-    rad = radiance.reshape(-1, rays_per_probe, 3)
-    y = basis.reshape(-1, rays_per_probe, 9)
-    coeff = np.matmul(y.transpose(0, 2, 1), rad) * (4.0 * np.pi / rays_per_probe)
-    return coeff * SH_COSINE[None, :, None]
 
 
 def _merge(rays: _Rays, again: _Rays, moved: np.ndarray) -> _Rays:
@@ -233,5 +264,5 @@ def _merge(rays: _Rays, again: _Rays, moved: np.ndarray) -> _Rays:
     miss_rank = np.cumsum(~hit_all) - 1
     merged.sky = cat(rays.sky, again.sky)[miss_rank[perm[~hit_all[perm]]]]
     merged.count = 0
-    merged._cage = None
+    merged._cage = merged._slots = merged._miss = None
     return merged

@@ -25,8 +25,9 @@ from archwalk.loaders import cache as scene_cache
 from .bake import BakeResult, BakeSettings, bake
 from .probes import ProbeGrid
 
-GI_CACHE_VERSION = 1
-_FIELDS = ("origin_m", "counts", "positions", "active", "sh", "moments")
+GI_CACHE_VERSION = 2   # 2: grids keep the ambient they hand over to outside their box
+_FIELDS = ("origin_m", "counts", "positions", "active", "sh", "moments", "ambient_sky",
+           "ambient_ground")
 
 
 def cache_dir() -> Path:
@@ -48,7 +49,9 @@ def bake_key(light_scene, light, settings: BakeSettings, bounds=None) -> str:
     return h.hexdigest()
 
 
-def _save(path: Path, grid: ProbeGrid) -> None:
+def write_grid(path, grid: ProbeGrid) -> None:
+    """Write ``grid`` to ``path`` (.npz) through a temp file moved into place."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
     with os.fdopen(fd, "wb") as f:
@@ -57,7 +60,10 @@ def _save(path: Path, grid: ProbeGrid) -> None:
     os.replace(tmp, path)
 
 
-def _load(path: Path) -> ProbeGrid | None:
+def read_grid(path) -> ProbeGrid | None:
+    """The grid in ``path``; None when it is missing or unreadable (an unreadable file is
+    deleted)."""
+    path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as data:
             return ProbeGrid(spacing_m=float(data["spacing_m"]),
@@ -74,11 +80,11 @@ def bake_or_load(light_scene, light, settings: BakeSettings = BakeSettings(), bo
                  progress=None) -> tuple[ProbeGrid, BakeResult | None]:
     """(the probe grid, the `BakeResult` if it was baked now / None if it came from the cache)."""
     path = cache_dir() / f"{bake_key(light_scene, light, settings, bounds)}.npz"
-    grid = _load(path)
+    grid = read_grid(path)
     if grid is not None:
         return grid, None
     result = bake(light_scene, light, settings, bounds, progress)
-    _save(path, result.grid)
+    write_grid(path, result.grid)
     return result.grid, result
 
 

@@ -5,8 +5,9 @@ Representation (DDGI: Majercik, Guertin, Nowrouzezahrai, McGuire, "Dynamic Diffu
 Illumination with Ray-Traced Irradiance Fields", JCGT 8(2), 2019), baked once instead of updated
 per frame:
 
-* a regular grid of probes over the building's bounds, ``spacing_m`` apart; a probe that lands
-  inside a solid is moved out (up to 0.45 spacings) or switched off (``active``);
+* a regular grid of probes over given bounds (the building's: `archwalk.gi.extent`),
+  ``spacing_m`` apart; a probe that lands inside a solid is moved out (up to 0.45 spacings) or
+  switched off (``active``);
 * each probe stores the irradiance (E / pi units, `archwalk.gi.lights`) arriving from every
   direction as L2 spherical harmonics, already convolved with the clamped cosine (Ramamoorthi &
   Hanrahan, "An Efficient Representation for Irradiance Environment Maps", SIGGRAPH 2001): 9
@@ -19,6 +20,20 @@ per frame:
 `sample` blends the 8 probes of the grid cell around ``point + normal * normal_bias`` with
 DDGI's weights: trilinear x ((dot(dir_to_probe, n) + 1) / 2)^2 + 0.2 x Chebyshev^3, weights
 under 0.2 crushed; switched-off probes weigh 0.  Irradiance is clamped at 0 (SH can ring).
+
+Outside the grid the answer is the renderer's hemisphere ambient ``ambient(n) = mix(ground, sky,
+0.5 + 0.5 n.y)`` of the light the grid was baked under (``ambient_sky``, ``ambient_ground``: in
+these units the unoccluded irradiance of `archwalk.gi.lights.SunSky`), which is what the
+lighting pass shows without a grid, so a grid over the building only (`archwalk.gi.extent`)
+hands over to the open site without a seam.  The hand-over is the spacing just outside the grid
+box (the box whose cell centres the probes are: half a spacing beyond the outermost probes):
+with the outermost probes at ``lo`` and ``hi`` (per axis) and the lookup point q, each axis gives
+``f = smoothstep(0, 1, min(q - lo, hi - q) / spacing + 1.5)`` (1 inside the grid box, 0 from one
+spacing beyond it; in between the clamped lookup of the outermost cell mixes with the ambient)
+and the irradiance is ``mix(ambient(n), baked, fx * fy * fz)``.  Inside the grid box nothing
+changes, so bounds drawn tight around rooms (the benchmark's, the tests') still light their walls
+from the probes alone.  The bake's own lookup of the previous bounce at its rays' hits is the
+same, so light bounced off the garden is the ambient there, as the renderer will show it.
 """
 
 from __future__ import annotations
@@ -40,7 +55,9 @@ class ProbeGrid:
     positions: (P, 3) float64, relocated probe positions.  active: (P,) bool.  sh: (P, 9, 3)
     float32 cosine-convolved irradiance coefficients.  moments: (P, M, M, 2) float32 mean and
     mean-square distance (metres, m^2) over the octahedral map of directions from the probe.
-    normal_bias_m: how far along the normal a shaded point is pushed before the lookup."""
+    normal_bias_m: how far along the normal a shaded point is pushed before the lookup.
+    ambient_sky, ambient_ground: (3,) float64 linear RGB (E / pi) of the hemisphere ambient the
+    grid hands over to outside its box: `SunSky.sky_radiance` / `ground_radiance` of the bake."""
 
     origin_m: np.ndarray
     spacing_m: float
@@ -50,6 +67,8 @@ class ProbeGrid:
     sh: np.ndarray
     moments: np.ndarray
     normal_bias_m: float
+    ambient_sky: np.ndarray
+    ambient_ground: np.ndarray
 
     @property
     def probe_count(self) -> int:
@@ -87,14 +106,6 @@ def texel_directions(resolution: int) -> np.ndarray:
 
 
 @numba.njit(cache=True, inline="always")
-def _sh_irradiance(sh, p, nx, ny, nz, channel):
-    c = sh[p, :, channel]
-    return (c[0] * 0.282095 + 0.488603 * (c[1] * ny + c[2] * nz + c[3] * nx)
-            + 1.092548 * (c[4] * nx * ny + c[5] * ny * nz + c[7] * nx * nz)
-            + c[6] * 0.315392 * (3.0 * nz * nz - 1.0) + c[8] * 0.546274 * (nx * nx - ny * ny))
-
-
-@numba.njit(cache=True, inline="always")
 def _moments_at(moments, p, dx, dy, dz):
     """Bilinear mean and mean-square distance of probe p towards unit (dx, dy, dz)."""
     m = moments.shape[1]
@@ -113,16 +124,35 @@ def _moments_at(moments, p, dx, dy, dz):
     return mean, mean2
 
 
+@numba.njit(cache=True, inline="always")
+def _inside_weight(g, counts):
+    """The share of the baked light (1 in the grid box, 0 from one spacing beyond it, smooth
+    between) at grid coordinates g (units of spacing, probe (0, 0, 0) at 0): the module says."""
+    f = 1.0
+    for a in range(3):
+        t = min(max(min(g[a], counts[a] - 1.0 - g[a]) + 1.5, 0.0), 1.0)
+        f *= t * t * (3.0 - 2.0 * t)
+    return f
+
+
 @numba.njit(cache=True, parallel=True)
 def _cage_kernel(points, normals, origin, spacing, counts, positions, active, moments, bias,
-                 out_index, out_weight):
+                 out_index, out_weight, out_inside):
     """For each point: its 8 cage probes and their normalised weights (0 where switched off;
-    all 0 when no probe is usable).  The weights depend on the grid's geometry only, not on its
-    irradiance, so a bake computes them once for all its bounces."""
+    all 0 when no probe is usable), and the share of the baked light against the ambient.  The
+    weights depend on the grid's geometry only, not on its irradiance, so a bake computes them
+    once for all its bounces."""
     for i in numba.prange(points.shape[0]):
         nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
         px, py, pz = points[i, 0] + nx * bias, points[i, 1] + ny * bias, points[i, 2] + nz * bias
         g = ((px - origin[0]) / spacing, (py - origin[1]) / spacing, (pz - origin[2]) / spacing)
+        inside = _inside_weight(g, counts)
+        out_inside[i] = inside
+        if inside == 0.0:   # the ambient alone: no probe is read
+            for corner in range(8):
+                out_index[i, corner] = 0
+                out_weight[i, corner] = 0.0
+            continue
         base = np.empty(3, np.int64)
         alpha = np.empty(3)
         for a in range(3):
@@ -163,21 +193,55 @@ def _cage_kernel(points, normals, origin, spacing, counts, positions, active, mo
             out_weight[i, corner] = out_weight[i, corner] / wsum if wsum > 0.0 else 0.0
 
 
+@numba.njit(cache=True, inline="always")
+def _sh_dot(sh, p, ch, y0, y1, y2, y3, y4, y5, y6, y7, y8):
+    """Probe p's SH of channel ch evaluated for a normal whose basis is y0..y8."""
+    return (sh[p, 0, ch] * y0 + (sh[p, 1, ch] * y1 + sh[p, 2, ch] * y2 + sh[p, 3, ch] * y3)
+            + (sh[p, 4, ch] * y4 + sh[p, 5, ch] * y5 + sh[p, 7, ch] * y7)
+            + sh[p, 6, ch] * y6 + sh[p, 8, ch] * y8)
+
+
+@numba.njit(cache=True, inline="always")
+def irradiance_at(h, normals, cage_index, cage_weight, inside, sh, sky, ground, out):
+    """`blend` for point h: out[0:3] = the irradiance (E / pi) of its cage probes' SH for its
+    normal (clamped at 0), blended, then mixed with the hemisphere ambient by its inside share
+    (the bake's bounces, archwalk/gi/_bounce.py, and `blend` both call it)."""
+    nx, ny, nz = normals[h, 0], normals[h, 1], normals[h, 2]
+    f = inside[h]
+    k = 0.5 + 0.5 * min(max(ny, -1.0), 1.0)
+    amb0 = ground[0] + (sky[0] - ground[0]) * k
+    amb1 = ground[1] + (sky[1] - ground[1]) * k
+    amb2 = ground[2] + (sky[2] - ground[2]) * k
+    if f == 0.0:
+        out[0], out[1], out[2] = amb0, amb1, amb2
+        return
+    y0 = 0.282095
+    y1, y2, y3 = 0.488603 * ny, 0.488603 * nz, 0.488603 * nx
+    y4, y5, y7 = 1.092548 * nx * ny, 1.092548 * ny * nz, 1.092548 * nx * nz
+    y6 = 0.315392 * (3.0 * nz * nz - 1.0)
+    y8 = 0.546274 * (nx * nx - ny * ny)
+    acc0 = acc1 = acc2 = 0.0
+    for corner in range(8):
+        w = cage_weight[h, corner]
+        if w == 0.0:
+            continue
+        p = cage_index[h, corner]
+        acc0 += w * max(_sh_dot(sh, p, 0, y0, y1, y2, y3, y4, y5, y6, y7, y8), 0.0)
+        acc1 += w * max(_sh_dot(sh, p, 1, y0, y1, y2, y3, y4, y5, y6, y7, y8), 0.0)
+        acc2 += w * max(_sh_dot(sh, p, 2, y0, y1, y2, y3, y4, y5, y6, y7, y8), 0.0)
+    if f == 1.0:
+        out[0], out[1], out[2] = acc0, acc1, acc2
+    else:
+        out[0] = amb0 * (1.0 - f) + acc0 * f
+        out[1] = amb1 * (1.0 - f) + acc1 * f
+        out[2] = amb2 * (1.0 - f) + acc2 * f
+
+
 @numba.njit(cache=True, parallel=True)
-def _blend_kernel(index, weight, sh, normals, out):
-    """Irradiance at each point: its cage probes' SH for its normal (clamped at 0), blended."""
+def _blend_kernel(index, weight, inside, sh, sky, ground, normals, out):
+    """`irradiance_at` for every point."""
     for i in numba.prange(index.shape[0]):
-        nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
-        acc0 = acc1 = acc2 = 0.0
-        for corner in range(8):
-            w = weight[i, corner]
-            if w == 0.0:
-                continue
-            p = index[i, corner]
-            acc0 += w * max(_sh_irradiance(sh, p, nx, ny, nz, 0), 0.0)
-            acc1 += w * max(_sh_irradiance(sh, p, nx, ny, nz, 1), 0.0)
-            acc2 += w * max(_sh_irradiance(sh, p, nx, ny, nz, 2), 0.0)
-        out[i, 0], out[i, 1], out[i, 2] = acc0, acc1, acc2
+        irradiance_at(i, normals, index, weight, inside, sh, sky, ground, out[i])
 
 
 def _unit_rows(points, normals):
@@ -186,25 +250,31 @@ def _unit_rows(points, normals):
     return pts, np.ascontiguousarray(nrm / np.linalg.norm(nrm, axis=1, keepdims=True))
 
 
-def cage(grid: ProbeGrid, points, normals) -> tuple[np.ndarray, np.ndarray]:
-    """(probe index (N, 8) int64, normalised weight (N, 8)) of each point's cage probes: the
-    visibility half of `sample` (points, unit normals (N, 3), scene frame, metres)."""
+def cage(grid: ProbeGrid, points, normals) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(probe index (N, 8) int64, normalised weight (N, 8), inside share (N,) in [0, 1]) of each
+    point's cage probes: the visibility half of `sample` (points, unit normals (N, 3), scene
+    frame, metres).  The inside share is the baked light's part against the ambient."""
     pts, nrm = _unit_rows(points, normals)
     index = np.empty((pts.shape[0], 8), np.int64)
     weight = np.empty((pts.shape[0], 8))
+    inside = np.empty(pts.shape[0])
     if pts.shape[0]:
         _cage_kernel(pts, nrm, np.asarray(grid.origin_m, np.float64), float(grid.spacing_m),
                      np.asarray(grid.counts, np.int64), np.asarray(grid.positions, np.float64),
                      np.asarray(grid.active, np.bool_), np.asarray(grid.moments, np.float32),
-                     float(grid.normal_bias_m), index, weight)
-    return index, weight
+                     float(grid.normal_bias_m), index, weight, inside)
+    return index, weight, inside
 
 
-def blend(grid: ProbeGrid, index, weight, normals) -> np.ndarray:
-    """(N, 3) irradiance from `cage`'s answer for unit normals (N, 3): the SH half of `sample`."""
+def blend(grid: ProbeGrid, index, weight, inside, normals) -> np.ndarray:
+    """(N, 3) irradiance from `cage`'s answer for unit normals (N, 3): the SH half of `sample`,
+    mixed with the grid's hemisphere ambient by the inside share."""
     out = np.empty((index.shape[0], 3))
     if index.shape[0]:
-        _blend_kernel(index, weight, np.ascontiguousarray(grid.sh, np.float32),
+        _blend_kernel(index, weight, np.ascontiguousarray(inside, np.float64),
+                      np.ascontiguousarray(grid.sh, np.float32),
+                      np.asarray(grid.ambient_sky, np.float64).reshape(3),
+                      np.asarray(grid.ambient_ground, np.float64).reshape(3),
                       np.ascontiguousarray(normals, np.float64), out)
     return out
 
@@ -212,8 +282,9 @@ def blend(grid: ProbeGrid, index, weight, normals) -> np.ndarray:
 def sample(grid: ProbeGrid, points, normals) -> np.ndarray:
     """(N, 3) baked irradiance (E / pi, linear RGB: sky + bounced sun and sky, no direct sun)
     at points (N, 3), scene frame, metres, for unit normals (N, 3) on the side being lit.
-    Points outside the grid use its nearest cell (cell coordinates clamped), as a clamped 3D
-    texture lookup would; a point whose cage probes are all switched off gets 0."""
+    Inside the grid's box as before; from one spacing beyond it the hemisphere ambient, exactly;
+    in that spacing a smooth mix of the two (the module says how).  A point inside whose cage
+    probes are all switched off gets 0 (times its inside share)."""
     pts, nrm = _unit_rows(points, normals)
-    index, weight = cage(grid, pts, nrm)
-    return blend(grid, index, weight, nrm)
+    index, weight, inside = cage(grid, pts, nrm)
+    return blend(grid, index, weight, inside, nrm)

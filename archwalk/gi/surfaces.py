@@ -40,6 +40,16 @@ def _scatters(material) -> bool:
     return True
 
 
+def scattering_triangles(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """((K, 3, 3) triangles, scene frame, metres; (K, 3) linear albedo) of the triangles of
+    ``scene`` that scatter light (glass left out, as the module says)."""
+    tris, _, mat_ids = scene.triangle_soup()
+    table = np.array([material_albedo(m) for m in scene.materials] or [[0.8] * 3])
+    keep_mat = np.array([_scatters(m) for m in scene.materials] or [True])
+    keep = keep_mat[mat_ids] if len(mat_ids) else np.zeros(0, bool)
+    return tris[keep], table[mat_ids[keep]]
+
+
 class LightScene:
     """The scattering triangles of a scene with a ray caster over them.
 
@@ -59,11 +69,7 @@ class LightScene:
 
     @classmethod
     def from_scene(cls, scene: Scene) -> "LightScene":
-        tris, _, mat_ids = scene.triangle_soup()
-        table = np.array([material_albedo(m) for m in scene.materials] or [[0.8] * 3])
-        keep_mat = np.array([_scatters(m) for m in scene.materials] or [True])
-        keep = keep_mat[mat_ids] if len(mat_ids) else np.zeros(0, bool)
-        return cls(tris[keep], table[mat_ids[keep]])
+        return cls(*scattering_triangles(scene))
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """(min, max) corners of the kept triangles, scene frame, metres."""

@@ -41,7 +41,7 @@ from archwalk import scene as scene_module
 from archwalk.loaders.options import LoadOptions
 from archwalk.scene import Material, Primitive, Room, Scene, SceneObject, Texture
 
-CACHE_FORMAT_VERSION = 2  # 2: storeys, rooms (their triangles) and site
+CACHE_FORMAT_VERSION = 3  # 2: storeys, rooms (their triangles) and site; 3: emission
 CACHE_MAX_BYTES = 2 * 1024**3
 _HASH_BLOCK = 4 * 1024 * 1024
 _OPTIONS_NOT_IN_KEY = {"use_cache"}

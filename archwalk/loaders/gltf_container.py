@@ -26,7 +26,7 @@ CHUNK_BIN = 0x004E4942
 SUPPORTED_EXTENSIONS = {"KHR_mesh_quantization", "KHR_materials_pbrSpecularGlossiness",
                         "EXT_texture_webp", "KHR_texture_transform", "EXT_mesh_gpu_instancing",
                         "KHR_materials_transmission", "KHR_materials_volume",
-                        "KHR_materials_ior"} | set(CODECS)
+                        "KHR_materials_ior", "KHR_materials_emissive_strength"} | set(CODECS)
 
 
 def _is_int(value) -> bool:

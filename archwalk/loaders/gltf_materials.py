@@ -4,14 +4,19 @@ Only what archwalk renders is read: base colour (factor, linear RGBA, and textur
 and cutoff, double-sidedness, roughness and metallic factors; KHR_materials_transmission makes
 glass (blended, see `TRANSMISSION_ALPHA_LOSS`), tinted by KHR_materials_volume's attenuation;
 KHR_texture_transform on the base colour texture becomes a uv matrix that the mesh reader
-bakes into the uvs.  Emission (KHR_materials_emissive_strength) is not read: `Material` has no
-emissive colour.  Textures that cannot be read
+bakes into the uvs.  Emission: ``emissiveFactor`` times KHR_materials_emissive_strength's
+``emissiveStrength`` becomes ``Material.emissive_rgb`` (glTF's emission is linear radiance,
+taken in the renderer's HDR unit as it is), ``emissiveTexture`` its texture; a primitive has
+one set of uvs, so an emissive texture that needs other uvs (texCoord, KHR_texture_transform)
+than the base colour texture is dropped with a warning.  A malformed emissive value is a
+warning and no emission (strength: 1), never a refused file.  Textures that cannot be read
 (missing file, remote URL, refused path, undecodable image) become warnings naming the image and
 the reason; the material keeps its base colour and records ``missing_texture``.
 """
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -95,20 +100,78 @@ class MaterialReader:
         )
         texcoord, uv_transform = 0, None
         if tex_info is not None:
-            if not isinstance(tex_info, dict):
-                raise doc.error(f"{where}: base colour texture info must be a JSON object")
-            texcoord = doc.opt_int(tex_info, "texCoord", where, 0)
-            tex_ext = doc.opt_dict(tex_info, "extensions", where)
-            transform = tex_ext.get("KHR_texture_transform")
-            if isinstance(transform, dict):
-                uv_transform = self._uv_transform(transform, where)
-                texcoord = doc.opt_int(transform, "texCoord", where, texcoord)
-            tex_index = doc.req_int(tex_info, "index", where)
+            texcoord, uv_transform, tex_index = self._texture_ref(tex_info, where,
+                                                                  "base colour")
             texture, image_name = self._texture(tex_index, where)
             if texture is None:
                 material.missing_texture = image_name
             material.base_color_texture = texture
+        material.emissive_rgb = self._emission(mat, ext, where)
+        emissive_info = mat.get("emissiveTexture")
+        if emissive_info is not None and material.emissive:
+            texcoord, uv_transform = self._emissive_texture(material, emissive_info, tex_info,
+                                                            texcoord, uv_transform, where)
         return material, texcoord, uv_transform
+
+    def _emissive_texture(self, material: Material, info, base_info, texcoord: int,
+                          uv_transform: np.ndarray | None, where: str):
+        """Set ``material.emissive_texture`` from textureInfo ``info``; returns the uv set and
+        transform the primitive's uvs are baked with (the emissive texture's when there is no
+        base colour texture).  Emission only decorates: a malformed reference or one that needs
+        other uvs than the base colour texture is a warning and no emissive texture."""
+        doc = self.doc
+        try:
+            emissive_texcoord, emissive_transform, index = self._texture_ref(info, where,
+                                                                             "emissive")
+            if base_info is None:
+                texcoord, uv_transform = emissive_texcoord, emissive_transform
+            if emissive_texcoord != texcoord or not _same_transform(emissive_transform,
+                                                                    uv_transform):
+                doc.warn(f"{where}: its emissive texture uses other uvs than its base colour "
+                         "texture (texCoord or KHR_texture_transform); it glows in its "
+                         "emissive colour without the texture")
+            else:
+                material.emissive_texture = self._texture(index, where)[0]
+        except InputError as exc:
+            doc.warn(f"{exc.message}; it glows in its emissive colour without the texture")
+        return texcoord, uv_transform
+
+    def _texture_ref(self, tex_info, where: str, what: str) -> tuple[int, np.ndarray | None, int]:
+        """(TEXCOORD set, KHR_texture_transform uv matrix or None, texture index) of a
+        textureInfo; ``what`` names it in messages ("base colour", "emissive")."""
+        doc = self.doc
+        if not isinstance(tex_info, dict):
+            raise doc.error(f"{where}: {what} texture info must be a JSON object")
+        texcoord = doc.opt_int(tex_info, "texCoord", where, 0)
+        uv_transform = None
+        tex_ext = doc.opt_dict(tex_info, "extensions", where)
+        transform = tex_ext.get("KHR_texture_transform")
+        if isinstance(transform, dict):
+            uv_transform = self._uv_transform(transform, where)
+            texcoord = doc.opt_int(transform, "texCoord", where, texcoord)
+        return texcoord, uv_transform, doc.req_int(tex_info, "index", where)
+
+    def _emission(self, mat: dict, ext: dict, where: str) -> tuple[float, float, float]:
+        """``emissiveFactor`` (linear RGB, default black) times KHR_materials_emissive_strength's
+        ``emissiveStrength`` (default 1).  Emission only decorates, so a malformed value is one
+        warning and the default rather than a refused file."""
+        doc = self.doc
+        factor = mat.get("emissiveFactor", [0.0, 0.0, 0.0])
+        if not (isinstance(factor, list) and len(factor) == 3
+                and all(_finite_non_negative(v) for v in factor)):
+            doc.warn(f"{where}: 'emissiveFactor' must be an array of 3 numbers >= 0, not "
+                     f"{describe(json.dumps(factor))}; the material gives off no light")
+            return (0.0, 0.0, 0.0)
+        strength = 1.0
+        strength_ext = ext.get("KHR_materials_emissive_strength")
+        if isinstance(strength_ext, dict) and "emissiveStrength" in strength_ext:
+            value = strength_ext["emissiveStrength"]
+            if _finite_non_negative(value):
+                strength = float(value)
+            else:
+                doc.warn(f"{where}: 'emissiveStrength' must be a finite number >= 0, not "
+                         f"{describe(json.dumps(value))}; 1 is used")
+        return tuple(float(v) * strength for v in factor)
 
     def _volume_tint(self, volume: dict, rgb: list[float], where: str) -> list[float]:
         """Base colour seen through a KHR_materials_volume glass: Beer-Lambert transmittance
@@ -180,3 +243,16 @@ class MaterialReader:
         result = (texture, label)
         self._images[index] = result
         return result
+
+
+def _same_transform(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    """Whether two KHR_texture_transform matrices (None = identity) map uvs alike."""
+    identity = np.eye(3)
+    return bool(np.allclose(identity if a is None else a, identity if b is None else b,
+                            rtol=0.0, atol=1e-9))
+
+
+def _finite_non_negative(value) -> bool:
+    """A JSON number (not a boolean) that is finite and >= 0."""
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value) and value >= 0)

@@ -5,6 +5,8 @@ writes ``Ka 1 1 1`` on every material and textured materials with ``map_Kd`` but
 Ka is ignored and a texture without Kd gets a white base colour, so the image is neither washed
 out nor darkened.  Transparency: ``d`` < 1 (or ``Tr`` > 0 without ``d``) -> BLEND with that alpha
 (Blender glass is ``d 0.25``, ``illum 9``).  ``map_d`` becomes the texture's alpha (MASK).
+Emission: ``Ke`` (display values like Kd, sRGB-decoded; above 1 — Blender writes colour x
+strength — the same curve continued) and ``map_Ke`` (alone: Ke white, as map_Kd without Kd).
 
 File references (mtllib, map_Kd) are resolved by `resolve_asset_path`, which copes with what
 exporters on other machines write: Windows absolute paths, backslashes, wrong case, quotes, %20.
@@ -61,8 +63,10 @@ class MtlRecord:
     illum: int | None = None
     roughness: float | None = None  # Pr (PBR extension)
     metallic: float | None = None   # Pm
+    ke: tuple[float, float, float] | None = None   # emission
     map_kd: TextureRef | None = None
     map_d: TextureRef | None = None
+    map_ke: TextureRef | None = None
 
 
 def is_url(reference: str) -> bool:
@@ -243,7 +247,7 @@ def parse_mtl(text: str) -> tuple[dict[str, MtlRecord], list[str]]:
             continue
         tokens = rest.split()
         try:
-            if key in ("kd", "ka", "ks"):
+            if key in ("kd", "ka", "ks", "ke"):
                 if tokens and tokens[0].lower() in ("spectral", "xyz"):
                     continue  # not used by exporters we know; keep the defaults
                 setattr(current, key, _floats(tokens, 3, key))
@@ -260,7 +264,7 @@ def parse_mtl(text: str) -> tuple[dict[str, MtlRecord], list[str]]:
                 current.roughness = _floats(tokens, 1, key)[0]
             elif key == "pm":
                 current.metallic = _floats(tokens, 1, key)[0]
-            elif key in ("map_kd", "map_d"):
+            elif key in ("map_kd", "map_d", "map_ke"):
                 ref = parse_texture_statement(rest)
                 if ref is None:
                     problems.append(f"line {number}: {parts[0]} has no file name")
@@ -397,7 +401,44 @@ def build_material(rec: MtlRecord, texture_dirs: list[str], textures: TextureLoa
     mat.base_color_texture = color_tex
     if alpha < 1.0:
         mat.alpha_mode = AlphaMode.BLEND
+    _add_emission(mat, rec, texture_dirs, textures, warnings, where)
     return mat
+
+
+def emission_to_linear(value: float) -> float:
+    """A Ke component (a display value, >= 0, may exceed 1) -> linear: the sRGB curve,
+    continued above 1 (it is monotonic), so Ke 1 is linear 1 and Ke 2 is brighter still."""
+    c = float(value)
+    return c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+
+
+def _add_emission(mat: Material, rec: MtlRecord, texture_dirs: list[str],
+                  textures: TextureLoader, warnings: list[str], where: str) -> None:
+    """``Ke`` and ``map_Ke`` into ``mat.emissive_rgb`` / ``emissive_texture``."""
+    if rec.ke is not None:
+        if all(math.isfinite(c) and c >= 0 for c in rec.ke):
+            mat.emissive_rgb = tuple(emission_to_linear(c) for c in rec.ke)
+        else:
+            written = " ".join(f"{c:g}" for c in rec.ke)
+            warnings.append(f"{where}: material '{rec.name}' has Ke {written} (emission must "
+                            "be finite and >= 0); no emission")
+            return
+    if rec.map_ke is None:
+        return
+    texture, reason = textures.load(rec.map_ke.file, texture_dirs)
+    if texture is None:
+        warnings.append(f"emission texture '{rec.map_ke.file}' of material '{rec.name}': "
+                        f"{reason}; ignored")
+        return
+    # one set of uvs per face: map_Ke must be placed as map_Kd is (its -s / -o) when both exist
+    base = rec.map_kd if mat.base_color_texture is not None else None
+    if base is not None and (base.scale, base.offset) != (rec.map_ke.scale, rec.map_ke.offset):
+        warnings.append(f"emission texture '{rec.map_ke.file}' of material '{rec.name}': its "
+                        "-s / -o differ from map_Kd's; ignored")
+        return
+    if rec.ke is None:
+        mat.emissive_rgb = (1.0, 1.0, 1.0)  # the image as it is (as map_Kd without Kd)
+    mat.emissive_texture = texture
 
 
 def fallback_material(name: str) -> Material:

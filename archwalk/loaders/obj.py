@@ -312,6 +312,8 @@ class _MaterialLibrary:
                 transform = identity
                 if rec.map_kd is not None and mat.base_color_texture is not None:
                     transform = (rec.map_kd.scale, rec.map_kd.offset)
+                elif rec.map_ke is not None and mat.emissive_texture is not None:
+                    transform = (rec.map_ke.scale, rec.map_ke.offset)
                 self._built[name] = (mat, transform)
             else:
                 if not self.mtl_missing:

@@ -19,7 +19,9 @@ format 3.2) go to `archwalk.loaders.threejs_legacy`; other JSON is refused.
   ``side`` 2 -> double-sided, 1 (back side) -> winding and normals reversed; ``map`` ->
   ``textures`` -> ``images`` (a data URI or a path relative to the file, as a string or an
   object ``{"url": ...}``).  The texture's offset/repeat/rotation/center are baked into the uvs,
-  and ``flipY`` (three.js's default) is converted to the glTF uv convention.
+  and ``flipY`` (three.js's default) is converted to the glTF uv convention.  ``emissive``
+  (0xRRGGBB sRGB, to linear as ``color``) times ``emissiveIntensity`` (default 1) is the
+  emission; ``emissiveMap`` is not read (it may have its own offset/repeat; a warning).
 * three.js has no units (``native_units`` None: the normaliser guesses) and is +Y up.
 
 Image paths follow `archwalk.loaders.gltf_uri`: no remote fetches, nothing outside the file's
@@ -192,6 +194,9 @@ class _Reader:
             roughness=min(1.0, max(0.0, roughness)),
             metallic=min(1.0, max(0.0, metallic)),
         )
+        material.emissive_rgb = self._emission(spec, where)
+        if spec.get("emissiveMap") is not None and material.emissive:
+            self.warn(f"{where}: its emissiveMap is not read; it glows in its emissive colour")
         uv_matrix = _uv_matrix({})
         if spec.get("map") is not None:
             texture_spec = self.texture_specs.get(spec["map"]) if isinstance(spec["map"], str) \
@@ -208,6 +213,20 @@ class _Reader:
                     material.missing_texture = label
         self._material_info[uuid] = (len(self.materials), uv_matrix, side == 1)
         self.materials.append(material)
+
+    def _emission(self, spec: dict, where: str) -> tuple[float, float, float]:
+        """``emissive`` (0xRRGGBB, sRGB, default black) -> linear, times ``emissiveIntensity``
+        (a number >= 0: three.js's scale of the emitted radiance)."""
+        emissive = spec.get("emissive", 0)
+        if not isinstance(emissive, int) or isinstance(emissive, bool) or \
+                not 0 <= emissive <= 0xFFFFFF:
+            raise self.error(f"{where}: 'emissive' must be an integer 0xRRGGBB, not "
+                             f"{emissive!r}")
+        intensity = self._num(spec, "emissiveIntensity", 1.0, where)
+        if intensity < 0:
+            raise self.error(f"{where}: 'emissiveIntensity' must be >= 0, not {intensity:g}")
+        return tuple(srgb_to_linear(((emissive >> s) & 255) / 255.0) * intensity
+                     for s in (16, 8, 0))
 
     def _num(self, spec: dict, key: str, default: float, where: str) -> float:
         value = spec.get(key, default)

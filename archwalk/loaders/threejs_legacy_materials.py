@@ -122,6 +122,10 @@ class LegacyContext:
             name=name, base_color=(rgb[0], rgb[1], rgb[2], min(1.0, max(0.0, opacity))),
             alpha_mode=AlphaMode.BLEND if transparent else AlphaMode.OPAQUE,
             double_sided=spec.get("doubleSided") is True, roughness=min(1.0, roughness))
+        if spec.get("colorEmissive") is not None:
+            # display values as colorDiffuse (checked above); Loader.createMaterial's emissive
+            material.emissive_rgb = tuple(srgb_to_linear(float(c))
+                                          for c in spec["colorEmissive"])
         uv_matrix = texture_uv_matrix(self.pair(spec, "mapDiffuseOffset", where),
                                       self.pair(spec, "mapDiffuseRepeat", where))
         wrap = spec.get("mapDiffuseWrap")

@@ -48,6 +48,9 @@ class AsyncIdProbeCollider:
         # measured_latency_frames: frames between a probe's submission and its read-back, at
         # the last read-back (None until one came back).
         self.stats = {"holds": 0, "probes": 0, "measured_latency_frames": None}
+        # Swinging door leaves (`archwalk.walk.door_motion.DoorSet`, set by the factory): the
+        # controller moves them, the probes draw them where they are.
+        self.doors = None
 
     @property
     def label(self) -> str:
@@ -98,6 +101,7 @@ class AsyncIdProbeCollider:
                     self.cache.add(kind, box, image.distance_m, image.ids)
 
     def _submit(self, kinds, box) -> None:
+        self.probe.follow_doors(self.doors)
         slot = self.probe.submit_sweep(box, tag="async")
         self._pending.append((self.frame, slot, kinds, box))
         self.stats["probes"] += 1

@@ -40,12 +40,13 @@ def make_collider(kind: str, scene, caster, walk_options, ctx=None, *, asynchron
 
         collider = AsyncIdProbeCollider(ctx, scene, resolution=probe_resolution(walk_options),
                                         max_slope_deg=slope)
+        collider.doors = ray.doors   # the door leaves of a `DoorCaster`, drawn where they are
         return collider, [collider]
     from archwalk.probe.idprobe import IdProbe
     from archwalk.probe.sync_collider import IdProbeCollider
 
     probe = IdProbe(ctx, scene, resolution=probe_resolution(walk_options))
-    idc = IdProbeCollider(probe, max_slope_deg=slope)
+    idc = IdProbeCollider(probe, max_slope_deg=slope, doors=ray.doors)
     return (idc if kind == "idbuffer" else BothCollider(ray, idc)), [probe]
 
 

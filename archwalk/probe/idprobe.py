@@ -107,6 +107,7 @@ class IdProbe:
         self.vbo = ctx.buffer(vert.tobytes() if len(vert) else b"\0" * 16)
         self._objs.append(self.vbo)
         self.vao = ctx.vertex_array(self.program, [(self.vbo, "3f4 u4", "in_position", "in_object")])
+        self._door_moves = None   # DoorSet.moves when the leaves were last written (follow_doors)
         self._objs.append(self.vao)
         self.color = ctx.renderbuffer((n, n), components=1, dtype="u4")
         self.depth = ctx.depth_renderbuffer((n, n))
@@ -147,6 +148,24 @@ class IdProbe:
         self._next = (self._next + 1) % self.ring
         self.submitted += 1
         return index
+
+    def follow_doors(self, doors) -> None:
+        """Draw the door leaves of ``doors`` (an `archwalk.walk.door_motion.DoorSet` of this
+        probe's scene) where they are now: their triangles' vertices are rewritten in the
+        vertex buffer (the soup's rows, three vertices each) when a leaf moved since the last
+        call.  Probes already submitted keep what they drew."""
+        if doors is None or doors.moves == self._door_moves:
+            return
+        self._door_moves = doors.moves
+        for k, leaf in enumerate(doors.leaves):
+            points = doors.pose(k).to_world(leaf.triangles).astype(np.float32)
+            # A leaf's rows are runs of consecutive soup rows: one write per run.
+            breaks = np.flatnonzero(np.diff(leaf.rows) != 1) + 1
+            for run in np.split(np.arange(len(leaf.rows)), breaks):
+                vert = np.zeros(len(run) * 3, dtype=[("p", "f4", 3), ("o", "u4")])
+                vert["p"] = points[run].reshape(-1, 3)
+                vert["o"] = leaf.object_index + 1
+                self.vbo.write(vert.tobytes(), offset=int(leaf.rows[run[0]]) * 3 * vert.itemsize)
 
     def submit_sweep(self, box: SweepBox, tag=None) -> int:
         """Render a sweep probe into the next ring slot; returns the slot index."""

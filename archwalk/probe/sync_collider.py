@@ -26,11 +26,15 @@ class IdProbeCollider:
     label = "idbuffer (sync, reads back every step)"
     latency_frames = 0  # every answer belongs to the step that asked for it
 
-    def __init__(self, probe: IdProbe, *, max_slope_deg: float = 45.0):
+    def __init__(self, probe: IdProbe, *, max_slope_deg: float = 45.0, doors=None):
         self.probe = probe
         self.min_normal_y = math.cos(math.radians(max_slope_deg)) - 1e-9
+        # Swinging door leaves (`archwalk.walk.door_motion.DoorSet`): the controller moves
+        # them, the probe draws them where they are.
+        self.doors = doors
 
     def sweep(self, box: SweepBox) -> SweepHit | None:
+        self.probe.follow_doors(self.doors)
         return self.probe.sweep(box)
 
     def ground(self, feet, radius_m, up_m, down_m) -> GroundHit | None:
@@ -38,6 +42,7 @@ class IdProbeCollider:
         centre = np.asarray(feet, float) + np.array([0.0, up_m, 0.0])
         box = SweepBox(centre, np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, -1.0]),
                        half, half, float(up_m + down_m))
+        self.probe.follow_doors(self.doors)
         hit = self.probe.sweep(box)
         if hit is None:
             return None
@@ -53,6 +58,7 @@ class IdProbeCollider:
     def submit(self, box: SweepBox, tag) -> None:
         """Start a sweep probe of ``box``; its answer comes back from `collect` with ``tag``
         `IdProbe.latency_frames` submissions later."""
+        self.probe.follow_doors(self.doors)
         self.probe.submit_sweep(box, tag=("collider", tag))
 
     def _answers(self, images) -> list:

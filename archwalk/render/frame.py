@@ -44,16 +44,20 @@ class CameraHistory:
     def __init__(self):
         self.previous_camera = None
         self.previous_size: tuple[int, int] | None = None
+        # frames remembered so far: a frame rendered again after `rewind` has the same number,
+        # so a pass with state of its own (auto exposure) repeats it rather than advancing
+        self.frame_number = 0
         self._before = None
 
     def remember(self, camera, size) -> None:
-        self._before = (self.previous_camera, self.previous_size)
+        self._before = (self.previous_camera, self.previous_size, self.frame_number)
         self.previous_camera = copy.deepcopy(camera)
         self.previous_size = (int(size[0]), int(size[1]))
+        self.frame_number += 1
 
     def rewind(self) -> None:
         if self._before is not None:
-            self.previous_camera, self.previous_size = self._before
+            self.previous_camera, self.previous_size, self.frame_number = self._before
             self._before = None
 
 
@@ -82,6 +86,8 @@ class Frame:
     objects_occluded: int = 0         # in the frustum but hidden behind others (render.occlusion)
     history: CameraHistory = field(default_factory=CameraHistory)   # the frame before
     irradiance: object = None         # baked bounce light on the GPU (render.irradiance) or None
+    # seconds since the previous frame of a live view (`Renderer.advance_time`); None: a still
+    elapsed_s: float | None = None
 
     @classmethod
     def build(cls, size, camera, gpu_scene, options, reversed_z, near_m, far_m,

@@ -6,6 +6,10 @@ object id travels as a per-draw uniform, so the id buffer still names every obje
 
 Vertex layout (32 bytes, interleaved): position 3f (scene frame, m), normal 3f, uv 2f (zeros
 for primitives without uvs — their materials never sample a texture then).
+Emission (`Material.emissive_rgb`, its texture) rides along on each material; ``has_emission``
+says whether any opaque or MASK draw gives off light, so frames of scenes without it pay nothing
+for it (the G-buffer's ``emissive`` target is declared only then; glass emits in its own pass).  A material with an emissive texture
+but no base colour texture gets a 1x1 white base texture, so its draws bind the uvs.
 Colour textures use GL_SRGB8_ALPHA8, so the sampler returns linear colour; mipmaps, and
 anisotropic filtering up to ``anisotropy`` where the driver offers it — except on llvmpipe,
 whose anisotropic filter blurs magnified textures (texels bleed across the repeat seam) and
@@ -18,11 +22,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from archwalk.scene import AlphaMode, Scene
+from archwalk.scene import AlphaMode, Scene, Texture
 
 GL_SRGB8_ALPHA8 = 0x8C43
 VERTEX_FORMAT = "3f 3f 2f"
 VERTEX_FORMAT_NO_UV = "3f 3f 8x"
+
+
+def _usable(tex) -> bool:
+    return tex is not None and getattr(tex, "rgba", None) is not None and tex.rgba.size > 0
+
+
+_WHITE_TEXEL = Texture("white", np.full((1, 1, 4), 255, np.uint8))
 
 
 @dataclass
@@ -32,10 +43,16 @@ class GpuMaterial:
     alpha_mode: AlphaMode
     alpha_cutoff: float
     double_sided: bool
+    emissive: tuple[float, float, float] = (0.0, 0.0, 0.0)  # Material.emissive_rgb
+    emissive_texture: object | None = None                 # moderngl.Texture or None
 
     @property
     def textured(self) -> bool:
         return self.texture is not None
+
+    @property
+    def emits(self) -> bool:
+        return any(c > 0.0 for c in self.emissive)
 
 
 @dataclass
@@ -66,6 +83,9 @@ class GpuScene:
         self.materials = self._upload_materials(scene)
         self.vbo = self.ibo = None
         self.draws: list[DrawItem] = []
+        # Grows whenever parts move (door leaves, `archwalk.render.moving_parts`): the shadow
+        # map's cache key holds it.
+        self.pose_version = 0
         self._upload_geometry(scene)
         n = len(scene.objects)
         self.object_lo = np.full((n, 3), np.inf)
@@ -81,6 +101,10 @@ class GpuScene:
             self.bounds_scene = (self.object_lo[has].min(axis=0), self.object_hi[has].max(axis=0))
         self.has_blend = any(self.materials[d.material_index].alpha_mode == AlphaMode.BLEND
                              for d in self.draws)
+        # (glass adds its own emission in the glass pass: only the G-buffer's draws count)
+        self.has_emission = any(self.materials[d.material_index].emits
+                                and self.materials[d.material_index].alpha_mode != AlphaMode.BLEND
+                                for d in self.draws)
 
     # -- upload --------------------------------------------------------------------------
     def _texture(self, tex, cache: dict):
@@ -107,13 +131,19 @@ class GpuScene:
         out = []
         for m in scene.materials:
             tex = m.base_color_texture
-            usable = tex is not None and getattr(tex, "rgba", None) is not None and tex.rgba.size > 0
+            emissive = tuple(float(c) for c in m.emissive_rgb)
+            glow = m.emissive_texture if any(c > 0.0 for c in emissive) else None
+            glow_tex = self._texture(glow, cache) if _usable(glow) else None
+            if glow_tex is not None and not _usable(tex):
+                tex = _WHITE_TEXEL      # the emissive texture needs the uvs bound
             out.append(GpuMaterial(
                 base_color=tuple(float(c) for c in m.base_color),
-                texture=self._texture(tex, cache) if usable else None,
+                texture=self._texture(tex, cache) if _usable(tex) else None,
                 alpha_mode=AlphaMode(m.alpha_mode),
                 alpha_cutoff=float(m.alpha_cutoff),
                 double_sided=bool(m.double_sided),
+                emissive=emissive,
+                emissive_texture=glow_tex,
             ))
         if not out:
             out.append(GpuMaterial((0.8, 0.8, 0.8, 1.0), None, AlphaMode.OPAQUE, 0.5, False))
@@ -155,7 +185,7 @@ class GpuScene:
         if material not in self._untextured:
             m = self.materials[material]
             self.materials.append(GpuMaterial(m.base_color, None, m.alpha_mode, m.alpha_cutoff,
-                                              m.double_sided))
+                                              m.double_sided, m.emissive))
             self._untextured[material] = len(self.materials) - 1
         return self._untextured[material]
 

@@ -12,8 +12,11 @@ of a block layout (so thousands of probes stay far inside GL's texture size limi
   the probe's octahedral map, texel (u, v) of the tile = ``moments[p, v, u]``.
 
 The shader reads them with texelFetch and does `sample`'s clamped bilinear moment lookup itself,
-so it needs no border texels and its answer is the numpy one up to float32 rounding.  Only
-attributes of the grid are used: the renderer does not import ``archwalk.gi``.
+so it needs no border texels and its answer is the numpy one up to float32 rounding.  Outside
+the grid box it hands over to the hemisphere ambient from the lighting pass's own
+``u_ambient_sky`` / ``u_ambient_ground`` (the grid's ``ambient_sky`` / ``ambient_ground`` are the
+same colours for the same sun, so they are not uploaded).  Only attributes of the grid are used:
+the renderer does not import ``archwalk.gi``.
 """
 
 from __future__ import annotations

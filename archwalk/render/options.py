@@ -85,6 +85,11 @@ class RenderOptions:
         2048, choices=(512, 1024, 2048, 4096), label="Shadow map size",
         flag="--shadow-map-size", metavar="N",
         help="the shadow map's side in texels (texel = building size / this).")
+    shadow_distance_m: float = option(
+        30.0, lo=5.0, hi=1000.0, unit="m", label="Near shadow distance",
+        help="on a site wider than about 2.5 times this, a second shadow map covers this far "
+             "around the visitor (its texel: 2 x this / the map size) and the whole-site map "
+             "the rest; a single building keeps one map of itself.")
     fxaa: bool = option(
         True, label="FXAA", flag="--no-fxaa",
         help="FXAA 3.11 anti-aliasing of the tone-mapped image.")
@@ -109,15 +114,46 @@ class RenderOptions:
         help="baked bounce light (probe grid, `archwalk.gi`) in place of the hemisphere "
              "ambient: light through windows reaches the room's far walls, rooms without "
              "windows stay dark.  ``archwalk render`` bakes it (through the cache, "
-             "`<cache>/gi`) before drawing; off by default.")
+             "`<cache>/gi`) before drawing; the viewer bakes it in a background process and "
+             "shows it when ready, again after the sun moves; off by default.")
     gi_quality: str = option(
-        "medium", choices=("low", "medium", "high"), label="Bounce light quality",
+        "medium", choices=("low", "medium", "high"), label="Bake quality",
         flag="--gi-quality", metavar="Q", panel=False,
-        help="probe spacing / rays per probe / bounces of the bake: low 1.0 m / 256 / 16, "
-             "medium 0.75 m / 256 / 16, high 0.75 m / 512 / 16 (docs/algorithms.md, "
-             "\"Bounce light (baked)\": about 1.2, 3.3 and 6.3 s on the sample house).")
+        help="probe spacing / rays per probe / bounces of the bake: low 0.75 m / 128 / 8, "
+             "medium 0.75 m / 256 / 8, high 0.75 m / 512 / 8 (docs/algorithms.md, "
+             "\"Bounce light (baked)\": about 1.1, 2.5 and 3.8 s on the sample house).")
+    auto_exposure: str = option(
+        "window", choices=("off", "window", "on"), label="Automatic exposure",
+        flag="--auto-exposure", metavar="MODE",
+        help="eye adaptation: the exposure follows the log-average luminance of the HDR image "
+             "(centre-weighted; the sky counts 1/1000), exposure = key / average, clamped to "
+             "the EV range, times `exposure`.  `window` (default): the viewer adapts over "
+             "time (the time constants below) and `archwalk render` keeps the fixed exposure, "
+             "so its images are reproducible; `on`: a still gets the converged value of its "
+             "own image too; `off`: always the fixed exposure.")
+    auto_exposure_key: float = option(
+        0.5, lo=0.01, hi=2.0, label="Auto exposure key",
+        help="the luminance (before tone mapping) the log-average is exposed to; larger is "
+             "brighter.  0.5 gives the sample house's garden views about the fixed exposure 1 "
+             "the tone curve was tuned for (EV -0.2..+0.3, docs/benchmarks.md).")
+    auto_exposure_min_ev: float = option(
+        -3.0, lo=-10.0, hi=10.0, unit="EV", label="Auto exposure min", panel=False,
+        help="lowest automatic exposure, log2 of the multiplier (-3 = 1/8).")
+    auto_exposure_max_ev: float = option(
+        4.0, lo=-10.0, hi=10.0, unit="EV", label="Auto exposure max", panel=False,
+        help="highest automatic exposure, log2 of the multiplier (4 = 16x): a dark room is "
+             "brightened at most this much.")
+    auto_exposure_brighten_s: float = option(
+        1.0, lo=0.0, hi=10.0, unit="s", label="Auto exposure brighten", panel=False,
+        help="time constant (seconds, 63 % of the way) of the adaptation while the exposure "
+             "rises (walking into a darker room); 0 = at once.")
+    auto_exposure_darken_s: float = option(
+        0.4, lo=0.0, hi=10.0, unit="s", label="Auto exposure darken", panel=False,
+        help="time constant while the exposure falls (stepping out into the sun): eyes adapt "
+             "to light faster than to the dark.")
     fold_tonemap: bool = option(
         True, label="Fold tone map",
         help="fold the tone map into the lighting pass (which also composites the glass over "
              "what it lit, in HDR): the same image up to 1-LSB rounding, one full-screen pass "
-             "and the HDR target fewer; stats list tonemap as folded.")
+             "and the HDR target fewer; stats list tonemap as folded.  Not while automatic "
+             "exposure runs: its tone map needs the exposure measured on the HDR image.")

@@ -31,6 +31,7 @@ from archwalk.render.options import RenderOptions
 from archwalk.render.passes import FullscreenProgram, GBufferPass, GlassPass, LightingPass, TonemapPass
 from archwalk.render.passes import AOBlurPass, AOUpsamplePass, SSAOPass
 from archwalk.render.passes import FxaaPass, MotionBlurPass, ShadowMapPass
+from archwalk.render.passes.auto_exposure import AutoExposurePass
 from archwalk.render.passes.ssao import read_ao_texture
 from archwalk.render.projection import boxes_outside_frustum, depth_to_distance
 from archwalk.render.projection import projection_matrix
@@ -44,7 +45,7 @@ AO_AOVS = ("ao", "ao_raw")     # all 1 when SSAO is off (no pass runs for them)
 # earlier one wrote); an LDR post-process joins the chain, whose last running pass writes
 # "beauty" (docs/architecture.md, "How to add a render pass").
 PIPELINE = (ShadowMapPass, GBufferPass, GlassPass, SSAOPass, AOBlurPass, AOUpsamplePass,
-            LightingPass, TonemapPass, FxaaPass, MotionBlurPass)
+            LightingPass, AutoExposurePass, TonemapPass, FxaaPass, MotionBlurPass)
 MAX_SIZE = 8192
 
 
@@ -75,6 +76,8 @@ class Renderer:
         self._graph_reversed_z = self._uses_reversed_z()
         self._timer: PassTimer | None = None    # made (and probed) by the first profiled frame
         self.timer_probe = "not probed (no profiled frame yet)"
+        self.frame_s: float | None = None     # live view: seconds per frame (advance_time)
+        self._last_passes: list = []          # the passes the last frame ran
 
     def _float_depth(self, texture) -> None:
         if self._uses_reversed_z():
@@ -154,6 +157,17 @@ class Renderer:
         n_visible = int(np.count_nonzero(visible))
         return n_visible, int(np.count_nonzero(has)) - n_visible
 
+    def advance_time(self, frame_s: float) -> None:
+        """A live view (the viewer) gives each loop step's real (or replayed) duration in
+        seconds: what adapts over time (auto exposure) uses it.  A renderer never advanced
+        renders stills."""
+        self.frame_s = float(frame_s)
+
+    def needs_another_frame(self) -> bool:
+        """True while a pass of the last frame still changes the image of an unchanged view
+        (auto exposure adapting): a live view renders again until it is False."""
+        return any(p.wants_another_frame() for p in self._last_passes)
+
     def near_far(self, camera) -> tuple[float, float]:
         """(near, far) planes in metres the next frame from ``camera`` will use."""
         near = float(camera.near_m) if np.isfinite(camera.near_m) and camera.near_m > 0 else 0.05
@@ -187,9 +201,10 @@ class Renderer:
             sinks = tuple(s for s in sinks if s not in AO_AOVS) or ("beauty",)
         self.graph.set_size((w, h))
         near, far = self.near_far(camera)
-        frame = Frame.build((w, h), camera, self.gpu_scene, self.options, reversed_z, near, far,
-                            history=self.camera_history)
+        frame = Frame.build((w, h), camera, self.gpu_scene, self.options, reversed_z,
+                            near, far, history=self.camera_history)
         frame.irradiance = self.irradiance
+        frame.elapsed_s = self.frame_s
         n_visible, n_culled = self._cull(frame)
         plan = self.graph.compile(sinks, frame)
         self._probe_ms = 0.0
@@ -199,6 +214,7 @@ class Renderer:
             plan, frame, profile=profile, timer=timer,
             clip_zero_to_one=self._extras.clip_zero_to_one if reversed_z else None)
         self.camera_history.remember(camera, (w, h))
+        self._last_passes = list(plan.run)
         passes_run = [p.name for p in plan.run]
         skipped = dict(plan.skipped)
         self._last = (_copy_camera(camera), (w, h), reversed_z, near, far, sinks)
@@ -300,6 +316,7 @@ class Renderer:
             self.irradiance.release()
             self.irradiance = None
         self.graph.release()
+        self._last_passes = []
         if self._timer is not None:
             self._timer.release()
             self._timer = None

@@ -7,6 +7,12 @@ tighter than the corners of the whole scene's box when the building is L-shaped 
 against the sun.  The fit depends on the scene and the sun only, never on the camera, so
 walking cannot make the shadows shimmer; the window's centre is still snapped to whole texels so
 that small changes of the bounds (an object added far away) move the map by whole texels.
+
+On a site much wider than what the visitor sees close by, that one map's texels grow with the
+site.  `fit_near_window` then adds a second, near map: the same light axes and depth range, a
+square window ``2 * half_m`` wide around the visitor, its centre snapped to a grid of a quarter
+of its side (and to whole texels), so it moves — and is drawn again — only when the visitor has
+walked that far, and never shimmers in between.
 """
 
 from __future__ import annotations
@@ -118,3 +124,31 @@ def fit_shadow_box(lo: np.ndarray, hi: np.ndarray, sun_dir, size_px: int) -> Sha
     far = -float(qmin[2]) + DEPTH_MARGIN_M
     return ShadowFit(rotation=rot, centre_m=centre, offset_xy_m=offset, half_side_m=half,
                      near_m=near, far_m=far, size_px=int(size_px))
+
+
+NEAR_STEPS = 4      # the near window moves in steps of its side / this
+
+
+def fit_near_window(whole: ShadowFit, eye_scene_m, half_m: float) -> ShadowFit:
+    """The near map's box: ``whole``'s light axes, centre and depth range, a window of half
+    side ``half_m`` (metres) around the eye (``eye_scene_m``, scene frame) snapped as the module
+    says.  Points outside it take the whole map (the lighting shader's lookup order)."""
+    half = float(half_m) * (1.0 + SIDE_MARGIN)
+    half += 2.0 * half / whole.size_px
+    texel = 2.0 * half / whole.size_px
+    step = max(1.0, round(2.0 * half_m / NEAR_STEPS / texel)) * texel
+    eye_xy = (whole.rotation @ (np.asarray(eye_scene_m, np.float64) - whole.centre_m))[:2]
+    offset = np.round(eye_xy / step) * step
+    return ShadowFit(rotation=whole.rotation, centre_m=whole.centre_m, offset_xy_m=offset,
+                     half_side_m=half, near_m=whole.near_m, far_m=whole.far_m,
+                     size_px=whole.size_px)
+
+
+def overlaps_window(fit: ShadowFit, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(K,) bool: which boxes ``lo``/``hi`` ((K, 3) scene frame) reach ``fit``'s window as
+    seen from the sun (their light-space x/y extent meets it): the near map's casters."""
+    corners = box_corners(np.asarray(lo, np.float64), np.asarray(hi, np.float64))
+    q = (corners - fit.centre_m) @ fit.rotation.T            # (K, 8, 3) light space
+    qmin, qmax = q[..., :2].min(axis=1), q[..., :2].max(axis=1)
+    wmin, wmax = fit.offset_xy_m - fit.half_side_m, fit.offset_xy_m + fit.half_side_m
+    return np.all((qmax >= wmin) & (qmin <= wmax), axis=1)

@@ -15,6 +15,16 @@ layout(location = 1) out vec4 out_normal;
 uniform uint u_object_id;
 layout(location = 2) out uint out_id;
 #endif
+// HAS_EMISSION: the scene gives off light somewhere, so the frame has an emissive target (the
+// attachment after albedo, normal and, if there, id: EMISSION_LOCATION); every material writes
+// its emission there (black for most), linear HDR radiance, the lighting pass adds it.
+#ifdef HAS_EMISSION
+uniform vec3 u_emissive;            // linear RGB radiance (Material.emissive_rgb)
+layout(location = EMISSION_LOCATION) out vec4 out_emission;
+#ifdef HAS_EMISSIVE_TEXTURE
+uniform sampler2D u_emissive_texture;   // sRGB internal format: samples are linear
+#endif
+#endif
 
 void main() {
     vec4 color = u_base_color;
@@ -41,5 +51,12 @@ void main() {
     out_normal = vec4((n * 127.0 + 128.0) / 255.0, 1.0);
 #ifndef NO_ID
     out_id = u_object_id;
+#endif
+#ifdef HAS_EMISSION
+    vec3 emission = u_emissive;
+#ifdef HAS_EMISSIVE_TEXTURE
+    emission *= texture(u_emissive_texture, v_uv).rgb;
+#endif
+    out_emission = vec4(emission, 1.0);
 #endif
 }

@@ -12,6 +12,10 @@ in vec2 v_uv;
 uniform sampler2D u_base_texture;
 #endif
 uniform vec4 u_base_color;
+uniform vec3 u_emissive;            // linear emitted radiance (Material.emissive_rgb)
+#ifdef HAS_EMISSIVE_TEXTURE
+uniform sampler2D u_emissive_texture;
+#endif
 uniform vec3 u_sun_dir;
 out vec4 out_color;
 
@@ -25,5 +29,11 @@ void main() {
     if (!gl_FrontFacing) {
         n = -n;
     }
-    out_color = vec4(shade_surface(color.rgb, n, u_sun_dir) / GLASS_RANGE, clamp(color.a, 0.0, 1.0));
+    // emission joins the layer's colour, so the blend weighs it by the opacity as the rest
+    vec3 emission = u_emissive;
+#ifdef HAS_EMISSIVE_TEXTURE
+    emission *= texture(u_emissive_texture, v_uv).rgb;
+#endif
+    out_color = vec4((shade_surface(color.rgb, n, u_sun_dir) + emission) / GLASS_RANGE,
+                     clamp(color.a, 0.0, 1.0));
 }

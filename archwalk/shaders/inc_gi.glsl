@@ -3,7 +3,10 @@
 // archwalk.gi.probes.sample written again in GLSL, step for step (cage, then blend): the 8
 // probes of the grid cell around x + n * bias, weighted trilinear x ((dir.n + 1) / 2)^2 + 0.2
 // x Chebyshev^3 (distance moments), weights under 0.2 crushed, switched-off probes 0, each
-// probe's SH clamped at 0.  E / pi units, linear RGB, scene frame (metres).
+// probe's SH clamped at 0.  Outside the grid's box it is the hemisphere ambient (inc_sky.glsl's
+// u_ambient_sky / u_ambient_ground, without the night floor the caller applies), mixed in over
+// the spacing just outside the grid box (gi_inside_weight).  E / pi units, linear RGB, scene
+// frame (metres).
 // tests/test_render_gi.py checks it against the numpy `sample`: change both together.
 #ifdef HAS_GI
 uniform sampler2D u_gi_probes;    // per probe: position (scene frame), active 1 / 0
@@ -64,10 +67,23 @@ vec2 gi_moments(int p, vec3 d) {
     return (m00 * (1.0 - a.x) + m10 * a.x) * (1.0 - a.y) + (m01 * (1.0 - a.x) + m11 * a.x) * a.y;
 }
 
+// The baked light's share at grid coordinates g (spacings from probe (0, 0, 0)): 1 up to half a
+// spacing beyond the outermost probes (the grid box), 0 from 1.5 spacings, smoothstep between.
+float gi_inside_weight(vec3 g) {
+    vec3 t = clamp(min(g, vec3(u_gi_counts - 1) - g) + 1.5, 0.0, 1.0);
+    vec3 f = t * t * (3.0 - 2.0 * t);
+    return f.x * f.y * f.z;
+}
+
 // Baked irradiance (E / pi) at scene-frame point x with unit normal n.
 vec3 baked_irradiance(vec3 x, vec3 n) {
     vec3 q = x + n * u_gi_bias;
     vec3 g = (q - u_gi_origin) / u_gi_spacing;
+    vec3 ambient = mix(u_ambient_ground, u_ambient_sky, 0.5 + 0.5 * clamp(n.y, -1.0, 1.0));
+    float inside = gi_inside_weight(g);
+    if (inside <= 0.0) {
+        return ambient;
+    }
     ivec3 base = clamp(ivec3(floor(g)), ivec3(0), max(u_gi_counts - 2, ivec3(0)));
     vec3 alpha = clamp(g - vec3(base), 0.0, 1.0);
     float wsum = 0.0;
@@ -103,6 +119,7 @@ vec3 baked_irradiance(vec3 x, vec3 n) {
         wsum += w;
         acc += w * max(gi_sh_irradiance(p, n), vec3(0.0));
     }
-    return wsum > 0.0 ? acc / wsum : vec3(0.0);
+    vec3 baked = wsum > 0.0 ? acc / wsum : vec3(0.0);
+    return mix(ambient, baked, inside);
 }
 #endif

@@ -10,28 +10,51 @@
 uniform sampler2DShadow u_shadow_map;
 uniform mat4 u_shadow_matrix;   // camera-relative world offset -> (u, v, depth) in [0, 1]
 uniform vec3 u_shadow_params;   // (texel_m, 1 / depth_range_m, 1 / size_px)
+#ifdef HAS_NEAR_SHADOWS
+// A wide site: a second map of the same size around the visitor (shadow_map pass), used where
+// a point falls inside it.
+uniform sampler2DShadow u_shadow_near_map;
+uniform mat4 u_shadow_near_matrix;
+uniform vec3 u_shadow_near_params;
+#endif
+
+// Visibility in one map (1 = fully sunlit, 0 = in shadow), or -1 when the offset point falls
+// outside that map's box.
+float map_visibility(sampler2DShadow map, mat4 to_map, vec3 params, vec3 p, vec3 n,
+                     float cos_t, float sin_t, float tan_t) {
+    float texel_m = params.x;
+    vec3 q = p + n * texel_m * (0.5 + sin_t);
+    vec4 s = to_map * vec4(q, 1.0);
+    if (any(lessThan(s.xyz, vec3(0.0))) || any(greaterThan(s.xyz, vec3(1.0)))) {
+        return -1.0;
+    }
+    float ref = s.z - texel_m * (1.0 + 1.5 * tan_t) * params.y;
+    float h = 0.5 * params.z;
+    float v = texture(map, vec3(s.xy + vec2(-h, -h), ref))
+            + texture(map, vec3(s.xy + vec2(h, -h), ref))
+            + texture(map, vec3(s.xy + vec2(-h, h), ref))
+            + texture(map, vec3(s.xy + vec2(h, h), ref));
+    return 0.25 * v;
+}
 
 // 1 = fully sunlit, 0 = in shadow, for the surface at camera-relative offset p with unit
 // normal n (facing the viewer) and unit sun direction l.
 float sun_visibility(vec3 p, vec3 n, vec3 l) {
-    float texel_m = u_shadow_params.x;
     float cos_t = dot(n, l);
     if (cos_t <= 0.0) {
         return 0.0;       // facing away: no sun to shadow, skip the four taps
     }
     float sin_t = sqrt(1.0 - cos_t * cos_t);
     float tan_t = min(sin_t / max(cos_t, 1e-3), 8.0);
-    vec3 q = p + n * texel_m * (0.5 + sin_t);
-    vec4 s = u_shadow_matrix * vec4(q, 1.0);
-    if (any(lessThan(s.xyz, vec3(0.0))) || any(greaterThan(s.xyz, vec3(1.0)))) {
-        return 1.0;       // outside the building's box: nothing casts there
+#ifdef HAS_NEAR_SHADOWS
+    float near = map_visibility(u_shadow_near_map, u_shadow_near_matrix, u_shadow_near_params,
+                                p, n, cos_t, sin_t, tan_t);
+    if (near >= 0.0) {
+        return near;
     }
-    float ref = s.z - texel_m * (1.0 + 1.5 * tan_t) * u_shadow_params.y;
-    float h = 0.5 * u_shadow_params.z;
-    float v = texture(u_shadow_map, vec3(s.xy + vec2(-h, -h), ref))
-            + texture(u_shadow_map, vec3(s.xy + vec2(h, -h), ref))
-            + texture(u_shadow_map, vec3(s.xy + vec2(-h, h), ref))
-            + texture(u_shadow_map, vec3(s.xy + vec2(h, h), ref));
-    return 0.25 * v;
+#endif
+    float v = map_visibility(u_shadow_map, u_shadow_matrix, u_shadow_params, p, n, cos_t,
+                             sin_t, tan_t);
+    return v < 0.0 ? 1.0 : v;   // outside the building's box: nothing casts there
 }
 #endif

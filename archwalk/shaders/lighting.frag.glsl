@@ -29,6 +29,11 @@ uniform float u_ao_tolerance;
 #ifdef GLASS
 uniform sampler2D u_glass_over;
 #endif
+// With HAS_EMISSION: the G-buffer's emitted radiance (linear HDR, 0 where nothing glows), added
+// to the reflected light untouched by shadow, AO or the sun.
+#ifdef HAS_EMISSION
+uniform sampler2D u_emissive;
+#endif
 out vec4 out_hdr;
 
 vec3 behind_glass(vec3 radiance) {
@@ -82,14 +87,18 @@ void main() {
 #ifdef HAS_SHADOWS
     sun_vis = sun_visibility(world_offset(v_uv, d), n, u_sun_dir);
 #endif
+    vec3 emitted = vec3(0.0);
+#ifdef HAS_EMISSION
+    emitted = texelFetch(u_emissive, px, 0).rgb;
+#endif
 #ifdef HAS_GI
     // the night floor is not part of the bake: kept as the least light, as the ambient keeps it
     vec3 baked = max(baked_irradiance(gi_scene_point(world_offset(v_uv, d)), normalize(n)),
                      u_ambient_floor);
     out_hdr = finish(albedo * (u_sun_radiance * max(dot(n, u_sun_dir), 0.0) * sun_vis
-                               + baked * ao));
+                               + baked * ao) + emitted);
 #else
-    out_hdr = finish(shade_surface_occluded(albedo, n, u_sun_dir, sun_vis, ao));
+    out_hdr = finish(shade_surface_occluded(albedo, n, u_sun_dir, sun_vis, ao) + emitted);
 #endif
 #endif
 }

@@ -116,6 +116,8 @@ class RayCollider:
 
     def __init__(self, caster, *, sweep_resolution: int = 32, max_slope_deg: float = 45.0):
         self.caster = caster
+        # Swinging door leaves (`archwalk.walk.door_caster.DoorCaster`), for the controller.
+        self.doors = getattr(caster, "doors", None)
         ids = getattr(caster, "object_ids", None)
         self.object_ids = None if ids is None else np.asarray(ids, dtype=np.int64)
         self.sweep_resolution = int(sweep_resolution)
@@ -197,6 +199,7 @@ class BothCollider:
     def __init__(self, ray: RayCollider, idbuffer, *, tolerance_m: float = 0.05):
         self.ray = ray
         self.idbuffer = idbuffer
+        self.doors = getattr(ray, "doors", None)
         self.tolerance_m = float(tolerance_m)
         self.stats = {"compared": 0, "disagreements": 0, "max_distance_error_m": 0.0,
                       "object_mismatches": 0}

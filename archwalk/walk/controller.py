@@ -12,7 +12,8 @@
   [-180, 180) without drift (`archwalk.camera.wrap_yaw_deg`).
 * **Modes**: "walk" (gravity + collisions), "fly" (collisions, no gravity, ``FrameInput.up``
   moves vertically), "noclip" (passes through everything).  Events: "toggle_fly" (walk <->
-  fly), "toggle_noclip" (noclip <-> the previous mode), "teleport_spawn".  Without a collider
+  fly), "toggle_noclip" (noclip <-> the previous mode), "teleport_spawn", "use_door" (E: open
+  or close the door in front, `archwalk.walk.door_motion`).  Without a collider
   there is nothing to collide with or stand on: walk keeps its height, fly and noclip are free.
 
 * **Asynchronous colliders** get ``begin_frame(body, wish, frame_s, speed, mode)`` before the
@@ -25,6 +26,7 @@ works in the scene frame (file frame minus ``origin_m``), float64.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -52,6 +54,14 @@ def _axis(x) -> float:
     return min(1.0, max(-1.0, _finite(x)))
 
 
+@dataclass
+class FixedLook:
+    """Mouse settings that do not change (walks outside the viewer, replays of a recording)."""
+
+    mouse_sensitivity_deg_px: float
+    invert_y: bool
+
+
 class Controller:
     """Moves a capsule body through a scene from per-frame input.
 
@@ -61,19 +71,24 @@ class Controller:
               (wrapped in `RayCollider`), or a collider from `archwalk.walk.collide` /
               `archwalk.probe`.
     eye_m:    starting eye position, file frame, metres.  yaw_deg/pitch_deg: see `Camera`.
-    look_deg_per_px: mouse sensitivity.  invert_y: mouse up looks down.
+    look:     where the mouse settings are read each frame: any object with
+              ``mouse_sensitivity_deg_px`` (degrees of turn per pixel) and ``invert_y`` (mouse
+              up looks down) — the viewer passes its `ViewerOptions`, so a changed setting
+              applies at once.  Without it, ``look_deg_per_px`` and ``invert_y`` fix them.
     origin_m: the scene frame's origin in the file frame (``Scene.origin_m``).
     """
 
     def __init__(self, options: WalkOptions, collider=None, *, eye_m=(0.0, 1.7, 0.0),
                  yaw_deg: float = 0.0, pitch_deg: float = 0.0, look_deg_per_px: float = 0.12,
-                 invert_y: bool = False, origin_m=(0.0, 0.0, 0.0)):
+                 invert_y: bool = False, origin_m=(0.0, 0.0, 0.0), look=None):
         self.options = options
         self.collider = as_collider(collider, options)
         self.origin_m = np.asarray(origin_m, dtype=np.float64).reshape(3).copy()
-        self.look_deg_per_px = _finite(look_deg_per_px, 0.12)
-        self.invert_y = bool(invert_y)
+        self.look = look if look is not None else FixedLook(_finite(look_deg_per_px, 0.12),
+                                                            bool(invert_y))
         self.body = Body(options, self.collider)
+        # Swinging door leaves (`archwalk.walk.door_motion.DoorSet`) when the collider has any.
+        self.doors = getattr(self.collider, "doors", None)
         self.mode = options.mode if options.mode in MODES else "walk"
         self._mode_before_noclip = "walk" if self.mode == "noclip" else self.mode
         self.yaw_deg = 0.0
@@ -89,6 +104,15 @@ class Controller:
         # caller searched for one; the spawn pose itself is spawn_eye_m / spawn_yaw_deg.
         self.spawn = None
         self.teleport(self.spawn_eye_m, yaw_deg, pitch_deg)
+
+    @property
+    def look_deg_per_px(self) -> float:
+        """Degrees of turn per pixel of mouse motion, as ``look`` says now."""
+        return _finite(float(self.look.mouse_sensitivity_deg_px), 0.12)
+
+    @property
+    def invert_y(self) -> bool:
+        return bool(self.look.invert_y)
 
     # -- pose -------------------------------------------------------------------------------
     @property
@@ -195,6 +219,9 @@ class Controller:
             self.set_mode(self._mode_before_noclip if self.mode == "noclip" else "noclip")
         elif event == "teleport_spawn":
             self.teleport(self.spawn_eye_m, self.spawn_yaw_deg, self.spawn_pitch_deg)
+        elif event == "use_door" and self.doors is not None:
+            y = math.radians(self.yaw_deg)
+            self.doors.use(self.body.feet, np.array([math.sin(y), 0.0, -math.cos(y)]))
 
     def _step(self, yaw: float, pitch: float, forward: float, right: float, up: float,
               speed: float, dt: float) -> None:
@@ -211,6 +238,8 @@ class Controller:
         n = math.sqrt(wx * wx + wy * wy + wz * wz)
         scale = speed * dt / n if n > 1.0 else speed * dt  # diagonal input is not faster
         move = np.array([wx * scale, wy * scale, wz * scale])
+        if self.doors is not None:
+            self.doors.step(self.body, move, dt, walking=self.mode != "noclip")
         if self.mode == "noclip":
             self.body.step_noclip(move)
         elif self.mode == "fly":
@@ -238,6 +267,7 @@ class Controller:
             "spawn_eye_m": [float(v) for v in self.spawn_eye_m],
             "spawn_yaw_deg": float(self.spawn_yaw_deg), "spawn_pitch_deg": float(self.spawn_pitch_deg),
             "origin_m": [float(v) for v in self.origin_m],
+            "doors": None if self.doors is None else self.doors.snapshot(),
         }
 
     def restore(self, state: dict) -> None:
@@ -255,6 +285,13 @@ class Controller:
         self.spawn_eye_m = np.asarray(state["spawn_eye_m"], dtype=np.float64).reshape(3).copy()
         self.spawn_yaw_deg = float(state["spawn_yaw_deg"])
         self.spawn_pitch_deg = float(state["spawn_pitch_deg"])
+        if self.doors is not None and state.get("doors"):
+            self.doors.restore(state["doors"])
+
+    @property
+    def door_moves(self) -> int:
+        """Grows whenever a door leaf moved (0 without doors): the viewer redraws on a change."""
+        return 0 if self.doors is None else self.doors.moves
 
     # -- diagnostics --------------------------------------------------------------------------
     @property
@@ -275,6 +312,7 @@ class Controller:
             "blocked_at_m": None if b.blocked_at is None else (b.blocked_at + self.origin_m).tolist(),
             "min_clearance_m": b.min_clearance_m,
             "disagreements": 0,
+            "doors_opened": [] if self.doors is None else list(self.doors.opened),
         }
         extra = getattr(self.collider, "stats", None)
         if isinstance(extra, dict):

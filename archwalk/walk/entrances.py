@@ -309,12 +309,21 @@ def _facade_sample(nn, ok, d, first, last, reach=4):
 
 
 def _merge(cands):
-    """One candidate per opening: the one seen most square-on."""
+    """One candidate per opening: the one seen most square-on.  A candidate is dropped when a
+    better one already kept lies within ``MERGE_M`` on the ground plan, faces the same way
+    (normals within ~25 degrees) and at the same level (within 1 m)."""
     kept = []
+    points = np.empty((len(cands), 3))     # of the kept ones, in order (vectorised test:
+    normals = np.empty((len(cands), 3))    # a big site has thousands of candidates)
     for p, n, square in sorted(cands, key=lambda c: -c[2]):
-        if all(np.linalg.norm((p - q)[[0, 2]]) > MERGE_M or float(n @ m) < 0.9
-               or abs(p[1] - q[1]) > 1.0 for q, m, _ in kept):
-            kept.append((p, n, square))
+        k = len(kept)
+        if k:
+            d = points[:k] - p
+            near = np.hypot(d[:, 0], d[:, 2]) <= MERGE_M
+            if np.any(near & (normals[:k] @ n >= 0.9) & (np.abs(d[:, 1]) <= 1.0)):
+                continue
+        points[k], normals[k] = p, n
+        kept.append((p, n, square))
     return kept
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from archwalk.options_schema import option
+from archwalk.walk.doors import DEFAULT_DOOR_WORDS
 
 
 @dataclass
@@ -45,3 +46,16 @@ class WalkOptions:
         32, lo=4, hi=512, unit="px", label="ID probe resolution",
         help="pixels per side of the object-ID collision probe (16 .. 128 are sensible; see "
              "benchmarks/bench_idprobe.py).")
+    door_opening: str = option(
+        "auto", choices=("auto", "key", "off"), label="Doors",
+        help='"auto": door leaves swing open, away from the visitor, as they walk up to them '
+             '(or press E) and close behind them; "key": only on E; "off": doors are walls.')
+    door_words: str = option(
+        DEFAULT_DOOR_WORDS, label="Door names",
+        help="comma-separated words that name a door leaf's object or material (whole words, "
+             "any case; IFC doors always count).")
+    door_trigger_m: float = option(1.2, lo=0.3, hi=5.0, unit="m", label="Door trigger distance",
+                                   help="a door opens when the visitor walks towards it from "
+                                        "this close.")
+    door_speed_deg_s: float = option(120.0, lo=10.0, hi=720.0, unit="deg/s", label="Door speed",
+                                     help="how fast a door leaf swings.")

@@ -78,7 +78,24 @@ def _as_point(values, name: str) -> np.ndarray:
     return arr
 
 
-class RayCaster:
+class ObjectIds:
+    """The object index of each triangle a caster numbers (``_object_ids``, (T,) int32)."""
+
+    _object_ids: np.ndarray
+
+    def object_index(self, triangle: int) -> int:
+        """Object index of triangle ``triangle``."""
+        return int(self._object_ids[triangle])
+
+    @property
+    def object_ids(self) -> np.ndarray:
+        """(T,) int32 object index per triangle (read-only view)."""
+        view = self._object_ids.view()
+        view.flags.writeable = False
+        return view
+
+
+class RayCaster(ObjectIds):
     """A BVH over triangles with nearest-hit, any-hit and contact queries.
 
     triangles:   (T, 3, 3) float64, scene frame, metres (``Scene.triangle_soup()[0]``).
@@ -144,17 +161,6 @@ class RayCaster:
     def hittable_count(self) -> int:
         """Triangles in the BVH (input minus non-finite and zero-area ones)."""
         return int(self._tris.shape[0])
-
-    def object_index(self, triangle: int) -> int:
-        """Object index of input triangle ``triangle``."""
-        return int(self._object_ids[triangle])
-
-    @property
-    def object_ids(self) -> np.ndarray:
-        """(T,) int32 object index per input triangle (read-only view)."""
-        view = self._object_ids.view()
-        view.flags.writeable = False
-        return view
 
     # ------------------------------------------------------------------ rays
     def cast(self, origin, direction, t_max: float = np.inf) -> Hit | None:

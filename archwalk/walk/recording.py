@@ -118,17 +118,35 @@ class Replayer:
     def __len__(self) -> int:
         return len(self._frames)
 
-    def make_controller(self, collider=None, origin_m=(0.0, 0.0, 0.0)):
-        """A `Controller` in the recorded start state (settings, pose, mode, accumulator)."""
-        from archwalk.walk.controller import Controller
+    def apply_settings(self, walk: WalkOptions, look) -> None:
+        """Write the recorded walk options into ``walk`` and the recorded mouse settings into
+        ``look`` (an object with ``mouse_sensitivity_deg_px`` and ``invert_y``, such as the
+        viewer's options), so a viewer replaying this walk shows and uses what was recorded."""
+        for f in dataclasses.fields(WalkOptions):
+            setattr(walk, f.name, getattr(self.options, f.name))
+        h = self.header
+        if h.get("look_deg_per_px") is not None:
+            look.mouse_sensitivity_deg_px = float(h["look_deg_per_px"])
+        if h.get("invert_y") is not None:
+            look.invert_y = bool(h["invert_y"])
+
+    def make_controller(self, collider=None, origin_m=(0.0, 0.0, 0.0), *, options=None,
+                        look=None):
+        """A `Controller` in the recorded start state (settings, pose, mode, accumulator).
+        ``options`` / ``look``: the walk options and mouse settings it reads (filled by
+        `apply_settings` first); None: a copy of the recorded ones."""
+        from archwalk.walk.controller import Controller, FixedLook
 
         h = self.header
-        eye = h.get("start_eye_m") or (0.0, float(self.options.eye_height_m), 0.0)
-        ctrl = Controller(dataclasses.replace(self.options), collider, eye_m=eye,
+        if look is None:
+            look = FixedLook(float(h.get("look_deg_per_px") or 0.12), bool(h.get("invert_y")))
+        if options is None:
+            options = dataclasses.replace(self.options)
+        eye = h.get("start_eye_m") or (0.0, float(options.eye_height_m), 0.0)
+        ctrl = Controller(options, collider, eye_m=eye,
                           yaw_deg=float(h.get("start_yaw_deg") or 0.0),
-                          pitch_deg=float(h.get("start_pitch_deg") or 0.0),
-                          look_deg_per_px=float(h.get("look_deg_per_px") or 0.12),
-                          invert_y=bool(h.get("invert_y") or False), origin_m=origin_m)
+                          pitch_deg=float(h.get("start_pitch_deg") or 0.0), look=look,
+                          origin_m=origin_m)
         start = h.get("start")
         if isinstance(start, dict):
             if not np.allclose(start.get("origin_m", [0, 0, 0]), ctrl.origin_m, atol=1e-9):

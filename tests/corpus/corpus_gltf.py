@@ -391,4 +391,14 @@ def gltf_cases(root: str) -> list[Case]:
     degenerate = struct.pack("<9f", 0, 0, 0, 1, 0, 0, 2, 0, 0)
     add("gltf/degenerate_only.glb", glb(triangle_doc(), degenerate + BIN[36:]), "error",
         "three collinear points only: no surface, refused like an empty file", "no surface")
+    # --- emission: decoration only, so a bad value is a warning and no emission ----------------
+    for name, factor in (("emissive_factor_short", [1, 1]), ("emissive_factor_string", "1 1 1"),
+                         ("emissive_factor_nan", [float("nan"), 0, 0])):
+        doc_case(f"gltf/{name}.glb", lambda d, f=factor: d["materials"][0].update(
+            emissiveFactor=f), "warn", "a malformed emissiveFactor: no emission, one warning",
+            "emissivefactor", render=name == "emissive_factor_nan")
+    doc_case("gltf/emissive_strength_negative.glb", lambda d: d["materials"][0].update(
+        emissiveFactor=[1, 1, 1], extensions={
+            "KHR_materials_emissive_strength": {"emissiveStrength": -3}}), "warn",
+        "a negative emissiveStrength: strength 1, one warning", "emissivestrength")
     return cases

@@ -51,6 +51,11 @@ class RenderPass:
         """For the default `setup`: False when this frame gives the pass nothing to do."""
         return True
 
+    def wants_another_frame(self) -> bool:
+        """True when the pass's output would change in another frame of the same view (its
+        state still changes over time: auto exposure adapting); asked after frames it ran in."""
+        return False
+
     def set_size(self, size: tuple[int, int]) -> None:
         """Frame size changed (the graph reallocates the textures; passes keep what they own)."""
 

@@ -10,7 +10,11 @@
               degree; half floats or RGB10_A2 cost ~6 ms more a 720p frame on llvmpipe, and
               SNORM targets render clamped to [0, 1] there;
 * ``id``      R32UI, object index + 1 (0 = nothing = sky), only on frames that read it;
-* ``depth``   depth texture (float32 with reversed-Z, else 24-bit).
+* ``depth``   depth texture (float32 with reversed-Z, else 24-bit);
+* ``emissive`` RGBA16F, linear emitted radiance (`Material.emissive_rgb` x its texture), 0 where
+              nothing glows — declared only for scenes that draw an emissive material
+              (``frame.gpu_scene.has_emission``) and attached only on frames whose lighting
+              reads it, so a scene without emission renders exactly as before at no cost.
 
 Two program variants: with and without ``HAS_TEXTURE`` (untextured materials never sample).
 Single-sided materials cull back faces; double-sided ones do not and flip the normal.
@@ -55,6 +59,9 @@ def draw_scene_items(ctx, frame, programs, items, material_uniforms, program_key
         if material.textured:
             material.texture.use(location=0)
             program["u_base_texture"].value = 0
+        if material.emissive_texture is not None and "u_emissive_texture" in program:
+            material.emissive_texture.use(location=1)
+            program["u_emissive_texture"].value = 1
         set_uniforms(program, material_uniforms(item, material))
         vao.render(ctx.TRIANGLES, vertices=item.count, first=item.first)
         frame.draw_calls += 1
@@ -87,10 +94,33 @@ class GBufferPass(RenderPass):
                     programs[(textured, masked)] = build_program(
                         ctx, "mesh.vert.glsl", "gbuffer.frag.glsl", defines)
         self.occlusion = occlusion.OcclusionCuller(ctx)
+        # {with_id: {(textured, alpha MASK, emissive texture): program}} writing the emissive
+        # target too, compiled on the first frame of a scene that gives off light
+        self.emission_variants: dict[bool, dict] = {}
+
+    def setup(self, frame, builder) -> None:
+        super().setup(frame, builder)
+        if frame.gpu_scene is not None and frame.gpu_scene.has_emission:
+            builder.write("emissive", "rgba16f")
+
+    def _emission_programs(self, with_id: bool, materials) -> dict:
+        """The program variants that also write the emissive target, each compiled the first
+        time one of ``materials`` needs it (all before drawing: `draw_scene_items` sets the
+        common uniforms on the programs it is given)."""
+        if with_id not in self.emission_variants:
+            self.emission_variants[with_id] = _EmissionPrograms(self.ctx, with_id)
+        programs = self.emission_variants[with_id]
+        programs.compile({self._emission_key(m) for m in materials})
+        return programs
 
     @staticmethod
     def _program_key(material) -> tuple[bool, bool]:
         return (material.textured, material.alpha_mode == AlphaMode.MASK)
+
+    @staticmethod
+    def _emission_key(material) -> tuple[bool, bool, bool]:
+        return (material.textured, material.alpha_mode == AlphaMode.MASK,
+                material.emissive_texture is not None)
 
     @staticmethod
     def _material_uniforms(item, material) -> dict:
@@ -98,10 +128,18 @@ class GBufferPass(RenderPass):
         return {"u_base_color": material.base_color, "u_alpha_cutoff": cutoff,
                 "u_object_id": item.object_index + 1}
 
+    @classmethod
+    def _emission_uniforms(cls, item, material) -> dict:
+        values = cls._material_uniforms(item, material)
+        values["u_emissive"] = material.emissive
+        return values
+
     def execute(self, frame, graph) -> None:
         ctx = self.ctx
         with_id = graph.output_needed(self, "id")
-        fbo = graph.framebuffer(["albedo", "normal"] + (["id"] if with_id else []), "depth")
+        with_emission = graph.output_needed(self, "emissive")
+        fbo = graph.framebuffer(["albedo", "normal"] + (["id"] if with_id else [])
+                                + (["emissive"] if with_emission else []), "depth")
         fbo.depth_mask = True
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=frame.clear_depth)
@@ -110,21 +148,25 @@ class GBufferPass(RenderPass):
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.BLEND)
         ctx.depth_func = frame.depth_func
-        programs = self.variants[with_id]
+        programs, program_key = self.variants[with_id], self._program_key
+        material_uniforms = self._material_uniforms
+        if with_emission:
+            programs = self._emission_programs(with_id, frame.gpu_scene.materials)
+            program_key, material_uniforms = self._emission_key, self._emission_uniforms
         items = frame.opaque_draws
         try:
             if not (frame.options.occlusion_culling
                     and sum(d.triangles for d in items) >= occlusion.MIN_TRIANGLES):
                 self.occlusion.reset()
-                draw_scene_items(ctx, frame, programs, items, self._material_uniforms,
-                                 self._program_key)
+                draw_scene_items(ctx, frame, programs, items, material_uniforms,
+                                 program_key)
                 return
             # Two phases (render/occlusion.py): last frame's visible objects, then the box test
             # against their depth, then the objects it found that phase 1 did not draw.
             before = self.occlusion.first_phase(frame)
             first = items if before is None else [d for d in items if before[d.object_index]]
-            draw_scene_items(ctx, frame, programs, first, self._material_uniforms,
-                             self._program_key)
+            draw_scene_items(ctx, frame, programs, first, material_uniforms,
+                             program_key)
             objects = np.unique(np.fromiter((d.object_index for d in items), np.int64,
                                             len(items)))
             visible = self.occlusion.test(frame, graph.framebuffer([], "depth"), objects)
@@ -135,14 +177,43 @@ class GBufferPass(RenderPass):
                 fbo.use()
                 ctx.enable(ctx.DEPTH_TEST)
                 ctx.depth_func = frame.depth_func
-                draw_scene_items(ctx, frame, programs, rest, self._material_uniforms,
-                                 self._program_key)
+                draw_scene_items(ctx, frame, programs, rest, material_uniforms,
+                                 program_key)
         finally:
             ctx.disable(ctx.DEPTH_TEST)
 
     def release(self) -> None:
         self.occlusion.release()
-        for programs in self.variants.values():
+        for programs in list(self.variants.values()) + list(self.emission_variants.values()):
             for program in programs.values():
                 program.release()
         self.variants = {}
+        self.emission_variants = {}
+
+
+class _EmissionPrograms(dict):
+    """G-buffer programs writing the emissive target, keyed (textured, alpha MASK, emissive
+    texture), each compiled when a scene's materials first need it."""
+
+    def __init__(self, ctx, with_id: bool):
+        super().__init__()
+        self.ctx = ctx
+        self.with_id = with_id
+
+    def compile(self, keys) -> None:
+        for key in keys:
+            if key not in self:
+                self[key] = self._build(*key)
+
+    def _build(self, textured: bool, masked: bool, emissive_texture: bool):
+        # the emissive target follows albedo, normal and (when attached) id
+        defines = {"HAS_EMISSION": 1, "EMISSION_LOCATION": 3 if self.with_id else 2}
+        if not self.with_id:
+            defines["NO_ID"] = 1
+        if textured:
+            defines["HAS_TEXTURE"] = 1
+        if masked:
+            defines["ALPHA_MASK"] = 1
+        if emissive_texture:
+            defines["HAS_EMISSIVE_TEXTURE"] = 1
+        return build_program(self.ctx, "mesh.vert.glsl", "gbuffer.frag.glsl", defines)

@@ -12,6 +12,10 @@ blends in linear and encodes on write, as for the G-buffer's albedo) holding C /
 (inc_sky.glsl): a quarter of the bytes of half floats, which on llvmpipe took ~10 ms off a
 720p frame; the encoding keeps the 8-bit steps below half a display level.
 Inactive — and skipped — in frames with no visible BLEND draw.
+
+Emission (`Material.emissive_rgb` x its texture) is added to each layer's shaded colour, so it
+is blended by the layer's opacity like the rest of the layer (glTF's and three.js's meaning) and,
+as all of ``glass_over``, stored up to GLASS_RANGE.
 """
 
 from __future__ import annotations
@@ -29,10 +33,16 @@ class GlassPass(RenderPass):
 
     def __init__(self, ctx):
         super().__init__(ctx)
+        # {(textured, emissive texture): program}; the emissive-texture one made on first use
         self.programs = {
-            False: build_program(ctx, "mesh.vert.glsl", "glass.frag.glsl"),
-            True: build_program(ctx, "mesh.vert.glsl", "glass.frag.glsl", {"HAS_TEXTURE": 1}),
+            (False, False): build_program(ctx, "mesh.vert.glsl", "glass.frag.glsl"),
+            (True, False): build_program(ctx, "mesh.vert.glsl", "glass.frag.glsl",
+                                         {"HAS_TEXTURE": 1}),
         }
+
+    @staticmethod
+    def _program_key(material) -> tuple[bool, bool]:
+        return (material.textured, material.emissive_texture is not None)
 
     def active(self, frame) -> bool:
         return bool(frame.blend_draws)
@@ -48,9 +58,16 @@ class GlassPass(RenderPass):
         # colour: c a + C (1 - a); opacity: a + A (1 - a)
         ctx.blend_func = (ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA, ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA)
         ctx.enable_direct(GL_FRAMEBUFFER_SRGB)     # blend in linear, store sRGB-encoded
+        if (True, True) not in self.programs and frame.gpu_scene is not None and any(
+                frame.gpu_scene.materials[d.material_index].emissive_texture is not None
+                for d in frame.blend_draws):
+            self.programs[(True, True)] = build_program(
+                ctx, "mesh.vert.glsl", "glass.frag.glsl",
+                {"HAS_TEXTURE": 1, "HAS_EMISSIVE_TEXTURE": 1})
         try:
             draw_scene_items(ctx, frame, self.programs, frame.blend_draws,
-                             lambda item, m: {"u_base_color": m.base_color})
+                             lambda item, m: {"u_base_color": m.base_color,
+                                              "u_emissive": m.emissive}, self._program_key)
         finally:
             ctx.disable_direct(GL_FRAMEBUFFER_SRGB)
             ctx.disable(ctx.DEPTH_TEST | ctx.BLEND)

@@ -24,12 +24,18 @@ depth-tested against the G-buffer's depth, so the surface shader runs only where
 drawn and the sky shader only where nothing was.  On llvmpipe a branch does not save its texture
 fetches (every pixel pays for both sides) but a failed depth test skips a block's shading.
 
-Program variants (shadows, tone map, AO source, glass, sky / surfaces / both) are compiled on
-first use and kept."""
+Emission: when the G-buffer wrote ``emissive`` this frame (a scene with an emissive material),
+the variant HAS_EMISSION adds that radiance to each surface pixel's lit colour — after the
+shadow, SSAO and sun terms, which it does not pass through (it is light leaving the surface),
+and before the glass in front and the tone map.  Other scenes read nothing more.
+
+Program variants (shadows, tone map, AO source, glass, emission, sky / surfaces / both) are
+compiled on first use and kept."""
 
 from __future__ import annotations
 
 from archwalk.render.passes.ao_blur import DEPTH_TOLERANCE, lighting_ao_source
+from archwalk.render.passes.auto_exposure import auto_exposure_active
 from archwalk.render.passes.base import FullscreenProgram, RenderPass
 from archwalk.render.passes.shadow_map import RESOURCE as SHADOW_MAP
 
@@ -51,8 +57,12 @@ class LightingPass(RenderPass):
             builder.read(name)
         builder.read_optional(lighting_ao_source(frame.options))
         builder.read_optional("glass_over")
+        if frame.gpu_scene is not None and frame.gpu_scene.has_emission:
+            builder.read_optional("emissive")      # what the G-buffer declares for it
         builder.read_optional(SHADOW_MAP)
-        if frame.options.fold_tonemap:
+        # Automatic exposure measures the HDR image first, so the tone map cannot fold in.
+        live = frame.elapsed_s is not None
+        if frame.options.fold_tonemap and not auto_exposure_active(frame.options, live):
             builder.write_chain("rgba8")
             builder.fold("tonemap")
         else:
@@ -89,16 +99,28 @@ class LightingPass(RenderPass):
             values["u_shadow_matrix"] = shadow.matrix
             values["u_shadow_params"] = (shadow.texel_m, 1.0 / shadow.depth_range_m,
                                          1.0 / shadow.size_px)
+            near = shadow.near
+            if near is not None:          # a wide site: the near map around the visitor
+                textures["u_shadow_near_map"] = near.texture
+                values["u_shadow_near_matrix"] = near.matrix
+                values["u_shadow_near_params"] = (near.texel_m, 1.0 / near.depth_range_m,
+                                                  1.0 / near.size_px)
         glass = graph.available("glass_over")
         if glass:
             textures["u_glass_over"] = graph.texture("glass_over")
+        emission = graph.available("emissive")
+        if emission:
+            textures["u_emissive"] = graph.texture("emissive")
         baked = frame.irradiance
         if baked is not None:
             textures.update(baked.textures)
             values.update(baked.uniforms)
+        near_map = shadow is not None and shadow.near is not None
         switches = [name for name, on in (("HAS_SHADOWS", shadow is not None),
+                                          ("HAS_NEAR_SHADOWS", near_map),
                                           ("TONEMAP", fold_tonemap), ("AO_HALF", ao_half),
-                                          ("GLASS", glass), ("HAS_GI", baked is not None)) if on]
+                                          ("GLASS", glass), ("HAS_GI", baked is not None),
+                                          ("HAS_EMISSION", emission)) if on]
         if not self.split_sky:
             self._program(*switches).draw(graph.framebuffer(targets), textures, values)
             return

@@ -1,19 +1,29 @@
-"""Sun shadow map: one depth-only orthographic view of the whole building from the sun.
+"""Sun shadow maps: depth-only orthographic views from the sun — one of the whole building, and
+on a wide site a second, near one around the visitor.
 
-* **Fit**: `archwalk.render.shadow_fit` — tight around the shadow casters' bounds as seen from
-  the sun, independent of the camera (no shimmer when walking), centre snapped to texels.
+* **Fit**: `archwalk.render.shadow_fit` — the whole map is tight around the shadow casters'
+  bounds as seen from the sun, independent of the camera (no shimmer when walking), centre
+  snapped to texels.  When that map's window is wider than ``2 * shadow_distance_m`` (a site
+  of several houses), a near map of the same size covers a window of that width around the
+  visitor (`fit_near_window`: the same light axes and depth range, moved in steps of a quarter
+  of its side), so the texel at the visitor no longer grows with the site; the lighting
+  shader uses the near map where a point falls inside it and the whole map elsewhere.
 * **Casters**: OPAQUE and MASK draws.  BLEND materials (glass) cast no shadow, so sunlight
   comes through windows and draws their shapes on the floors.  MASK materials with a texture
-  cut their holes (alpha test); the rest is drawn as merged index ranges (few draw calls).
+  cut their holes (alpha test); the rest is drawn as merged index ranges (few draw calls).  The
+  near map draws only the casters whose box reaches its window as seen from the sun.
 * **Culling is off**: architectural models are full of single-sided planes (a floor slab, a
   roof quad) whose sun-facing side must cast; front-face culling would let light through them.
   Acne is handled in the lookup instead (normal offset + slope-scaled bias, lighting shader).
-* **Imported resource**: the map is not frame-sized, so the pass owns its texture and declares
-  it to the frame graph as the imported resource ``shadow_map`` with a cache key — the GPU
-  scene object, the sun direction, the map size.  The graph re-runs the pass only when the key
-  changes (a frame that reuses the map reports it "cached: sun and scene unchanged"); the
-  lighting pass reads it optionally and gets a `ShadowLookup` from `ShadowMapPass.lookup`.
-  Options: ``shadows``, ``shadow_map_size``.
+* **Imported resource**: the maps are not frame-sized, so the pass owns its textures and
+  declares them to the frame graph as the imported resource ``shadow_map`` with a cache key —
+  the GPU scene object and its ``pose_version`` (moved door leaves), the sun direction, the
+  map size and the near window's place.  The graph re-runs the pass only when the key changes
+  (a frame that reuses the maps reports it "cached: sun and scene unchanged"), and the pass then
+  draws again only the map whose own key changed (the visitor crossing a step of the near
+  window redraws the near map alone); the lighting pass reads the resource optionally and gets
+  a `ShadowLookup` from `ShadowMapPass.lookup`.  Options: ``shadows``, ``shadow_map_size``,
+  ``shadow_distance_m``.
 """
 
 from __future__ import annotations
@@ -25,7 +35,7 @@ import numpy as np
 from archwalk.render.frame import mat_bytes
 from archwalk.render.passes.base import RenderPass
 from archwalk.render.shaders import build_program
-from archwalk.render.shadow_fit import ShadowFit, fit_shadow_box
+from archwalk.render.shadow_fit import ShadowFit, fit_near_window, fit_shadow_box, overlaps_window
 from archwalk.scene import AlphaMode
 
 SHADOW_MAP_SIZES = (512, 1024, 2048, 4096)
@@ -50,12 +60,13 @@ def shadow_map_size(value) -> int:
 
 @dataclass
 class ShadowLookup:
-    """What the lighting pass needs to sample the map for this frame.
+    """What the lighting pass needs to sample a map for this frame.
 
     texture:   depth texture with compare mode (sampler2DShadow), LINEAR (2x2 hardware PCF).
     matrix:    float32 column-major bytes: camera-relative world offset -> (u, v, depth) in [0, 1].
     texel_m:   world size of one texel (metres), for the normal offset and the bias.
     depth_range_m: metres spanned by depth 0..1 (to turn a bias in metres into depth units).
+    near:      the near map's lookup (a wide site), tried first; None with one map.
     """
 
     texture: object
@@ -63,6 +74,37 @@ class ShadowLookup:
     texel_m: float
     depth_range_m: float
     size_px: int
+    near: "ShadowLookup | None" = None
+
+
+class _Map:
+    """One depth texture, its framebuffer and the box it was last drawn for."""
+
+    def __init__(self):
+        self.texture = self.fbo = self.fit = self.key = None
+        self.renders = 0
+
+    def ensure(self, ctx, size_px: int) -> None:
+        if self.texture is not None and self.texture.size == (size_px, size_px):
+            return
+        self.release()
+        self.texture = ctx.depth_texture((size_px, size_px))
+        self.texture.compare_func = "<="          # sampler2DShadow: 1 = lit
+        self.texture.filter = (ctx.LINEAR, ctx.LINEAR)   # 2x2 hardware PCF per tap
+        self.texture.repeat_x = self.texture.repeat_y = False
+        self.fbo = ctx.framebuffer(depth_attachment=self.texture)
+
+    def lookup(self, eye_scene) -> ShadowLookup:
+        return ShadowLookup(texture=self.texture, matrix=mat_bytes(self.fit.lookup_matrix(eye_scene)),
+                            texel_m=self.fit.texel_m, depth_range_m=self.fit.depth_range_m,
+                            size_px=self.fit.size_px)
+
+    def release(self) -> None:
+        if self.fbo is not None:
+            self.fbo.release()
+        if self.texture is not None:
+            self.texture.release()
+        self.texture = self.fbo = self.fit = self.key = None
 
 
 class ShadowMapPass(RenderPass):
@@ -71,19 +113,28 @@ class ShadowMapPass(RenderPass):
 
     def __init__(self, ctx):
         super().__init__(ctx)
-        self.size_px = 2048           # of the texture it holds (set each frame in setup)
+        self.size_px = 2048           # of the textures it holds (set each frame in setup)
         self.programs = {
             False: build_program(ctx, "shadow_map.vert.glsl", "shadow_map.frag.glsl"),
             True: build_program(ctx, "shadow_map.vert.glsl", "shadow_map.frag.glsl",
                                 {"ALPHA_MASK": 1}),
         }
-        self.texture = None
-        self.fbo = None
-        self.fit: ShadowFit | None = None
+        self.whole, self.near = _Map(), _Map()
+        self._fits = None             # (key, whole map's fit) for a scene, sun and size
+        self._near_casters = None     # (GpuScene, [(draw, textured MASK)], lo, hi) of casters
         self._groups_for = None       # the GpuScene the caster groups were made for
         self._ranges: list[tuple[int, int, int]] = []   # (first, count, triangles), merged
         self._masked: list = []       # DrawItems of textured MASK materials
-        self.renders = 0              # how many times the map was drawn (tests, stats)
+
+    @property
+    def fit(self) -> ShadowFit | None:
+        """The whole map's box (None before the first draw or with nothing to cast)."""
+        return self.whole.fit
+
+    @property
+    def renders(self) -> int:
+        """How many times the whole map was drawn (tests, stats); the near map: ``near.renders``."""
+        return self.whole.renders
 
     # -- casters -------------------------------------------------------------------------
     def _group(self, scene) -> None:
@@ -117,11 +168,18 @@ class ShadowMapPass(RenderPass):
         return np.array([d.lo for d in items]), np.array([d.hi for d in items])
 
     # -- per frame -----------------------------------------------------------------------
+    def _whole_key(self, frame) -> tuple:
+        scene = frame.gpu_scene
+        return (scene, None if scene is None else scene.pose_version,
+                tuple(float(c) for c in frame.sun_dir), self.size_px)
+
     def setup(self, frame, builder) -> None:
         self.size_px = shadow_map_size(frame.options.shadow_map_size)
         scene = frame.gpu_scene
-        key = (scene, tuple(float(c) for c in frame.sun_dir), self.size_px)
-        builder.write_imported(RESOURCE, self, key, CACHED)
+        whole_key = self._whole_key(frame)
+        near_fit = self._fit(frame, whole_key)
+        near_key = None if near_fit is None else tuple(near_fit.offset_xy_m) + (near_fit.half_side_m,)
+        builder.write_imported(RESOURCE, self, (whole_key, near_key), CACHED)
         if not frame.options.shadows:
             builder.skip("disabled")
         elif scene is None or scene.vbo is None:
@@ -129,47 +187,68 @@ class ShadowMapPass(RenderPass):
         elif frame.sun_dir[1] < SUN_SET_SIN:
             builder.skip("sun below the horizon")
 
-    def _ensure_target(self) -> None:
-        if self.texture is not None and self.texture.size == (self.size_px, self.size_px):
-            return
-        self._release_target()
-        ctx = self.ctx
-        self.texture = ctx.depth_texture((self.size_px, self.size_px))
-        self.texture.compare_func = "<="          # sampler2DShadow: 1 = lit
-        self.texture.filter = (ctx.LINEAR, ctx.LINEAR)   # 2x2 hardware PCF per tap
-        self.texture.repeat_x = self.texture.repeat_y = False
-        self.fbo = ctx.framebuffer(depth_attachment=self.texture)
+    def _fit(self, frame, whole_key):
+        """The near map's box for this frame (None: one map is enough); the whole map's box is
+        fitted once per scene, sun and size."""
+        scene = frame.gpu_scene
+        if scene is None or scene.vbo is None:
+            self._fits = None
+            return None
+        key = (whole_key[0], whole_key[2], whole_key[3])     # a moved leaf keeps the bounds
+        if self._fits is None or self._fits[0] != key:
+            lo, hi = self._caster_bounds(scene)
+            self._fits = (key, fit_shadow_box(lo, hi, frame.sun_dir, self.size_px))
+        whole = self._fits[1]
+        half = float(frame.options.shadow_distance_m)
+        if whole is None or whole.half_side_m <= half * 1.25:
+            return None                      # the whole map is already about as fine
+        eye = np.asarray(frame.camera.position_m, np.float64) - scene.origin_m
+        return fit_near_window(whole, eye, half)
 
     def execute(self, frame, graph) -> None:
-        """Draw the casters into the map (GL default clip control must be active)."""
+        """Draw the maps whose box changed (GL default clip control must be active)."""
+        self._group(frame.gpu_scene)
+        whole_key = self._whole_key(frame)
+        if self.whole.key != whole_key or self.whole.texture is None:
+            self._draw(frame, self.whole, self._fits[1] if self._fits else None, whole_key)
+        near_fit = self._fit(frame, whole_key)
+        if near_fit is None:
+            self.near.release()
+        else:
+            near_key = (whole_key, tuple(near_fit.offset_xy_m), near_fit.half_side_m)
+            if self.near.key != near_key or self.near.texture is None:
+                self._draw(frame, self.near, near_fit, near_key)
+
+    def _draw(self, frame, target: _Map, fit: ShadowFit | None, key) -> None:
         ctx = self.ctx
         scene = frame.gpu_scene
-        self._ensure_target()
-        self._group(scene)
-        lo, hi = self._caster_bounds(scene)
-        self.fit = fit_shadow_box(lo, hi, frame.sun_dir, self.size_px)
-        self.fbo.depth_mask = True
-        self.fbo.use()
-        self.fbo.clear(depth=1.0)
-        self.renders += 1
-        if self.fit is None:
+        target.ensure(ctx, self.size_px)
+        target.fit, target.key = fit, key
+        target.fbo.depth_mask = True
+        target.fbo.use()
+        target.fbo.clear(depth=1.0)
+        target.renders += 1
+        if fit is None:
             return
-        mvp = mat_bytes(self.fit.scene_to_clip())
+        ranges, masked = self._ranges, self._masked
+        if target is self.near:
+            ranges, masked = self._casters_in(scene, fit)
+        mvp = mat_bytes(fit.scene_to_clip())
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.CULL_FACE | ctx.BLEND)
         ctx.depth_func = "<"
         program = self.programs[False]
         program["u_light_mvp"].write(mvp)
         vao = scene.vertex_array(program, textured=False)
-        for first, count, triangles in self._ranges:
+        for first, count, triangles in ranges:
             vao.render(ctx.TRIANGLES, vertices=count, first=first)
             frame.shadow_draw_calls += 1
             frame.shadow_triangles += triangles
-        if self._masked:
+        if masked:
             program = self.programs[True]
             program["u_light_mvp"].write(mvp)
             vao = scene.vertex_array(program, textured=True)
-            for d in self._masked:
+            for d in masked:
                 m = scene.materials[d.material_index]
                 m.texture.use(location=0)
                 program["u_base_texture"].value = 0
@@ -180,24 +259,49 @@ class ShadowMapPass(RenderPass):
                 frame.shadow_triangles += d.triangles
         ctx.disable(ctx.DEPTH_TEST)
 
+    def _casters_in(self, scene, fit: ShadowFit):
+        """(merged ranges, textured MASK draws) of the casters reaching ``fit``'s window."""
+        if self._near_casters is None or self._near_casters[0] is not scene:
+            masked = {id(d) for d in self._masked}
+            draws = []
+            for d in sorted(scene.draws, key=lambda d: d.first):
+                m = scene.materials[d.material_index]
+                if m.alpha_mode == AlphaMode.BLEND or (
+                        m.alpha_mode == AlphaMode.MASK and id(d) not in masked
+                        and m.base_color[3] < m.alpha_cutoff):
+                    continue
+                draws.append((d, id(d) in masked))
+            lo = np.array([d.lo for d, _ in draws]).reshape(-1, 3)
+            hi = np.array([d.hi for d, _ in draws]).reshape(-1, 3)
+            self._near_casters = (scene, draws, lo, hi)
+        _, draws, lo, hi = self._near_casters
+        ranges, masked_in = [], []
+        for (d, is_masked), inside in zip(draws, overlaps_window(fit, lo, hi)):
+            if not inside:
+                continue
+            if is_masked:
+                masked_in.append(d)
+            elif ranges and ranges[-1][0] + ranges[-1][1] == d.first:
+                f, c, t = ranges[-1]
+                ranges[-1] = (f, c + d.count, t + d.triangles)
+            else:
+                ranges.append((d.first, d.count, d.triangles))
+        return ranges, masked_in
+
     def lookup(self, frame) -> ShadowLookup | None:
-        """The map and this camera's lookup matrix (camera-relative, float64 on the CPU)."""
-        if self.fit is None or self.texture is None:
+        """The maps and this camera's lookup matrices (camera-relative, float64 on the CPU)."""
+        if self.whole.fit is None or self.whole.texture is None:
             return None
-        origin = frame.gpu_scene.origin_m
-        eye_scene = np.asarray(frame.camera.position_m, np.float64) - origin
-        return ShadowLookup(texture=self.texture, matrix=mat_bytes(self.fit.lookup_matrix(eye_scene)),
-                            texel_m=self.fit.texel_m, depth_range_m=self.fit.depth_range_m,
-                            size_px=self.size_px)
+        eye_scene = np.asarray(frame.camera.position_m, np.float64) - frame.gpu_scene.origin_m
+        out = self.whole.lookup(eye_scene)
+        if self.near.fit is not None and self.near.texture is not None:
+            out.near = self.near.lookup(eye_scene)
+        return out
 
     def _release_target(self) -> None:
-        if self.fbo is not None:
-            self.fbo.release()
-            self.fbo = None
-        if self.texture is not None:
-            self.texture.release()
-            self.texture = None
-        self.fit = None
+        self.whole.release()
+        self.near.release()
+        self._fits = self._near_casters = None
 
     def release(self) -> None:
         self._release_target()

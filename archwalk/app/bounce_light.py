@@ -1,0 +1,242 @@
+"""Bounce light in the viewer: baked in a background process while the visitor walks, shown when
+it is ready, baked again when the sun moves or the model changes.
+
+`BounceLight.poll` runs once per frame on the main thread and costs nothing while nothing
+changes.  A bake runs in ``python -m archwalk.gi.worker`` (numba's kernels hold the interpreter
+lock, so on a thread they would stall the frames), at a lower scheduling priority, started by
+a daemon thread that also writes the job and reads the progress lines.  While the sun moves the
+last grid stays shown; a new bake starts once the sun has held still for ``SETTLE_S`` (or, while
+the day is animated, as soon as the previous bake ends), so the picture catches up every few
+seconds and the frame rate is never held up.  A bake that fails shows its one-line reason and is
+not tried again for the same model, sun and quality.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+
+SETTLE_S = 0.3           # the sun holds still this long before a new bake starts
+_SUN_DIGITS = 4          # sun directions equal to this many decimals are the same bake
+
+
+@dataclass(frozen=True)
+class BakeTarget:
+    """What a bake is for: the scene (``id``; the viewer calls `BounceLight.new_scene` when it
+    changes, so an id used again is never mistaken for the old model), the direction towards the sun (file frame, unit,
+    rounded) and the quality level."""
+
+    scene_id: int
+    sun_dir: tuple[float, float, float]
+    quality: str
+
+
+@dataclass(frozen=True)
+class BounceStatus:
+    """For the panel: ``state`` is off, waiting (the sun is moving), baking, ready or failed;
+    ``fraction`` / ``message`` the running bake's progress; ``stats`` the last finished one's
+    (probes, active_probes, spacing_m, rays, seconds, cached, mrays_per_s)."""
+
+    state: str = "off"
+    fraction: float = 0.0
+    message: str = ""
+    error: str = ""
+    stats: dict = field(default_factory=dict)
+
+
+def target_for(scene, render_options) -> BakeTarget:
+    from archwalk.render.frame import sun_direction
+
+    d = sun_direction(render_options.sun_azimuth_deg, render_options.sun_elevation_deg)
+    return BakeTarget(id(scene), tuple(round(float(v), _SUN_DIGITS) for v in d),
+                      str(render_options.gi_quality))
+
+
+class _Bake:
+    """One bake: a daemon thread that writes the job, runs the worker and follows its output."""
+
+    def __init__(self, target: BakeTarget, scene, use_cache: bool):
+        self.target = target
+        self.fraction, self.message = 0.0, "starting"
+        self.done, self.error, self.stats, self.out_path = False, "", {}, ""
+        self._proc: subprocess.Popen | None = None
+        self._cancelled = False
+        self._dir = tempfile.mkdtemp(prefix="archwalk-gi-")
+        self._thread = threading.Thread(target=self._run, args=(scene, use_cache),
+                                        name="archwalk-bounce-light", daemon=True)
+        self._thread.start()
+
+    def _run(self, scene, use_cache: bool) -> None:
+        try:
+            self._bake(scene, use_cache)
+        except Exception as exc:  # noqa: BLE001 - shown in the panel; the view carries on
+            self.error = f"bounce light: {type(exc).__name__}: {exc}"
+        finally:
+            if not self.out_path:
+                self.cleanup()           # nothing to read: the files can go now
+            self.done = True
+
+    def _bake(self, scene, use_cache: bool) -> None:
+        from archwalk.app.loading import _warmup_env
+        from archwalk.gi.surfaces import scattering_triangles
+        from archwalk.gi.worker import write_job
+
+        triangles, albedo = scattering_triangles(scene)
+        job, out = os.path.join(self._dir, "job.npz"), os.path.join(self._dir, "grid.npz")
+        write_job(job, triangles, albedo, self.target.sun_dir, self.target.quality, use_cache)
+        errors = open(os.path.join(self._dir, "errors.txt"), "w+", encoding="utf-8",
+                      errors="replace")
+        with errors:
+            nice = (lambda: os.nice(10)) if hasattr(os, "nice") else None
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "archwalk.gi.worker", job, out],
+                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=errors, text=True,
+                env=_warmup_env(), preexec_fn=nice,
+                creationflags=getattr(subprocess, "CREATE_NO_WINDOW", 0))
+            if self._cancelled:
+                self._proc.kill()
+            for line in self._proc.stdout:
+                self._line(line.rstrip("\n"))
+            code = self._proc.wait()
+            if code < 0 and not self._cancelled:
+                self.error = f"bounce light could not be baked: its process was stopped " \
+                             f"(signal {-code}; out of memory?)"
+            elif code != 0 and not self._cancelled:
+                errors.seek(0)
+                last = (errors.read().strip().splitlines() or [f"exit code {code}"])[-1]
+                self.error = f"bounce light could not be baked: {last[:200]}"
+            elif not self.error and not self._cancelled:
+                self.out_path = out
+
+    def _line(self, line: str) -> None:
+        word, _, rest = line.partition(" ")
+        if word == "progress":
+            fraction, _, message = rest.partition(" ")
+            try:
+                self.fraction = min(max(float(fraction), 0.0), 1.0)
+            except ValueError:
+                return
+            self.message = message
+        elif word == "done":
+            try:
+                self.stats = json.loads(rest)
+            except ValueError:
+                self.error = "bounce light: the bake process answered nonsense"
+
+    def cancel(self) -> None:
+        self._cancelled = True
+        if self._proc is not None and self._proc.poll() is None:
+            self._proc.kill()
+
+    def cleanup(self) -> None:
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+
+class BounceLight:
+    """The viewer's bounce light: which grid is shown, which bake runs."""
+
+    def __init__(self):
+        self.shown: BakeTarget | None = None    # the target of the grid on screen
+        self._bake: _Bake | None = None
+        self._failed: BakeTarget | None = None
+        self._wanted: BakeTarget | None = None  # None: bounce light is off
+        self._wanted_since_s = 0.0
+        self._last_stats: dict = {}
+        self._error = ""
+
+    def poll(self, scene, render_options, use_cache: bool, animating: bool = False,
+             now_s: float | None = None):
+        """(changed, grid): when ``changed``, the viewer sets ``grid`` (None: back to the
+        hemisphere ambient) with `Renderer.set_irradiance` and renders again.  ``animating``:
+        the sun moves on its own (animate day), so bakes follow each other without settling."""
+        now_s = time.perf_counter() if now_s is None else now_s
+        if not render_options.gi:
+            self._stop()
+            changed, self.shown = self.shown is not None, None
+            return changed, None
+        target = target_for(scene, render_options)
+        if target != self._wanted:
+            self._wanted, self._wanted_since_s = target, now_s
+        if self._bake is not None and self._bake.target.scene_id != target.scene_id:
+            self._stop_bake()             # baking for a model no longer shown
+        result = self._collect(target)
+        if result is not None:
+            return result
+        if self.shown is not None and self.shown.scene_id != target.scene_id:
+            self.shown = None             # another model: its grid does not fit
+            return True, None
+        if (self._bake is None and target not in (self.shown, self._failed)
+                and (animating or now_s - self._wanted_since_s >= SETTLE_S)):
+            self._error = ""
+            self._bake = _Bake(target, scene, use_cache)
+        return False, None
+
+    def _collect(self, target: BakeTarget):
+        """The finished bake's (changed, grid), or None while none has finished."""
+        from archwalk.gi.cache import read_grid
+
+        bake = self._bake
+        if bake is None or not bake.done:
+            return None
+        self._bake = None
+        if bake.error:
+            self._error, self._failed = bake.error, bake.target
+            print(f"archwalk: warning: {bake.error}", file=sys.stderr)
+            return None
+        grid = read_grid(bake.out_path)
+        bake.cleanup()
+        if grid is None:
+            self._error = "bounce light: the baked grid could not be read"
+            self._failed = bake.target
+            return None
+        stats = dict(bake.stats)
+        seconds, rays = float(stats.get("bake_s") or 0.0), int(stats.get("rays") or 0)
+        stats["mrays_per_s"] = round(rays / seconds / 1e6, 3) if rays and seconds > 0 else None
+        self._last_stats, self.shown = stats, bake.target
+        return True, grid
+
+    def status(self) -> BounceStatus:
+        """What the panel's Bounce light section shows."""
+        bake = self._bake
+        if self._wanted is None:
+            return BounceStatus("off", stats=self._last_stats)
+        if bake is not None:
+            return BounceStatus("baking", bake.fraction, bake.message, "", self._last_stats)
+        if self._error:
+            return BounceStatus("failed", 0.0, "", self._error, self._last_stats)
+        if self.shown == self._wanted:
+            return BounceStatus("ready", 1.0, "", "", self._last_stats)
+        return BounceStatus("waiting", 0.0, "", "", self._last_stats)
+
+    @property
+    def baking(self) -> bool:
+        return self._bake is not None
+
+    def new_scene(self) -> None:
+        """Another model is shown (call before the next `poll`): its bake starts afresh and the
+        old grid is no longer shown (the viewer clears it from the renderer)."""
+        self._stop_bake()
+        self.shown, self._failed, self._error = None, None, ""
+
+    def _stop_bake(self) -> None:
+        if self._bake is not None:
+            self._bake.cancel()
+            self._bake = None
+
+    def _stop(self) -> None:
+        self._stop_bake()
+        self._wanted, self._error, self._failed = None, "", None
+
+    def close(self) -> None:
+        """Stop a running bake (its process is killed; its thread removes its files)."""
+        bake, self._bake = self._bake, None
+        if bake is not None:
+            bake.cancel()
+            bake._thread.join(timeout=5.0)
