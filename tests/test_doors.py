@@ -453,3 +453,14 @@ def test_the_start_is_found_outside_a_closed_front_door():
     assert spawn.entrances and spawn.entrances[0].facade == "south"
     assert ctrl.eye_m[2] > 3.0 and abs(ctrl.eye_m[0]) < 0.5      # outside, before the door
     assert abs(math.remainder(ctrl.yaw_deg - 0.0, 360.0)) < 10.0  # facing north, at the door
+
+
+def test_connected_pieces_by_edges():
+    """`doors.components`: the smallest node of each connected part, for a chain given
+    backwards, two loops, isolated nodes and a repeated edge."""
+    from archwalk.walk.doors import components
+
+    a = np.array([5, 4, 3, 2, 1, 10, 11, 12, 12, 3])
+    b = np.array([6, 5, 4, 3, 2, 11, 12, 10, 10, 2])
+    labels = components(14, a, b)
+    assert labels.tolist() == [0, 1, 1, 1, 1, 1, 1, 7, 8, 9, 10, 10, 10, 13]

@@ -1,6 +1,6 @@
 """Door leaves: which triangles of a scene are doors that swing, and about which hinge.
 
-Pure CPU (numpy, scipy's connected components), scene frame, metres, +Y up.
+Pure CPU (numpy), scene frame, metres, +Y up.
 
 Which triangles are candidates
 ------------------------------
@@ -174,18 +174,33 @@ def leaf_rows(leaves) -> np.ndarray:
 
 def _pieces(tris: np.ndarray) -> np.ndarray:
     """Connected-piece label per triangle (vertices welded at `WELD_M`)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     keys = np.round(tris.reshape(-1, 3) / WELD_M).astype(np.int64)
     _, vertex = np.unique(keys, axis=0, return_inverse=True)
     vertex = vertex.reshape(-1, 3)
     n = int(vertex.max()) + 1
     a = np.concatenate([vertex[:, 0], vertex[:, 1]])
     b = np.concatenate([vertex[:, 1], vertex[:, 2]])
-    graph = coo_matrix((np.ones(a.size), (a, b)), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
-    return labels[vertex[:, 0]]
+    return components(n, a, b)[vertex[:, 0]]
+
+
+def components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n,) label per node of the undirected graph with edges (a[i], b[i]): the smallest node
+    index of its connected component.  Each round hooks every edge's larger root under the
+    smaller one, then jumps every node to its root, until nothing changes (a few rounds for
+    meshes: the rounds grow with the log of a component's diameter)."""
+    labels = np.arange(n)
+    while True:
+        la, lb = labels[a], labels[b]
+        hooked = labels.copy()
+        np.minimum.at(hooked, np.maximum(la, lb), np.minimum(la, lb))
+        while True:
+            jumped = hooked[hooked]
+            if np.array_equal(jumped, hooked):
+                break
+            hooked = jumped
+        if np.array_equal(hooked, labels):
+            return labels
+        labels = hooked
 
 
 def _slab(tris: np.ndarray):
