@@ -161,8 +161,10 @@ def test_stats_present_and_outputs(ctx):
         # the full-size AO exists only for the AO AOV (lighting upsamples the half-size AO);
         # the tone map is done by the lighting pass (so nothing reads "hdr"), and with no
         # glass in the scene the glass pass has nothing to draw; a still (no frame time)
-        # keeps the fixed exposure under the default auto-exposure mode "window"
+        # keeps the fixed exposure under the default auto-exposure mode "window"; no baked
+        # bounce light was set
         assert stats.passes_skipped == {"ao_upsample": "output not needed",
+                                        "gi_irradiance": "no baked grid",
                                         "glass": "nothing to do this frame",
                                         "auto_exposure": "fixed exposure for a still",
                                         "tonemap": "folded into lighting",
@@ -178,8 +180,8 @@ def test_stats_present_and_outputs(ctx):
         stats = r.render(Camera(position_m=[0, 2, 0]), (W, H), output="depth")
         assert stats.passes_run == ["gbuffer"]
         assert set(stats.passes_skipped) == {"shadow_map", "ssao", "ssao_blur", "ao_upsample",
-                                             "lighting", "glass", "auto_exposure", "tonemap",
-                                             "fxaa", "motion_blur"}
+                                             "gi_irradiance", "lighting", "glass",
+                                             "auto_exposure", "tonemap", "fxaa", "motion_blur"}
         assert set(stats.passes_skipped.values()) == {"output not needed"}
         imgcheck.assert_close(r.read_aov("beauty"), beauty, 0, "beauty_after_depth")
         with pytest.raises(ValueError):

@@ -1,5 +1,7 @@
-"""The lighting pass with baked bounce light (inc_gi.glsl) against `archwalk.gi.probes.sample`
-evaluated in numpy at each pixel's surface, through the lighting model of tests/imgcheck.py."""
+"""The lighting pass with baked bounce light against `archwalk.gi.probes.sample` evaluated in
+numpy at each pixel's surface, through the lighting model of tests/imgcheck.py.  The probes are
+looked up at half resolution and upsampled by the gi_irradiance pass (inc_gi.glsl,
+inc_gi_upsample.glsl), so the comparison has separate tolerances (`assert_half_res_close`)."""
 
 from __future__ import annotations
 
@@ -20,7 +22,16 @@ from archwalk.render.renderer import Renderer
 from archwalk.scene import Material, Primitive
 from archwalk.walk.shapes import box_triangles
 
-W, H = 96, 72
+# 192 x 144 at 80 deg: one pixel is ~3.5 cm of wall 3 m away (5x coarser than 1280 x 720); at
+# 96 x 72 the bilinear blend's error on the grazing ceiling reaches 4 levels at 1 % of the pixels
+W, H = 192, 144
+# Where the upsample's texels all stand for the pixel's own plane (half_res_interior): the
+# blend along the surface against numpy's value at the pixel, 8-bit rounding included.
+INTERIOR_TOL, INTERIOR_OVER_SHARE, INTERIOR_MAX = 1.5, 0.005, 3.0
+# Elsewhere (surface edges, the image's last row and column): a pixel takes the light of the
+# texels on its surface, or of the best-matching texel when none is (a one-pixel sliver:
+# another surface's light), so only the mean and a bound are asserted.
+EDGE_MEAN, EDGE_MAX = 2.5, 60.0
 ALBEDO = np.array([0.8, 0.7, 0.6])
 WALL_M = 0.2
 SUN_AZ_DEG, SUN_EL_DEG = 90.0, 30.0     # from +x, through the window in the east wall
@@ -111,7 +122,7 @@ def test_baked_light_matches_numpy_sample_at_the_pixels(ctx, room):
     expected = np.zeros((H, W, 3))
     expected.reshape(-1, 3)[sel] = imgcheck.to_display(hdr)
     actual = np.where(surface[..., None], out["beauty"].astype(np.float64), 0.0)
-    imgcheck.assert_close(actual, expected, 1.5, "gi_baked_vs_sample", mask=surface)
+    assert_half_res_close(actual, expected, out, points, "gi_baked_vs_sample")
     # and the baked term is not the hemisphere ambient it replaces: the room is darker
     ambient = np.array([imgcheck.ambient(n, sun[1]) for n in n_flat])
     hdr_ambient = albedo * (imgcheck.sun_radiance(sun[1]) * cos + ambient)
@@ -146,7 +157,7 @@ def test_outside_and_at_the_margin_of_the_grid_the_gpu_blends_to_the_ambient_as_
     expected.reshape(-1, 3)[sel] = imgcheck.to_display(
         albedo * (imgcheck.sun_radiance(sun[1]) * cos + baked))
     actual = np.where(surface[..., None], out["beauty"].astype(np.float64), 0.0)
-    imgcheck.assert_close(actual, expected, 1.5, "gi_outside_grid_vs_sample", mask=surface)
+    assert_half_res_close(actual, expected, out, points, "gi_outside_grid_vs_sample")
     # beyond the margin the pixel is the renderer's own hemisphere ambient (its sky model)
     outside = np.zeros(H * W, bool)
     outside[sel[share == 0]] = True
@@ -154,8 +165,9 @@ def test_outside_and_at_the_margin_of_the_grid_the_gpu_blends_to_the_ambient_as_
     hdr = albedo * (imgcheck.sun_radiance(sun[1]) * cos[share == 0] + ambient)
     want = np.zeros((H, W, 3))
     want.reshape(-1, 3)[outside] = imgcheck.to_display(hdr)
-    imgcheck.assert_close(np.where(outside.reshape(H, W)[..., None], actual, 0.0), want, 1.5,
-                          "gi_outside_grid_is_ambient", mask=outside.reshape(H, W))
+    outside = outside.reshape(H, W) & half_res_interior(out, points)
+    imgcheck.assert_close(np.where(outside[..., None], actual, 0.0), want, 1.5,
+                          "gi_outside_grid_is_ambient", mask=outside)
 
 
 def test_without_a_grid_the_image_is_the_ambient_one_bit_for_bit(ctx, room):
@@ -229,10 +241,12 @@ def test_render_cli_gi_irradiance_aov_relights_the_beauty_image(tmp_path, subpro
     surface = irradiance.max(axis=-1) > 0
     assert surface.mean() > 0.8
     # where the surface faces away from the sun the GPU's pixel is albedo * baked alone: the CPU
-    # AOV must be the GPU's baked term (sunlit pixels add the 8-bit normal PNG's rounding)
+    # AOV must be the GPU's baked term (sunlit pixels add the 8-bit normal PNG's rounding) at
+    # the pixels whose GL coordinates are both even, where the half-size lookup is the pixel's
+    # own (the blend between them is test_baked_light_matches_numpy_sample_at_the_pixels')
     sun = sun_direction(SUN_AZ_DEG, SUN_EL_DEG)
-    away = surface & (normal @ sun < -0.05)
-    assert away.sum() > 300
+    away = surface & (normal @ sun < -0.05) & own_lookup_pixels(*surface.shape)
+    assert away.sum() > 75
     hdr = albedo[away] * irradiance[away]
     imgcheck.assert_close(beauty[away], imgcheck.to_display(hdr), 1.0, "gi_cli_irradiance_relit")
 
@@ -244,3 +258,105 @@ def test_render_cli_bad_gi_quality_is_one_line(tmp_path, subprocess_env):
     assert run.returncode == 2
     assert "--gi-quality" in run.stderr and "Traceback" not in run.stderr
     assert len(run.stderr.strip().splitlines()) == 1
+
+
+def half_res_interior(out, points):
+    """(H, W) bool: surface pixels whose every half-size texel of the upsample
+    (inc_gi_upsample.glsl: texel t stands for full-size pixel 2t in GL's bottom-up rows; an odd
+    coordinate blends texels q and q + 1, an even one takes q) stands for a pixel on the same
+    plane: same object, same stored normal, within 1 mm per metre of depth of the pixel's
+    plane.  The image's last odd row and column are left out: their texel q + 1 does not exist,
+    so the upsample takes q alone, one pixel away."""
+    ids, stored = out["id"], out["normal"]        # the normal AOV: the G-buffer's 8-bit decoded
+    normals = stored.astype(np.float64)
+    h, w = ids.shape
+    rows_gl = (h - 1) - np.arange(h)              # GL row of each image row
+    depth = out["depth"].astype(np.float64)
+    ok = ids > 0
+    for axis_taps in ((0, 0), (0, 1), (1, 0), (1, 1)):
+        dy, dx = axis_taps
+        # the texel's source pixel on each axis: 2 * (p // 2 + d), clamped as the shader does
+        qx = np.arange(w) // 2
+        qy = rows_gl // 2
+        used_x = (np.arange(w) % 2 == 1) | (dx == 0)
+        used_y = (rows_gl % 2 == 1) | (dy == 0)
+        sx = np.minimum(2 * np.minimum(qx + dx, (w + 1) // 2 - 1), w - 1)
+        sy_gl = np.minimum(2 * np.minimum(qy + dy, (h + 1) // 2 - 1), h - 1)
+        sy = (h - 1) - sy_gl
+        used = used_y[:, None] & used_x[None, :]
+        clamped = ((qy + dy) > (h + 1) // 2 - 1)[:, None] | ((qx + dx) > (w + 1) // 2 - 1)[None, :]
+        ok &= ~(used & clamped)
+        tid = ids[sy][:, sx]
+        t_stored = stored[sy][:, sx]
+        tp = points[sy][:, sx]
+        plane = np.abs(np.sum((tp - points) * normals, axis=-1))
+        same = ((tid == ids) & np.all(t_stored == stored, axis=-1)
+                & (plane < 1e-3 * np.where(np.isfinite(depth), depth, 0.0)))
+        ok &= same | ~used
+    return ok
+
+
+def own_lookup_pixels(h: int, w: int) -> np.ndarray:
+    """(h, w) bool, rows top-first: the pixels whose GL column and row are both even, which the
+    upsample gives the half-size texel of their own surface unchanged."""
+    rows_gl = (h - 1) - np.arange(h)
+    return (rows_gl % 2 == 0)[:, None] & (np.arange(w) % 2 == 0)[None, :]
+
+
+def assert_half_res_close(actual, expected, out, points, name):
+    """The half-resolution baked light's tolerances (levels of 255, largest channel): the
+    pixels of `own_lookup_pixels` within INTERIOR_TOL, edges included; interior pixels
+    (`half_res_interior`) within INTERIOR_TOL but for a share of at most INTERIOR_OVER_SHARE,
+    all within INTERIOR_MAX; the other surface pixels EDGE_MEAN on average, all within
+    EDGE_MAX."""
+    surface = out["id"] > 0
+    interior = half_res_interior(out, points)
+    edge = surface & ~interior
+    err = np.abs(np.asarray(actual, np.float64) - expected).max(axis=-1)
+    over = float((err[interior] > INTERIOR_TOL).mean())
+    problems = []
+    own = surface & own_lookup_pixels(*surface.shape)
+    if err[own].max() > INTERIOR_TOL:
+        problems.append(f"{int((err[own] > INTERIOR_TOL).sum())} pixels with their own lookup "
+                        f"over {INTERIOR_TOL} (largest {err[own].max():.2f})")
+    if interior.sum() < 0.8 * surface.sum():
+        problems.append(f"only {int(interior.sum())} of {int(surface.sum())} pixels interior")
+    if over > INTERIOR_OVER_SHARE or err[interior].max() > INTERIOR_MAX:
+        problems.append(f"interior: {over:.4f} of the pixels over {INTERIOR_TOL}, largest "
+                        f"{err[interior].max():.2f}")
+    if edge.any() and (err[edge].mean() > EDGE_MEAN or err[edge].max() > EDGE_MAX):
+        problems.append(f"edges: mean {err[edge].mean():.2f}, largest {err[edge].max():.2f}")
+    if problems:
+        paths = imgcheck.write_failure_images(name, np.asarray(actual), expected)
+        raise AssertionError(f"{name}: {'; '.join(problems)}; images: "
+                             f"{', '.join(str(p) for p in paths)}")
+
+
+def test_the_half_size_lookup_is_cached_while_the_view_stands_still(ctx, room):
+    scene, grid = room
+    cam = _camera()
+    turned = Camera(position_m=cam.position_m, yaw_deg=cam.yaw_deg + 5.0,
+                    pitch_deg=cam.pitch_deg, fov_y_deg=cam.fov_y_deg)
+    r = Renderer(ctx, RenderOptions(**OPTIONS))
+    try:
+        r.set_scene(scene)
+        r.set_irradiance(grid)
+        first = r.render(cam, (W, H))
+        image = r.read_aov("beauty")
+        again = r.render(cam, (W, H))
+        assert "gi_irradiance" in first.passes_run
+        assert again.passes_skipped["gi_irradiance"] == "cached: view and grid unchanged"
+        imgcheck.assert_close(r.read_aov("beauty"), image, 0.0, "gi_cached_same")
+        moved = r.render(turned, (W, H))
+        assert "gi_irradiance" in moved.passes_run
+        turned_image = r.read_aov("beauty")
+        assert np.abs(turned_image.astype(int) - image.astype(int)).max() > 10
+        back = r.render(cam, (W, H))       # drawn again for the view it had: the same image
+        assert "gi_irradiance" in back.passes_run
+        imgcheck.assert_close(r.read_aov("beauty"), image, 0.0, "gi_redrawn_same")
+        r.set_irradiance(grid)             # a new upload is a new grid: drawn again
+        assert "gi_irradiance" in r.render(cam, (W, H)).passes_run
+        r.set_irradiance(None)
+        assert r.render(cam, (W, H)).passes_skipped["gi_irradiance"] == "no baked grid"
+    finally:
+        r.release()

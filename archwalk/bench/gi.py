@@ -16,11 +16,16 @@ two rooms sharing a 0.2 m wall, one lit through a window and one sealed (its exa
 is 0): the sealed room's largest baked irradiance over the lit room's mean; and the lighting
 pass at 1280x720 from inside the largest room with the row's grid (`Renderer.set_irradiance`)
 against the same renderer setup without one (the hemisphere ambient), per-pass timing
-(``profile=True``), frames alternating, the median of the pairs' ratios.
+(``profile=True``), frames alternating, the median of the pairs' ratios.  The grid's cost is
+the lighting pass plus the ``gi_irradiance`` pass (the half-size probe lookup and its upsample,
+`archwalk.render.passes.gi_irradiance`), which is cached while the view stands still: measured
+with the view turning 0.2 deg every frame (``lighting_ratio``: what walking and looking around
+cost) and standing still (``lighting_still_ratio``: a still view rendered again).
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import math
@@ -179,21 +184,31 @@ class LightingTimer:
             r.set_scene(scene)
 
     def measure(self, grid, pairs: int) -> dict:
-        """{"gi_ms", "ambient_ms", "ratio"}: medians of the lighting pass's time with ``grid``
-        and without, and the median of the alternating pairs' ratios."""
+        """{"gi_ms", "ambient_ms", "ratio"} with the view turning every frame and
+        {"still_gi_ms", "still_ambient_ms", "still_ratio"} with a still view: medians of the
+        lighting (+ gi_irradiance) passes' time with ``grid`` and without, and the median of
+        the alternating pairs' ratios."""
         self.with_grid.set_irradiance(grid)
         for r in (self.with_grid, self.without):     # compile the variant, draw the shadow map
             r.render(self.camera, self.size, profile=True)
-        gi_ms, ambient_ms = [], []
-        for k in range(pairs):
-            order = (self.with_grid, self.without) if k % 2 == 0 else (self.without, self.with_grid)
-            for r in order:
-                ms = r.render(self.camera, self.size, profile=True).pass_ms.get("lighting",
-                                                                                 math.nan)
-                (gi_ms if r is self.with_grid else ambient_ms).append(ms)
-        ratios = [a / b for a, b in zip(gi_ms, ambient_ms) if b > 0]
-        return {"gi_ms": statistics.median(gi_ms), "ambient_ms": statistics.median(ambient_ms),
-                "ratio": statistics.median(ratios) if ratios else math.nan}
+        turned = copy.deepcopy(self.camera)
+        turned.yaw_deg += 0.2
+        out = {}
+        for prefix, views in (("", (turned, self.camera)), ("still_", (self.camera,))):
+            gi_ms, ambient_ms = [], []
+            for k in range(pairs):
+                view = views[k % len(views)]     # both renderers: another view than before
+                order = ((self.with_grid, self.without) if k % 2 == 0
+                         else (self.without, self.with_grid))
+                for r in order:
+                    ms = r.render(view, self.size, profile=True).pass_ms
+                    cost = ms.get("lighting", math.nan) + ms.get("gi_irradiance", 0.0)
+                    (gi_ms if r is self.with_grid else ambient_ms).append(cost)
+            ratios = [a / b for a, b in zip(gi_ms, ambient_ms) if b > 0]
+            out.update({f"{prefix}gi_ms": statistics.median(gi_ms),
+                        f"{prefix}ambient_ms": statistics.median(ambient_ms),
+                        f"{prefix}ratio": statistics.median(ratios) if ratios else math.nan})
+        return out
 
     def release(self) -> None:
         self.with_grid.release()
@@ -258,7 +273,8 @@ def run(ctx, house, rooms_json, quick: bool, log=print) -> tuple[list[dict], lis
             lighting = timer.measure(result.grid, LIGHTING_PAIRS_QUICK if quick else LIGHTING_PAIRS)
             measured.append((s, result, rel, leak, lighting))
             log(f"  gi {_label(spacing, rays, bounces)}: bake {result.seconds:.1f} s, mean rel. "
-                f"error {rel.mean():.3f}, leak {leak:.4f}, lighting x{lighting['ratio']:.2f}")
+                f"error {rel.mean():.3f}, leak {leak:.4f}, lighting x{lighting['ratio']:.2f} "
+                f"(still view x{lighting['still_ratio']:.2f})")
     finally:
         timer.release()
     base = next((r.seconds for s, r, *_ in measured if s == default), None)
@@ -275,7 +291,8 @@ def run(ctx, house, rooms_json, quick: bool, log=print) -> tuple[list[dict], lis
             inactive_probes=int(result.inactive), rays=int(result.rays),
             rays_per_s=result.rays / result.seconds, trace_s=result.timings.get("trace_s"),
             lighting_gi_ms=lighting["gi_ms"], lighting_ambient_ms=lighting["ambient_ms"],
-            lighting_ratio=lighting["ratio"], reference_paths=paths,
+            lighting_ratio=lighting["ratio"], lighting_still_gi_ms=lighting["still_gi_ms"],
+            lighting_still_ratio=lighting["still_ratio"], reference_paths=paths,
             reference_rel_stderr_median=float(np.median(rel_stderr)),
             reference_rel_stderr_max=float(rel_stderr.max()), points=int(lit.sum())))
     lo, hi = np.round(bounds[0], 2).tolist(), np.round(bounds[1], 2).tolist()
@@ -291,5 +308,7 @@ def run(ctx, house, rooms_json, quick: bool, log=print) -> tuple[list[dict], lis
              "rooms' box with the row's settings",
              f"lighting pass: {LIGHTING_SIZE[0]}x{LIGHTING_SIZE[1]} inside the largest room, "
              "profile=True (ctx.finish() around each pass); ratio = median over alternating "
-             "frame pairs of (with the grid) / (hemisphere ambient)"]
+             "frame pairs of (with the grid: lighting + gi_irradiance) / (hemisphere ambient), "
+             "the view turning 0.2 deg every frame; lighting_still_ratio: the same with a still "
+             "view (gi_irradiance cached)"]
     return rows, notes

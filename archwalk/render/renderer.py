@@ -29,7 +29,7 @@ from archwalk.render.gpu_scene import GpuScene
 from archwalk.render.irradiance import GpuIrradiance
 from archwalk.render.options import RenderOptions
 from archwalk.render.passes import FullscreenProgram, GBufferPass, GlassPass, LightingPass, TonemapPass
-from archwalk.render.passes import AOBlurPass, AOUpsamplePass, SSAOPass
+from archwalk.render.passes import AOBlurPass, AOUpsamplePass, GIIrradiancePass, SSAOPass
 from archwalk.render.passes import FxaaPass, MotionBlurPass, ShadowMapPass
 from archwalk.render.passes.auto_exposure import AutoExposurePass
 from archwalk.render.passes.ssao import read_ao_texture
@@ -45,7 +45,8 @@ AO_AOVS = ("ao", "ao_raw")     # all 1 when SSAO is off (no pass runs for them)
 # earlier one wrote); an LDR post-process joins the chain, whose last running pass writes
 # "beauty" (docs/architecture.md, "How to add a render pass").
 PIPELINE = (ShadowMapPass, GBufferPass, GlassPass, SSAOPass, AOBlurPass, AOUpsamplePass,
-            LightingPass, AutoExposurePass, TonemapPass, FxaaPass, MotionBlurPass)
+            GIIrradiancePass, LightingPass, AutoExposurePass, TonemapPass, FxaaPass,
+            MotionBlurPass)
 MAX_SIZE = 8192
 
 

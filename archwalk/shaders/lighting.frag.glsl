@@ -1,12 +1,12 @@
 // Deferred sun + sky lighting into a linear HDR target; the sky where nothing was drawn.
 // With HAS_SHADOWS the sun term is scaled by the shadow map's visibility (inc_shadow.glsl).
-// With HAS_GI the baked bounce light (inc_gi.glsl) replaces the hemisphere ambient; SSAO then
-// multiplies the baked term (short-range occlusion), never the hemisphere ambient as well.
+// With HAS_GI the baked bounce light (the gi_irradiance pass's full-size image: E / pi, night
+// floor included) replaces the hemisphere ambient; SSAO then multiplies the baked term
+// (short-range occlusion), never the hemisphere ambient as well.
 #include "inc_color.glsl"
 #include "inc_sky.glsl"
 #include "inc_depth.glsl"
 #include "inc_shadow.glsl"
-#include "inc_gi.glsl"
 
 in vec2 v_uv;
 uniform sampler2D u_albedo;
@@ -33,6 +33,9 @@ uniform sampler2D u_glass_over;
 // to the reflected light untouched by shadow, AO or the sun.
 #ifdef HAS_EMISSION
 uniform sampler2D u_emissive;
+#endif
+#ifdef HAS_GI
+uniform sampler2D u_gi_irradiance;   // full size, from the gi_irradiance pass
 #endif
 out vec4 out_hdr;
 
@@ -92,9 +95,7 @@ void main() {
     emitted = texelFetch(u_emissive, px, 0).rgb;
 #endif
 #ifdef HAS_GI
-    // the night floor is not part of the bake: kept as the least light, as the ambient keeps it
-    vec3 baked = max(baked_irradiance(gi_scene_point(world_offset(v_uv, d)), normalize(n)),
-                     u_ambient_floor);
+    vec3 baked = texelFetch(u_gi_irradiance, px, 0).rgb;
     out_hdr = finish(albedo * (u_sun_radiance * max(dot(n, u_sun_dir), 0.0) * sun_vis
                                + baked * ao) + emitted);
 #else

@@ -2,6 +2,7 @@
 
 from archwalk.render.passes.base import FullscreenPass, FullscreenProgram, RenderPass
 from archwalk.render.passes.gbuffer import GBufferPass
+from archwalk.render.passes.gi_irradiance import GIIrradiancePass
 from archwalk.render.passes.glass import GlassPass
 from archwalk.render.passes.lighting import LightingPass
 from archwalk.render.passes.tonemap import TonemapPass
@@ -13,5 +14,5 @@ from archwalk.render.passes.shadow_map import ShadowMapPass
 
 __all__ = ["RenderPass", "FullscreenPass", "FullscreenProgram", "GBufferPass", "LightingPass",
            "GlassPass", "TonemapPass", "SSAOPass", "AOBlurPass",
-           "AOUpsamplePass", "FxaaPass", "MotionBlurPass",
+           "AOUpsamplePass", "GIIrradiancePass", "FxaaPass", "MotionBlurPass",
            "ShadowMapPass"]

@@ -11,8 +11,10 @@ resource ``shadow_map`` available.
 
 With baked bounce light (``frame.irradiance``, a `archwalk.render.irradiance.GpuIrradiance` the
 renderer holds after `Renderer.set_irradiance`) the program variant HAS_GI replaces the
-hemisphere ambient by the probes' irradiance at each pixel's surface (inc_gi.glsl), which SSAO
-multiplies instead; without one the shader is the same as before, bit for bit.
+hemisphere ambient by the probes' irradiance at each pixel's surface, which SSAO multiplies
+instead: one fetch of the full-size ``gi_irradiance`` the gi_irradiance pass made (at half
+resolution, upsampled, cached while the view stands still; `archwalk.render.passes.gi_irradiance`);
+without a grid the shader is the same as before, bit for bit.
 
 With the tone map folded in (``options.fold_tonemap``, the default) the pass also tone-maps,
 heads the LDR chain and folds the tonemap pass: on llvmpipe a full-screen pass boundary costs
@@ -37,6 +39,7 @@ from __future__ import annotations
 from archwalk.render.passes.ao_blur import DEPTH_TOLERANCE, lighting_ao_source
 from archwalk.render.passes.auto_exposure import auto_exposure_active
 from archwalk.render.passes.base import FullscreenProgram, RenderPass
+from archwalk.render.passes.gi_irradiance import RESOURCE as GI_IRRADIANCE
 from archwalk.render.passes.shadow_map import RESOURCE as SHADOW_MAP
 
 G_BUFFER = ("albedo", "normal", "depth")     # read as u_albedo, u_normal, u_depth
@@ -60,6 +63,7 @@ class LightingPass(RenderPass):
         if frame.gpu_scene is not None and frame.gpu_scene.has_emission:
             builder.read_optional("emissive")      # what the G-buffer declares for it
         builder.read_optional(SHADOW_MAP)
+        builder.read_optional(GI_IRRADIANCE)      # written only while a grid is set
         # Automatic exposure measures the HDR image first, so the tone map cannot fold in.
         live = frame.elapsed_s is not None
         if frame.options.fold_tonemap and not auto_exposure_active(frame.options, live):
@@ -111,15 +115,14 @@ class LightingPass(RenderPass):
         emission = graph.available("emissive")
         if emission:
             textures["u_emissive"] = graph.texture("emissive")
-        baked = frame.irradiance
-        if baked is not None:
-            textures.update(baked.textures)
-            values.update(baked.uniforms)
+        baked = graph.available(GI_IRRADIANCE)
+        if baked:
+            textures["u_gi_irradiance"] = graph.imported(GI_IRRADIANCE).texture
         near_map = shadow is not None and shadow.near is not None
         switches = [name for name, on in (("HAS_SHADOWS", shadow is not None),
                                           ("HAS_NEAR_SHADOWS", near_map),
                                           ("TONEMAP", fold_tonemap), ("AO_HALF", ao_half),
-                                          ("GLASS", glass), ("HAS_GI", baked is not None),
+                                          ("GLASS", glass), ("HAS_GI", baked),
                                           ("HAS_EMISSION", emission)) if on]
         if not self.split_sky:
             self._program(*switches).draw(graph.framebuffer(targets), textures, values)
