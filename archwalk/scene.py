@@ -195,7 +195,19 @@ class Scene:
                 yield i, prim
 
     def bounds_scene(self) -> tuple[np.ndarray, np.ndarray]:
-        """(min, max) float64 corners in the scene frame; zeros for an empty scene."""
+        """(min, max) float64 corners in the scene frame; zeros for an empty scene.  Kept
+        between calls while the primitives' position arrays are the same objects of the same
+        shapes (a pass over every vertex costs a fifth of a second on 5 M triangles, and the
+        first frame asks several times); positions are not edited in place once loaded."""
+        key = tuple((id(p.positions), p.positions.shape) for _, p in self.primitives())
+        memo = self.__dict__.get("_bounds_memo")
+        if memo is None or memo[0] != key:
+            memo = (key, self._compute_bounds())
+            self.__dict__["_bounds_memo"] = memo
+        lo, hi = memo[1]
+        return lo.copy(), hi.copy()
+
+    def _compute_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         lo = np.full(3, np.inf)
         hi = np.full(3, -np.inf)
         for _, prim in self.primitives():
