@@ -166,7 +166,7 @@ class BounceLight:
             self._wanted, self._wanted_since_s = target, now_s
         if self._bake is not None and self._bake.target.scene_id != target.scene_id:
             self._stop_bake()             # baking for a model no longer shown
-        result = self._collect(target)
+        result = self._collect()
         if result is not None:
             return result
         if self.shown is not None and self.shown.scene_id != target.scene_id:
@@ -178,7 +178,7 @@ class BounceLight:
             self._bake = _Bake(target, scene, use_cache)
         return False, None
 
-    def _collect(self, target: BakeTarget):
+    def _collect(self):
         """The finished bake's (changed, grid), or None while none has finished."""
         from archwalk.gi.cache import read_grid
 

@@ -70,6 +70,7 @@ class LoadJob(_WorkerProgress):
     done: bool = False
     result: LoadedModel | None = None
     error: str = ""
+    seconds: float = 0.0
     _thread: threading.Thread | None = field(default=None, repr=False)
 
 
@@ -91,23 +92,38 @@ def prepare_model(path: str, load_options, walk_options, progress=None) -> Loade
 
 def start_load(path, load_options, walk_options) -> LoadJob:
     """Start loading ``path`` on a daemon thread (the window may close mid-load)."""
-    from archwalk.errors import InputError
-
     job = LoadJob(path=os.fspath(path))
 
     def work() -> None:
+        job.result = prepare_model(job.path, load_options, walk_options, job.progress)
+
+    return _run_job(job, "archwalk-load", work, f"{job.path}: not enough memory to load this model",
+                    f"{job.path}: internal error while loading")
+
+
+def _run_job(job, thread_name: str, work, memory_line: str, internal: str):
+    """Run ``work()`` for ``job`` on a daemon thread: a bad file (`InputError`), too little
+    memory or an internal error end it with one line in ``job.error`` (the viewer carries on);
+    ``job.seconds`` is how long it ran, ``job.done`` is set last."""
+    import time
+
+    from archwalk.errors import InputError
+
+    def run() -> None:
+        t0 = time.perf_counter()
         try:
-            job.result = prepare_model(job.path, load_options, walk_options, job.progress)
+            work()
         except InputError as exc:
             job.error = exc.one_line()
         except MemoryError:
-            job.error = f"{job.path}: not enough memory to load this model"
-        except Exception as exc:  # noqa: BLE001 - shown in the panel; the viewer carries on
-            job.error = f"{job.path}: internal error while loading: {type(exc).__name__}: {exc}"
+            job.error = memory_line
+        except Exception as exc:  # noqa: BLE001 - shown in the window; the view carries on
+            job.error = f"{internal}: {type(exc).__name__}: {exc}"
         finally:
+            job.seconds = time.perf_counter() - t0
             job.done = True
 
-    job._thread = threading.Thread(target=work, name="archwalk-load", daemon=True)
+    job._thread = threading.Thread(target=run, name=thread_name, daemon=True)
     job._thread.start()
     return job
 
@@ -195,29 +211,18 @@ def start_collision(scene, settings, replayer=None, gate=None) -> CollisionJob:
     `archwalk.app.walker.make_controller` for ``settings`` and ``replayer``).  ``gate``: a
     `threading.Event` the job waits for before it starts (tests: a first start held as long as
     they need)."""
-    import time
-
     job = CollisionJob()
 
     def work() -> None:
-        t0 = time.perf_counter()
-        try:
-            if gate is not None:
-                gate.wait()
-            precompile(lambda fraction, message: job.progress(0.9 * fraction, message))
-            job.progress(0.9, "building the collision structure")
-            job.caster, job.controller = _walking(scene, settings, replayer)
-        except MemoryError:
-            job.error = "not enough memory for the collision structure: walking is off"
-        except Exception as exc:  # noqa: BLE001 - shown in the window; the view carries on
-            job.error = f"internal error while preparing collision: {type(exc).__name__}: {exc}"
-        finally:
-            job.seconds = time.perf_counter() - t0
-            job.done = True
+        if gate is not None:
+            gate.wait()
+        precompile(lambda fraction, message: job.progress(0.9 * fraction, message))
+        job.progress(0.9, "building the collision structure")
+        job.caster, job.controller = _walking(scene, settings, replayer)
 
-    job._thread = threading.Thread(target=work, name="archwalk-collision", daemon=True)
-    job._thread.start()
-    return job
+    return _run_job(job, "archwalk-collision", work,
+                    "not enough memory for the collision structure: walking is off",
+                    "internal error while preparing collision")
 
 
 def _walking(scene, settings, replayer):
@@ -250,15 +255,7 @@ def start_caster(scene, walk_options) -> CasterJob:
     job = CasterJob(scene=scene)
 
     def work() -> None:
-        try:
-            job.caster = walk_caster(scene, walk_options)
-        except MemoryError:
-            job.error = "not enough memory for the collision structure"
-        except Exception as exc:  # noqa: BLE001 - shown in the panel; the old caster stays
-            job.error = f"internal error while building collision: {type(exc).__name__}: {exc}"
-        finally:
-            job.done = True
+        job.caster = walk_caster(scene, walk_options)
 
-    job._thread = threading.Thread(target=work, name="archwalk-caster", daemon=True)
-    job._thread.start()
-    return job
+    return _run_job(job, "archwalk-caster", work, "not enough memory for the collision structure",
+                    "internal error while building collision")

@@ -30,10 +30,10 @@ import numpy as np
 
 from archwalk.errors import InputError
 from archwalk.loaders.gltf_mesh import MAX_SCENE_VERTICES
-from archwalk.loaders.raw import Progress, RawObject, RawPrimitive, RawRoom, RawScene, RawStorey
+from archwalk.loaders.raw import (MAX_FILE_BYTES, Progress, RawObject, RawPrimitive, RawRoom,
+                                  RawScene, RawStorey, checked_file_size)
 from archwalk.scene import AlphaMode, Material, SitePlace
 
-MAX_FILE_BYTES = 4 * 1024 ** 3
 SCHEMAS = ("IFC2X3", "IFC4", "IFC4X3")
 # An element beyond this distance from the origin (metres) is a broken placement: Earth's
 # projected coordinates (UTM northings) stay under 1e7 m.
@@ -60,7 +60,7 @@ def read(path: str, progress: Progress = None) -> RawScene:
     Raises InputError for anything that cannot be read or has no buildable geometry.
     """
     path = os.fspath(path)
-    _check_size(path)
+    checked_file_size(path)
     is_zip = path.lower().endswith(".ifczip")
     head, tail = _zip_ends(path) if is_zip else _file_ends(path)
     schema = _check_step(path, head, tail)
@@ -86,17 +86,6 @@ def read(path: str, progress: Progress = None) -> RawScene:
 def _reason(exc: BaseException) -> str:
     text = " ".join(str(exc).split()) or type(exc).__name__
     return text[:200]
-
-
-def _check_size(path: str) -> None:
-    try:
-        size = os.path.getsize(path)
-    except OSError as exc:
-        raise InputError(path, exc.strerror or str(exc)) from None
-    if size == 0:
-        raise InputError(path, "the file is empty")
-    if size > MAX_FILE_BYTES:
-        raise InputError(path, f"file is {size} bytes; files over 4 GiB are not read")
 
 
 def _file_ends(path: str) -> tuple[bytes, bytes]:

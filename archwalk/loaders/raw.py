@@ -9,12 +9,30 @@ missing normals and the float64 offset to `archwalk.loaders.normalize`.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
 import numpy as np
 
+from archwalk.errors import InputError
 from archwalk.scene import Material, SitePlace
+
+MAX_FILE_BYTES = 4 * 1024 ** 3     # larger files are refused before anything is read
+
+
+def checked_file_size(path: str) -> int:
+    """The size in bytes of the model file ``path``; InputError (one line) when it cannot be
+    read, is empty or is larger than `MAX_FILE_BYTES`."""
+    try:
+        size = os.path.getsize(path)
+    except OSError as exc:
+        raise InputError(path, exc.strerror or str(exc)) from None
+    if size == 0:
+        raise InputError(path, "the file is empty")
+    if size > MAX_FILE_BYTES:
+        raise InputError(path, f"file is {size} bytes; files over 4 GiB are not read")
+    return size
 
 # progress(fraction in [0, 1], message) — called now and then by slow readers.
 Progress = Optional[Callable[[float, str], None]]

@@ -44,6 +44,7 @@ from archwalk.loaders.gltf_uri import UriError, describe
 from archwalk.loaders.images import TextureError
 from archwalk.loaders.raw import Progress, RawObject, RawPrimitive, RawScene
 from archwalk.loaders.texture_files import texture_from_uri
+from archwalk.loaders.threejs_legacy_materials import json_number
 from archwalk.loaders.threejs_legacy_read import is_legacy
 from archwalk.loaders.threejs_legacy_read import read_document as read_legacy
 from archwalk.loaders.threejs_geometry import (GeometryError, LocalGeometry, typed_array,
@@ -229,13 +230,7 @@ class _Reader:
                      for s in (16, 8, 0))
 
     def _num(self, spec: dict, key: str, default: float, where: str) -> float:
-        value = spec.get(key, default)
-        if value is None:
-            return default
-        if (not isinstance(value, (int, float)) or isinstance(value, bool)
-                or not math.isfinite(value)):
-            raise self.error(f"{where}: '{key}' must be a number, not {value!r}")
-        return float(value)
+        return json_number(spec, key, default, where, self.error)
 
     def _image(self, uuid, where: str) -> tuple[Texture | None, str]:
         if not isinstance(uuid, str):

@@ -18,6 +18,18 @@ from archwalk.loaders.mtl import srgb_to_linear
 from archwalk.loaders.texture_files import texture_from_uri
 from archwalk.scene import AlphaMode, Material, Texture
 
+def json_number(spec: dict, key: str, default: float, where: str, error) -> float:
+    """``spec[key]`` as a finite float (``default`` when absent or null); ``error(message)``
+    makes the exception raised for anything else (both three.js readers use it)."""
+    value = spec.get(key, default)
+    if value is None:
+        return default
+    if (not isinstance(value, (int, float)) or isinstance(value, bool)
+            or not math.isfinite(value)):
+        raise error(f"{where}: '{key}' must be a number, not {value!r}")
+    return float(value)
+
+
 class MaterialRef:
     """A material of the RawScene as a mesh uses it: index, uv transform (3x3, three.js uv ->
     glTF uv) and whether three.js draws its back side."""
@@ -75,13 +87,7 @@ class LegacyContext:
         return texture, label
 
     def number(self, spec: dict, key: str, default: float, where: str) -> float:
-        value = spec.get(key, default)
-        if value is None:
-            return default
-        if (not isinstance(value, (int, float)) or isinstance(value, bool)
-                or not math.isfinite(value)):
-            raise self.error(f"{where}: '{key}' must be a number, not {value!r}")
-        return float(value)
+        return json_number(spec, key, default, where, self.error)
 
     def pair(self, spec: dict, key: str, where: str):
         value = spec.get(key)

@@ -24,7 +24,7 @@ from archwalk.errors import InputError
 from archwalk.loaders.gltf_mesh import MAX_SCENE_VERTICES
 from archwalk.loaders.images import MAX_TEXTURE_PIXELS, MAX_TEXTURE_SIDE
 from archwalk.loaders.mtl import DEFAULT_GREY, srgb_to_linear
-from archwalk.loaders.raw import Progress, RawObject, RawPrimitive, RawScene
+from archwalk.loaders.raw import Progress, RawObject, RawPrimitive, RawScene, checked_file_size
 from archwalk.scene import AlphaMode, Material, Texture
 
 FORMATS = {".ply": "ply", ".stl": "stl", ".off": "off", ".3mf": "3mf", ".dae": "dae"}
@@ -34,7 +34,6 @@ _3MF_UNITS = {"micron": ("mm", 0.001), "millimeter": ("mm", 1.0), "centimeter": 
               "inch": ("in", 1.0), "foot": ("ft", 1.0), "meter": ("m", 1.0)}
 # Metres per unit -> unit name, for COLLADA's <unit meter="...">.
 _METRE_UNITS = {1.0: "m", 0.01: "cm", 0.001: "mm", 0.0254: "in", 0.3048: "ft"}
-MAX_FILE_BYTES = 4 * 1024 ** 3
 # Format -> (module trimesh's reader imports, its PyPI name); the extra of the same name in
 # pyproject.toml installs it.
 OPTIONAL_PACKAGES = {"3mf": ("lxml", "lxml"), "dae": ("collada", "pycollada")}
@@ -52,16 +51,12 @@ def read(path: str, progress: Progress = None) -> RawScene:
     if fmt is None:
         raise InputError(path, f"'{ext}' is not a format this reader knows "
                                f"({', '.join(sorted(FORMATS))})")
+    size = checked_file_size(path)
     try:
-        size = os.path.getsize(path)
         with open(path, "rb") as fh:
             head = fh.read(65536)
     except OSError as exc:
         raise InputError(path, exc.strerror or str(exc)) from None
-    if size == 0:
-        raise InputError(path, "the file is empty")
-    if size > MAX_FILE_BYTES:
-        raise InputError(path, f"file is {size} bytes; files over 4 GiB are not read")
     if fmt == "stl":
         _check_binary_stl(path, head, size)
     if fmt == "ply":
