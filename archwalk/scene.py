@@ -240,14 +240,21 @@ class Scene:
 
     def triangle_soup(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """All triangles as (vertices float64 (T,3,3) scene frame, object index (T,) int32,
-        material index (T,) int32) — what the ray caster and the tests consume."""
-        tris, obj_ids, mat_ids = [], [], []
+        material index (T,) int32) — what the ray caster and the tests consume.
+
+        Filled primitive by primitive into arrays made at their full size: no per-primitive
+        float64 copies kept for a concatenation, which doubled the peak (72 bytes a triangle)."""
+        total = sum(p.triangle_count for _, p in self.primitives())
+        tris = np.empty((total, 3, 3), np.float64)
+        obj_ids = np.empty(total, np.int32)
+        mat_ids = np.empty(total, np.int32)
+        row = 0
         for i, prim in self.primitives():
-            if prim.triangle_count == 0:
+            n = prim.triangle_count
+            if n == 0:
                 continue
-            tris.append(prim.positions.astype(np.float64)[prim.indices])
-            obj_ids.append(np.full(prim.triangle_count, i, dtype=np.int32))
-            mat_ids.append(np.full(prim.triangle_count, prim.material, dtype=np.int32))
-        if not tris:
-            return np.zeros((0, 3, 3)), np.zeros(0, np.int32), np.zeros(0, np.int32)
-        return np.concatenate(tris), np.concatenate(obj_ids), np.concatenate(mat_ids)
+            tris[row:row + n] = prim.positions[prim.indices]   # float32 -> float64 is exact
+            obj_ids[row:row + n] = i
+            mat_ids[row:row + n] = prim.material
+            row += n
+        return tris, obj_ids, mat_ids

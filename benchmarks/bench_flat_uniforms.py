@@ -29,7 +29,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-import archwalk.render.shaders as shaders  # noqa: E402
 from archwalk.render.context import create_offscreen_context  # noqa: E402
 
 VERTEX = """#version 330 core

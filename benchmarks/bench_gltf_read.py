@@ -1,7 +1,7 @@
 """Read time of a ~500k-triangle GLB (normals + uvs): archwalk.loaders.gltf vs trimesh.load."""
 import os, tempfile, statistics, sys, time
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-import numpy as np, trimesh
+import trimesh
 from archwalk.loaders import gltf
 
 parts = []

@@ -4,8 +4,11 @@ range per primitive, textures, and per-object / per-primitive bounds for culling
 Why merged buffers: a single vertex array per program means no rebinding between draws; the
 object id travels as a per-draw uniform, so the id buffer still names every object.
 
-Vertex layout (32 bytes, interleaved): position 3f (scene frame, m), normal 3f, uv 2f (zeros
-for primitives without uvs — their materials never sample a texture then).
+Vertex layout (`archwalk.render.vertex_format`): 16 bytes interleaved, position 3f (scene
+frame, m) and the normal in octahedral encoding 2 x int16; uvs 2f in a second buffer, made only
+when some primitive has them (its rows for primitives without uvs are never read: their
+materials never sample a texture).  Both are written primitive by primitive into buffers
+reserved at their full size, so the upload holds no whole-scene temporary.
 Emission (`Material.emissive_rgb`, its texture) rides along on each material; ``has_emission``
 says whether any opaque or MASK draw gives off light, so frames of scenes without it pay nothing
 for it (the G-buffer's ``emissive`` target is declared only then; glass emits in its own pass).  A material with an emissive texture
@@ -22,11 +25,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from archwalk.render.vertex_format import (BYTES_PER_UV, BYTES_PER_VERTEX, UV_FORMAT,
+                                           VERTEX_FORMAT, pack_vertices)
 from archwalk.scene import AlphaMode, Scene, Texture
 
 GL_SRGB8_ALPHA8 = 0x8C43
-VERTEX_FORMAT = "3f 3f 2f"
-VERTEX_FORMAT_NO_UV = "3f 3f 8x"
+_UPLOAD_ROWS = 1 << 16     # vertices / triangles written per buffer write (~1 MB temporaries)
 
 
 def _usable(tex) -> bool:
@@ -81,7 +85,7 @@ class GpuScene:
         self._vaos: dict[int, tuple[object, object]] = {}
         self._untextured: dict[int, int] = {}
         self.materials = self._upload_materials(scene)
-        self.vbo = self.ibo = None
+        self.vbo = self.ibo = self.uv_vbo = None
         self.draws: list[DrawItem] = []
         # Grows whenever parts move (door leaves, `archwalk.render.moving_parts`): the shadow
         # map's cache key holds it.
@@ -150,35 +154,62 @@ class GpuScene:
         return out
 
     def _upload_geometry(self, scene: Scene) -> None:
-        chunks, index_chunks = [], []
+        placed = []   # (primitive, first vertex)
         base = 0
         first = 0
+        any_uv = False
         for obj_index, prim in scene.primitives():
             n_vert = len(prim.positions)
             if prim.triangle_count == 0 or n_vert == 0:
                 continue
-            verts = np.zeros((n_vert, 8), dtype=np.float32)
-            verts[:, 0:3] = prim.positions
-            verts[:, 3:6] = prim.normals
             has_uv = prim.uvs is not None and len(prim.uvs) == n_vert
-            if has_uv:
-                verts[:, 6:8] = prim.uvs
+            any_uv = any_uv or has_uv
             material = prim.material if 0 <= prim.material < len(self.materials) else 0
             if not has_uv and self.materials[material].textured:
                 # A textured material on a primitive without uvs: sample one texel (uv 0,0)
                 # would be arbitrary, so this primitive uses the base colour only.
                 material = self._untextured_copy(material)
-            indices = prim.indices.astype(np.uint32).reshape(-1) + np.uint32(base)
-            chunks.append(verts)
-            index_chunks.append(indices)
-            pos = prim.positions.astype(np.float64)
-            self.draws.append(DrawItem(obj_index, material, first, len(indices),
-                                       prim.triangle_count, pos.min(axis=0), pos.max(axis=0)))
+            count = 3 * prim.triangle_count
+            # min/max of float32 are exact: no float64 copy of the positions needed
+            self.draws.append(DrawItem(obj_index, material, first, count, prim.triangle_count,
+                                       prim.positions.min(axis=0).astype(np.float64),
+                                       prim.positions.max(axis=0).astype(np.float64)))
+            placed.append((prim, base))
             base += n_vert
-            first += len(indices)
-        if chunks:
-            self.vbo = self.ctx.buffer(np.concatenate(chunks).tobytes())
-            self.ibo = self.ctx.buffer(np.concatenate(index_chunks).tobytes())
+            first += count
+        if not placed:
+            return
+        self.vbo = self.ctx.buffer(reserve=base * BYTES_PER_VERTEX)
+        self.ibo = self.ctx.buffer(reserve=first * 4)
+        self.uv_vbo = self.ctx.buffer(reserve=base * BYTES_PER_UV) if any_uv else None
+        index_offset = 0
+        for prim, vertex0 in placed:
+            self._write_vertices(prim, vertex0, prim.positions, prim.normals, with_uvs=True)
+            tris = prim.indices.reshape(-1, 3)
+            for s in range(0, len(tris), _UPLOAD_ROWS):
+                chunk = np.add(tris[s:s + _UPLOAD_ROWS], vertex0, dtype=np.uint32,
+                               casting="unsafe")
+                self.ibo.write(chunk, offset=index_offset)
+                index_offset += chunk.nbytes
+
+    def _write_vertices(self, prim, vertex0: int, positions, normals, with_uvs: bool) -> None:
+        """Write ``positions`` / ``normals`` ((N, 3), scene frame) at vertex ``vertex0`` of the
+        buffer in chunks, and ``prim``'s uvs when ``with_uvs``."""
+        n_vert = len(positions)
+        for s in range(0, n_vert, _UPLOAD_ROWS):
+            e = min(n_vert, s + _UPLOAD_ROWS)
+            self.vbo.write(pack_vertices(positions[s:e], normals[s:e]),
+                           offset=(vertex0 + s) * BYTES_PER_VERTEX)
+        if with_uvs and self.uv_vbo is not None and prim.uvs is not None \
+                and len(prim.uvs) == n_vert:
+            self.uv_vbo.write(np.ascontiguousarray(prim.uvs, dtype=np.float32),
+                              offset=vertex0 * BYTES_PER_UV)
+
+    def rewrite_vertices(self, prim, vertex0: int, positions, normals) -> None:
+        """Put ``positions`` / ``normals`` ((N, 3), scene frame) in place of ``prim``'s
+        vertices, which start at vertex ``vertex0`` of the buffer (moving parts); uvs stay."""
+        if self.vbo is not None:
+            self._write_vertices(prim, vertex0, positions, normals, with_uvs=False)
 
     def _untextured_copy(self, material: int) -> int:
         """Index of an untextured twin of ``material`` (made once per material)."""
@@ -196,10 +227,9 @@ class GpuScene:
             return None
         key = id(program)
         if key not in self._vaos:
-            if textured:
-                content = [(self.vbo, VERTEX_FORMAT, "in_position", "in_normal", "in_uv")]
-            else:
-                content = [(self.vbo, VERTEX_FORMAT_NO_UV, "in_position", "in_normal")]
+            content = [(self.vbo, VERTEX_FORMAT, "in_position", "in_normal")]
+            if textured and self.uv_vbo is not None:
+                content.append((self.uv_vbo, UV_FORMAT, "in_uv"))
             # skip_errors: a program may not use every attribute (a depth-only one drops normals)
             vao = self.ctx.vertex_array(program, content, index_buffer=self.ibo,
                                         index_element_size=4, skip_errors=True)
@@ -218,8 +248,8 @@ class GpuScene:
         for tex in self._textures:
             tex.release()
         self._textures.clear()
-        for buf in (self.vbo, self.ibo):
+        for buf in (self.vbo, self.ibo, self.uv_vbo):
             if buf is not None:
                 buf.release()
-        self.vbo = self.ibo = None
+        self.vbo = self.ibo = self.uv_vbo = None
         self.draws = []

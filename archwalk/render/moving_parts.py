@@ -4,7 +4,8 @@ A part is a set of rows of ``Scene.triangle_soup()`` (for a door leaf,
 `archwalk.walk.doors.DoorLeaf.rows`) and its pose a 4x4 model matrix (scene frame, metres,
 column vectors) from where the scene has it.  `MovingParts.set_poses` transforms the parts'
 vertices (positions by the matrix, normals by its rotation) from the scene's own arrays and
-writes the primitives that hold them back into the scene's vertex buffer, so every pass that
+writes the primitives that hold them back into the scene's vertex buffer
+(`GpuScene.rewrite_vertices`, in its compact format; uvs do not change), so every pass that
 draws the scene — G-buffer and its depth and id outputs, shadow map, glass, occlusion boxes —
 sees the part where it is, with no per-draw matrix and nothing changed for static geometry.
 The draws' and objects' bounds follow (culling), and ``GpuScene.pose_version`` grows, which is
@@ -17,8 +18,6 @@ stay (a leaf found by `archwalk.walk.doors` is a connected piece of its own, so 
 from __future__ import annotations
 
 import numpy as np
-
-FLOATS_PER_VERTEX = 8   # the GpuScene layout: position 3f, normal 3f, uv 2f (or 8 bytes unused)
 
 
 class MovingParts:
@@ -66,12 +65,7 @@ class MovingParts:
                 if m is not None:
                     pos[verts] = pos[verts] @ m[:3, :3].T + m[:3, 3]
                     nrm[verts] = nrm[verts] @ m[:3, :3].T
-            block = np.zeros((len(pos), FLOATS_PER_VERTEX), np.float32)
-            block[:, 0:3] = pos
-            block[:, 3:6] = nrm
-            if prim.uvs is not None and len(prim.uvs) == len(pos):
-                block[:, 6:8] = prim.uvs
-            gs.vbo.write(block.tobytes(), offset=first * FLOATS_PER_VERTEX * 4)
+            gs.rewrite_vertices(prim, first, pos, nrm)
             draw = gs.draws[draw_index]
             draw.lo, draw.hi = pos.min(axis=0), pos.max(axis=0)
         self._refresh_bounds()

@@ -2,7 +2,7 @@
 // moved to be relative to the eye before any projection (camera-relative rendering): both
 // in_position and u_eye_offset are small numbers even for a model placed at 1e6 m.
 in vec3 in_position;      // scene frame, metres
-in vec3 in_normal;        // unit, world axes
+in vec2 in_normal;        // unit, world axes, octahedral code as int16 (archwalk.render.vertex_format)
 #ifdef HAS_TEXTURE
 in vec2 in_uv;            // glTF convention: (0, 0) = the image's top-left
 out vec2 v_uv;
@@ -12,10 +12,19 @@ uniform mat4 u_view_proj_rot;   // projection * camera rotation (no translation)
 out vec3 v_normal;
 out vec3 v_offset;              // eye -> vertex, world axes, metres
 
+// The octahedral code's inverse (vertex_format.octahedral_decode does the same in numpy).
+vec3 oct_decode(vec2 code) {
+    vec2 f = code / 32767.0;
+    vec3 n = vec3(f, 1.0 - abs(f.x) - abs(f.y));
+    float t = max(-n.z, 0.0);
+    n.xy += vec2(n.x >= 0.0 ? -t : t, n.y >= 0.0 ? -t : t);
+    return normalize(n);
+}
+
 void main() {
     vec3 rel = in_position + u_eye_offset;
     v_offset = rel;
-    v_normal = in_normal;
+    v_normal = oct_decode(in_normal);
 #ifdef HAS_TEXTURE
     v_uv = in_uv;
 #endif
