@@ -24,6 +24,7 @@ def fake_viewer(scene, controller, caster=None, settings: Settings | None = None
         load_error="", collision_error="", walkable=caster is not None, room_line=RoomLine(),
         pick_mode=None, pick_message="", frame_times_ms=[], stats=LoopStats(), profile=False,
         last_frame_stats=None, bounce=BounceLight(), inspect_wanted=False, inspected=None, tape_points=[],
+        renderer=None,
         events=events, push=events.append, invalidate=lambda: None)
 
 

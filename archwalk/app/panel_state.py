@@ -72,6 +72,7 @@ class PanelState:
     frames_rendered: int
     frames: int
     collision_text: str
+    lod_text: str            # `Renderer.lod_status`
     bounce: object           # `archwalk.app.bounce_light.BounceStatus`
     scene: SceneSummary
     memory_mb: float
@@ -103,6 +104,7 @@ def panel_state(viewer, scene_summary: SceneSummary, memory_mb: float) -> PanelS
         rate_text=viewer.stats.rate_text(), profile=viewer.profile,
         frame_stats=viewer.last_frame_stats, frames_rendered=viewer.stats.rendered,
         frames=viewer.stats.frames, collision_text=viewer.stats.collision_text(),
+        lod_text=viewer.renderer.lod_status() if viewer.renderer is not None else "",
         bounce=viewer.bounce.status(),
         scene=scene_summary, memory_mb=memory_mb,
         inspect_on=viewer.inspect_wanted, inspected=viewer.inspected,

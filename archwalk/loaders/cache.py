@@ -179,17 +179,27 @@ def store(key: str, scene: Scene, dependencies: typing.Iterable[str] = (),
     meta["dependencies"] = [_stat_record(d) for d in dependencies]
     meta["key"] = key
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
-    folder = cache_dir()
+    target = write_npz(entry_path(key), arrays)
+    if target is None:
+        return None
+    evict(max_bytes, keep=target)
+    return target
+
+
+def write_npz(target: Path, arrays: dict) -> Path | None:
+    """Write ``arrays`` (name -> numpy array) as the uncompressed .npz ``target``: to a temp
+    file in its folder, then moved into place, so a reader never sees half an entry.  Returns
+    ``target``, or None when the folder is not writable (caching is best effort)."""
     tmp_name = None
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=".", suffix=".tmp",
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=target.parent, prefix=".", suffix=".tmp",
                                          delete=False) as fh:
             tmp_name = fh.name
             np.savez(fh, **arrays)
-        target = entry_path(key)
         os.replace(tmp_name, target)
         tmp_name = None
+        return target
     except OSError:
         return None
     finally:
@@ -198,9 +208,6 @@ def store(key: str, scene: Scene, dependencies: typing.Iterable[str] = (),
                 os.unlink(tmp_name)
             except OSError:
                 pass
-    evict(max_bytes, keep=target)
-    return target
-
 
 def _pack(scene: Scene):
     textures: list[Texture] = []

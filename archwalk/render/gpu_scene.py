@@ -70,6 +70,7 @@ class DrawItem:
     triangles: int
     lo: np.ndarray   # float64 (3,), scene frame
     hi: np.ndarray
+    base_vertex: int = 0   # the primitive's first vertex in the shared vertex buffer
 
 
 class GpuScene:
@@ -90,6 +91,7 @@ class GpuScene:
         # Grows whenever parts move (door leaves, `archwalk.render.moving_parts`): the shadow
         # map's cache key holds it.
         self.pose_version = 0
+        self.lod = None   # archwalk.render.lod.GpuLod once the levels of detail are attached
         self._upload_geometry(scene)
         n = len(scene.objects)
         self.object_lo = np.full((n, 3), np.inf)
@@ -173,7 +175,7 @@ class GpuScene:
             # min/max of float32 are exact: no float64 copy of the positions needed
             self.draws.append(DrawItem(obj_index, material, first, count, prim.triangle_count,
                                        prim.positions.min(axis=0).astype(np.float64),
-                                       prim.positions.max(axis=0).astype(np.float64)))
+                                       prim.positions.max(axis=0).astype(np.float64), base))
             placed.append((prim, base))
             base += n_vert
             first += count
@@ -221,17 +223,19 @@ class GpuScene:
         return self._untextured[material]
 
     # -- use -----------------------------------------------------------------------------
-    def vertex_array(self, program, textured: bool):
-        """The (cached) vertex array binding the scene's buffers to ``program``; None if empty."""
+    def vertex_array(self, program, textured: bool, index_buffer=None):
+        """The (cached) vertex array binding the scene's buffers to ``program``; None if empty.
+        ``index_buffer``: another index buffer over the same vertices (levels of detail)."""
         if self.vbo is None:
             return None
-        key = id(program)
+        key = id(program) if index_buffer is None else (id(program), id(index_buffer))
         if key not in self._vaos:
             content = [(self.vbo, VERTEX_FORMAT, "in_position", "in_normal")]
             if textured and self.uv_vbo is not None:
                 content.append((self.uv_vbo, UV_FORMAT, "in_uv"))
             # skip_errors: a program may not use every attribute (a depth-only one drops normals)
-            vao = self.ctx.vertex_array(program, content, index_buffer=self.ibo,
+            indices = self.ibo if index_buffer is None else index_buffer
+            vao = self.ctx.vertex_array(program, content, index_buffer=indices,
                                         index_element_size=4, skip_errors=True)
             # keep the program referenced so id(program) cannot be reused while cached
             self._vaos[key] = (vao, program)
@@ -242,6 +246,9 @@ class GpuScene:
         return sum(d.triangles for d in self.draws)
 
     def release(self) -> None:
+        if self.lod is not None:
+            self.lod.release()
+            self.lod = None
         for vao, _ in self._vaos.values():
             vao.release()
         self._vaos.clear()

@@ -42,6 +42,13 @@ class RenderOptions:
              "and every other object's bounding box is tested against their depth, so "
              "nothing appears a frame late (`render.occlusion`); only on frames with 100 000 "
              "triangles or more in view, where it pays.")
+    lod_pixel_error: float = option(
+        1.0, lo=0.0, hi=16.0, unit="px", label="Level of detail (pixel error)",
+        help="distant clusters of big primitives are drawn simplified when their geometric "
+             "error projects to less than this many pixels (shadow-map texels in the shadow "
+             "maps); 0 = always full detail.  A live view makes the levels in the background "
+             "after loading and switches them on when ready; they are cached (needs "
+             "meshoptimizer: pip install \"archwalk[lod]\").")
     anisotropy: float = option(
         8.0, lo=1.0, hi=16.0, label="Anisotropic filtering",
         help="maximum anisotropic texture filtering (1 = off); ignored on llvmpipe, where it "

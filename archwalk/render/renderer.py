@@ -27,6 +27,7 @@ from archwalk.render.gl_extras import GLExtras
 from archwalk.render.gpu_timing import METHOD_NONE, PassTimer, probe_timer_queries
 from archwalk.render.gpu_scene import GpuScene
 from archwalk.render.irradiance import GpuIrradiance
+from archwalk.render.lod import GpuLod, LodJob, status_text
 from archwalk.render.options import RenderOptions
 from archwalk.render.passes import FullscreenProgram, GBufferPass, GlassPass, LightingPass, TonemapPass
 from archwalk.render.passes import AOBlurPass, AOUpsamplePass, GIIrradiancePass, SSAOPass
@@ -79,6 +80,7 @@ class Renderer:
         self.timer_probe = "not probed (no profiled frame yet)"
         self.frame_s: float | None = None     # live view: seconds per frame (advance_time)
         self._last_passes: list = []          # the passes the last frame ran
+        self.lod_job: LodJob | None = None    # levels of detail in the making (render.lod)
 
     def _float_depth(self, texture) -> None:
         if self._uses_reversed_z():
@@ -102,8 +104,44 @@ class Renderer:
             self.gpu_scene.release()
             self.gpu_scene = None
         self._last = None
+        self.lod_job = None
         if scene is not None:
             self.gpu_scene = GpuScene(self.ctx, scene, anisotropy=self.options.anisotropy)
+
+    def _update_lod(self, start: bool) -> None:
+        """Attach the levels of detail once made; with ``start``, start making them (a
+        background thread, `render.lod.LodJob`) if not yet started.  A live view starts them
+        on its first frame; a still (never `advance_time`d) only through `wait_for_lod`, as
+        making them costs more than one frame."""
+        scene = self.gpu_scene
+        if scene is None or scene.vbo is None or self.options.lod_pixel_error <= 0.0:
+            return
+        if self.lod_job is None:
+            if not start:
+                return
+            self.lod_job = LodJob(scene.scene)
+        elif self.lod_job.done and scene.lod is None and self.lod_job.result is not None:
+            result, self.lod_job.result = self.lod_job.result, None    # attached once
+            if len(result.lo):       # a scene of small primitives has none
+                try:
+                    scene.lod = GpuLod(scene, result)
+                except ValueError:   # levels of another scene: keep full detail
+                    return
+                self._last = None
+
+    def lod_status(self) -> str:
+        """One line on the levels of detail (`render.lod.status_text`)."""
+        gpu_lod = self.gpu_scene.lod if self.gpu_scene is not None else None
+        return status_text(self.lod_job, gpu_lod, self.options.lod_pixel_error)
+
+    def wait_for_lod(self, timeout_s: float | None = None) -> bool:
+        """Make (or read from the cache) and attach the levels of detail now; whether they
+        are attached (False with ``lod_pixel_error`` 0, or without meshoptimizer)."""
+        self._update_lod(start=True)
+        if self.lod_job is None or not self.lod_job.wait(timeout_s):
+            return False
+        self._update_lod(start=False)
+        return self.gpu_scene is not None and self.gpu_scene.lod is not None
 
     def set_irradiance(self, grid) -> None:
         """Use the baked bounce light ``grid`` (an `archwalk.gi.probes.ProbeGrid` in the current
@@ -201,6 +239,7 @@ class Renderer:
         if not self.options.ssao:       # no pass produces AO: read_aov gives all-1 images
             sinks = tuple(s for s in sinks if s not in AO_AOVS) or ("beauty",)
         self.graph.set_size((w, h))
+        self._update_lod(start=self.frame_s is not None)
         near, far = self.near_far(camera)
         frame = Frame.build((w, h), camera, self.gpu_scene, self.options, reversed_z,
                             near, far, history=self.camera_history)

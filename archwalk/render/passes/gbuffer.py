@@ -19,6 +19,9 @@
 Two program variants: with and without ``HAS_TEXTURE`` (untextured materials never sample).
 Single-sided materials cull back faces; double-sided ones do not and flip the normal.
 With ``occlusion_culling`` objects hidden behind others are not drawn (`render.occlusion`).
+With levels of detail attached (`render.lod`) and ``lod_pixel_error`` > 0, distant clusters are
+drawn simplified, and clusters outside the view frustum not at all, except on frames writing
+object ids (picking always sees full detail).
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ import numpy as np
 from archwalk.render.frame import set_uniforms
 from archwalk.render.framegraph import ResourceDesc
 from archwalk.render import occlusion
+from archwalk.render.lod import NOT_DRAWN, levels_for_view
+from archwalk.render.projection import boxes_outside_frustum, projection_matrix
 from archwalk.render.passes.base import RenderPass
 from archwalk.render.shaders import build_program
 from archwalk.scene import AlphaMode
@@ -35,9 +40,11 @@ from archwalk.scene import AlphaMode
 GL_FRAMEBUFFER_SRGB = 0x8DB9
 
 
-def draw_scene_items(ctx, frame, programs, items, material_uniforms, program_key=None) -> None:
+def draw_scene_items(ctx, frame, programs, items, material_uniforms, program_key=None,
+                     lod_levels=None) -> None:
     """Draw ``items`` (DrawItems) with ``programs[program_key(material)]`` (default: the
-    material's ``textured``); shared by G-buffer and glass."""
+    material's ``textured``); shared by G-buffer and glass.  ``lod_levels``: (clusters,) level
+    per cluster of ``frame.gpu_scene.lod`` (`archwalk.render.lod`), None = full detail."""
     scene = frame.gpu_scene
     if scene is None or scene.vbo is None:
         return
@@ -63,11 +70,43 @@ def draw_scene_items(ctx, frame, programs, items, material_uniforms, program_key
             material.emissive_texture.use(location=1)
             program["u_emissive_texture"].value = 1
         set_uniforms(program, material_uniforms(item, material))
-        vao.render(ctx.TRIANGLES, vertices=item.count, first=item.first)
-        frame.draw_calls += 1
-        frame.triangles += item.triangles
+        if lod_levels is not None and scene.lod.has(item):
+            _draw_lod_ranges(ctx, frame, scene.lod, program, vao, item, material, lod_levels)
+        else:
+            vao.render(ctx.TRIANGLES, vertices=item.count, first=item.first)
+            frame.draw_calls += 1
+            frame.triangles += item.triangles
         frame.textured_draw_calls += 1 if material.textured else 0
     ctx.disable(ctx.CULL_FACE)
+
+
+def _draw_lod_ranges(ctx, frame, gpu_lod, program, vao, item, material, levels) -> None:
+    """Draw ``item``'s clusters at ``levels`` (full detail from the scene's index buffer,
+    coarser levels from the levels' own)."""
+    for in_level_buffer, first, count in gpu_lod.ranges(item, levels):
+        target = gpu_lod.vertex_array(program, material.textured) if in_level_buffer else vao
+        target.render(ctx.TRIANGLES, vertices=count, first=first)
+        frame.draw_calls += 1
+        frame.triangles += count // 3
+
+
+def view_lod_levels(frame, with_id: bool):
+    """(clusters,) levels for this frame's G-buffer, or None for full detail: no levels
+    attached, ``render.lod_pixel_error`` 0, or a frame writing object ids (picking sees full
+    detail)."""
+    lod = frame.gpu_scene.lod
+    threshold = float(frame.options.lod_pixel_error)
+    if lod is None or threshold <= 0.0 or with_id:
+        return None
+    eye = np.asarray(frame.camera.position_m, np.float64) - frame.gpu_scene.origin_m
+    levels = levels_for_view(lod, eye, frame.camera.fov_y_deg, frame.size[1], frame.near_m,
+                             threshold)
+    if frame.options.frustum_culling:
+        # a flattened site's primitive spans the whole site: its clusters are culled one by one
+        std = projection_matrix(frame.camera.fov_y_deg, frame.size[0] / frame.size[1],
+                                frame.near_m, frame.far_m, reversed_z=False)
+        levels[boxes_outside_frustum(*lod.boxes(), std @ frame.view_rel)] = NOT_DRAWN
+    return levels
 
 
 class GBufferPass(RenderPass):
@@ -154,19 +193,20 @@ class GBufferPass(RenderPass):
             programs = self._emission_programs(with_id, frame.gpu_scene.materials)
             program_key, material_uniforms = self._emission_key, self._emission_uniforms
         items = frame.opaque_draws
+        levels = view_lod_levels(frame, with_id)
         try:
             if not (frame.options.occlusion_culling
                     and sum(d.triangles for d in items) >= occlusion.MIN_TRIANGLES):
                 self.occlusion.reset()
                 draw_scene_items(ctx, frame, programs, items, material_uniforms,
-                                 program_key)
+                                 program_key, levels)
                 return
             # Two phases (render/occlusion.py): last frame's visible objects, then the box test
             # against their depth, then the objects it found that phase 1 did not draw.
             before = self.occlusion.first_phase(frame)
             first = items if before is None else [d for d in items if before[d.object_index]]
             draw_scene_items(ctx, frame, programs, first, material_uniforms,
-                             program_key)
+                             program_key, levels)
             objects = np.unique(np.fromiter((d.object_index for d in items), np.int64,
                                             len(items)))
             visible = self.occlusion.test(frame, graph.framebuffer([], "depth"), objects)
@@ -178,7 +218,7 @@ class GBufferPass(RenderPass):
                 ctx.enable(ctx.DEPTH_TEST)
                 ctx.depth_func = frame.depth_func
                 draw_scene_items(ctx, frame, programs, rest, material_uniforms,
-                                 program_key)
+                                 program_key, levels)
         finally:
             ctx.disable(ctx.DEPTH_TEST)
 

@@ -11,7 +11,10 @@ on a wide site a second, near one around the visitor.
 * **Casters**: OPAQUE and MASK draws.  BLEND materials (glass) cast no shadow, so sunlight
   comes through windows and draws their shapes on the floors.  MASK materials with a texture
   cut their holes (alpha test); the rest is drawn as merged index ranges (few draw calls).  The
-  near map draws only the casters whose box reaches its window as seen from the sun.
+  near map draws only the casters whose box reaches its window as seen from the sun.  With
+  levels of detail (`render.lod`), each cluster is drawn at the coarsest level whose error is
+  below ``lod_pixel_error`` texels of the map being drawn (orthographic: the same everywhere),
+  and the near map skips the clusters whose box does not reach its window.
 * **Culling is off**: architectural models are full of single-sided planes (a floor slab, a
   roof quad) whose sun-facing side must cast; front-face culling would let light through them.
   Acne is handled in the lookup instead (normal offset + slope-scaled bias, lighting shader).
@@ -33,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from archwalk.render.frame import mat_bytes
+from archwalk.render.lod import NOT_DRAWN, caster_ranges, levels_for_texels
 from archwalk.render.passes.base import RenderPass
 from archwalk.render.shaders import build_program
 from archwalk.render.shadow_fit import ShadowFit, fit_near_window, fit_shadow_box, overlaps_window
@@ -125,6 +129,8 @@ class ShadowMapPass(RenderPass):
         self._groups_for = None       # the GpuScene the caster groups were made for
         self._ranges: list[tuple[int, int, int]] = []   # (first, count, triangles), merged
         self._masked: list = []       # DrawItems of textured MASK materials
+        self._caster_draws: list = []  # the other casters' DrawItems (levels of detail)
+        self._near_draws: list = []    # those of them reaching the near map's window
 
     @property
     def fit(self) -> ShadowFit | None:
@@ -141,7 +147,7 @@ class ShadowMapPass(RenderPass):
         """Merge the casters' index ranges once per scene (draws are contiguous in upload order)."""
         if self._groups_for is scene:
             return
-        ranges, masked = [], []
+        ranges, masked, draws = [], [], []
         for d in sorted(scene.draws, key=lambda d: d.first):
             m = scene.materials[d.material_index]
             if m.alpha_mode == AlphaMode.BLEND:
@@ -152,12 +158,13 @@ class ShadowMapPass(RenderPass):
                     continue
                 if m.base_color[3] < m.alpha_cutoff:
                     continue          # every fragment would be discarded
+            draws.append(d)
             if ranges and ranges[-1][0] + ranges[-1][1] == d.first:
                 f, c, t = ranges[-1]
                 ranges[-1] = (f, c + d.count, t + d.triangles)
             else:
                 ranges.append((d.first, d.count, d.triangles))
-        self._ranges, self._masked = ranges, masked
+        self._ranges, self._masked, self._caster_draws = ranges, masked, draws
         self._groups_for = scene
 
     def _caster_bounds(self, scene) -> tuple[np.ndarray, np.ndarray]:
@@ -170,8 +177,10 @@ class ShadowMapPass(RenderPass):
     # -- per frame -----------------------------------------------------------------------
     def _whole_key(self, frame) -> tuple:
         scene = frame.gpu_scene
+        lod = None if scene is None or scene.lod is None else (
+            id(scene.lod), float(frame.options.lod_pixel_error))
         return (scene, None if scene is None else scene.pose_version,
-                tuple(float(c) for c in frame.sun_dir), self.size_px)
+                tuple(float(c) for c in frame.sun_dir), self.size_px, lod)
 
     def setup(self, frame, builder) -> None:
         self.size_px = shadow_map_size(frame.options.shadow_map_size)
@@ -233,6 +242,14 @@ class ShadowMapPass(RenderPass):
         ranges, masked = self._ranges, self._masked
         if target is self.near:
             ranges, masked = self._casters_in(scene, fit)
+        lod_ranges = []
+        levels = self._lod_levels(frame, fit)
+        if levels is not None and target is self.near:
+            # a flattened site's primitive reaches every window: its clusters are tested too
+            levels[~overlaps_window(fit, *scene.lod.boxes())] = NOT_DRAWN
+        if levels is not None:
+            draws = self._caster_draws if target is not self.near else self._near_draws
+            ranges, lod_ranges = caster_ranges(scene.lod, draws, levels)
         mvp = mat_bytes(fit.scene_to_clip())
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.CULL_FACE | ctx.BLEND)
@@ -244,6 +261,12 @@ class ShadowMapPass(RenderPass):
             vao.render(ctx.TRIANGLES, vertices=count, first=first)
             frame.shadow_draw_calls += 1
             frame.shadow_triangles += triangles
+        if lod_ranges:
+            vao = scene.lod.vertex_array(program, textured=False)
+            for first, count, triangles in lod_ranges:
+                vao.render(ctx.TRIANGLES, vertices=count, first=first)
+                frame.shadow_draw_calls += 1
+                frame.shadow_triangles += triangles
         if masked:
             program = self.programs[True]
             program["u_light_mvp"].write(mvp)
@@ -258,6 +281,16 @@ class ShadowMapPass(RenderPass):
                 frame.shadow_draw_calls += 1
                 frame.shadow_triangles += d.triangles
         ctx.disable(ctx.DEPTH_TEST)
+
+    @staticmethod
+    def _lod_levels(frame, fit: ShadowFit):
+        """(clusters,) levels for a map of ``fit``'s texels (error in texels below
+        ``render.lod_pixel_error``), or None for full detail."""
+        lod = frame.gpu_scene.lod
+        threshold = float(frame.options.lod_pixel_error)
+        if lod is None or threshold <= 0.0:
+            return None
+        return levels_for_texels(lod, fit.texel_m, threshold)
 
     def _casters_in(self, scene, fit: ShadowFit):
         """(merged ranges, textured MASK draws) of the casters reaching ``fit``'s window."""
@@ -275,13 +308,15 @@ class ShadowMapPass(RenderPass):
             hi = np.array([d.hi for d, _ in draws]).reshape(-1, 3)
             self._near_casters = (scene, draws, lo, hi)
         _, draws, lo, hi = self._near_casters
-        ranges, masked_in = [], []
+        ranges, masked_in, self._near_draws = [], [], []
         for (d, is_masked), inside in zip(draws, overlaps_window(fit, lo, hi)):
             if not inside:
                 continue
             if is_masked:
                 masked_in.append(d)
-            elif ranges and ranges[-1][0] + ranges[-1][1] == d.first:
+                continue
+            self._near_draws.append(d)
+            if ranges and ranges[-1][0] + ranges[-1][1] == d.first:
                 f, c, t = ranges[-1]
                 ranges[-1] = (f, c + d.count, t + d.triangles)
             else:

@@ -1,0 +1,245 @@
+"""Build the levels of detail of a `Scene`: clusters per primitive, simplified per cluster.
+
+Frames and units: positions are the primitives' own (the scene frame, metres); every error is
+a distance in metres.  Triangle offsets count triangles (3 indices each); vertex ids are local
+to their primitive.
+
+Why clusters: big exports are flattened to one mesh per material spanning the whole site, so a
+primitive's box holds the visitor and its nearest distance says nothing.  A grid of
+``CELL_M``-metre cells cuts each big primitive into clusters small enough for their own nearest
+distance to matter, yet few enough (one or two per house and material) to stay cheap in draws.
+
+Why meshoptimizer (docs/algorithms.md, "Level of detail"): its edge collapses keep a subset of
+the input vertices, so a level is only an index range into the vertex buffer already on the GPU
+(no vertex memory), it reaches the requested triangle count on split-normal architecture, it
+reports each level's error, and it runs at about 1 s per million triangles and level on one
+core; fast-simplification moves vertices (new vertex data), took 10 s per million triangles on
+the estates and stopped at 32-40 % of the triangles when asked for 6-25 %.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# A primitive with fewer triangles gets no levels (its full detail costs less than the draws).
+MIN_TRIANGLES = 512
+CELL_M = 16.0                  # side of the cluster grid's cells, metres
+LEVEL_FRACTIONS = (0.25, 0.06)  # target share of the full triangle count per level
+# A last level from meshoptimizer's "sloppy" simplifier (vertex clustering, topology ignored):
+# far coarser than edge collapses with locked borders can go, for far clusters only — its
+# error is larger, and any crack it opens towards a neighbour is within that error.
+SLOPPY_FRACTION = 0.03
+# meshoptimizer's error is a quadric estimate, not the largest deviation: on tessellated spheres
+# the real largest distance from the sphere was 1.05-2.8 times it (tests/test_lod.py), so the
+# stored error is this multiple of it — a level is chosen a little later, never too early.
+ESTIMATE_TO_MAX = 3.0
+# A level that keeps more than this share of the one before it is not worth a draw.
+MIN_REDUCTION = 0.85
+
+
+class SimplifierMissing(RuntimeError):
+    """meshoptimizer is not installed (``pip install "archwalk[lod]"``)."""
+
+
+def _simplifier():
+    try:
+        import meshoptimizer
+    except ImportError as exc:
+        raise SimplifierMissing('level of detail needs meshoptimizer: install with: '
+                                'pip install "archwalk[lod]"') from exc
+    return meshoptimizer
+
+
+@dataclass
+class SceneLod:
+    """The levels of a scene, as flat arrays (what the cache stores).
+
+    Per LOD primitive p (``primitive[p]``: its index among the scene's drawable primitives, in
+    `Scene.primitives` order without those with no triangle or vertex): ``order[order_offset[p]:
+    order_offset[p + 1]]`` is its triangles' new order, clusters contiguous.
+    Per cluster c: ``cluster_primitive[c]`` (into ``primitive``), ``lo``/``hi`` (scene frame, m),
+    ``full_first``/``full_count`` (triangles in the reordered primitive), and per level l:
+    ``level_first``/``level_count`` (rows of ``level_indices``, local vertex ids; first -1:
+    the level is the full detail, nothing could be removed) and
+    ``level_error_m`` (metres: meshoptimizer's error estimate times ``ESTIMATE_TO_MAX``, an
+    upper estimate of the largest distance of the level's surface from the full detail; the
+    edge-collapse levels are made one from the other and their errors added)."""
+
+    primitive: np.ndarray          # (P,) int64
+    order_offset: np.ndarray       # (P + 1,) int64
+    order: np.ndarray              # (sum T,) int32
+    cluster_primitive: np.ndarray  # (C,) int64
+    lo: np.ndarray                 # (C, 3) float64
+    hi: np.ndarray                 # (C, 3) float64
+    full_first: np.ndarray         # (C,) int64
+    full_count: np.ndarray         # (C,) int64
+    level_first: np.ndarray        # (C, L) int64
+    level_count: np.ndarray        # (C, L) int64
+    level_error_m: np.ndarray      # (C, L) float64
+    level_indices: np.ndarray      # (K, 3) uint32
+
+    @property
+    def levels(self) -> int:
+        return int(self.level_first.shape[1])
+
+    def triangles_at(self, level: int) -> int:
+        """Triangles of all clusters at ``level`` (0 = full detail)."""
+        if level == 0:
+            return int(self.full_count.sum())
+        return int(self.level_count[:, level - 1].sum())
+
+
+def drawable_primitives(scene):
+    """The primitives the GPU scene uploads, in its order (`GpuScene` skips empty ones)."""
+    return [p for _, p in scene.primitives() if p.triangle_count > 0 and len(p.positions) > 0]
+
+
+def cluster_order(positions: np.ndarray, triangles: np.ndarray, cell_m: float = CELL_M):
+    """(order, starts): the triangles sorted by the grid cell of their centroid, and where
+    each cell's run starts (plus the end).  ``positions`` (N, 3) metres, ``triangles`` (T, 3)."""
+    centroid = positions[triangles].mean(axis=1, dtype=np.float64)
+    cell = np.floor((centroid - centroid.min(axis=0)) / cell_m).astype(np.int64)
+    dims = cell.max(axis=0) + 1
+    key = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
+    order = np.argsort(key, kind="stable")
+    k = key[order]
+    starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+    return order, np.r_[starts, len(order)]
+
+
+def simplify_indices(mo, positions_f32: np.ndarray, indices: np.ndarray, target_triangles: int):
+    """(indices (M, 3) uint32, error_m): ``indices`` ((T, 3) local ids) simplified towards
+    ``target_triangles`` with borders locked; the error (metres) is ``ESTIMATE_TO_MAX`` times
+    meshoptimizer's absolute estimate."""
+    flat = np.ascontiguousarray(indices, dtype=np.uint32).reshape(-1)
+    out = np.zeros_like(flat)
+    error = np.zeros(1, np.float32)
+    n = mo.simplify(out, flat, positions_f32, target_index_count=max(3, 3 * target_triangles),
+                    target_error=1e9,   # the triangle count decides, not the error
+                    options=mo.SIMPLIFY_ERROR_ABSOLUTE | mo.SIMPLIFY_LOCK_BORDER,
+                    result_error=error)
+    return out[:n].reshape(-1, 3).copy(), ESTIMATE_TO_MAX * float(error[0])
+
+
+def sloppy_indices(mo, positions_f32: np.ndarray, indices: np.ndarray, target_triangles: int):
+    """(indices (M, 3) uint32, error_m): ``indices`` clustered down towards
+    ``target_triangles``; meshoptimizer reports the error relative to the vertices' extent
+    (`simplify_scale`), scaled here to metres and by ``ESTIMATE_TO_MAX``."""
+    flat = np.ascontiguousarray(indices, dtype=np.uint32).reshape(-1)
+    out = np.zeros_like(flat)
+    error = np.zeros(1, np.float32)
+    n = mo.simplify_sloppy(out, flat, positions_f32, target_index_count=max(3, 3 * target_triangles),
+                           target_error=1e9, result_error=error)
+    scale = float(mo.simplify_scale(positions_f32))
+    return out[:n].reshape(-1, 3).copy(), ESTIMATE_TO_MAX * float(error[0]) * scale
+
+
+def build_scene_lod(scene, fractions=LEVEL_FRACTIONS, cell_m: float = CELL_M,
+                    min_triangles: int = MIN_TRIANGLES) -> SceneLod:
+    """The levels of ``scene`` (see `SceneLod`); raises `SimplifierMissing` without
+    meshoptimizer.  About 1.3 s per million triangles on one core of the 2-core machine."""
+    mo = _simplifier()
+    acc = _Accumulator(len(fractions) + 1)   # + the sloppy level
+    for draw_index, prim in enumerate(drawable_primitives(scene)):
+        if prim.triangle_count >= min_triangles:
+            _add_primitive(mo, acc, draw_index, prim, fractions, cell_m)
+    return acc.result()
+
+
+def _add_primitive(mo, acc, draw_index, prim, fractions, cell_m) -> None:
+    positions = np.ascontiguousarray(prim.positions, dtype=np.float32)
+    triangles = np.asarray(prim.indices, dtype=np.int64).reshape(-1, 3)
+    order, starts = cluster_order(positions, triangles, cell_m)
+    acc.begin_primitive(draw_index, order)
+    for a, b in zip(starts[:-1], starts[1:]):
+        cluster = triangles[order[a:b]]
+        # the simplifier's work is per vertex of the buffer it is given: give it the
+        # cluster's own vertices, not the primitive's millions
+        used, local = np.unique(cluster.reshape(-1), return_inverse=True)
+        pts = positions[used]
+        firsts, counts, errors = [], [], []
+        stored, stored_first = None, -1
+        for level, error_m in cluster_levels(mo, pts, local.reshape(-1, 3), fractions):
+            if level is not None and level is not stored:      # a repeated level is stored once
+                stored, stored_first = level, acc.add_level(used[level])
+            firsts.append(-1 if level is None else stored_first)   # -1: the full detail
+            counts.append(len(cluster) if level is None else len(level))
+            errors.append(error_m)
+        acc.add_cluster(pts.min(axis=0), pts.max(axis=0), int(a), int(b - a),
+                        firsts, counts, errors)
+
+
+def cluster_levels(mo, pts: np.ndarray, full: np.ndarray, fractions) -> list:
+    """[(indices (M, 3) into ``pts``, or None for the full detail; error_m)] per level: the
+    edge-collapse levels of ``fractions``, each made from the one before (errors added), then
+    the sloppy level (its own error, at least the one before); a level that would not remove
+    enough repeats the one before."""
+    out, current, error_m = [], full, 0.0
+    for fraction in fractions:
+        target = int(fraction * len(full))
+        if len(current) > max(target, 1):
+            coarser, err = simplify_indices(mo, pts, current, target)
+            if len(coarser) and len(coarser) <= MIN_REDUCTION * len(current):
+                current, error_m = coarser, error_m + err
+        out.append((None if current is full else current, error_m))
+    coarser, err = sloppy_indices(mo, pts, full, int(SLOPPY_FRACTION * len(full)))
+    if len(coarser) and len(coarser) <= MIN_REDUCTION * len(current):
+        current, error_m = coarser, max(err, error_m)
+    out.append((None if current is full else current, error_m))
+    return out
+
+
+class _Accumulator:
+    """Collects clusters and levels, then packs them into a `SceneLod`."""
+
+    def __init__(self, levels: int):
+        self.levels = levels
+        self.primitive, self.orders = [], []
+        self.cluster_primitive, self.lo, self.hi = [], [], []
+        self.full_first, self.full_count = [], []
+        self.level_first, self.level_count, self.level_error = [], [], []
+        self.level_chunks, self.level_rows = [], 0
+
+    def begin_primitive(self, draw_index: int, order: np.ndarray) -> None:
+        self.primitive.append(draw_index)
+        self.orders.append(order)
+
+    def add_level(self, indices: np.ndarray) -> int:
+        """First row of ``indices`` ((M, 3) local vertex ids) in the level array."""
+        first = self.level_rows
+        self.level_chunks.append(np.asarray(indices, np.uint32).reshape(-1, 3))
+        self.level_rows += len(indices)
+        return first
+
+    def add_cluster(self, lo, hi, first, count, firsts, counts, errors) -> None:
+        self.cluster_primitive.append(len(self.primitive) - 1)
+        self.lo.append(lo)
+        self.hi.append(hi)
+        self.full_first.append(first)
+        self.full_count.append(count)
+        self.level_first.append(firsts)
+        self.level_count.append(counts)
+        self.level_error.append(errors)
+
+    def result(self) -> SceneLod:
+        L = self.levels
+        lengths = [len(o) for o in self.orders]
+
+        def arr(values, dtype, shape):
+            return np.asarray(values, dtype).reshape(shape)
+
+        return SceneLod(
+            primitive=arr(self.primitive, np.int64, (-1,)),
+            order_offset=np.r_[0, np.cumsum(lengths)].astype(np.int64),
+            order=(np.concatenate(self.orders) if self.orders else np.zeros(0)).astype(np.int32),
+            cluster_primitive=arr(self.cluster_primitive, np.int64, (-1,)),
+            lo=arr(self.lo, np.float64, (-1, 3)), hi=arr(self.hi, np.float64, (-1, 3)),
+            full_first=arr(self.full_first, np.int64, (-1,)),
+            full_count=arr(self.full_count, np.int64, (-1,)),
+            level_first=arr(self.level_first, np.int64, (-1, L)),
+            level_count=arr(self.level_count, np.int64, (-1, L)),
+            level_error_m=arr(self.level_error, np.float64, (-1, L)),
+            level_indices=(np.concatenate(self.level_chunks) if self.level_chunks
+                           else np.zeros((0, 3))).astype(np.uint32))

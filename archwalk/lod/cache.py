@@ -1,0 +1,103 @@
+"""Cache of `SceneLod`s beside the scene cache (`archwalk.loaders.cache.cache_dir`).
+
+Key: blake2b over ``LOD_FORMAT_VERSION``, the build parameters, the CRC-32 of the builder's
+source (`archwalk.lod.build`, so a changed simplification never serves stale levels) and of
+meshoptimizer's version, and the shape and CRC-32 of every drawable primitive's positions and
+indices, so any change of the geometry (whatever file
+or option produced it) gives a new entry; about 30 ms for a 5 M-triangle scene.  Entry:
+``lod-<key>.npz`` (uncompressed, read with ``allow_pickle=False``), written to a temp file and
+moved into place; one that cannot be read is deleted and rebuilt.  The scene cache's eviction
+counts these entries too (least recently used first).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from archwalk.loaders.cache import cache_dir, evict, write_npz
+from archwalk.lod.build import (CELL_M, ESTIMATE_TO_MAX, LEVEL_FRACTIONS, MIN_REDUCTION, MIN_TRIANGLES,
+                                SLOPPY_FRACTION, SceneLod,
+                                drawable_primitives)
+
+LOD_FORMAT_VERSION = 1
+
+
+def lod_key(scene) -> str:
+    """The entry name of ``scene``'s levels (hashes its geometry, ~6 ms per 1 M triangles)."""
+    digest = []
+    for prim in drawable_primitives(scene):
+        for arr in (prim.positions, prim.indices):
+            data = np.ascontiguousarray(arr)
+            digest.append([str(data.dtype), list(data.shape), zlib.crc32(memoryview(data).cast("B"))])
+    material = {"format": LOD_FORMAT_VERSION, "code": _code_digest(),
+                "cell_m": CELL_M, "fractions": LEVEL_FRACTIONS,
+                "min_triangles": MIN_TRIANGLES, "min_reduction": MIN_REDUCTION,
+                "sloppy": SLOPPY_FRACTION, "estimate_to_max": ESTIMATE_TO_MAX,
+                "geometry": digest}
+    blob = json.dumps(material, sort_keys=True).encode()
+    return hashlib.blake2b(blob, digest_size=20).hexdigest()
+
+
+def _code_digest() -> list:
+    from archwalk.lod import build
+
+    try:
+        code = zlib.crc32(Path(build.__file__).read_bytes())
+    except OSError:
+        code = 0
+    try:
+        from importlib.metadata import version
+        simplifier = version("meshoptimizer")
+    except Exception:  # noqa: BLE001 - not installed: no levels are built anyway
+        simplifier = None
+    return [code, simplifier]
+
+
+def entry_path(key: str):
+    return cache_dir() / f"lod-{key}.npz"
+
+
+def store(key: str, lod: SceneLod):
+    """Write ``lod`` as entry ``key``; the path, or None when the folder is not writable."""
+    target = write_npz(entry_path(key), dataclasses.asdict(lod))
+    if target is None:
+        return None
+    evict(keep=target)
+    return target
+
+
+def load(key: str) -> SceneLod | None:
+    """The cached levels for ``key``, or None (none, or unreadable: then deleted)."""
+    path = entry_path(key)
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            fields = {f.name: data[f.name] for f in dataclasses.fields(SceneLod)}
+    except Exception:  # noqa: BLE001 - a damaged entry is rebuilt, never an error
+        try:
+            path.unlink()
+        except OSError:
+            pass
+        return None
+    return SceneLod(**fields)
+
+
+def cached_scene_lod(scene, build, use_cache: bool = True) -> tuple[SceneLod, bool]:
+    """(levels of ``scene``, whether they came from the cache); ``build(scene)`` makes them
+    when there is no entry (and they are stored)."""
+    if not use_cache:
+        return build(scene), False
+    key = lod_key(scene)
+    lod = load(key)
+    if lod is not None:
+        return lod, True
+    lod = build(scene)
+    store(key, lod)
+    return lod, False

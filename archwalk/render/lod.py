@@ -1,0 +1,240 @@
+"""Levels of detail on the GPU: the clusters' index ranges and the per-frame choice of level.
+
+`GpuLod` takes a `archwalk.lod.build.SceneLod` for a `GpuScene`: it rewrites each LOD
+primitive's range of the scene's index buffer in cluster order (the same triangles, so a draw of
+the whole primitive is unchanged but for the order of its triangles) and uploads the coarser
+levels as a second index buffer over the same vertex buffer (no vertex memory: the levels reuse
+the primitive's vertices).
+
+Choice (`levels_for_view`, `levels_for_texels`): per cluster the coarsest level whose error
+(metres, `SceneLod.level_error_m`) projects to less than ``threshold`` pixels at the cluster's
+nearest box distance from the eye — ``error_m * (height_px / 2) / (tan(fov_y / 2) * d)`` — or,
+in an orthographic shadow map, to less than ``threshold`` texels (``error_m / texel_m``, the
+same everywhere in the map).
+
+`LodJob` builds (or reads from the cache) the levels in a background thread, so the first frame
+of a big model is never delayed; the renderer attaches them on the first frame after they are
+ready.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+
+import numpy as np
+
+from archwalk.lod.build import SceneLod, SimplifierMissing, build_scene_lod, drawable_primitives
+from archwalk.lod.cache import cached_scene_lod
+
+NOT_DRAWN = -1     # a level value: the cluster is not drawn at all
+
+
+class GpuLod:
+    """The levels of one `GpuScene` (created on its GL context; `release` frees them)."""
+
+    def __init__(self, gpu_scene, lod: SceneLod):
+        self.scene = gpu_scene
+        self.lod = lod
+        draws = gpu_scene.draws
+        prims = drawable_primitives(gpu_scene.scene)
+        self.cluster_draw = lod.primitive[lod.cluster_primitive]        # (C,) draw index
+        self._reorder(draws, prims)
+        self.ibo = None
+        if len(lod.level_indices):
+            self.ibo = gpu_scene.ctx.buffer(self._level_indices(draws).tobytes())
+        first0 = np.array([draws[i].first for i in self.cluster_draw], np.int64).reshape(-1)
+        # (C, L + 1) index ranges: column 0 full detail (scene buffer), then the levels
+        full = first0 + 3 * lod.full_first
+        self.first = np.column_stack([full] + [np.where(lod.level_first[:, k] < 0, full,
+                                                        3 * lod.level_first[:, k])
+                                               for k in range(lod.levels)])
+        self.count = 3 * np.column_stack([lod.full_count, lod.level_count])
+        self.in_lod_ibo = np.column_stack([np.zeros(len(full), bool), lod.level_first >= 0])
+        # (C, L + 1) metres; full detail has none
+        self.error_m = np.column_stack([np.zeros(len(full)), lod.level_error_m])
+        self.clusters_of = {id(draws[i]): np.flatnonzero(self.cluster_draw == i)
+                            for i in np.unique(self.cluster_draw)}
+        self.extra_bytes = 0 if self.ibo is None else int(self.ibo.size)
+        # the triangle order and the level rows are on the GPU now: keep only the small arrays
+        self.lod = dataclasses.replace(lod, order=lod.order[:0],
+                                       level_indices=lod.level_indices[:0])
+        # cluster boxes (scene frame, m); a moved part's clusters take its draw's new box
+        self.lo, self.hi = lod.lo.copy(), lod.hi.copy()
+        self._pose_version = gpu_scene.pose_version
+        self._draw_boxes = {i: (draws[i].lo.copy(), draws[i].hi.copy())
+                            for i in np.unique(self.cluster_draw)}
+
+    def boxes(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) (C, 3) cluster boxes, scene frame, metres.  Parts moved since the levels
+        were attached (door leaves, `render.moving_parts`) give each of their clusters the
+        part's whole new box: conservative for culling and for the level choice."""
+        if self.scene.pose_version != self._pose_version:
+            self._pose_version = self.scene.pose_version
+            for i, (lo, hi) in self._draw_boxes.items():
+                d = self.scene.draws[i]
+                if not (np.array_equal(d.lo, lo) and np.array_equal(d.hi, hi)):
+                    moved = self.cluster_draw == i
+                    self.lo[moved], self.hi[moved] = d.lo, d.hi
+        return self.lo, self.hi
+
+    def _reorder(self, draws, prims) -> None:
+        """Rewrite each LOD primitive's index range in cluster order (checked first: levels
+        of another scene raise ValueError before anything is written)."""
+        lod = self.lod
+        lengths = np.diff(lod.order_offset)
+        if len(prims) != len(draws) or (len(lod.primitive) and (
+                lod.primitive.max() >= len(draws)
+                or any(lengths[p] != draws[i].triangles for p, i in enumerate(lod.primitive)))):
+            raise ValueError("levels of detail made for another scene")
+        for p, draw_index in enumerate(lod.primitive):
+            draw, prim = draws[draw_index], prims[draw_index]
+            order = lod.order[lod.order_offset[p]:lod.order_offset[p + 1]]
+            tri = np.asarray(prim.indices, np.uint32).reshape(-1, 3)[order]
+            data = (tri + np.uint32(draw.base_vertex)).astype(np.uint32)
+            self.scene.ibo.write(data.tobytes(), offset=4 * draw.first)
+
+    def _level_indices(self, draws) -> np.ndarray:
+        """The level rows with each cluster's primitive's first vertex added."""
+        lod = self.lod
+        out = lod.level_indices.astype(np.uint32).copy()
+        for c in range(len(lod.lo)):
+            base = np.uint32(draws[self.cluster_draw[c]].base_vertex)
+            for k in range(lod.levels):
+                f, n = lod.level_first[c, k], lod.level_count[c, k]
+                if f >= 0:
+                    out[f:f + n] = lod.level_indices[f:f + n] + base
+        return out
+
+    def has(self, item) -> bool:
+        return id(item) in self.clusters_of
+
+    def vertex_array(self, program, textured: bool):
+        """A vertex array over the scene's vertices and the levels' index buffer."""
+        return self.scene.vertex_array(program, textured, index_buffer=self.ibo)
+
+    def ranges(self, item, levels: np.ndarray):
+        """[(in_level_buffer, first index, index count)] drawing ``item``'s clusters at
+        ``levels`` ((C,) int, `NOT_DRAWN` skips one); neighbouring ranges merged."""
+        out = []
+        for c in self.clusters_of[id(item)]:
+            level = levels[c]
+            if level == NOT_DRAWN:
+                continue
+            in_ibo, first, count = bool(self.in_lod_ibo[c, level]), int(self.first[c, level]), \
+                int(self.count[c, level])
+            if out and out[-1][0] == in_ibo and out[-1][1] + out[-1][2] == first:
+                out[-1] = (in_ibo, out[-1][1], out[-1][2] + count)
+            else:
+                out.append((in_ibo, first, count))
+        return out
+
+    def release(self) -> None:
+        if self.ibo is not None:
+            self.ibo.release()
+            self.ibo = None
+
+
+def coarsest_below(error_ratio: np.ndarray, threshold: float) -> np.ndarray:
+    """(C,) level: how many levels past full detail have ``error_ratio`` ((C, L + 1), errors
+    growing with the level, in pixels or texels) below ``threshold``; 0 when ``threshold`` <= 0."""
+    if threshold <= 0.0:
+        return np.zeros(error_ratio.shape[0], np.int64)
+    return np.count_nonzero(error_ratio[:, 1:] < threshold, axis=1)
+
+
+def levels_for_view(gpu_lod: GpuLod, eye_scene_m, fov_y_deg: float, height_px: int,
+                    near_m: float, threshold_px: float) -> np.ndarray:
+    """(C,) levels for a perspective view from ``eye_scene_m`` (scene frame, metres)."""
+    lo, hi = gpu_lod.boxes()
+    eye = np.asarray(eye_scene_m, np.float64)
+    dist_m = np.maximum(np.linalg.norm(eye - np.clip(eye, lo, hi), axis=1), near_m)
+    px_per_m_at_1m = 0.5 * height_px / np.tan(np.radians(fov_y_deg) / 2.0)
+    return coarsest_below(gpu_lod.error_m * (px_per_m_at_1m / dist_m)[:, None], threshold_px)
+
+
+def levels_for_texels(gpu_lod: GpuLod, texel_m: float, threshold_texels: float) -> np.ndarray:
+    """(C,) levels for an orthographic map of ``texel_m`` metres a texel."""
+    return coarsest_below(gpu_lod.error_m / float(texel_m), threshold_texels)
+
+
+class LodJob:
+    """Builds a scene's levels in a daemon thread (from the cache when it has them).
+
+    ``result`` is the `SceneLod` once ``done``; ``error`` a one-line reason when none can be
+    made (meshoptimizer missing); ``seconds`` the time it took; ``from_cache`` whether it was read."""
+
+    def __init__(self, scene, use_cache: bool = True):
+        self.scene = scene
+        self.result: SceneLod | None = None
+        self.error: str | None = None
+        self.seconds = 0.0
+        self.from_cache = False
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(use_cache,),
+                                        name="archwalk-lod", daemon=True)
+        self._thread.start()
+
+    def _run(self, use_cache: bool) -> None:
+        t0 = time.perf_counter()
+        try:
+            self.result, self.from_cache = cached_scene_lod(self.scene, build_scene_lod,
+                                                            use_cache)
+        except SimplifierMissing as exc:
+            self.error = str(exc)
+        except MemoryError:
+            self.error = "not enough memory for the levels of detail"
+        except Exception:  # noqa: BLE001 - a failed build leaves full detail, never a crash
+            self.error = "the levels of detail could not be made: full detail is drawn"
+        finally:
+            self.seconds = time.perf_counter() - t0
+            self._done.set()
+
+    @property
+    def done(self) -> bool:
+        return self._done.is_set()
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """Block until done (or ``timeout_s`` seconds); whether it is done."""
+        return self._done.wait(timeout_s)
+
+
+def caster_ranges(gpu_lod: GpuLod, draws, levels: np.ndarray):
+    """(scene buffer ranges, level buffer ranges), each [(first index, count, triangles)] in
+    draw order and merged where contiguous: the shadow casters ``draws`` with their clusters at
+    ``levels`` and the draws without levels whole."""
+    scene_ranges, level_ranges = [], []
+
+    def add(out, first, count):
+        if out and out[-1][0] + out[-1][1] == first:
+            f, c, _ = out[-1]
+            out[-1] = (f, c + count, (c + count) // 3)
+        else:
+            out.append((first, count, count // 3))
+
+    for d in draws:
+        if not gpu_lod.has(d):
+            add(scene_ranges, d.first, d.count)
+            continue
+        for in_level_buffer, first, count in gpu_lod.ranges(d, levels):
+            add(level_ranges if in_level_buffer else scene_ranges, first, count)
+    return scene_ranges, level_ranges
+
+
+def status_text(job: LodJob | None, gpu_lod: GpuLod | None, threshold_px: float) -> str:
+    """One line for the panel: whether levels of detail are in use, being made, or why not."""
+    if threshold_px <= 0.0:
+        return "level of detail: off (pixel error 0): full detail"
+    if gpu_lod is not None:
+        source = "from the cache" if job is not None and job.from_cache else "made"
+        seconds = f", {job.seconds:.1f} s" if job is not None else ""
+        return (f"level of detail: on, {len(gpu_lod.error_m)} clusters "
+                f"({source}{seconds})")
+    if job is None:
+        return "level of detail: not started"
+    if not job.done:
+        return "level of detail: making the levels in the background"
+    if job.error:
+        return f"level of detail: off: {job.error}"
+    return "level of detail: none needed (no primitive is big enough)"
