@@ -19,7 +19,7 @@ from archwalk.gi.surfaces import LightScene
 from archwalk.render.frame import sun_direction
 from archwalk.render.options import RenderOptions
 from archwalk.render.renderer import Renderer
-from archwalk.scene import Material, Primitive
+from archwalk.scene import Material, Primitive, Scene
 from archwalk.walk.shapes import box_triangles
 
 # 192 x 144 at 80 deg: one pixel is ~3.5 cm of wall 3 m away (5x coarser than 1280 x 720); at
@@ -56,22 +56,27 @@ def _room_triangles():
     return np.concatenate(parts)
 
 
-def _room_scene():
-    tris = _room_triangles().astype(np.float32)
+def flat_scene(tris: np.ndarray, rgba) -> Scene:
+    """One object "room" of the (T, 3, 3) triangles (scene frame, m), flat-shaded, one material."""
+    tris = tris.astype(np.float32)
     n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     prim = Primitive(tris.reshape(-1, 3), np.repeat(n, 3, axis=0).astype(np.float32), None,
                      np.arange(tris.shape[0] * 3, dtype=np.uint32).reshape(-1, 3), 0)
-    return imgcheck.scene_of([("room", [prim])], [Material("plaster", (*ALBEDO, 1.0))])
+    return imgcheck.scene_of([("room", [prim])], [Material("plaster", tuple(rgba))])
 
 
-@pytest.fixture(scope="module")
-def room():
-    scene = _room_scene()
+def baked_room(scene):
+    """(scene, the test bake of its 4 x 3 x 4 m room under the test sun)."""
     light = SunSky.from_sun(sun_direction(SUN_AZ_DEG, SUN_EL_DEG))
     grid = bake(LightScene.from_scene(scene), light,
                 BakeSettings(rays_per_probe=64, bounces=3), bounds=((0, 0, 0), (4, 3, 4))).grid
     return scene, grid
+
+
+@pytest.fixture(scope="module")
+def room():
+    return baked_room(flat_scene(_room_triangles(), (*ALBEDO, 1.0)))
 
 
 def _camera():
@@ -134,7 +139,7 @@ def test_outside_and_at_the_margin_of_the_grid_the_gpu_blends_to_the_ambient_as_
     # x 2.25): the view east sees pixels inside the grid, in its margin and beyond it.
     from archwalk.gi.probes import cage
 
-    scene = _room_scene()
+    scene = flat_scene(_room_triangles(), (*ALBEDO, 1.0))
     light = SunSky.from_sun(sun_direction(SUN_AZ_DEG, SUN_EL_DEG))
     grid = bake(LightScene.from_scene(scene), light, BakeSettings(rays_per_probe=32, bounces=2),
                 bounds=((0, 0, 0), (1.5, 3, 4))).grid
@@ -343,16 +348,29 @@ def test_the_half_size_lookup_is_cached_while_the_view_stands_still(ctx, room):
         r.set_irradiance(grid)
         first = r.render(cam, (W, H))
         image = r.read_aov("beauty")
+        # the second frame of a view only upsamples into the full-size texture (the first
+        # upsampled in the lighting pass): the same image; from the third the pass is cached
         again = r.render(cam, (W, H))
-        assert "gi_irradiance" in first.passes_run
-        assert again.passes_skipped["gi_irradiance"] == "cached: view and grid unchanged"
+        assert "gi_irradiance" in first.passes_run and "gi_irradiance" in again.passes_run
+        imgcheck.assert_close(r.read_aov("beauty"), image, 0.0, "gi_upsampled_same")
+        third = r.render(cam, (W, H))
+        assert third.passes_skipped["gi_irradiance"] == "cached: view and grid unchanged"
         imgcheck.assert_close(r.read_aov("beauty"), image, 0.0, "gi_cached_same")
         moved = r.render(turned, (W, H))
         assert "gi_irradiance" in moved.passes_run
         turned_image = r.read_aov("beauty")
         assert np.abs(turned_image.astype(int) - image.astype(int)).max() > 10
-        back = r.render(cam, (W, H))       # drawn again for the view it had: the same image
+        # drawn again for the view it had: reprojected from the turned view (the reused values
+        # blended from texels ~7 cm apart: tests/test_render_gi_reprojection.py), so close ...
+        back = r.render(cam, (W, H))
         assert "gi_irradiance" in back.passes_run
+        assert r.pass_named("gi_irradiance").reprojected
+        diff = np.abs(r.read_aov("beauty").astype(int) - image.astype(int)).max(axis=-1)
+        assert np.mean(diff > 2) < 0.01 and diff.max() <= 12
+        # ... and without the previous frame the same image
+        r.render(turned, (W, H))
+        r.pass_named("gi_irradiance").reset_history()
+        r.render(cam, (W, H))
         imgcheck.assert_close(r.read_aov("beauty"), image, 0.0, "gi_redrawn_same")
         r.set_irradiance(grid)             # a new upload is a new grid: drawn again
         assert "gi_irradiance" in r.render(cam, (W, H)).passes_run

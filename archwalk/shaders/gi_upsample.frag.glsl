@@ -16,5 +16,5 @@ void main() {
         return;
     }
     vec3 n = normalize(gbuffer_normal(u_normal, px));
-    out_gi = vec4(gi_upsample(u_normal, px, world_offset(v_uv, d), n, linear_depth(d)), 1.0);
+    out_gi = vec4(gi_upsample(px, world_offset(v_uv, d), n, linear_depth(d)), 1.0);
 }

@@ -1,7 +1,8 @@
 // Deferred sun + sky lighting into a linear HDR target; the sky where nothing was drawn.
 // With HAS_SHADOWS the sun term is scaled by the shadow map's visibility (inc_shadow.glsl).
 // With HAS_GI the baked bounce light (the gi_irradiance pass's full-size image: E / pi, night
-// floor included) replaces the hemisphere ambient; SSAO then multiplies the baked term
+// floor included; with GI_HALF its half-size pair, upsampled here: a frame whose view moved,
+// gi_irradiance.py) replaces the hemisphere ambient; SSAO then multiplies the baked term
 // (short-range occlusion), never the hemisphere ambient as well.
 #include "inc_color.glsl"
 #include "inc_sky.glsl"
@@ -35,7 +36,12 @@ uniform sampler2D u_glass_over;
 uniform sampler2D u_emissive;
 #endif
 #ifdef HAS_GI
+#ifdef GI_HALF
+// u_gi_half, u_gi_half_normal: the gi_irradiance pass's half-size pair
+#include "inc_gi_upsample.glsl"
+#else
 uniform sampler2D u_gi_irradiance;   // full size, from the gi_irradiance pass
+#endif
 #endif
 out vec4 out_hdr;
 
@@ -95,7 +101,13 @@ void main() {
     emitted = texelFetch(u_emissive, px, 0).rgb;
 #endif
 #ifdef HAS_GI
+#ifdef GI_HALF
+    // the upsample of gi_upsample.frag.glsl, done here while the view moves: as a pass of its
+    // own it fetched depth and normal again and wrote an image this pass read back
+    vec3 baked = gi_upsample(px, world_offset(v_uv, d), normalize(n), linear_depth(d));
+#else
     vec3 baked = texelFetch(u_gi_irradiance, px, 0).rgb;
+#endif
     out_hdr = finish(albedo * (u_sun_radiance * max(dot(n, u_sun_dir), 0.0) * sun_vis
                                + baked * ao) + emitted);
 #else

@@ -116,13 +116,20 @@ class LightingPass(RenderPass):
         if emission:
             textures["u_emissive"] = graph.texture("emissive")
         baked = graph.available(GI_IRRADIANCE)
+        gi_half = False
         if baked:
-            textures["u_gi_irradiance"] = graph.imported(GI_IRRADIANCE).texture
+            gi = graph.imported(GI_IRRADIANCE)
+            gi_half = not gi.full_ready(frame)
+            if gi_half:
+                textures["u_gi_half"], textures["u_gi_half_normal"] = gi.half_textures
+            else:
+                textures["u_gi_irradiance"] = gi.texture
         near_map = shadow is not None and shadow.near is not None
         switches = [name for name, on in (("HAS_SHADOWS", shadow is not None),
                                           ("HAS_NEAR_SHADOWS", near_map),
                                           ("TONEMAP", fold_tonemap), ("AO_HALF", ao_half),
                                           ("GLASS", glass), ("HAS_GI", baked),
+                                          ("GI_HALF", gi_half),
                                           ("HAS_EMISSION", emission)) if on]
         if not self.split_sky:
             self._program(*switches).draw(graph.framebuffer(targets), textures, values)
