@@ -23,12 +23,32 @@ def _half_area(x0, y0, z0, x1, y1, z1):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _bin_of(boxes, i, k, c_min, scale, n_bins):
-    b = int(((boxes[i, k] + boxes[i, k + 3]) - c_min) * scale)
+    """Bin of triangle i on axis k: the same arithmetic as the binning (`_bin_index`), so the
+    partition puts every triangle on the side its bin was counted on."""
+    return _bin_index(boxes[i, k] + boxes[i, k + 3], c_min, scale, n_bins)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bin_index(c, c_min, scale, n_bins):
+    """`_bin_of` for a doubled centroid coordinate ``c`` (float32) already read."""
+    b = int((c - c_min) * scale)
     if b < 0:
         return 0
     if b >= n_bins:
         return n_bins - 1
     return b
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bin_add(cnt, bb, k, b, x0, y0, z0, x1, y1, z1):
+    """Count a triangle with box (x0, y0, z0)-(x1, y1, z1) in bin b of axis k."""
+    cnt[k, b] += 1
+    bb[k, b, 0] = min(bb[k, b, 0], x0)
+    bb[k, b, 1] = min(bb[k, b, 1], y0)
+    bb[k, b, 2] = min(bb[k, b, 2], z0)
+    bb[k, b, 3] = max(bb[k, b, 3], x1)
+    bb[k, b, 4] = max(bb[k, b, 4], y1)
+    bb[k, b, 5] = max(bb[k, b, 5], z1)
 
 
 @njit(cache=True, error_model="numpy")
@@ -52,90 +72,83 @@ def range_bounds(boxes, start, end, out):
                 out[9 + k] = c
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _swap(boxes, idx, i, j):
+    for q in range(6):
+        tv = boxes[i, q]
+        boxes[i, q] = boxes[j, q]
+        boxes[j, q] = tv
+    ti = idx[i]
+    idx[i] = idx[j]
+    idx[j] = ti
+
+
 @njit(cache=True, error_model="numpy")
-def _partition(boxes, idx, s, e, k, c_min, scale, split, n_bins, nb, left, cb_l, cb_r):
-    """Move the triangles of boxes[s:e] whose bin on axis k is <= split to the front; write the
-    two sides' exact boxes to nb[left], nb[left + 1] and their doubled-centroid bounds to cb_l,
-    cb_r.  Returns the first index of the right side."""
+def _side_bounds(boxes, s, e, nb, node, cb):
+    """The exact box of boxes[s:e] into nb[node] and its doubled-centroid bounds into cb."""
+    # The bounds live in scalars (registers): an array would be reloaded after every update.
     inf = np.float32(np.inf)
-    lx0 = ly0 = lz0 = rx0 = ry0 = rz0 = inf
-    lx1 = ly1 = lz1 = rx1 = ry1 = rz1 = -inf
-    lcx0 = lcy0 = lcz0 = rcx0 = rcy0 = rcz0 = inf
-    lcx1 = lcy1 = lcz1 = rcx1 = rcy1 = rcz1 = -inf
+    bx0 = by0 = bz0 = cx0 = cy0 = cz0 = inf
+    bx1 = by1 = bz1 = cx1 = cy1 = cz1 = -inf
+    for m in range(s, e):
+        x0 = boxes[m, 0]
+        y0 = boxes[m, 1]
+        z0 = boxes[m, 2]
+        x1 = boxes[m, 3]
+        y1 = boxes[m, 4]
+        z1 = boxes[m, 5]
+        bx0 = min(bx0, x0)
+        by0 = min(by0, y0)
+        bz0 = min(bz0, z0)
+        bx1 = max(bx1, x1)
+        by1 = max(by1, y1)
+        bz1 = max(bz1, z1)
+        cx0 = min(cx0, x0 + x1)
+        cy0 = min(cy0, y0 + y1)
+        cz0 = min(cz0, z0 + z1)
+        cx1 = max(cx1, x0 + x1)
+        cy1 = max(cy1, y0 + y1)
+        cz1 = max(cz1, z0 + z1)
+    nb[node, 0] = bx0
+    nb[node, 1] = by0
+    nb[node, 2] = bz0
+    nb[node, 3] = bx1
+    nb[node, 4] = by1
+    nb[node, 5] = bz1
+    cb[0] = cx0
+    cb[1] = cy0
+    cb[2] = cz0
+    cb[3] = cx1
+    cb[4] = cy1
+    cb[5] = cz1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _partition(boxes, idx, s, e, k, c_min, scale, split, n_bins, nb, left, cb_l, cb_r):
+    """Move the triangles of boxes[s:e] whose bin on axis k is <= split to the front (Hoare:
+    only misplaced pairs are swapped); write the two sides' exact boxes to nb[left],
+    nb[left + 1] and their doubled-centroid bounds to cb_l, cb_r.  Returns the first index of
+    the right side."""
     i = s
     j = e - 1
-    while i <= j:
-        if _bin_of(boxes, i, k, c_min, scale, n_bins) <= split:
-            m = i
+    while True:
+        while i <= j and _bin_of(boxes, i, k, c_min, scale, n_bins) <= split:
             i += 1
-            lx0 = min(lx0, boxes[m, 0])
-            ly0 = min(ly0, boxes[m, 1])
-            lz0 = min(lz0, boxes[m, 2])
-            lx1 = max(lx1, boxes[m, 3])
-            ly1 = max(ly1, boxes[m, 4])
-            lz1 = max(lz1, boxes[m, 5])
-            cx = boxes[m, 0] + boxes[m, 3]
-            cy = boxes[m, 1] + boxes[m, 4]
-            cz = boxes[m, 2] + boxes[m, 5]
-            lcx0 = min(lcx0, cx)
-            lcy0 = min(lcy0, cy)
-            lcz0 = min(lcz0, cz)
-            lcx1 = max(lcx1, cx)
-            lcy1 = max(lcy1, cy)
-            lcz1 = max(lcz1, cz)
-        else:
-            for q in range(6):
-                tv = boxes[i, q]
-                boxes[i, q] = boxes[j, q]
-                boxes[j, q] = tv
-            ti = idx[i]
-            idx[i] = idx[j]
-            idx[j] = ti
-            m = j
+        while i <= j and _bin_of(boxes, j, k, c_min, scale, n_bins) > split:
             j -= 1
-            rx0 = min(rx0, boxes[m, 0])
-            ry0 = min(ry0, boxes[m, 1])
-            rz0 = min(rz0, boxes[m, 2])
-            rx1 = max(rx1, boxes[m, 3])
-            ry1 = max(ry1, boxes[m, 4])
-            rz1 = max(rz1, boxes[m, 5])
-            cx = boxes[m, 0] + boxes[m, 3]
-            cy = boxes[m, 1] + boxes[m, 4]
-            cz = boxes[m, 2] + boxes[m, 5]
-            rcx0 = min(rcx0, cx)
-            rcy0 = min(rcy0, cy)
-            rcz0 = min(rcz0, cz)
-            rcx1 = max(rcx1, cx)
-            rcy1 = max(rcy1, cy)
-            rcz1 = max(rcz1, cz)
-    nb[left, 0] = lx0
-    nb[left, 1] = ly0
-    nb[left, 2] = lz0
-    nb[left, 3] = lx1
-    nb[left, 4] = ly1
-    nb[left, 5] = lz1
-    nb[left + 1, 0] = rx0
-    nb[left + 1, 1] = ry0
-    nb[left + 1, 2] = rz0
-    nb[left + 1, 3] = rx1
-    nb[left + 1, 4] = ry1
-    nb[left + 1, 5] = rz1
-    cb_l[0] = lcx0
-    cb_l[1] = lcy0
-    cb_l[2] = lcz0
-    cb_l[3] = lcx1
-    cb_l[4] = lcy1
-    cb_l[5] = lcz1
-    cb_r[0] = rcx0
-    cb_r[1] = rcy0
-    cb_r[2] = rcz0
-    cb_r[3] = rcx1
-    cb_r[4] = rcy1
-    cb_r[5] = rcz1
+        if i >= j:
+            break
+        _swap(boxes, idx, i, j)
+        i += 1
+        j -= 1
+    # One pass per side for the bounds, after the swaps: each box is read once more, from
+    # cache, instead of growing two sets of bounds inside the branchy loops above.
+    _side_bounds(boxes, s, i, nb, left, cb_l)
+    _side_bounds(boxes, i, e, nb, left + 1, cb_r)
     return i
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _best_split(boxes, s, e, cb, cnt, bb, r_area, r_cnt, scales):
     """Binned SAH over the three axes for boxes[s:e] with doubled-centroid bounds cb.  Returns
     (axis, last bin of the left side, bins used); axis -1 when no split separates anything.
@@ -158,17 +171,27 @@ def _best_split(boxes, s, e, cb, cnt, bb, r_area, r_cnt, scales):
         ext = np.float64(cb[k + 3]) - np.float64(cb[k])
         if ext > 0.0:
             scales[k] = n_bins * (1.0 - 1e-6) / ext
+    # The box, bin origins and scales live in scalars: LLVM cannot tell the bin arrays from the
+    # inputs, so values read through an array would be read again after every bin update.
+    ox = np.float64(cb[0])
+    oy = np.float64(cb[1])
+    oz = np.float64(cb[2])
+    sx = scales[0]
+    sy = scales[1]
+    sz = scales[2]
     for i in range(s, e, step):
-        for k in range(3):
-            if scales[k] == 0.0:
-                continue
-            b = _bin_of(boxes, i, k, np.float64(cb[k]), scales[k], n_bins)
-            cnt[k, b] += 1
-            for q in range(3):
-                if boxes[i, q] < bb[k, b, q]:
-                    bb[k, b, q] = boxes[i, q]
-                if boxes[i, q + 3] > bb[k, b, q + 3]:
-                    bb[k, b, q + 3] = boxes[i, q + 3]
+        x0 = boxes[i, 0]
+        y0 = boxes[i, 1]
+        z0 = boxes[i, 2]
+        x1 = boxes[i, 3]
+        y1 = boxes[i, 4]
+        z1 = boxes[i, 5]
+        if sx != 0.0:
+            _bin_add(cnt, bb, 0, _bin_index(x0 + x1, ox, sx, n_bins), x0, y0, z0, x1, y1, z1)
+        if sy != 0.0:
+            _bin_add(cnt, bb, 1, _bin_index(y0 + y1, oy, sy, n_bins), x0, y0, z0, x1, y1, z1)
+        if sz != 0.0:
+            _bin_add(cnt, bb, 2, _bin_index(z0 + z1, oz, sz, n_bins), x0, y0, z0, x1, y1, z1)
     best_cost = np.inf
     best_k = -1
     best_s = -1
@@ -331,35 +354,3 @@ def build_frontier(boxes, idx, nb, ni, frontier, frontier_cb, worker_tasks, regi
                                          dummy_f, dummy_c)
             used[f] = nxt - base
             depths[f] = dep
-
-
-@njit(cache=True, error_model="numpy")
-def pack_nodes(nb, ni, top_used, frontier, n_front, region_base, used):
-    """Pack the top nodes and the subtree regions into contiguous arrays, fixing child links."""
-    total = top_used
-    for f in range(n_front):
-        total += used[f]
-    out_b = np.empty((total, 6), np.float32)
-    out_i = np.empty((total, 2), np.int32)
-    for m in range(top_used):
-        for q in range(6):
-            out_b[m, q] = nb[m, q]
-        out_i[m, 0] = ni[m, 0]
-        out_i[m, 1] = ni[m, 1]
-    pos = top_used
-    for f in range(n_front):
-        base = region_base + 2 * frontier[f, 1]
-        shift = base - pos
-        root = frontier[f, 0]
-        if ni[root, 1] == 0:
-            out_i[root, 0] = ni[root, 0] - shift
-        for m in range(used[f]):
-            for q in range(6):
-                out_b[pos + m, q] = nb[base + m, q]
-            out_i[pos + m, 1] = ni[base + m, 1]
-            if ni[base + m, 1] == 0:
-                out_i[pos + m, 0] = ni[base + m, 0] - shift
-            else:
-                out_i[pos + m, 0] = ni[base + m, 0]
-        pos += used[f]
-    return out_b, out_i

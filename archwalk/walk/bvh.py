@@ -8,11 +8,13 @@ into a 4-wide tree of 128-byte nodes (``_bvh4``), which is what the kernels in
 lossless (see `BVH`), with ``slot_to_input`` mapping a slot back to the caller's triangle index.
 
 The build works on float32 boxes: the top levels run on one thread until the tree has split into
-subtrees of at most 1/64 of the triangles, which are then built in parallel and packed together.
+subtrees of at most 1/64 of the triangles, which are then built in parallel, each into its own
+region of slots, and collapsed from where they were built.
 """
 
 from __future__ import annotations
 
+import mmap
 from dataclasses import dataclass
 
 import numba
@@ -20,7 +22,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._bvh4 import COL_CHILD, COL_COUNT, WIDE, WIDE_COLUMNS, aligned_empty, collapse_tree
-from ._bvh_build import LEAF_SIZE, build_frontier, build_subtree, pack_nodes, range_bounds
+from ._bvh_build import LEAF_SIZE, build_frontier, build_subtree, range_bounds
 
 _TOP_SLOTS = 1024          # node slots reserved for the serial top of a parallel build
 _PARALLEL_MIN = 65536      # smaller inputs are built on one thread
@@ -43,23 +45,28 @@ def _assign_tasks(sizes: np.ndarray, workers: int) -> np.ndarray:
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def prepare_triangles(tris, boxes, status):
-    """Per triangle: status 0 = usable, 1 = not finite, 2 = zero area; boxes (T, 6) float32 bounds
-    rounded outward (only meaningful for status 0)."""
+    """Per triangle of ``tris`` (float32 or float64 (T, 3, 3)): status 0 = usable, 1 = not
+    finite, 2 = zero area; boxes (T, 6) float32 bounds rounded outward (only meaningful for
+    status 0).  Arithmetic is float64 for either dtype, so float32 triangles and the same values
+    in float64 give the same boxes and status."""
     for t in prange(tris.shape[0]):
         finite = True
         for v in range(3):
             for k in range(3):
-                if not abs(tris[t, v, k]) < np.inf:
+                if not abs(np.float64(tris[t, v, k])) < np.inf:
                     finite = False
         if not finite:
             status[t] = 1
             continue
-        e1x = tris[t, 1, 0] - tris[t, 0, 0]
-        e1y = tris[t, 1, 1] - tris[t, 0, 1]
-        e1z = tris[t, 1, 2] - tris[t, 0, 2]
-        e2x = tris[t, 2, 0] - tris[t, 0, 0]
-        e2y = tris[t, 2, 1] - tris[t, 0, 1]
-        e2z = tris[t, 2, 2] - tris[t, 0, 2]
+        ax = np.float64(tris[t, 0, 0])
+        ay = np.float64(tris[t, 0, 1])
+        az = np.float64(tris[t, 0, 2])
+        e1x = np.float64(tris[t, 1, 0]) - ax
+        e1y = np.float64(tris[t, 1, 1]) - ay
+        e1z = np.float64(tris[t, 1, 2]) - az
+        e2x = np.float64(tris[t, 2, 0]) - ax
+        e2y = np.float64(tris[t, 2, 1]) - ay
+        e2z = np.float64(tris[t, 2, 2]) - az
         nx = e1y * e2z - e1z * e2y
         ny = e1z * e2x - e1x * e2z
         nz = e1x * e2y - e1y * e2x
@@ -71,8 +78,11 @@ def prepare_triangles(tris, boxes, status):
             continue
         status[t] = 0
         for k in range(3):
-            lo = min(tris[t, 0, k], tris[t, 1, k], tris[t, 2, k])
-            hi = max(tris[t, 0, k], tris[t, 1, k], tris[t, 2, k])
+            a = np.float64(tris[t, 0, k])
+            b = np.float64(tris[t, 1, k])
+            c = np.float64(tris[t, 2, k])
+            lo = min(a, b, c)
+            hi = max(a, b, c)
             lo32 = np.float32(lo)
             hi32 = np.float32(hi)
             # Round outward; nextafter (a libm call) only where rounding went the wrong way.
@@ -148,15 +158,49 @@ class BVH:
         return (node, self.nodes_i[node, COL_CHILD + slot], counts[node, slot], box)
 
 
-def build_bvh(triangles: np.ndarray, boxes: np.ndarray, input_index: np.ndarray) -> BVH:
-    """Build over the triangles ``triangles[input_index]`` (float64 (T, 3, 3) scene frame;
-    ``input_index`` int32 (P,), the caller's index of each triangle to include) whose
-    outward-rounded float32 ``boxes`` (P, 6) are given in the same order (consumed: reordered in
-    place)."""
+@dataclass
+class BuiltBVH:
+    """What `build_bvh` returns: the hierarchy and how many input triangles it left out."""
+
+    bvh: BVH
+    skipped_nonfinite: int
+    skipped_degenerate: int
+
+
+def _prepared_boxes(triangles: np.ndarray):
+    """(boxes (P, 6) float32 of the usable triangles, their input indices (P,) int32 or None
+    when all T are usable, non-finite count, zero-area count)."""
+    count = int(triangles.shape[0])
+    boxes = np.empty((count, 6), np.float32)
+    status = np.empty(count, np.uint8)
+    if count:
+        prepare_triangles(triangles, boxes, status)
+    nonfinite = int(np.count_nonzero(status == 1))
+    degenerate = int(np.count_nonzero(status == 2))
+    if nonfinite + degenerate == 0:
+        return boxes, None, 0, 0
+    keep = np.flatnonzero(status == 0).astype(np.int32)
+    return np.ascontiguousarray(boxes[keep]), keep, nonfinite, degenerate
+
+
+def _sparse_empty(shape: tuple, dtype) -> np.ndarray:
+    """An uninitialised array on a private anonymous mapping of 4 KiB pages, without the
+    huge-page hint numpy gives big arrays: a page is made resident only when written, so the
+    binary tree's slots no subtree reaches (about 70 % of them: 2 reserved per triangle, about
+    0.6 used) cost no memory."""
+    dtype = np.dtype(dtype)
+    nbytes = max(int(np.prod(shape, dtype=np.int64)) * dtype.itemsize, 1)
+    buf = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    return np.frombuffer(buf, np.uint8, count=int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+                         ).view(dtype).reshape(shape)
+
+
+def _binary_tree(boxes: np.ndarray):
+    """The binary tree over ``boxes`` (P, 6) (reordered in place): (node boxes (M, 6) float32,
+    node links (M, 2) int32 as `archwalk.walk._bvh4.collapse` reads them, the boxes' original
+    positions in their new order (P,) int32, depth).  Slots no subtree used are left untouched
+    (never written, so the pages behind them are never made resident) and unreachable."""
     n = int(boxes.shape[0])
-    if n == 0:
-        return BVH(np.zeros((0, WIDE_COLUMNS), np.float32), np.zeros((0, 3, 3), np.float32),
-                   np.zeros(0, np.int32), 0)
     idx = np.arange(n, dtype=np.int32)
     tmp = np.empty(12, np.float32)
     range_bounds(boxes, 0, n, tmp)
@@ -171,30 +215,48 @@ def build_bvh(triangles: np.ndarray, boxes: np.ndarray, input_index: np.ndarray)
         defer_below = 0
         slot_limit = slots
         max_front = 1
-    nb = np.empty((slots, 6), np.float32)
-    ni = np.empty((slots, 2), np.int32)
+    nb = _sparse_empty((slots, 6), np.float32)
+    ni = _sparse_empty((slots, 2), np.int32)
     nb[0] = tmp[0:6]
     frontier = np.empty((max_front, 4), np.int64)
     frontier_cb = np.empty((max_front, 6), np.float32)
-    top_used, depth, n_front = build_subtree(boxes, idx, 0, 0, n, 0, tmp[6:12].copy(), nb, ni, 1,
-                                              slot_limit, defer_below, frontier, frontier_cb)
+    _, depth, n_front = build_subtree(boxes, idx, 0, 0, n, 0, tmp[6:12].copy(), nb, ni, 1,
+                                      slot_limit, defer_below, frontier, frontier_cb)
     if parallel and n_front > 0:
         used = np.zeros(n_front, np.int64)
         depths = np.zeros(n_front, np.int64)
         sizes = frontier[:n_front, 2] - frontier[:n_front, 1]
         workers = _assign_tasks(sizes, numba.get_num_threads())
         build_frontier(boxes, idx, nb, ni, frontier, frontier_cb, workers, _TOP_SLOTS, used,
-                        depths)
-        node_bounds, node_info = pack_nodes(nb, ni, top_used, frontier, n_front, _TOP_SLOTS, used)
+                       depths)
         depth = max(depth, int(depths.max()))
-    else:
-        node_bounds = nb[:top_used]
-        node_info = ni[:top_used]
+    # Each subtree's links are absolute slot numbers, so the collapse reads the regions where
+    # they were built: no packing copy.
+    return nb, ni, idx, int(depth)
+
+
+def build_bvh(triangles: np.ndarray) -> BuiltBVH:
+    """Build over the triangles ``triangles`` ((T, 3, 3) float32 or float64, scene frame,
+    metres), leaving out those with a non-finite coordinate or zero area.  float32 input is
+    stored as it is; float64 input is stored float32 when every coordinate is a float32
+    number, else float64.  The build's temporaries (boxes, the binary tree) are released before
+    the triangle store is made, so they never coexist with it."""
+    boxes, keep, nonfinite, degenerate = _prepared_boxes(triangles)
+    n = int(boxes.shape[0])
+    if n == 0:
+        empty = BVH(np.zeros((0, WIDE_COLUMNS), np.float32), np.zeros((0, 3, 3), np.float32),
+                    np.zeros(0, np.int32), 0)
+        return BuiltBVH(empty, nonfinite, degenerate)
+    nb, ni, idx, depth = _binary_tree(boxes)
+    del boxes
+    nodes, wide_depth = collapse_tree(nb, ni, depth)
     del nb, ni
-    nodes, wide_depth = collapse_tree(node_bounds, node_info, int(depth))
-    del node_bounds, node_info
-    source = input_index[idx]
-    dtype = np.float32 if _inexact_in_float32(triangles, source) == 0 else np.float64
+    source = idx if keep is None else keep[idx]
+    del idx, keep
+    if triangles.dtype == np.float32 or _inexact_in_float32(triangles, source) == 0:
+        dtype = np.float32
+    else:
+        dtype = np.float64
     ordered = aligned_empty((n, 3, 3), dtype)
     _gather(triangles, source, ordered)
-    return BVH(nodes, ordered, source.astype(np.int32, copy=False), wide_depth)
+    return BuiltBVH(BVH(nodes, ordered, source, wide_depth), nonfinite, degenerate)

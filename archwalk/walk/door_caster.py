@@ -22,7 +22,7 @@ import numpy as np
 
 from archwalk.walk.door_motion import DoorSet
 from archwalk.walk.doors import find_leaves, leaf_rows, settle_hinges
-from archwalk.walk.raycast import Hit, ObjectIds, RayCaster
+from archwalk.walk.raycast import Hit, ObjectIds, RayCaster, scene_triangles
 
 
 def walk_caster(scene, options):
@@ -31,14 +31,17 @@ def walk_caster(scene, options):
     ``RayCaster.from_scene(scene)``."""
     if options.door_opening == "off":
         return RayCaster.from_scene(scene)
-    soup = scene.triangle_soup()
-    leaves = find_leaves(scene, options.door_words, soup)
-    tris, obj_ids, _ = soup
+    # find_leaves makes the float64 soup only when some name matches, and drops it on return;
+    # the casters are built from the float32 rows of `scene_triangles` (the same rows).
+    leaves = find_leaves(scene, options.door_words)
     if not leaves:
-        return RayCaster(tris, obj_ids)
+        return RayCaster.from_scene(scene)
+    tris, obj_ids = scene_triangles(scene)
     keep = np.ones(len(tris), bool)
     keep[leaf_rows(leaves)] = False
-    static = RayCaster(tris[keep], obj_ids[keep])
+    tris, obj_ids = tris[keep], obj_ids[keep]     # the whole soup is freed before the build
+    static = RayCaster(tris, obj_ids)
+    del tris
     settle_hinges(leaves, static)
     return DoorCaster(static, DoorSet(leaves, options, static))
 

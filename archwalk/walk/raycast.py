@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _batches, _contacts
-from .bvh import build_bvh, prepare_triangles
+from .bvh import build_bvh
 
 _SERIAL_MAX = 64  # batches up to this size skip the thread pool (its start-up costs ~10 us)
 _SORT_MIN = 8192  # batches from this size are traced in a coherent order (see ray_order)
@@ -78,6 +78,44 @@ def _as_point(values, name: str) -> np.ndarray:
     return arr
 
 
+def _as_triangles(triangles) -> np.ndarray:
+    """``triangles`` as a C-contiguous (T, 3, 3) array: float32 kept as it is (a loaded scene's
+    coordinates; the kernels compute in float64 either way), anything else as float64."""
+    if type(triangles) is np.ndarray and triangles.dtype == np.float32:
+        tris = triangles
+    else:
+        tris = np.asarray(triangles, dtype=np.float64)
+    if tris.ndim != 3 or tris.shape[1:] != (3, 3):
+        if tris.size == 0:
+            return np.zeros((0, 3, 3))
+        raise ValueError(f"triangles must be (T, 3, 3), got shape {tris.shape}")
+    return np.ascontiguousarray(tris)
+
+
+def scene_triangles(scene) -> tuple[np.ndarray, np.ndarray]:
+    """Every triangle of an `archwalk.scene.Scene` in the rows of ``Scene.triangle_soup()``:
+    (vertices (T, 3, 3) scene frame, metres; object index (T,) int32).  float32 when every
+    primitive's positions are (what the loaders produce: the same values as the float64 soup at
+    half its memory, 36 bytes a triangle), else float64.  Filled in place, one primitive at a
+    time, so no per-primitive copies are concatenated."""
+    prims = [(i, p) for i, p in scene.primitives() if p.triangle_count]
+    dtype = (np.float32 if all(p.positions.dtype == np.float32 for _, p in prims)
+             else np.float64)
+    total = sum(p.triangle_count for _, p in prims)
+    tris = np.empty((total, 3, 3), dtype)
+    obj_ids = np.empty(total, np.int32)
+    row = 0
+    for i, p in prims:
+        end = row + p.triangle_count
+        # mode="clip": take buffers ``out`` in its default mode; the loaders have checked
+        # every index against its primitive's vertex count.
+        np.take(p.positions.astype(dtype, copy=False), p.indices, axis=0, out=tris[row:end],
+                mode="clip")
+        obj_ids[row:end] = i
+        row = end
+    return tris, obj_ids
+
+
 class ObjectIds:
     """The object index of each triangle a caster numbers (``_object_ids``, (T,) int32)."""
 
@@ -98,7 +136,8 @@ class ObjectIds:
 class RayCaster(ObjectIds):
     """A BVH over triangles with nearest-hit, any-hit and contact queries.
 
-    triangles:   (T, 3, 3) float64, scene frame, metres (``Scene.triangle_soup()[0]``).
+    triangles:   (T, 3, 3) float64 or float32, scene frame, metres (``Scene.triangle_soup()[0]``
+                 or `scene_triangles`); float32 input is used without a float64 copy.
     object_ids:  (T,) int32 object index per triangle, or None (every triangle is object 0).
 
     Triangles with a NaN or infinite coordinate are left out (``skipped_nonfinite`` counts them);
@@ -109,13 +148,7 @@ class RayCaster(ObjectIds):
     """
 
     def __init__(self, triangles: np.ndarray, object_ids: np.ndarray | None = None):
-        tris = np.asarray(triangles, dtype=np.float64)
-        if tris.ndim != 3 or tris.shape[1:] != (3, 3):
-            if tris.size == 0:
-                tris = np.zeros((0, 3, 3))
-            else:
-                raise ValueError(f"triangles must be (T, 3, 3), got shape {tris.shape}")
-        tris = np.ascontiguousarray(tris)
+        tris = _as_triangles(triangles)
         count = int(tris.shape[0])
         if object_ids is None:
             ids = np.zeros(count, np.int32)
@@ -123,17 +156,12 @@ class RayCaster(ObjectIds):
             ids = np.ascontiguousarray(np.asarray(object_ids).astype(np.int32, copy=False))
             if ids.shape != (count,):
                 raise ValueError(f"object_ids must be ({count},), got shape {ids.shape}")
-        boxes = np.empty((count, 6), np.float32)
-        status = np.empty(count, np.uint8)
-        if count:
-            prepare_triangles(tris, boxes, status)
+        built = build_bvh(tris)
+        del tris
         self._count = count
-        self.skipped_nonfinite = int(np.count_nonzero(status == 1))
-        self.skipped_degenerate = int(np.count_nonzero(status == 2))
-        keep = np.flatnonzero(status == 0).astype(np.int32)
-        if keep.size != count:
-            boxes = np.ascontiguousarray(boxes[keep])
-        bvh = build_bvh(tris, boxes, keep)
+        self.skipped_nonfinite = built.skipped_nonfinite
+        self.skipped_degenerate = built.skipped_degenerate
+        bvh = built.bvh
         self.bvh = bvh
         self._object_ids = ids
         self._nb = bvh.nodes
@@ -148,7 +176,7 @@ class RayCaster(ObjectIds):
     @classmethod
     def from_scene(cls, scene) -> "RayCaster":
         """A caster over every triangle of an `archwalk.scene.Scene`, in its scene frame."""
-        tris, obj_ids, _ = scene.triangle_soup()
+        tris, obj_ids = scene_triangles(scene)
         return cls(tris, obj_ids)
 
     # ------------------------------------------------------------------ bookkeeping

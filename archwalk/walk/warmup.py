@@ -10,9 +10,9 @@ a minute or more of compilation on a 2-core machine; a warm one about 0.5 s of l
 synthetic scene — the parallel BVH build, nearest hits of one ray, of up to 64 and of bigger
 batches (also the coherent order of batches of 8192 and more), the capsule contacts — so that
 afterwards a scene's collision loads from the cache.  Scenes store float32 triangles (see
-`archwalk.walk.bvh.BVH`), so only that storage is compiled; the any-hit queries
-(`RayCaster.occluded_batch`, used by `archwalk bench`) and float64 triangles compile on their
-first use as before.  Its last step compiles the loader's normals kernels
+`archwalk.walk.bvh.BVH`), so only that storage is compiled, from float32 input (a scene's) and
+float64 input (door leaves); the any-hit queries (`RayCaster.occluded_batch`, used by
+`archwalk bench`) and float64 storage compile on their first use as before.  Its last step compiles the loader's normals kernels
 (`archwalk.loaders._normals_kernel`), which loading takes only once they are cached
 (`archwalk.loaders.normals.use_compiled`); `kernels_cached` counts them too.  ``python -m archwalk.walk.warmup`` runs it in a process of its own and
 prints one progress line per step (``step K N what``, then ``done``): the viewer does that on a
@@ -36,12 +36,12 @@ _MODULES = ("archwalk.walk.bvh", "archwalk.walk._bvh_build", "archwalk.walk._bvh
 
 
 def _triangles(count: int) -> np.ndarray:
-    """(count, 3, 3) small triangles scattered in a 20 m cube, scene frame, metres, every
-    coordinate a float32 number (as in a scene: the caster then stores them float32)."""
+    """(count, 3, 3) float32 small triangles scattered in a 20 m cube, scene frame, metres (as
+    `archwalk.walk.raycast.scene_triangles` gives a scene's)."""
     rng = np.random.default_rng(7)
     centres = rng.uniform(-10.0, 10.0, (count, 1, 3))
     tris = centres + rng.uniform(-0.3, 0.3, (count, 3, 3))
-    return tris.astype(np.float32).astype(np.float64)
+    return tris.astype(np.float32)
 
 
 # Kernels `compile_kernels` leaves to their first use (see the module docstring).
@@ -79,6 +79,8 @@ def compile_kernels(progress=None) -> None:
 
     step(1)
     big = RayCaster(_triangles(_BIG_TRIANGLES))
+    # Door leaves' casters get float64 triangles (the float64 soup's rows).
+    RayCaster(_triangles(256).astype(np.float64))
     step(2)
     _queries(big)
     step(3)
