@@ -239,7 +239,7 @@ class ViewerActions:
         """Show ``model`` (a `LoadedModel`): GPU upload here, on the main thread."""
         from archwalk.app.walker import make_controller
 
-        self.renderer.set_scene(model.scene)      # releases the previous scene's GL objects
+        self.renderer.set_scene(model.scene, live=True)   # releases the previous scene's GL objects
         self.bounce.new_scene()                   # its bounce light is baked afresh
         self.renderer.set_irradiance(None)
         self._release_collision()

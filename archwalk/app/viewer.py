@@ -182,7 +182,7 @@ class Viewer(StartupActions, ViewerActions):
                                  fullscreen=v.fullscreen)
         self.surface = GlfwSurface(self.window)
         self.renderer = Renderer(self.surface.ctx, self.settings.render)
-        self.renderer.set_scene(self.scene)
+        self.renderer.set_scene(self.scene, live=True)
         self.collector = InputCollector(self.window.set_cursor_captured)
         if self.run_options.ui:
             from archwalk.app.imgui_gl import ImGuiLayer

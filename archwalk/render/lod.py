@@ -34,13 +34,15 @@ NOT_DRAWN = -1     # a level value: the cluster is not drawn at all
 class GpuLod:
     """The levels of one `GpuScene` (created on its GL context; `release` frees them)."""
 
-    def __init__(self, gpu_scene, lod: SceneLod):
+    def __init__(self, gpu_scene, lod: SceneLod, reordered: list | None = None):
+        """``reordered``: `cluster_ordered_rows` of the same scene and levels, when made
+        beforehand (off the main thread); else they are made here."""
         self.scene = gpu_scene
         self.lod = lod
         draws = gpu_scene.draws
         prims = drawable_primitives(gpu_scene.scene)
         self.cluster_draw = lod.primitive[lod.cluster_primitive]        # (C,) draw index
-        self._reorder(draws, prims)
+        self._reorder(draws, prims, reordered)
         self.ibo = None
         if len(lod.level_indices):
             self.ibo = gpu_scene.ctx.buffer(self._level_indices(draws).tobytes())
@@ -79,7 +81,7 @@ class GpuLod:
                     self.lo[moved], self.hi[moved] = d.lo, d.hi
         return self.lo, self.hi
 
-    def _reorder(self, draws, prims) -> None:
+    def _reorder(self, draws, prims, reordered) -> None:
         """Rewrite each LOD primitive's index range in cluster order (checked first: levels
         of another scene raise ValueError before anything is written)."""
         lod = self.lod
@@ -88,12 +90,12 @@ class GpuLod:
                 lod.primitive.max() >= len(draws)
                 or any(lengths[p] != draws[i].triangles for p, i in enumerate(lod.primitive)))):
             raise ValueError("levels of detail made for another scene")
+        if reordered is None:
+            reordered = cluster_ordered_rows(prims, lod)
         for p, draw_index in enumerate(lod.primitive):
-            draw, prim = draws[draw_index], prims[draw_index]
-            order = lod.order[lod.order_offset[p]:lod.order_offset[p + 1]]
-            tri = np.asarray(prim.indices, np.uint32).reshape(-1, 3)[order]
-            data = (tri + np.uint32(draw.base_vertex)).astype(np.uint32)
-            self.scene.ibo.write(data.tobytes(), offset=4 * draw.first)
+            draw = draws[draw_index]
+            data = np.add(reordered[p], draw.base_vertex, dtype=np.uint32, casting="unsafe")
+            self.scene.ibo.write(data, offset=4 * draw.first)
 
     def _level_indices(self, draws) -> np.ndarray:
         """The level rows with each cluster's primitive's first vertex added."""
@@ -159,6 +161,16 @@ def levels_for_texels(gpu_lod: GpuLod, texel_m: float, threshold_texels: float) 
     return coarsest_below(gpu_lod.error_m / float(texel_m), threshold_texels)
 
 
+def cluster_ordered_rows(prims, lod: SceneLod) -> list:
+    """Per LOD primitive of ``lod`` (in its order), its (T, 3) uint32 triangles in cluster
+    order; ``prims``: `drawable_primitives` of the scene the levels were made for."""
+    out = []
+    for p, draw_index in enumerate(lod.primitive):
+        order = lod.order[lod.order_offset[p]:lod.order_offset[p + 1]]
+        out.append(np.asarray(prims[draw_index].indices, np.uint32).reshape(-1, 3)[order])
+    return out
+
+
 class LodJob:
     """Builds a scene's levels in a daemon thread (from the cache when it has them).
 
@@ -168,6 +180,7 @@ class LodJob:
     def __init__(self, scene, use_cache: bool = True):
         self.scene = scene
         self.result: SceneLod | None = None
+        self.reordered: list | None = None     # `cluster_ordered_rows` of the result
         self.error: str | None = None
         self.seconds = 0.0
         self.from_cache = False
@@ -181,6 +194,11 @@ class LodJob:
         try:
             self.result, self.from_cache = cached_scene_lod(self.scene, build_scene_lod,
                                                             use_cache)
+            # the gather of every LOD primitive's triangles in cluster order, here and not on
+            # the main thread, where attaching the levels would otherwise stall a frame
+            prims = drawable_primitives(self.scene)
+            if len(self.result.primitive) and self.result.primitive.max() < len(prims):
+                self.reordered = cluster_ordered_rows(prims, self.result)
         except SimplifierMissing as exc:
             self.error = str(exc)
         except MemoryError:

@@ -98,14 +98,19 @@ class Renderer:
         return self.pass_named("shadow_map")
 
     # -- scene ---------------------------------------------------------------------------
-    def set_scene(self, scene) -> None:
-        """Upload ``scene`` (releasing the previous one); None clears it."""
+    def set_scene(self, scene, live: bool = False) -> None:
+        """Upload ``scene`` (releasing the previous one); None clears it.  ``live``: a view
+        that will be drawn frame after frame (the viewer), whose levels of detail start being
+        made (or read from the cache) on a thread before the upload, so that a cached set is
+        usually attached by the first frame."""
         if self.gpu_scene is not None:
             self.gpu_scene.release()
             self.gpu_scene = None
         self._last = None
         self.lod_job = None
         if scene is not None:
+            if live and self.options.lod_pixel_error > 0.0:
+                self.lod_job = LodJob(scene)
             self.gpu_scene = GpuScene(self.ctx, scene, anisotropy=self.options.anisotropy)
 
     def _update_lod(self, start: bool) -> None:
@@ -122,9 +127,10 @@ class Renderer:
             self.lod_job = LodJob(scene.scene)
         elif self.lod_job.done and scene.lod is None and self.lod_job.result is not None:
             result, self.lod_job.result = self.lod_job.result, None    # attached once
+            reordered, self.lod_job.reordered = self.lod_job.reordered, None
             if len(result.lo):       # a scene of small primitives has none
                 try:
-                    scene.lod = GpuLod(scene, result)
+                    scene.lod = GpuLod(scene, result, reordered)
                 except ValueError:   # levels of another scene: keep full detail
                     return
                 self._last = None
