@@ -84,6 +84,7 @@ class Frame:
     shadow_draw_calls: int = 0
     shadow_triangles: int = 0
     objects_occluded: int = 0         # in the frustum but hidden behind others (render.occlusion)
+    clusters_occluded: int = 0        # LOD clusters in the frustum found hidden (render.occlusion)
     history: CameraHistory = field(default_factory=CameraHistory)   # the frame before
     irradiance: object = None         # baked bounce light on the GPU (render.irradiance) or None
     # seconds since the previous frame of a live view (`Renderer.advance_time`); None: a still
@@ -159,6 +160,7 @@ class FrameStats:
     textured_draw_calls: int = 0      # draws with a texture-sampling program (0: none sampled)
     shadow_triangles: int = 0
     objects_occluded: int = 0         # in the view but hidden behind others: not drawn
+    clusters_occluded: int = 0        # LOD clusters in the view hidden behind others: not drawn
     timer_query_probe: str = ""     # what the gpu_timer_queries capability probe measured
 
     def to_dict(self) -> dict:

@@ -29,12 +29,20 @@ resolution), and in a house most triangles belong to rooms and furniture hidden 
 walls: from the sample house's default exterior view, 59 % of the 500k-triangle benchmark
 model's triangles are in objects that show no pixel.  The cost is the box draw(s) and one wait
 for the result in the middle of the pass (docs/algorithms.md, "Occlusion culling").
+
+With levels of detail attached (`render.lod`), the units tested are the LOD clusters (16 m
+cells of a big primitive, each with its own box) and the objects that have draws without
+clusters: a site flattened to one mesh per material is one object whose box spans every house,
+which the per-object test can never hide, while its clusters behind the nearer houses are.
+A cluster's levels use only the cluster's own vertices, so its box holds every level's
+triangles and the test stays conservative whichever level is drawn.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from archwalk.render.lod import NOT_DRAWN
 from archwalk.render.shaders import ShaderError, build_program
 
 _MARGIN_M = 0.01          # box growth, metres ...
@@ -47,10 +55,57 @@ MIN_TRIANGLES = 100_000
 _ONE_DRAW_EXTENSIONS = {"GL_ARB_shader_storage_buffer_object", "GL_ARB_shader_image_load_store"}
 
 
+def draw_visible(culler: "OcclusionCuller", frame, items, levels, draw, depth_fbo,
+                 resume) -> None:
+    """Draw the visible part of ``items`` (DrawItems) in two phases: last frame's visible
+    units, then the box test against their depth (``depth_fbo``), then ``resume()`` (rebind
+    the target) and the units it found that phase 1 did not draw.  ``draw(items, levels)``
+    draws; ``levels``: (clusters,) LOD level per cluster or None (full detail).  With levels
+    and ``culler.per_cluster`` the clusters are the units of the items that have them (a
+    cluster outside the frustum, `NOT_DRAWN`, is not tested); the other items go by object."""
+    scene = frame.gpu_scene
+    lod = scene.lod
+    by_cluster = culler.per_cluster and levels is not None and lod is not None
+    clustered = [by_cluster and lod.has(d) for d in items]
+    n_objects = scene.object_lo.shape[0]
+    objects = np.unique(np.fromiter((d.object_index for d, c in zip(items, clustered) if not c),
+                                    np.int64))
+    clusters = None
+    if by_cluster:
+        clusters = np.concatenate([lod.clusters_of[id(d)] for d, c in zip(items, clustered)
+                                   if c] + [np.zeros(0, np.int64)]).astype(np.int64)
+        clusters = clusters[levels[clusters] != NOT_DRAWN]
+
+    def selected(units: np.ndarray):
+        """(items, levels) drawing the ``units`` ((units,) bool) among ``items``."""
+        if not by_cluster:
+            return [d for d in items if units[d.object_index]], levels
+        chosen = np.where(units[n_objects:], levels, NOT_DRAWN)
+        return [d for d, c in zip(items, clustered)
+                if (np.any(chosen[lod.clusters_of[id(d)]] != NOT_DRAWN) if c
+                    else units[d.object_index])], chosen
+
+    before = culler.first_phase(frame, len(levels) if by_cluster else 0)
+    draw(*((items, levels) if before is None else selected(before)))
+    visible = culler.test(frame, depth_fbo, objects, clusters)
+    frame.objects_occluded = int(objects.size - np.count_nonzero(visible[objects]))
+    if clusters is not None:
+        frame.clusters_occluded = int(clusters.size
+                                      - np.count_nonzero(visible[n_objects + clusters]))
+    if before is not None:
+        rest, rest_levels = selected(visible & ~before)
+        if rest:
+            resume()
+            draw(rest, rest_levels)
+
+
 class OcclusionCuller:
     """GL objects of the box test (a program and its vertex array; box and flag buffers, or a
     pool of queries) and the visible set carried from frame to frame.  Owned by the G-buffer
     pass."""
+
+    # Test LOD clusters one by one where a frame draws them (benchmarks switch it off to compare)
+    per_cluster = True
 
     def __init__(self, ctx, one_draw: bool | None = None):
         """``one_draw``: test every box in one instanced draw that sets a flag per box in a
@@ -74,7 +129,7 @@ class OcclusionCuller:
         self._boxes = self._flags = None          # one_draw: per-box buffers, grown as needed
         self._queries: list = []
         self._scene_key = None
-        self.visible: np.ndarray | None = None     # (objects,) bool, last frame's answer
+        self.visible: np.ndarray | None = None     # (units,) bool, last frame's answer
         self._turn = 0
 
     def reset(self) -> None:
@@ -82,28 +137,42 @@ class OcclusionCuller:
         self._scene_key = None
         self.visible = None
 
-    def first_phase(self, frame) -> np.ndarray | None:
-        """(objects,) bool: the objects to draw before the test, or None for all of them."""
+    def first_phase(self, frame, clusters: int = 0) -> np.ndarray | None:
+        """(units,) bool: the units to draw before the test, or None for all of them.  Units
+        are the scene's objects, then (``clusters`` > 0) the LOD clusters; a frame with
+        another layout (levels attached or switched off, a picking frame) starts afresh."""
         scene = frame.gpu_scene
-        if self._scene_key != id(scene) or self.visible is None \
-                or self.visible.shape[0] != scene.object_lo.shape[0]:
-            self._scene_key = id(scene)
+        layout = (id(scene), scene.object_lo.shape[0], clusters)
+        if self._scene_key != layout or self.visible is None:
+            self._scene_key = layout
             self.visible = None
         return self.visible
 
-    def test(self, frame, fbo, objects: np.ndarray) -> np.ndarray:
-        """(objects,) bool over all scene objects: True for those of ``objects`` (indices, in
+    def test(self, frame, fbo, objects: np.ndarray, clusters: np.ndarray | None = None
+             ) -> np.ndarray:
+        """(units,) bool (the scene's objects, then with ``clusters`` the LOD clusters of
+        ``frame.gpu_scene.lod``): True for those of ``objects`` and ``clusters`` (indices, in
         the frustum) whose grown box shows a sample against the depth bound to ``fbo`` (a
         depth-only framebuffer; nothing is written).  Also becomes next frame's visible set."""
         ctx = self.ctx
         scene = frame.gpu_scene
-        visible = np.zeros(scene.object_lo.shape[0], bool)
-        if objects.size == 0:
+        n_objects = scene.object_lo.shape[0]
+        lo, hi = scene.object_lo[objects], scene.object_hi[objects]
+        units = np.asarray(objects, np.int64)
+        n_units = n_objects
+        if clusters is not None:
+            cluster_lo, cluster_hi = scene.lod.boxes()
+            n_units += cluster_lo.shape[0]
+            lo = np.vstack([lo, cluster_lo[clusters]])
+            hi = np.vstack([hi, cluster_hi[clusters]])
+            units = np.concatenate([units, n_objects + np.asarray(clusters, np.int64)])
+        visible = np.zeros(n_units, bool)
+        if units.size == 0:
             self.visible = visible
             return visible
         eye = np.asarray(frame.camera.position_m, np.float64) - scene.origin_m   # scene frame
-        lo = scene.object_lo[objects] - eye
-        hi = scene.object_hi[objects] - eye                                       # eye-relative
+        lo = lo - eye
+        hi = hi - eye                                                             # eye-relative
         dist = np.linalg.norm(np.clip(0.0, lo, hi), axis=1)
         grow = _MARGIN_M + _MARGIN_REL * dist
         if not frame.reversed_z:
@@ -120,11 +189,11 @@ class OcclusionCuller:
         close = np.linalg.norm(np.clip(0.0, lo, hi), axis=1) <= 2.0 * near_reach
         skip = close.copy()
         if self.visible is not None and self.visible.shape[0] == visible.shape[0]:
-            # Objects visible last frame (drawn in phase 1) are re-tested in turns, a quarter
+            # Units visible last frame (drawn in phase 1) are re-tested in turns, a quarter
             # per frame: they are the big, near ones whose boxes cost the most to rasterise,
             # and keeping a hidden one a few frames longer only costs its triangles.
             self._turn = (self._turn + 1) % _RETEST_TURNS
-            skip |= self.visible[objects] & (objects % _RETEST_TURNS != self._turn)
+            skip |= self.visible[units] & (units % _RETEST_TURNS != self._turn)
         self.program["u_view_proj_rot"].write(frame.common_uniforms()["u_view_proj_rot"])
         fbo.depth_mask = False
         fbo.use()
@@ -139,8 +208,8 @@ class OcclusionCuller:
                     else self._draw_each(lo[tested], hi[tested])
         finally:
             fbo.depth_mask = True
-        visible[objects[skip]] = True
-        visible[objects[tested[shown]]] = True
+        visible[units[skip]] = True
+        visible[units[tested[shown]]] = True
         self.visible = visible
         return visible
 

@@ -40,7 +40,8 @@ class RenderOptions:
         True, label="Occlusion culling",
         help="skip objects hidden behind others: last frame's visible objects are drawn first "
              "and every other object's bounding box is tested against their depth, so "
-             "nothing appears a frame late (`render.occlusion`); only on frames with 100 000 "
+             "nothing appears a frame late (`render.occlusion`); with levels of detail each "
+             "16 m cluster of a big mesh is tested on its own; only on frames with 100 000 "
              "triangles or more in view, where it pays.")
     lod_pixel_error: float = option(
         1.0, lo=0.0, hi=16.0, unit="px", label="Level of detail (pixel error)",

@@ -274,7 +274,8 @@ class Renderer:
             reversed_z=reversed_z, near_m=near, far_m=far,
             shadow_draw_calls=frame.shadow_draw_calls, shadow_triangles=frame.shadow_triangles,
             textured_draw_calls=frame.textured_draw_calls,
-            objects_occluded=frame.objects_occluded)
+            objects_occluded=frame.objects_occluded,
+            clusters_occluded=frame.clusters_occluded)
 
     def _pass_timer(self) -> PassTimer:
         """The per-pass timer; the first call runs the `gpu_timer_queries` capability probe."""

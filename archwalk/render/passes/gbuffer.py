@@ -18,7 +18,8 @@
 
 Two program variants: with and without ``HAS_TEXTURE`` (untextured materials never sample).
 Single-sided materials cull back faces; double-sided ones do not and flip the normal.
-With ``occlusion_culling`` objects hidden behind others are not drawn (`render.occlusion`).
+With ``occlusion_culling`` objects hidden behind others are not drawn (`render.occlusion`;
+with levels of detail, clusters one by one).
 With levels of detail attached (`render.lod`) and ``lod_pixel_error`` > 0, distant clusters are
 drawn simplified, and clusters outside the view frustum not at all, except on frames writing
 object ids (picking always sees full detail).
@@ -201,24 +202,18 @@ class GBufferPass(RenderPass):
                 draw_scene_items(ctx, frame, programs, items, material_uniforms,
                                  program_key, levels)
                 return
-            # Two phases (render/occlusion.py): last frame's visible objects, then the box test
-            # against their depth, then the objects it found that phase 1 did not draw.
-            before = self.occlusion.first_phase(frame)
-            first = items if before is None else [d for d in items if before[d.object_index]]
-            draw_scene_items(ctx, frame, programs, first, material_uniforms,
-                             program_key, levels)
-            objects = np.unique(np.fromiter((d.object_index for d in items), np.int64,
-                                            len(items)))
-            visible = self.occlusion.test(frame, graph.framebuffer([], "depth"), objects)
-            rest = [] if before is None else [
-                d for d in items if visible[d.object_index] and not before[d.object_index]]
-            frame.objects_occluded = int(objects.size - np.count_nonzero(visible[objects]))
-            if rest:
+            # Two phases (render/occlusion.py): last frame's visible objects or clusters, then
+            # the box test against their depth, then those it found that phase 1 did not draw.
+            def resume():
                 fbo.use()
                 ctx.enable(ctx.DEPTH_TEST)
                 ctx.depth_func = frame.depth_func
-                draw_scene_items(ctx, frame, programs, rest, material_uniforms,
-                                 program_key, levels)
+
+            occlusion.draw_visible(
+                self.occlusion, frame, items, levels,
+                lambda part, part_levels: draw_scene_items(
+                    ctx, frame, programs, part, material_uniforms, program_key, part_levels),
+                graph.framebuffer([], "depth"), resume)
         finally:
             ctx.disable(ctx.DEPTH_TEST)
 
