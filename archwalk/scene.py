@@ -21,6 +21,23 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+def point_bounds(points, where=None) -> tuple[np.ndarray, np.ndarray]:
+    """(min, max) float64 (3,) of the rows of ``points`` (N, 3) — of those where the (N,) bool
+    ``where`` is true, if given; (inf, -inf) when there are none.  One reduction per column:
+    numpy's ``min(axis=0)`` over a narrow (N, 3) array runs about 20x slower (0.2 s on 5 M
+    vertices)."""
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    if len(points) == 0 or (where is not None and not where.any()):
+        return lo, hi
+    for k in range(3):
+        col = points[:, k]
+        if where is not None:
+            col = col[where]
+        lo[k], hi[k] = col.min(), col.max()
+    return lo, hi
+
+
 class AlphaMode(str, enum.Enum):
     """How a material's alpha is used (the glTF 2.0 meaning)."""
 
@@ -211,9 +228,8 @@ class Scene:
         lo = np.full(3, np.inf)
         hi = np.full(3, -np.inf)
         for _, prim in self.primitives():
-            if len(prim.positions):
-                lo = np.minimum(lo, prim.positions.min(axis=0))
-                hi = np.maximum(hi, prim.positions.max(axis=0))
+            p_lo, p_hi = point_bounds(prim.positions)
+            lo, hi = np.minimum(lo, p_lo), np.maximum(hi, p_hi)
         if not np.all(np.isfinite(lo)):
             return np.zeros(3), np.zeros(3)
         return lo.astype(np.float64), hi.astype(np.float64)

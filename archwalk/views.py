@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from archwalk.camera import Camera
-from archwalk.scene import Scene
+from archwalk.scene import Scene, point_bounds
 
 BUILDING_MIN_HEIGHT_M = 0.2
 CLUSTER_GAP_M = 0.05     # boxes closer than this count as touching (one building)
@@ -35,10 +35,8 @@ def _tall_boxes(scene: Scene, ground: float) -> tuple[np.ndarray, np.ndarray]:
         hi = np.full(3, -np.inf)
         for prim in obj.primitives:
             p = prim.positions
-            tall = p[p[:, 1] > ground + BUILDING_MIN_HEIGHT_M] if len(p) else p
-            if len(tall):
-                lo = np.minimum(lo, tall.min(axis=0))
-                hi = np.maximum(hi, tall.max(axis=0))
+            p_lo, p_hi = point_bounds(p, p[:, 1] > ground + BUILDING_MIN_HEIGHT_M)
+            lo, hi = np.minimum(lo, p_lo), np.maximum(hi, p_hi)
         if np.all(np.isfinite(lo)):
             los.append(lo)
             his.append(hi)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from archwalk.scene import AlphaMode, Scene
+from archwalk.scene import AlphaMode, Scene, point_bounds
 from archwalk.walk.raycast import RayCaster
 
 
@@ -75,5 +75,4 @@ class LightScene:
         """(min, max) corners of the kept triangles, scene frame, metres."""
         if self.triangles.shape[0] == 0:
             return np.zeros(3), np.zeros(3)
-        pts = self.triangles.reshape(-1, 3)
-        return pts.min(axis=0), pts.max(axis=0)
+        return point_bounds(self.triangles.reshape(-1, 3))

@@ -27,7 +27,7 @@ import numpy as np
 
 from archwalk.render.vertex_format import (BYTES_PER_UV, BYTES_PER_VERTEX, UV_FORMAT,
                                            VERTEX_FORMAT, pack_vertices)
-from archwalk.scene import AlphaMode, Scene, Texture
+from archwalk.scene import AlphaMode, Scene, Texture, point_bounds
 
 GL_SRGB8_ALPHA8 = 0x8C43
 _UPLOAD_ROWS = 1 << 16     # vertices / triangles written per buffer write (~1 MB temporaries)
@@ -174,8 +174,7 @@ class GpuScene:
             count = 3 * prim.triangle_count
             # min/max of float32 are exact: no float64 copy of the positions needed
             self.draws.append(DrawItem(obj_index, material, first, count, prim.triangle_count,
-                                       prim.positions.min(axis=0).astype(np.float64),
-                                       prim.positions.max(axis=0).astype(np.float64), base))
+                                       *point_bounds(prim.positions), base))
             placed.append((prim, base))
             base += n_vert
             first += count

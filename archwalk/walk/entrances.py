@@ -36,6 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from archwalk.scene import point_bounds
+
 SCAN_DIRECTIONS = 48
 SCAN_SPACING_M = 0.1
 SCAN_HEIGHTS_M = (1.0, 1.8)     # door-handle height; above a garden wall or a low fence
@@ -118,9 +120,8 @@ def _object_stats(scene):
     for k, ps in enumerate(prims):
         lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
         for pos, idx in ps:
-            tall = pos[pos[:, 1] > ground_y + 0.2]
-            if len(tall):
-                lo, hi = np.minimum(lo, tall.min(axis=0)), np.maximum(hi, tall.max(axis=0))
+            t_lo, t_hi = point_bounds(pos, pos[:, 1] > ground_y + 0.2)
+            lo, hi = np.minimum(lo, t_lo), np.maximum(hi, t_hi)
             step = max(1, len(idx) // AREA_SAMPLE)   # an even sample of a big mesh's
             sample = pos[idx[::step]]                 # triangles is plenty for its area
             tris.append(sample)
