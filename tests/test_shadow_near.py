@@ -150,3 +150,30 @@ def test_a_single_building_keeps_one_map(ctx):
         r.render(Camera.look_at([0.5, 5.0, 5.0], [0.0, 0.0, 0.0]), (W, H))
         assert r.shadow_pass.fit is not None and r.shadow_pass.near.fit is None
         assert r.shadow_pass.near.renders == 0
+
+
+def test_a_moving_part_redraws_the_near_map_and_the_whole_map_once_it_stops(ctx):
+    # pose_version grows on every frame a door leaf moves (render.moving_parts)
+    with renderer(ctx, wide_site()) as r:
+        cam = Camera.look_at([0.5, 5.0, 5.0], [0.0, 0.0, 0.0])
+        r.render(cam, (W, H))
+        shadow = r.shadow_pass
+        assert (shadow.renders, shadow.near.renders) == (1, 1)
+        for frame in range(3):                        # a swing: three frames of motion
+            r.gpu_scene.pose_version += 1
+            r.render(cam, (W, H))
+            assert (shadow.renders, shadow.near.renders) == (1, 2 + frame)
+        r.render(cam, (W, H))                         # at rest: the whole map follows, once
+        assert (shadow.renders, shadow.near.renders) == (2, 4)
+        r.render(cam, (W, H))
+        assert (shadow.renders, shadow.near.renders) == (2, 4)
+
+
+def test_with_one_map_a_moving_part_redraws_it_every_frame(ctx):
+    with renderer(ctx, window_scene()) as r:
+        cam = Camera.look_at([0.5, 5.0, 5.0], [0.0, 0.0, 0.0])
+        r.render(cam, (W, H))
+        for frame in range(2):
+            r.gpu_scene.pose_version += 1
+            r.render(cam, (W, H))
+        assert r.shadow_pass.renders == 3 and r.shadow_pass.near.renders == 0

@@ -21,7 +21,8 @@ on a wide site a second, near one around the visitor.
 * **Imported resource**: the maps are not frame-sized, so the pass owns its textures and
   declares them to the frame graph as the imported resource ``shadow_map`` with a cache key —
   the GPU scene object and its ``pose_version`` (moved door leaves), the sun direction, the
-  map size and the near window's place.  The graph re-runs the pass only when the key changes
+  map size and the near window's place (with a near map, the whole map follows moved parts only
+  once they stop: `_whole_target`).  The graph re-runs the pass only when the key changes
   (a frame that reuses the maps reports it "cached: sun and scene unchanged"), and the pass then
   draws again only the map whose own key changed (the visitor crossing a step of the near
   window redraws the near map alone); the lighting pass reads the resource optionally and gets
@@ -124,6 +125,8 @@ class ShadowMapPass(RenderPass):
                                 {"ALPHA_MASK": 1}),
         }
         self.whole, self.near = _Map(), _Map()
+        self._pose_seen = None        # the scene's pose_version at the last frame (setup)
+        self._whole_wanted = None     # the key the whole map is drawn for this frame (setup)
         self._fits = None             # (key, whole map's fit) for a scene, sun and size
         self._near_casters = None     # (GpuScene, [(draw, textured MASK)], lo, hi) of casters
         self._groups_for = None       # the GpuScene the caster groups were made for
@@ -182,13 +185,30 @@ class ShadowMapPass(RenderPass):
         return (scene, None if scene is None else scene.pose_version,
                 tuple(float(c) for c in frame.sun_dir), self.size_px, lod)
 
+    def _whole_target(self, whole_key, near_fit, scene) -> tuple:
+        """The key the whole map is to be drawn for this frame.  With a near map, parts that
+        are moving (a door leaf swinging: ``pose_version`` grew since the last frame) are
+        drawn in the near map only, and the whole map follows once they stop: a leaf moves
+        only next to the visitor, inside the near window, where the lookup never reads the
+        whole map, and redrawing a whole site's map each frame of a swing would stall it."""
+        pose = None if scene is None else scene.pose_version
+        moving = pose != self._pose_seen
+        drawn = self.whole.key
+        if (near_fit is not None and moving and drawn is not None and self.whole.texture is not None
+                and drawn[:1] + drawn[2:] == whole_key[:1] + whole_key[2:]):
+            return drawn
+        return whole_key
+
     def setup(self, frame, builder) -> None:
         self.size_px = shadow_map_size(frame.options.shadow_map_size)
         scene = frame.gpu_scene
         whole_key = self._whole_key(frame)
         near_fit = self._fit(frame, whole_key)
-        near_key = None if near_fit is None else tuple(near_fit.offset_xy_m) + (near_fit.half_side_m,)
-        builder.write_imported(RESOURCE, self, (whole_key, near_key), CACHED)
+        self._whole_wanted = self._whole_target(whole_key, near_fit, scene)
+        self._pose_seen = None if scene is None else scene.pose_version
+        near_key = None if near_fit is None else (
+            tuple(near_fit.offset_xy_m) + (near_fit.half_side_m, whole_key[1]))
+        builder.write_imported(RESOURCE, self, (self._whole_wanted, near_key), CACHED)
         if not frame.options.shadows:
             builder.skip("disabled")
         elif scene is None or scene.vbo is None:
@@ -218,8 +238,9 @@ class ShadowMapPass(RenderPass):
         """Draw the maps whose box changed (GL default clip control must be active)."""
         self._group(frame.gpu_scene)
         whole_key = self._whole_key(frame)
-        if self.whole.key != whole_key or self.whole.texture is None:
-            self._draw(frame, self.whole, self._fits[1] if self._fits else None, whole_key)
+        wanted = self._whole_wanted
+        if self.whole.key != wanted or self.whole.texture is None:
+            self._draw(frame, self.whole, self._fits[1] if self._fits else None, wanted)
         near_fit = self._fit(frame, whole_key)
         if near_fit is None:
             self.near.release()
