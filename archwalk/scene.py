@@ -9,6 +9,13 @@ Coordinate frames
   ``file_point = scene_point + scene.origin_m``.  All vertex positions in this module are in the
   scene frame, in metres, with the node hierarchy's transforms already applied (baked).
 
+Instancing: primitives that are rigid copies of one another (one glTF mesh primitive placed by
+several nodes, or by EXT_mesh_gpu_instancing) stay expanded here — every copy is a `Primitive`
+with its own scene-frame positions, so collision, GI, doors and spawn read them as before — and
+`Scene.instance_groups` records which ones they are (`InstanceGroup`), so that the renderer can
+upload one copy and draw the others with per-instance matrices.  No extra CPU copy is kept:
+the group's geometry is its first member's primitive.
+
 Loaders build a `Scene` through `archwalk.loaders.load_scene`, which normalises once at load;
 the renderer and the ray caster only ever read it.
 """
@@ -110,6 +117,27 @@ class Primitive:
 
 
 @dataclass
+class InstanceGroup:
+    """Primitives that are the same geometry placed several times.
+
+    members:    (K, 2) int64, (object index, primitive index within ``objects[i].primitives``)
+                of each copy; member 0 is the source whose arrays a renderer uploads.
+    transforms: (K, 4, 4) float64, scene frame, metres, column vectors: ``transforms[k]`` maps
+                member 0's positions to member k's (``p_k = M_k[:3, :3] @ p_0 + M_k[:3, 3]``
+                to float32 rounding); ``transforms[0]`` is the identity.  Each one's 3x3 part is
+                a rotation times a positive uniform scale (no mirroring, no shear), so normals
+                transform by it and are renormalised, and the winding is kept.
+    """
+
+    members: np.ndarray
+    transforms: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return int(len(self.members))
+
+
+@dataclass
 class SceneObject:
     """A named object: a node of the file with its primitives.
 
@@ -184,6 +212,7 @@ class Scene:
     storeys:      the building's storeys, lowest first (IFC only; empty for other formats).
     rooms:        room volumes, not drawn, not collided with (IFC IfcSpace; else empty).
     site:         the model's place on Earth and its true north, or None (IFC only).
+    instance_groups: rigid copies among the primitives (`InstanceGroup`; glTF only, else empty).
     """
 
     objects: list[SceneObject]
@@ -200,6 +229,7 @@ class Scene:
     storeys: list[Storey] = field(default_factory=list)
     rooms: list[Room] = field(default_factory=list)
     site: SitePlace | None = None
+    instance_groups: list[InstanceGroup] = field(default_factory=list)
 
     @property
     def triangle_count(self) -> int:

@@ -446,12 +446,16 @@ def test_gpu_instancing_is_baked(tmp_path):
     mesh = b.mesh([b.primitive(TRI, [0, 1, 2], normals=[[0, 0, 1]] * 3)])
     b.node(name="chairs", mesh=mesh, translation=[0, 5, 0], extensions={
         "EXT_mesh_gpu_instancing": {"attributes": {"TRANSLATION": t, "SCALE": s}}})
-    prim = gltf.read(b.write_glb(tmp_path / "inst.glb"), None).objects[0].primitives[0]
-    np.testing.assert_allclose(prim.positions, [[0, 5, 0], [1, 5, 0], [0, 6, 0],
-                                                [10, 5, 0], [9, 5, 0], [10, 6, 0]])
-    tris = prim.positions[prim.indices]
-    assert np.all(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])[:, 2] > 0)
-    np.testing.assert_array_equal(prim.indices, [[0, 1, 2], [5, 4, 3]])
+    # one primitive per instance, each tagged as a copy of mesh 0 primitive 0
+    prims = gltf.read(b.write_glb(tmp_path / "inst.glb"), None).objects[0].primitives
+    assert len(prims) == 2 and all(p.instance_key == (0, 0) for p in prims)
+    np.testing.assert_allclose(np.concatenate([p.positions for p in prims]),
+                               [[0, 5, 0], [1, 5, 0], [0, 6, 0], [10, 5, 0], [9, 5, 0], [10, 6, 0]])
+    for prim in prims:
+        tris = prim.positions[prim.indices]
+        assert np.all(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])[:, 2] > 0)
+    np.testing.assert_array_equal(prims[1].indices, [[2, 1, 0]])
+    np.testing.assert_allclose(prims[1].instance_world[:3, 3], [10, 5, 0])
 
 
 def test_transmission_and_spec_gloss_materials(tmp_path):

@@ -374,9 +374,12 @@ def test_meshopt_indices_mode_and_quaternion_instance_rotations(tmp_path):
         "ROTATION": doc.accessor(SHORT, "VEC4", 5, quat_view, normalized=True)}}}
     doc.mesh({"attributes": {"POSITION": doc.plain(positions.astype(np.float32), FLOAT, "VEC3")},
               "indices": doc.accessor(USHORT, "SCALAR", len(idx16), index_view)})
-    prim, origin = only_primitive(load_scene(str(write_glb(tmp_path / "q.glb", doc)), NO_CACHE))
-    m = len(triangles)
+    scene = load_scene(str(write_glb(tmp_path / "q.glb", doc)), NO_CACHE)
+    (obj,) = scene.objects
+    origin = np.asarray(scene.origin_m)
+    assert len(obj.primitives) == len(quats)      # one primitive per instance
     for k, (x, y, z, w) in enumerate(quats):
+        prim = obj.primitives[k]
         rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
@@ -385,7 +388,7 @@ def test_meshopt_indices_mode_and_quaternion_instance_rotations(tmp_path):
         step = 1 / np.sqrt(2) / (2 ** (QUAT_BITS - 1) - 1)
         # corners compared (normals are computed on load, which renumbers the vertices); the
         # INDICES codec is lossless, so triangle i of instance k is the file's triangle i
-        corners = (prim.positions + origin)[prim.indices[k * m:(k + 1) * m]]
+        corners = (prim.positions + origin)[prim.indices]
         err = np.linalg.norm(corners - (positions @ rot.T)[triangles], axis=2)
         assert err.max() <= 4 * step * np.linalg.norm(positions, axis=1).max() + 1e-5
 

@@ -98,7 +98,9 @@ def depth_only_ms(ctx, renderer, camera, size, repeats, program) -> list[float]:
         common = frame.common_uniforms()
         program["u_view_proj_rot"].write(common["u_view_proj_rot"])
         program["u_eye_offset"].value = common["u_eye_offset"]
-        count = sum(d.count for d in scene.draws)
+        # every index range once (instanced members share their source's)
+        count = sum(d.count for d in scene.draws
+                    if d.instanced is None or d is d.instanced.source)
         times = []
         for _ in range(repeats + 1):
             ctx.finish()

@@ -39,9 +39,11 @@ import numpy as np
 import archwalk
 from archwalk import scene as scene_module
 from archwalk.loaders.options import LoadOptions
-from archwalk.scene import Material, Primitive, Room, Scene, SceneObject, Texture
+from archwalk.scene import (InstanceGroup, Material, Primitive, Room, Scene, SceneObject,
+                            Texture)
 
-CACHE_FORMAT_VERSION = 3  # 2: storeys, rooms (their triangles) and site; 3: emission
+CACHE_FORMAT_VERSION = 4  # 2: storeys, rooms (their triangles) and site; 3: emission;
+# 4: instance groups
 CACHE_MAX_BYTES = 2 * 1024**3
 _HASH_BLOCK = 4 * 1024 * 1024
 _OPTIONS_NOT_IN_KEY = {"use_cache"}
@@ -230,11 +232,17 @@ def _pack(scene: Scene):
                                ).reshape(-1, 4, 4),
         "origin": np.asarray(scene.origin_m, dtype=np.float64).reshape(3),
         "room_triangles": _concat([r.triangles for r in scene.rooms], (0, 3, 3), np.float32),
+        # instance groups: members' (object, primitive) rows and matrices, concatenated
+        "instance_members": _concat([g.members for g in scene.instance_groups], (0, 2),
+                                    np.int64),
+        "instance_transforms": _concat([g.transforms for g in scene.instance_groups],
+                                       (0, 4, 4), np.float64),
     }
     meta = {
         "version": CACHE_FORMAT_VERSION,
-        "scene": _plain_fields(scene, {"objects", "materials", "origin_m", "rooms"},
-                               texture_index),
+        "scene": _plain_fields(scene, {"objects", "materials", "origin_m", "rooms",
+                                       "instance_groups"}, texture_index),
+        "instance_counts": [g.count for g in scene.instance_groups],
         "rooms": [dict(_plain_fields(r, {"triangles"}, texture_index), t=len(r.triangles))
                   for r in scene.rooms],
         "textures": [dict(_plain_fields(t, {"rgba"}, texture_index), shape=list(t.rgba.shape))
@@ -286,7 +294,8 @@ def load(key: str) -> Scene | None:
 _ARRAY_LAYOUT = {"positions": (np.float32, 2, 3), "normals": (np.float32, 2, 3),
                  "uvs": (np.float32, 2, 2), "indices": (np.uint32, 2, 3),
                  "pixels": (np.uint8, 1, None), "transforms": (np.float64, 3, 4),
-                 "origin": (np.float64, 1, 3), "room_triangles": (np.float32, 3, 3)}
+                 "origin": (np.float64, 1, 3), "room_triangles": (np.float32, 3, 3),
+                 "instance_members": (np.int64, 2, 2), "instance_transforms": (np.float64, 3, 4)}
 
 
 def _unpack(arrays: dict, meta: dict) -> Scene:
@@ -330,7 +339,23 @@ def _unpack(arrays: dict, meta: dict) -> Scene:
         objects.append(_build(SceneObject, obj_meta, textures, primitives=prims,
                               world_transform=transform))
     return _build(Scene, meta["scene"], textures, objects=objects, materials=materials,
-                  origin_m=arrays["origin"], rooms=_unpack_rooms(arrays, meta))
+                  origin_m=arrays["origin"], rooms=_unpack_rooms(arrays, meta),
+                  instance_groups=_unpack_instances(arrays, meta, objects))
+
+
+def _unpack_instances(arrays: dict, meta: dict, objects: list) -> list[InstanceGroup]:
+    members, transforms = arrays["instance_members"], arrays["instance_transforms"]
+    if len(members) != len(transforms) or sum(meta["instance_counts"]) != len(members):
+        raise ValueError("instance groups do not match their arrays")
+    groups, row = [], 0
+    for count in meta["instance_counts"]:
+        rows = members[row:row + count]
+        for obj, prim in rows:
+            if not (0 <= obj < len(objects) and 0 <= prim < len(objects[obj].primitives)):
+                raise ValueError("instance member out of range")
+        groups.append(InstanceGroup(members=rows, transforms=transforms[row:row + count]))
+        row += count
+    return groups
 
 
 def _unpack_rooms(arrays: dict, meta: dict) -> list[Room]:

@@ -15,7 +15,10 @@ What is read
 * Positions are float64 with the node's world transform applied (glTF is metres, +Y up);
   normals use the inverse transpose and are renormalised; a mirroring transform (negative
   determinant) reverses the triangle winding so that front faces stay counter-clockwise.
-* EXT_mesh_gpu_instancing: every instance is baked into the node's primitives.
+* EXT_mesh_gpu_instancing: every instance becomes a primitive of the node's object, its
+  transform baked in.  Copies of one mesh primitive (several nodes using the mesh, or several
+  instances) carry ``RawPrimitive.instance_key`` = (mesh, primitive) and their world matrix,
+  which the normaliser turns into `archwalk.scene.InstanceGroup`s (drawn instanced).
 * Materials: see `archwalk.loaders.gltf_materials`; a KHR_texture_transform on the base
   colour texture is baked into that primitive's uvs.
 * Compressed geometry with optional decoders (`archwalk.loaders.gltf_codecs`):
@@ -71,6 +74,7 @@ def _read(path: str, progress: Progress) -> RawScene:
     _check_scene_size(doc, accessors, meshes, order)
     objects: list[RawObject] = []
     names: set[str] = set()
+    uses = _mesh_uses(doc, order)
     default_material: list[int] = []  # index of the default material once one is needed
     for k, (node_index, world) in enumerate(order):
         node = doc.json["nodes"][node_index]
@@ -91,7 +95,8 @@ def _read(path: str, progress: Progress) -> RawScene:
         vertices = sum(len(local.positions) for local in locals_)
         worlds = _instances(doc, accessors, node, world, vertices, where)
         prims = []
-        for local in locals_:
+        shared = uses.get(mesh_index, 0) > 1 or len(worlds) > 1
+        for p, local in enumerate(locals_):
             if local.material is None:
                 if not default_material:
                     default_material.append(len(materials))
@@ -99,7 +104,14 @@ def _read(path: str, progress: Progress) -> RawScene:
                 mat = default_material[0]
             else:
                 mat = local.material
-            prims.append(_place(local, worlds, mat))
+            if shared:
+                # one primitive per copy, each tagged: the renderer draws them instanced
+                for world_k in worlds:
+                    prim = _place(local, world_k[None], mat)
+                    prim.instance_key, prim.instance_world = (mesh_index, p), world_k
+                    prims.append(prim)
+            else:
+                prims.append(_place(local, worlds, mat))
         objects.append(RawObject(unique_name(name, names), prims, world))
         if k % 64 == 0:
             _report(progress, 0.1 + 0.9 * k / max(1, len(order)), f"meshes ({k}/{len(order)})")
@@ -125,6 +137,16 @@ def _check_scene_size(doc: GltfDocument, accessors: AccessorReader, meshes: Mesh
         if total > MAX_SCENE_VERTICES:
             raise doc.error(f"{where}: the nodes place more than {MAX_SCENE_VERTICES} vertices "
                             "in all (meshes reused by many nodes), more than archwalk can hold")
+
+
+def _mesh_uses(doc: GltfDocument, order: list[tuple[int, np.ndarray]]) -> dict[int, int]:
+    """{mesh index: how many nodes of the displayed scene use it}."""
+    uses: dict[int, int] = {}
+    for node_index, _ in order:
+        mesh = doc.json["nodes"][node_index].get("mesh")
+        if isinstance(mesh, int) and not isinstance(mesh, bool):
+            uses[mesh] = uses.get(mesh, 0) + 1
+    return uses
 
 
 def _report(progress: Progress, fraction: float, message: str) -> None:

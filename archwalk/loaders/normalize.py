@@ -32,6 +32,11 @@ Steps, in order:
 5. **Normals.**  File normals are rotated and renormalised; missing ones are computed with hard
    edges split at ``options.crease_angle_deg`` (`archwalk.loaders.normals`), after welding
    bit-identical vertices (`normals.weld`) so that triangle soups such as STL can be smoothed.
+6. **Instance groups.**  Primitives a reader tagged as copies of one local geometry
+   (``RawPrimitive.instance_key``) become `archwalk.scene.InstanceGroup`s: each copy's matrix
+   relative to the first, in the scene frame (``A W_k W_0^-1 A^-1`` with ``A`` this scaling,
+   rotation and origin shift).  Copies whose relative matrix mirrors or shears are left out
+   (the renderer draws them as they are); a group needs two members.
 """
 
 from __future__ import annotations
@@ -45,7 +50,8 @@ from archwalk.loaders.normals import (degenerate_count, smooth_vertex_normals, u
                                       weld_and_compute_normals)
 from archwalk.loaders.options import LoadOptions
 from archwalk.loaders.raw import Progress, RawScene
-from archwalk.scene import Material, Primitive, Room, Scene, SceneObject, Storey
+from archwalk.scene import (InstanceGroup, Material, Primitive, Room, Scene, SceneObject,
+                            Storey)
 
 UNIT_SCALES = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 GUESSED_UNITS = ("mm", "cm", "m")  # tie-break order: first wins
@@ -151,6 +157,7 @@ def normalize(raw: RawScene, path, options: LoadOptions | None = None,
     # One choice for the whole model: the compiled kernels' fixed cost is paid once.
     compiled = use_compiled(sum(len(p[2]) for p in prims if p[3].normals is None))
     done = degenerate = 0
+    copies: dict[tuple, list] = {}   # instance key -> [(object, primitive index, file world)]
     for obj_index, positions, indices, rprim, material in prims:
         local = positions @ linear.T - origin
         degenerate += degenerate_count(local, indices, compiled)
@@ -167,6 +174,9 @@ def normalize(raw: RawScene, path, options: LoadOptions | None = None,
             indices=np.ascontiguousarray(indices, dtype=np.uint32).reshape(-1, 3),
             material=material,
         ))
+        if rprim.instance_key is not None and rprim.instance_world is not None:
+            copies.setdefault(rprim.instance_key, []).append(
+                (obj_index, len(objects[obj_index].primitives) - 1, rprim.instance_world))
         done += len(indices)
         if progress is not None:
             progress(done / total, "computing normals")
@@ -183,7 +193,46 @@ def normalize(raw: RawScene, path, options: LoadOptions | None = None,
                  source_format=raw.format, unit_scale=scale, units=units,
                  units_guessed=guessed_units, up_axis=up, up_guessed=up_guessed,
                  warnings=_dedupe(warnings), storeys=storeys,
-                 rooms=_rooms(raw, linear, origin), site=raw.site)
+                 rooms=_rooms(raw, linear, origin), site=raw.site,
+                 instance_groups=_instance_groups(copies, linear, origin))
+
+
+SIMILARITY_TOLERANCE = 1e-6   # relative: |L^T L - s^2 I| below this x s^2 counts as a similarity
+
+
+def _instance_groups(copies: dict, linear: np.ndarray, origin: np.ndarray) -> list[InstanceGroup]:
+    """`InstanceGroup`s from {key: [(object index, primitive index, file-unit world 4x4)]}."""
+    to_scene = np.eye(4)
+    to_scene[:3, :3] = linear
+    to_scene[:3, 3] = -origin
+    from_scene = np.linalg.inv(to_scene)
+    groups = []
+    for members in copies.values():
+        if len(members) < 2:
+            continue
+        base = np.asarray(members[0][2], np.float64)
+        if not abs(np.linalg.det(base[:3, :3])) > 1e-300:
+            continue
+        base_inv = np.linalg.inv(base)
+        keep, mats = [], []
+        for obj, prim, world in members:
+            rel = to_scene @ np.asarray(world, np.float64) @ base_inv @ from_scene
+            if _is_similarity(rel[:3, :3]):
+                keep.append((obj, prim))
+                mats.append(rel)
+        if len(keep) >= 2:
+            mats[0] = np.eye(4)   # exactly: member 0 is drawn from its own arrays
+            groups.append(InstanceGroup(members=np.asarray(keep, np.int64).reshape(-1, 2),
+                                        transforms=np.asarray(mats, np.float64)))
+    return groups
+
+
+def _is_similarity(m3: np.ndarray) -> bool:
+    """A rotation times a positive uniform scale (what per-instance matrices may hold)."""
+    gram = m3.T @ m3
+    s2 = float(np.trace(gram)) / 3.0
+    return bool(np.linalg.det(m3) > 0.0 and s2 > 0.0
+                and np.abs(gram - s2 * np.eye(3)).max() <= SIMILARITY_TOLERANCE * s2)
 
 
 def _rooms(raw: RawScene, linear: np.ndarray, origin: np.ndarray) -> list[Room]:

@@ -45,6 +45,11 @@ class RawPrimitive:
     material: int                    # index into RawScene.materials
     normals: np.ndarray | None = None  # (N, 3), transformed with the inverse transpose; None = compute
     uvs: np.ndarray | None = None    # (N, 2), glTF convention (v = 0 at the image's top)
+    # Rigid copies (glTF mesh reuse, EXT_mesh_gpu_instancing): primitives with the same
+    # ``instance_key`` are one local geometry, each placed by its ``instance_world`` (4x4 float64,
+    # file units and axes, column vectors); the normaliser turns them into `InstanceGroup`s.
+    instance_key: tuple | None = None
+    instance_world: np.ndarray | None = None
 
 
 @dataclass

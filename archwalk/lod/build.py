@@ -142,8 +142,11 @@ def build_scene_lod(scene, fractions=LEVEL_FRACTIONS, cell_m: float = CELL_M,
     meshoptimizer.  About 1.3 s per million triangles on one core of the 2-core machine."""
     mo = _simplifier()
     acc = _Accumulator(len(fractions) + 1)   # + the sloppy level
+    # members of instance groups are drawn whole through their group (render.instancing)
+    grouped = {id(scene.objects[o].primitives[p]) for g in scene.instance_groups
+               for o, p in g.members}
     for draw_index, prim in enumerate(drawable_primitives(scene)):
-        if prim.triangle_count >= min_triangles:
+        if prim.triangle_count >= min_triangles and id(prim) not in grouped:
             _add_primitive(mo, acc, draw_index, prim, fractions, cell_m)
     return acc.result()
 

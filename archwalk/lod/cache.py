@@ -39,7 +39,9 @@ def lod_key(scene) -> str:
                 "cell_m": CELL_M, "fractions": LEVEL_FRACTIONS,
                 "min_triangles": MIN_TRIANGLES, "min_reduction": MIN_REDUCTION,
                 "sloppy": SLOPPY_FRACTION, "estimate_to_max": ESTIMATE_TO_MAX,
-                "geometry": digest}
+                "geometry": digest,
+                # instance-group members get no levels (lod.build): the groups change the entry
+                "instances": [g.members.tolist() for g in scene.instance_groups]}
     blob = json.dumps(material, sort_keys=True).encode()
     return hashlib.blake2b(blob, digest_size=20).hexdigest()
 

@@ -78,6 +78,8 @@ class Frame:
     sky: dict = field(default_factory=dict)   # inc_sky.glsl's uniforms for sun_dir (render/sky.py)
     opaque_draws: list = field(default_factory=list)   # OPAQUE then MASK, front to back
     blend_draws: list = field(default_factory=list)    # BLEND, back to front
+    # instance groups with instances in view (render.instancing; their visible buffers set)
+    instanced_draws: list = field(default_factory=list)
     draw_calls: int = 0
     triangles: int = 0
     textured_draw_calls: int = 0      # draws whose program samples a texture

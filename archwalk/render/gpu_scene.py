@@ -4,6 +4,13 @@ range per primitive, textures, and per-object / per-primitive bounds for culling
 Why merged buffers: a single vertex array per program means no rebinding between draws; the
 object id travels as a per-draw uniform, so the id buffer still names every object.
 
+Instancing (`archwalk.render.instancing`): of each `Scene.instance_groups` group that is not
+glass, only the source primitive's vertices and indices are uploaded; every member keeps its
+DrawItem (``draws`` stays one item per drawn primitive, in scene order) with ``instanced`` set
+to its `GpuInstanceGroup`, the source's index range and its own box.  Passes draw those items
+through their group (``instance_groups``), never one by one.  `expand_instances` gives a group's
+members geometry of their own again (appended to the buffers) for parts that move.
+
 Vertex layout (`archwalk.render.vertex_format`): 16 bytes interleaved, position 3f (scene
 frame, m) and the normal in octahedral encoding 2 x int16; uvs 2f in a second buffer, made only
 when some primitive has them (its rows for primitives without uvs are never read: their
@@ -25,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from archwalk.render.instancing import GpuInstanceGroup
 from archwalk.render.vertex_format import (BYTES_PER_UV, BYTES_PER_VERTEX, UV_FORMAT,
                                            VERTEX_FORMAT, pack_vertices)
 from archwalk.scene import AlphaMode, Scene, Texture, point_bounds
@@ -58,6 +66,16 @@ class GpuMaterial:
     def emits(self) -> bool:
         return any(c > 0.0 for c in self.emissive)
 
+    def bind_textures(self, program) -> None:
+        """Bind its base colour texture to unit 0 and its emissive one to unit 1 (where it has
+        them and ``program`` samples them)."""
+        if self.texture is not None:
+            self.texture.use(location=0)
+            program["u_base_texture"].value = 0
+        if self.emissive_texture is not None and "u_emissive_texture" in program:
+            self.emissive_texture.use(location=1)
+            program["u_emissive_texture"].value = 1
+
 
 @dataclass
 class DrawItem:
@@ -71,6 +89,9 @@ class DrawItem:
     lo: np.ndarray   # float64 (3,), scene frame
     hi: np.ndarray
     base_vertex: int = 0   # the primitive's first vertex in the shared vertex buffer
+    # the group drawing this primitive as one of its instances (None: drawn by itself); then
+    # first / count / base_vertex are the group source's
+    instanced: GpuInstanceGroup | None = None
 
 
 class GpuScene:
@@ -88,6 +109,7 @@ class GpuScene:
         self.materials = self._upload_materials(scene)
         self.vbo = self.ibo = self.uv_vbo = None
         self.draws: list[DrawItem] = []
+        self.instance_groups: list[GpuInstanceGroup] = []
         # Grows whenever parts move (door leaves, `archwalk.render.moving_parts`): the shadow
         # map's cache key holds it.
         self.pose_version = 0
@@ -155,14 +177,45 @@ class GpuScene:
             out.append(GpuMaterial((0.8, 0.8, 0.8, 1.0), None, AlphaMode.OPAQUE, 0.5, False))
         return out
 
+    def _instanced_members(self, scene: Scene) -> dict:
+        """{(object, primitive index): (group number, member k)} of the groups drawn
+        instanced: not glass, members alike in material, size and uvs."""
+        out = {}
+        for g, group in enumerate(scene.instance_groups):
+            try:
+                prims = [scene.objects[o].primitives[p] for o, p in group.members]
+            except IndexError:
+                continue
+            p0 = prims[0]
+            material = p0.material if 0 <= p0.material < len(self.materials) else 0
+            if self.materials[material].alpha_mode == AlphaMode.BLEND or p0.triangle_count == 0:
+                continue
+            if any(p.material != p0.material or p.triangle_count != p0.triangle_count
+                   or len(p.positions) == 0 or (p.uvs is None) != (p0.uvs is None)
+                   for p in prims):
+                continue
+            for k, (o, p) in enumerate(group.members):
+                out[(int(o), int(p))] = (g, k)
+        return out
+
     def _upload_geometry(self, scene: Scene) -> None:
         placed = []   # (primitive, first vertex)
         base = 0
         first = 0
         any_uv = False
-        for obj_index, prim in scene.primitives():
+        members = self._instanced_members(scene)
+        grouped: dict[int, dict[int, DrawItem]] = {}
+        for obj_index, prim_index, prim in _indexed_primitives(scene):
             n_vert = len(prim.positions)
             if prim.triangle_count == 0 or n_vert == 0:
+                continue
+            member = members.get((obj_index, prim_index))
+            if member is not None and member[1] > 0:
+                # drawn from the source's vertices: a box of its own, no buffer space
+                item = DrawItem(obj_index, 0, 0, 0, prim.triangle_count,
+                                *point_bounds(prim.positions))
+                self.draws.append(item)
+                grouped.setdefault(member[0], {})[member[1]] = item
                 continue
             has_uv = prim.uvs is not None and len(prim.uvs) == n_vert
             any_uv = any_uv or has_uv
@@ -176,8 +229,11 @@ class GpuScene:
             self.draws.append(DrawItem(obj_index, material, first, count, prim.triangle_count,
                                        *point_bounds(prim.positions), base))
             placed.append((prim, base))
+            if member is not None:
+                grouped.setdefault(member[0], {})[0] = self.draws[-1]
             base += n_vert
             first += count
+        self._make_groups(scene, grouped)
         if not placed:
             return
         self.vbo = self.ctx.buffer(reserve=base * BYTES_PER_VERTEX)
@@ -192,6 +248,67 @@ class GpuScene:
                                casting="unsafe")
                 self.ibo.write(chunk, offset=index_offset)
                 index_offset += chunk.nbytes
+
+    def _make_groups(self, scene: Scene, grouped: dict) -> None:
+        """`GpuInstanceGroup`s of {group number: {member k: DrawItem}}; the members' items take
+        their source's material and index range."""
+        for g, items in grouped.items():
+            order = sorted(items)
+            source = items[0]
+            for item in items.values():
+                item.material_index, item.first = source.material_index, source.first
+                item.count, item.base_vertex = source.count, source.base_vertex
+            group = GpuInstanceGroup(self.ctx, [items[k] for k in order],
+                                     scene.instance_groups[g].transforms[order])
+            for item in group.items:
+                item.instanced = group
+            self.instance_groups.append(group)
+
+    def expand_instances(self, draw_indices) -> None:
+        """Give every member of the groups holding ``draw_indices`` geometry of its own
+        (appended to the buffers; the source keeps its range), so that those primitives can be
+        rewritten (`archwalk.render.moving_parts`).  Levels of detail never cover instanced
+        members, so theirs stay valid."""
+        groups = {id(self.draws[i].instanced): self.draws[i].instanced for i in draw_indices
+                  if self.draws[i].instanced is not None}
+        if not groups or self.vbo is None:
+            return
+        prims = _drawn_primitives(self.scene)
+        added = [i for i, d in enumerate(self.draws)
+                 if id(d.instanced) in groups and d is not d.instanced.source]
+        n_vert = sum(len(prims[i].positions) for i in added)
+        n_index = sum(3 * prims[i].triangle_count for i in added)
+        vertex0 = self.vbo.size // BYTES_PER_VERTEX
+        first = self.ibo.size // 4
+        self.vbo = self._grown(self.vbo, n_vert * BYTES_PER_VERTEX)
+        self.ibo = self._grown(self.ibo, n_index * 4)
+        if self.uv_vbo is not None:
+            self.uv_vbo = self._grown(self.uv_vbo, n_vert * BYTES_PER_UV)
+        for i in added:
+            prim, item = prims[i], self.draws[i]
+            self._write_vertices(prim, vertex0, prim.positions, prim.normals, with_uvs=True)
+            tris = np.add(prim.indices.reshape(-1, 3), vertex0, dtype=np.uint32, casting="unsafe")
+            self.ibo.write(tris, offset=first * 4)
+            item.first, item.base_vertex = first, vertex0
+            vertex0 += len(prim.positions)
+            first += tris.size
+        for group in groups.values():
+            for item in group.items:
+                item.instanced = None
+            group.release()
+            self.instance_groups.remove(group)
+        for vao, _ in self._vaos.values():
+            vao.release()
+        self._vaos.clear()
+        for group in self.instance_groups:
+            group.release_vertex_arrays()
+
+    def _grown(self, buffer, extra_bytes: int):
+        """A copy of ``buffer`` with ``extra_bytes`` more at its end (the old one released)."""
+        grown = self.ctx.buffer(reserve=buffer.size + extra_bytes)
+        self.ctx.copy_buffer(grown, buffer)
+        buffer.release()
+        return grown
 
     def _write_vertices(self, prim, vertex0: int, positions, normals, with_uvs: bool) -> None:
         """Write ``positions`` / ``normals`` ((N, 3), scene frame) at vertex ``vertex0`` of the
@@ -229,9 +346,7 @@ class GpuScene:
             return None
         key = id(program) if index_buffer is None else (id(program), id(index_buffer))
         if key not in self._vaos:
-            content = [(self.vbo, VERTEX_FORMAT, "in_position", "in_normal")]
-            if textured and self.uv_vbo is not None:
-                content.append((self.uv_vbo, UV_FORMAT, "in_uv"))
+            content = self.vertex_content(textured)
             # skip_errors: a program may not use every attribute (a depth-only one drops normals)
             indices = self.ibo if index_buffer is None else index_buffer
             vao = self.ctx.vertex_array(program, content, index_buffer=indices,
@@ -240,9 +355,22 @@ class GpuScene:
             self._vaos[key] = (vao, program)
         return self._vaos[key][0]
 
+    def vertex_content(self, textured: bool) -> list:
+        """The per-vertex part of a moderngl vertex array's content (uvs when ``textured``)."""
+        content = [(self.vbo, VERTEX_FORMAT, "in_position", "in_normal")]
+        if textured and self.uv_vbo is not None:
+            content.append((self.uv_vbo, UV_FORMAT, "in_uv"))
+        return content
+
     @property
     def triangle_count(self) -> int:
         return sum(d.triangles for d in self.draws)
+
+    @property
+    def buffer_bytes(self) -> int:
+        """Bytes of the geometry buffers on the GPU: vertices, uvs, indices, instances."""
+        return int(sum(b.size for b in (self.vbo, self.ibo, self.uv_vbo) if b is not None)
+                   + sum(g.buffer_bytes for g in self.instance_groups))
 
     def release(self) -> None:
         if self.lod is not None:
@@ -251,6 +379,9 @@ class GpuScene:
         for vao, _ in self._vaos.values():
             vao.release()
         self._vaos.clear()
+        for group in self.instance_groups:
+            group.release()
+        self.instance_groups = []
         for tex in self._textures:
             tex.release()
         self._textures.clear()
@@ -259,3 +390,15 @@ class GpuScene:
                 buf.release()
         self.vbo = self.ibo = self.uv_vbo = None
         self.draws = []
+
+
+def _indexed_primitives(scene: Scene):
+    """Yield (object index, primitive index within the object, primitive)."""
+    for i, obj in enumerate(scene.objects):
+        for j, prim in enumerate(obj.primitives):
+            yield i, j, prim
+
+
+def _drawn_primitives(scene: Scene) -> list:
+    """The primitives with a DrawItem, in ``GpuScene.draws`` order."""
+    return [p for _, p in scene.primitives() if p.triangle_count > 0 and len(p.positions) > 0]

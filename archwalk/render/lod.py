@@ -56,8 +56,9 @@ class GpuLod:
         self.in_lod_ibo = np.column_stack([np.zeros(len(full), bool), lod.level_first >= 0])
         # (C, L + 1) metres; full detail has none
         self.error_m = np.column_stack([np.zeros(len(full)), lod.level_error_m])
+        # instanced members (render.instancing) are drawn whole through their group: no levels
         self.clusters_of = {id(draws[i]): np.flatnonzero(self.cluster_draw == i)
-                            for i in np.unique(self.cluster_draw)}
+                            for i in np.unique(self.cluster_draw) if draws[i].instanced is None}
         self.extra_bytes = 0 if self.ibo is None else int(self.ibo.size)
         # the triangle order and the level rows are on the GPU now: keep only the small arrays
         self.lod = dataclasses.replace(lod, order=lod.order[:0],
@@ -94,6 +95,8 @@ class GpuLod:
             reordered = cluster_ordered_rows(prims, lod)
         for p, draw_index in enumerate(lod.primitive):
             draw = draws[draw_index]
+            if draw.instanced is not None:
+                continue      # no index range of its own (a member) or shared by all members
             data = np.add(reordered[p], draw.base_vertex, dtype=np.uint32, casting="unsafe")
             self.scene.ibo.write(data, offset=4 * draw.first)
 

@@ -28,17 +28,17 @@ class MovingParts:
         scene = gpu_scene.scene
         # Walk the primitives in upload order: the soup's rows, the vertex buffer's vertices and
         # the draw list all follow scene.primitives(), skipping primitives without triangles.
-        self._prims = []  # (draw index, object index, primitive, first vertex)
+        self._prims = []  # (draw index, object index, primitive)
         starts = []
-        row = vertex = 0
+        row = 0
         for obj_index, prim in scene.primitives():
             if prim.triangle_count == 0 or len(prim.positions) == 0:
                 continue
-            self._prims.append((len(self._prims), obj_index, prim, vertex))
+            self._prims.append((len(self._prims), obj_index, prim))
             starts.append(row)
             row += prim.triangle_count
-            vertex += len(prim.positions)
         self._starts = np.asarray(starts, np.int64)
+        touched_draws = set()
         # {primitive: [(part, its vertices in that primitive)]}
         self._touched: dict[int, list[tuple[int, np.ndarray]]] = {}
         for k, rows in enumerate(parts):
@@ -49,6 +49,9 @@ class MovingParts:
                 local = rows[which == p] - self._starts[p]
                 verts = np.unique(prim.indices[local].reshape(-1))
                 self._touched.setdefault(int(p), []).append((k, verts))
+                touched_draws.add(int(p))
+        # a moved primitive needs vertices of its own: its instance group is expanded
+        gpu_scene.expand_instances(sorted(touched_draws))
 
     def set_poses(self, matrices: dict) -> None:
         """Draw part ``k`` moved by ``matrices[k]`` ((4, 4), scene frame); a part not in
@@ -57,7 +60,8 @@ class MovingParts:
         if gs.vbo is None:
             return
         for p, members in self._touched.items():
-            draw_index, obj_index, prim, first = self._prims[p]
+            draw_index, obj_index, prim = self._prims[p]
+            first = gs.draws[draw_index].base_vertex
             pos = prim.positions.astype(np.float64)
             nrm = prim.normals.astype(np.float64)
             for k, verts in members:

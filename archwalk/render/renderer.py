@@ -27,6 +27,7 @@ from archwalk.render.gl_extras import GLExtras
 from archwalk.render.gpu_timing import METHOD_NONE, PassTimer, probe_timer_queries
 from archwalk.render.gpu_scene import GpuScene
 from archwalk.render.irradiance import GpuIrradiance
+from archwalk.render.instancing import visible_groups
 from archwalk.render.lod import GpuLod, LodJob, status_text
 from archwalk.render.options import RenderOptions
 from archwalk.render.passes import FullscreenProgram, GBufferPass, GlassPass, LightingPass, TonemapPass
@@ -176,9 +177,11 @@ class Renderer:
             outside = boxes_outside_frustum(scene.object_lo[idx], scene.object_hi[idx],
                                             std @ frame.view_rel)
             visible[idx[outside]] = False
+        frame.instanced_draws = visible_groups(
+            scene, std @ frame.view_rel if self.options.frustum_culling else None)
         opaque, blend = [], []
         for d in scene.draws:
-            if visible[d.object_index]:
+            if d.instanced is None and visible[d.object_index]:
                 m = scene.materials[d.material_index]
                 (blend if m.alpha_mode == AlphaMode.BLEND else opaque).append(d)
         # Front to back (nearest point of each primitive's box to the eye), opaque before alpha

@@ -12,7 +12,7 @@ uniform float u_alpha_cutoff;
 layout(location = 0) out vec4 out_albedo;
 layout(location = 1) out vec4 out_normal;
 #ifndef NO_ID     // NO_ID: a frame that does not read object ids has no id target
-uniform uint u_object_id;
+flat in uint v_object_id;   // object index + 1 (mesh.vert.glsl: per draw or per instance)
 layout(location = 2) out uint out_id;
 #endif
 // HAS_EMISSION: the scene gives off light somewhere, so the frame has an emissive target (the
@@ -50,7 +50,7 @@ void main() {
     // 8-bit unsigned target: 128 + 127 n in levels, so 0 and +-1 are exact (gbuffer_normal)
     out_normal = vec4((n * 127.0 + 128.0) / 255.0, 1.0);
 #ifndef NO_ID
-    out_id = u_object_id;
+    out_id = v_object_id;
 #endif
 #ifdef HAS_EMISSION
     vec3 emission = u_emissive;

@@ -9,8 +9,16 @@ out vec2 v_uv;
 #endif
 uniform vec3 u_eye_offset;      // scene origin - eye, metres (computed in float64)
 uniform mat4 u_view_proj_rot;   // projection * camera rotation (no translation)
+// Instanced draws (archwalk.render.instancing): in_model moves the source primitive's vertices
+// to the instance (scene frame, a rotation times a uniform scale) and in_object is its object
+// id; other draws give the id as u_object_id and keep their exact arithmetic.
+uniform int u_instanced;
+uniform uint u_object_id;
+in mat4 in_model;
+in uint in_object;
 out vec3 v_normal;
 out vec3 v_offset;              // eye -> vertex, world axes, metres
+flat out uint v_object_id;      // object index + 1, for the id target
 
 // The octahedral code's inverse (vertex_format.octahedral_decode does the same in numpy).
 vec3 oct_decode(vec2 code) {
@@ -22,9 +30,17 @@ vec3 oct_decode(vec2 code) {
 }
 
 void main() {
-    vec3 rel = in_position + u_eye_offset;
+    vec3 position = in_position;
+    vec3 normal = oct_decode(in_normal);
+    v_object_id = u_object_id;
+    if (u_instanced != 0) {
+        position = (in_model * vec4(in_position, 1.0)).xyz;
+        normal = normalize(mat3(in_model) * normal);
+        v_object_id = in_object;
+    }
+    vec3 rel = position + u_eye_offset;
     v_offset = rel;
-    v_normal = oct_decode(in_normal);
+    v_normal = normal;
 #ifdef HAS_TEXTURE
     v_uv = in_uv;
 #endif

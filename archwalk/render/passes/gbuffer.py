@@ -32,6 +32,7 @@ import numpy as np
 from archwalk.render.frame import set_uniforms
 from archwalk.render.framegraph import ResourceDesc
 from archwalk.render import occlusion
+from archwalk.render.instancing import draw_instanced, instanced_items
 from archwalk.render.lod import NOT_DRAWN, levels_for_view
 from archwalk.render.projection import boxes_outside_frustum, projection_matrix
 from archwalk.render.passes.base import RenderPass
@@ -64,12 +65,7 @@ def draw_scene_items(ctx, frame, programs, items, material_uniforms, program_key
                 ctx.cull_face = "back"
             else:
                 ctx.disable(ctx.CULL_FACE)
-        if material.textured:
-            material.texture.use(location=0)
-            program["u_base_texture"].value = 0
-        if material.emissive_texture is not None and "u_emissive_texture" in program:
-            material.emissive_texture.use(location=1)
-            program["u_emissive_texture"].value = 1
+        material.bind_textures(program)
         set_uniforms(program, material_uniforms(item, material))
         if lod_levels is not None and scene.lod.has(item):
             _draw_lod_ranges(ctx, frame, scene.lod, program, vao, item, material, lod_levels)
@@ -183,7 +179,7 @@ class GBufferPass(RenderPass):
         fbo.depth_mask = True
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=frame.clear_depth)
-        if frame.gpu_scene is None or not frame.opaque_draws:
+        if frame.gpu_scene is None or not (frame.opaque_draws or frame.instanced_draws):
             return
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.BLEND)
@@ -195,25 +191,33 @@ class GBufferPass(RenderPass):
             program_key, material_uniforms = self._emission_key, self._emission_uniforms
         items = frame.opaque_draws
         levels = view_lod_levels(frame, with_id)
+        instanced = frame.instanced_draws
         try:
             if not (frame.options.occlusion_culling
-                    and sum(d.triangles for d in items) >= occlusion.MIN_TRIANGLES):
+                    and sum(d.triangles for d in items)
+                    + sum(g.source.triangles * int(g.in_frustum.sum()) for g in instanced)
+                    >= occlusion.MIN_TRIANGLES):
                 self.occlusion.reset()
+                draw_instanced(ctx, frame, programs, material_uniforms, program_key)
                 draw_scene_items(ctx, frame, programs, items, material_uniforms,
                                  program_key, levels)
                 return
             # Two phases (render/occlusion.py): last frame's visible objects or clusters, then
             # the box test against their depth, then those it found that phase 1 did not draw.
+            # Instances in the frustum take part as their members' DrawItems (by object).
             def resume():
                 fbo.use()
                 ctx.enable(ctx.DEPTH_TEST)
                 ctx.depth_func = frame.depth_func
 
-            occlusion.draw_visible(
-                self.occlusion, frame, items, levels,
-                lambda part, part_levels: draw_scene_items(
-                    ctx, frame, programs, part, material_uniforms, program_key, part_levels),
-                graph.framebuffer([], "depth"), resume)
+            def draw(part, part_levels):
+                draw_instanced(ctx, frame, programs, material_uniforms, program_key,
+                               [d for d in part if d.instanced is not None])
+                draw_scene_items(ctx, frame, programs, [d for d in part if d.instanced is None],
+                                 material_uniforms, program_key, part_levels)
+
+            occlusion.draw_visible(self.occlusion, frame, items + instanced_items(instanced),
+                                   levels, draw, graph.framebuffer([], "depth"), resume)
         finally:
             ctx.disable(ctx.DEPTH_TEST)
 

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from archwalk.render.frame import mat_bytes
+from archwalk.render.instancing import draw_instanced_casters
 from archwalk.render.lod import NOT_DRAWN, caster_ranges, levels_for_texels
 from archwalk.render.passes.base import RenderPass
 from archwalk.render.shaders import build_program
@@ -153,7 +154,7 @@ class ShadowMapPass(RenderPass):
         ranges, masked, draws = [], [], []
         for d in sorted(scene.draws, key=lambda d: d.first):
             m = scene.materials[d.material_index]
-            if m.alpha_mode == AlphaMode.BLEND:
+            if m.alpha_mode == AlphaMode.BLEND or d.instanced is not None:
                 continue
             if m.alpha_mode == AlphaMode.MASK:
                 if m.textured:
@@ -301,6 +302,10 @@ class ShadowMapPass(RenderPass):
                 vao.render(ctx.TRIANGLES, vertices=d.count, first=d.first)
                 frame.shadow_draw_calls += 1
                 frame.shadow_triangles += d.triangles
+        # instanced casters: all in the whole map, those reaching its window in the near one
+        window = None if target is not self.near else (
+            lambda lo, hi: overlaps_window(fit, lo, hi))
+        draw_instanced_casters(ctx, frame, scene, self.programs, mvp, window)
         ctx.disable(ctx.DEPTH_TEST)
 
     @staticmethod
@@ -320,7 +325,7 @@ class ShadowMapPass(RenderPass):
             draws = []
             for d in sorted(scene.draws, key=lambda d: d.first):
                 m = scene.materials[d.material_index]
-                if m.alpha_mode == AlphaMode.BLEND or (
+                if d.instanced is not None or m.alpha_mode == AlphaMode.BLEND or (
                         m.alpha_mode == AlphaMode.MASK and id(d) not in masked
                         and m.base_color[3] < m.alpha_cutoff):
                     continue
