@@ -29,7 +29,17 @@ def test_without_meshoptimizer_the_status_names_the_install_command(monkeypatch)
     assert job.wait(30.0)
     assert job.result is None
     line = status_text(job, None, 1.0)
-    assert line.startswith("level of detail: off: ")
+    assert line.startswith("level of detail off: ")
     assert 'pip install "archwalk[lod]"' in line
     assert "Error" not in line and "Traceback" not in line and "No module" not in line
     assert status_text(job, None, 0.0).startswith("level of detail: off (pixel error 0)")
+
+
+def test_a_model_too_small_for_levels_needs_no_meshoptimizer(monkeypatch):
+    monkeypatch.setitem(sys.modules, "meshoptimizer", None)
+    scene = scene_of([("floor", [_big_plane(8)])], [Material("grey")])    # 128 triangles
+    job = LodJob(scene, use_cache=False)
+    assert job.wait(30.0)
+    assert job.error is None and len(job.result.lo) == 0
+    assert status_text(job, None, 1.0) == ("level of detail: none needed (no primitive is big "
+                                           "enough)")

@@ -172,7 +172,7 @@ class Tools:
             imgui.text(f"rendered {state.frames_rendered} of {state.frames} frames")
         imgui.text(state.collision_text)
         if state.lod_text:
-            imgui.text(state.lod_text)
+            imgui.text_wrapped(state.lod_text)
         scene = state.scene
         imgui.text(f"scene: {scene.objects} objects, {scene.triangles:,} triangles, "
                    f"{scene.materials} materials")

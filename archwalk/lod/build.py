@@ -47,8 +47,7 @@ def _simplifier():
     try:
         import meshoptimizer
     except ImportError as exc:
-        raise SimplifierMissing('level of detail needs meshoptimizer: install with: '
-                                'pip install "archwalk[lod]"') from exc
+        raise SimplifierMissing('install with: pip install "archwalk[lod]"') from exc
     return meshoptimizer
 
 
@@ -139,15 +138,18 @@ def sloppy_indices(mo, positions_f32: np.ndarray, indices: np.ndarray, target_tr
 def build_scene_lod(scene, fractions=LEVEL_FRACTIONS, cell_m: float = CELL_M,
                     min_triangles: int = MIN_TRIANGLES) -> SceneLod:
     """The levels of ``scene`` (see `SceneLod`); raises `SimplifierMissing` without
-    meshoptimizer.  About 1.3 s per million triangles on one core of the 2-core machine."""
-    mo = _simplifier()
+    meshoptimizer when some primitive is big enough to need levels (a scene of small ones gets
+    an empty `SceneLod` without it).  About 1.3 s per million triangles on one core of the
+    2-core machine."""
     acc = _Accumulator(len(fractions) + 1)   # + the sloppy level
     # members of instance groups are drawn whole through their group (render.instancing)
     grouped = {id(scene.objects[o].primitives[p]) for g in scene.instance_groups
                for o, p in g.members}
-    for draw_index, prim in enumerate(drawable_primitives(scene)):
-        if prim.triangle_count >= min_triangles and id(prim) not in grouped:
-            _add_primitive(mo, acc, draw_index, prim, fractions, cell_m)
+    big = [(draw_index, prim) for draw_index, prim in enumerate(drawable_primitives(scene))
+           if prim.triangle_count >= min_triangles and id(prim) not in grouped]
+    mo = _simplifier() if big else None
+    for draw_index, prim in big:
+        _add_primitive(mo, acc, draw_index, prim, fractions, cell_m)
     return acc.result()
 
 

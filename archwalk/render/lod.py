@@ -257,5 +257,5 @@ def status_text(job: LodJob | None, gpu_lod: GpuLod | None, threshold_px: float)
     if not job.done:
         return "level of detail: making the levels in the background"
     if job.error:
-        return f"level of detail: off: {job.error}"
+        return f"level of detail off: {job.error}"
     return "level of detail: none needed (no primitive is big enough)"
