@@ -231,3 +231,29 @@ def test_cache_round_trips_and_its_key_follows_the_geometry(tmp_path, monkeypatc
     lod_cache.entry_path(lod_cache.lod_key(scene)).write_bytes(b"damaged")
     _, cached_damaged = lod_cache.cached_scene_lod(scene, build)
     assert cached_damaged is False and len(built) == 2
+
+
+def test_while_the_sun_moves_the_whole_site_map_is_drawn_coarser_and_then_at_the_set_error(ctx):
+    from archwalk.render.passes.shadow_map import SUN_MOVING_LOD_FACTOR
+
+    site = one_primitive_scene(grid_plane(40, half_m=200.0))     # a 400 m site: a near map
+    r = Renderer(ctx, RenderOptions(ssao=False, lod_pixel_error=1.0, sun_azimuth_deg=135.0,
+                                    sun_elevation_deg=40.0))
+    try:
+        r.set_scene(site)
+        assert r.wait_for_lod(60.0)
+        cam = Camera.look_at([0.5, 1.7, 5.0], [0.0, 1.0, 0.0])
+        shadow = r.shadow_pass
+        r.render(cam, (64, 48))
+        assert shadow.near.fit is not None and shadow.whole.key[4][1] == 1.0
+        for step in range(3):                            # the sun dragged over three frames
+            r.options.sun_elevation_deg = 41.0 + step
+            r.render(cam, (64, 48))
+            assert shadow.whole.key[4][1] == SUN_MOVING_LOD_FACTOR
+        renders = shadow.renders
+        r.render(cam, (64, 48))                          # at rest: drawn again at 1 texel
+        assert shadow.renders == renders + 1 and shadow.whole.key[4][1] == 1.0
+        r.render(cam, (64, 48))
+        assert shadow.renders == renders + 1
+    finally:
+        r.release()

@@ -50,6 +50,10 @@ SHADOW_MAP_SIZES = (512, 1024, 2048, 4096)
 SUN_SET_SIN = -0.02
 RESOURCE = "shadow_map"
 CACHED = "cached: sun and scene unchanged"
+# While the sun moves, the whole-site map (read only beyond the near map) is drawn this many
+# times coarser in its levels of detail: on the 10 M estate 287k triangles and about 85 ms at
+# 4 texels against 796k and 189 ms at 1 (docs/benchmarks.md, "Level of detail").
+SUN_MOVING_LOD_FACTOR = 4.0
 
 
 def shadow_map_size(value) -> int:
@@ -127,6 +131,7 @@ class ShadowMapPass(RenderPass):
         }
         self.whole, self.near = _Map(), _Map()
         self._pose_seen = None        # the scene's pose_version at the last frame (setup)
+        self._sun_seen = None         # the sun direction of the last frame (setup)
         self._whole_wanted = None     # the key the whole map is drawn for this frame (setup)
         self._fits = None             # (key, whole map's fit) for a scene, sun and size
         self._near_casters = None     # (GpuScene, [(draw, textured MASK)], lo, hi) of casters
@@ -187,17 +192,27 @@ class ShadowMapPass(RenderPass):
                 tuple(float(c) for c in frame.sun_dir), self.size_px, lod)
 
     def _whole_target(self, whole_key, near_fit, scene) -> tuple:
-        """The key the whole map is to be drawn for this frame.  With a near map, parts that
-        are moving (a door leaf swinging: ``pose_version`` grew since the last frame) are
-        drawn in the near map only, and the whole map follows once they stop: a leaf moves
-        only next to the visitor, inside the near window, where the lookup never reads the
-        whole map, and redrawing a whole site's map each frame of a swing would stall it."""
+        """The key the whole map is to be drawn for this frame.  With a near map:
+
+        * parts that are moving (a door leaf swinging: ``pose_version`` grew since the last
+          frame) are drawn in the near map only, and the whole map follows once they stop: a
+          leaf moves only next to the visitor, inside the near window, where the lookup never
+          reads the whole map, and redrawing a whole site's map each frame of a swing would
+          stall it;
+        * while the sun moves (a drag of the sun's sliders, the day animated), the whole map's
+          levels of detail are chosen ``SUN_MOVING_LOD_FACTOR`` times coarser — it is read only
+          beyond the near window, and it is drawn again on every frame of the move — and once
+          the sun stops it is drawn again at the set error."""
         pose = None if scene is None else scene.pose_version
         moving = pose != self._pose_seen
         drawn = self.whole.key
         if (near_fit is not None and moving and drawn is not None and self.whole.texture is not None
                 and drawn[:1] + drawn[2:] == whole_key[:1] + whole_key[2:]):
             return drawn
+        sun = whole_key[2]
+        lod = whole_key[4]
+        if near_fit is not None and lod is not None and self._sun_seen not in (None, sun):
+            return whole_key[:4] + ((lod[0], lod[1] * SUN_MOVING_LOD_FACTOR),)
         return whole_key
 
     def setup(self, frame, builder) -> None:
@@ -207,6 +222,7 @@ class ShadowMapPass(RenderPass):
         near_fit = self._fit(frame, whole_key)
         self._whole_wanted = self._whole_target(whole_key, near_fit, scene)
         self._pose_seen = None if scene is None else scene.pose_version
+        self._sun_seen = whole_key[2]
         near_key = None if near_fit is None else (
             tuple(near_fit.offset_xy_m) + (near_fit.half_side_m, whole_key[1]))
         builder.write_imported(RESOURCE, self, (self._whole_wanted, near_key), CACHED)
@@ -265,7 +281,7 @@ class ShadowMapPass(RenderPass):
         if target is self.near:
             ranges, masked = self._casters_in(scene, fit)
         lod_ranges = []
-        levels = self._lod_levels(frame, fit)
+        levels = self._lod_levels(frame, fit, key[4] if target is self.whole else None)
         if levels is not None and target is self.near:
             # a flattened site's primitive reaches every window: its clusters are tested too
             levels[~overlaps_window(fit, *scene.lod.boxes())] = NOT_DRAWN
@@ -309,11 +325,12 @@ class ShadowMapPass(RenderPass):
         ctx.disable(ctx.DEPTH_TEST)
 
     @staticmethod
-    def _lod_levels(frame, fit: ShadowFit):
+    def _lod_levels(frame, fit: ShadowFit, key_lod=None):
         """(clusters,) levels for a map of ``fit``'s texels (error in texels below
-        ``render.lod_pixel_error``), or None for full detail."""
+        ``render.lod_pixel_error``, or below the threshold of the map's key's ``key_lod``
+        (levels id, threshold) when given), or None for full detail."""
         lod = frame.gpu_scene.lod
-        threshold = float(frame.options.lod_pixel_error)
+        threshold = float(frame.options.lod_pixel_error if key_lod is None else key_lod[1])
         if lod is None or threshold <= 0.0:
             return None
         return levels_for_texels(lod, fit.texel_m, threshold)
