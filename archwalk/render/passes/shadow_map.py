@@ -15,6 +15,11 @@ on a wide site a second, near one around the visitor.
   levels of detail (`render.lod`), each cluster is drawn at the coarsest level whose error is
   below ``lod_pixel_error`` texels of the map being drawn (orthographic: the same everywhere),
   and the near map skips the clusters whose box does not reach its window.
+* **A moving sun**: both maps are drawn on every frame of the move, so they draw only the
+  casters that can shade what this frame sees (`render.shadow_receivers`: the view frustum in
+  the scene's bounds, less the near window for the whole map), inside a scissor around those
+  receivers' texels; the whole map also at half its side and with coarser levels.  Once the
+  sun stops both are drawn in full again (`_whole_target`).
 * **Culling is off**: architectural models are full of single-sided planes (a floor slab, a
   roof quad) whose sun-facing side must cast; front-face culling would let light through them.
   Acne is handled in the lookup instead (normal offset + slope-scaled bias, lighting shader).
@@ -42,6 +47,7 @@ from archwalk.render.lod import NOT_DRAWN, caster_ranges, levels_for_texels
 from archwalk.render.passes.base import RenderPass
 from archwalk.render.shaders import build_program
 from archwalk.render.shadow_fit import ShadowFit, fit_near_window, fit_shadow_box, overlaps_window
+from archwalk.render.shadow_receivers import ReceiverRegion, frustum_corners
 from archwalk.scene import AlphaMode
 
 SHADOW_MAP_SIZES = (512, 1024, 2048, 4096)
@@ -54,6 +60,12 @@ CACHED = "cached: sun and scene unchanged"
 # times coarser in its levels of detail: on the 10 M estate 287k triangles and about 85 ms at
 # 4 texels against 796k and 189 ms at 1 (docs/benchmarks.md, "Level of detail").
 SUN_MOVING_LOD_FACTOR = 4.0
+# ... with this many times fewer texels a side (the levels then follow its texel: 8 texels of the
+# still map), and of the casters only those that can shade what the frame sees beyond the near
+# map (`render.shadow_receivers`), in the part of the map those receivers read: on the 10 M
+# estate from the street 126k triangles and 0.9 G-buffer passes against 339k and 2.4 without
+# (docs/benchmarks.md, "While the sun moves").
+SUN_MOVING_SIZE_DIVISOR = 2
 
 
 def shadow_map_size(value) -> int:
@@ -117,6 +129,18 @@ class _Map:
         self.texture = self.fbo = self.fit = self.key = None
 
 
+def _merged(draws) -> list[tuple[int, int, int]]:
+    """(first, count, triangles) of ``draws`` (in index order), neighbours merged."""
+    ranges = []
+    for d in draws:
+        if ranges and ranges[-1][0] + ranges[-1][1] == d.first:
+            f, c, t = ranges[-1]
+            ranges[-1] = (f, c + d.count, t + d.triangles)
+        else:
+            ranges.append((d.first, d.count, d.triangles))
+    return ranges
+
+
 class ShadowMapPass(RenderPass):
     name = "shadow_map"
     gl_default_clip = True      # the fit's projection is made for GL's default depth range
@@ -140,6 +164,9 @@ class ShadowMapPass(RenderPass):
         self._masked: list = []       # DrawItems of textured MASK materials
         self._caster_draws: list = []  # the other casters' DrawItems (levels of detail)
         self._near_draws: list = []    # those of them reaching the near map's window
+        self.moving_culled = 0         # draws left out of the last moving-sun whole map (stats)
+        self._near_fit_now = None      # this frame's near map box (execute)
+        self._bounds_for = None        # ((GpuScene, pose_version), caster boxes)
 
     @property
     def fit(self) -> ShadowFit | None:
@@ -177,6 +204,15 @@ class ShadowMapPass(RenderPass):
         self._groups_for = scene
 
     def _caster_bounds(self, scene) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) (K, 3) boxes of the draws that cast, scene frame (made once per pose: the
+        fit is made again on every frame of a moving sun)."""
+        key = (scene, scene.pose_version)
+        if self._bounds_for is None or self._bounds_for[0] != key:
+            self._bounds_for = (key, self._caster_boxes(scene))
+        return self._bounds_for[1]
+
+    @staticmethod
+    def _caster_boxes(scene) -> tuple[np.ndarray, np.ndarray]:
         items = [d for d in scene.draws
                  if scene.materials[d.material_index].alpha_mode != AlphaMode.BLEND]
         if not items:
@@ -188,8 +224,9 @@ class ShadowMapPass(RenderPass):
         scene = frame.gpu_scene
         lod = None if scene is None or scene.lod is None else (
             id(scene.lod), float(frame.options.lod_pixel_error))
+        # the last item: drawn for a moving sun (coarser, only this view's casters)
         return (scene, None if scene is None else scene.pose_version,
-                tuple(float(c) for c in frame.sun_dir), self.size_px, lod)
+                tuple(float(c) for c in frame.sun_dir), self.size_px, lod, False)
 
     def _whole_target(self, whole_key, near_fit, scene) -> tuple:
         """The key the whole map is to be drawn for this frame.  With a near map:
@@ -199,10 +236,11 @@ class ShadowMapPass(RenderPass):
           leaf moves only next to the visitor, inside the near window, where the lookup never
           reads the whole map, and redrawing a whole site's map each frame of a swing would
           stall it;
-        * while the sun moves (a drag of the sun's sliders, the day animated), the whole map's
-          levels of detail are chosen ``SUN_MOVING_LOD_FACTOR`` times coarser — it is read only
-          beyond the near window, and it is drawn again on every frame of the move — and once
-          the sun stops it is drawn again at the set error."""
+        * while the sun moves (a drag of the sun's sliders, the day animated), the whole map —
+          read only beyond the near window, and drawn again on every frame of the move — draws
+          only the casters that can shade what this frame sees there (`render.shadow_receivers`)
+          with its levels of detail chosen ``SUN_MOVING_LOD_FACTOR`` times coarser; once the sun
+          stops it is drawn again in full at the set error (a still image is unchanged)."""
         pose = None if scene is None else scene.pose_version
         moving = pose != self._pose_seen
         drawn = self.whole.key
@@ -211,8 +249,9 @@ class ShadowMapPass(RenderPass):
             return drawn
         sun = whole_key[2]
         lod = whole_key[4]
-        if near_fit is not None and lod is not None and self._sun_seen not in (None, sun):
-            return whole_key[:4] + ((lod[0], lod[1] * SUN_MOVING_LOD_FACTOR),)
+        if near_fit is not None and self._sun_seen not in (None, sun):
+            coarser = None if lod is None else (lod[0], lod[1] * SUN_MOVING_LOD_FACTOR)
+            return whole_key[:4] + (coarser, True)
         return whole_key
 
     def setup(self, frame, builder) -> None:
@@ -256,20 +295,26 @@ class ShadowMapPass(RenderPass):
         self._group(frame.gpu_scene)
         whole_key = self._whole_key(frame)
         wanted = self._whole_wanted
-        if self.whole.key != wanted or self.whole.texture is None:
-            self._draw(frame, self.whole, self._fits[1] if self._fits else None, wanted)
         near_fit = self._fit(frame, whole_key)
+        self._near_fit_now = near_fit
+        if self.whole.key != wanted or self.whole.texture is None:
+            fit = self._fits[1] if self._fits else None
+            if wanted[5] and fit is not None:
+                fit = self._moving_fit(frame, fit)
+            self._draw(frame, self.whole, fit, wanted)
         if near_fit is None:
             self.near.release()
         else:
-            near_key = (whole_key, tuple(near_fit.offset_xy_m), near_fit.half_side_m)
+            # the last item: drawn for a moving sun (only this view's casters, like the whole)
+            near_key = (whole_key, tuple(near_fit.offset_xy_m), near_fit.half_side_m,
+                        bool(wanted[5]))
             if self.near.key != near_key or self.near.texture is None:
                 self._draw(frame, self.near, near_fit, near_key)
 
     def _draw(self, frame, target: _Map, fit: ShadowFit | None, key) -> None:
         ctx = self.ctx
         scene = frame.gpu_scene
-        target.ensure(ctx, self.size_px)
+        target.ensure(ctx, self.size_px if fit is None else fit.size_px)
         target.fit, target.key = fit, key
         target.fbo.depth_mask = True
         target.fbo.use()
@@ -277,18 +322,43 @@ class ShadowMapPass(RenderPass):
         target.renders += 1
         if fit is None:
             return
-        ranges, masked = self._ranges, self._masked
+        ranges, masked, draws = self._ranges, self._masked, self._caster_draws
+        window = None           # (lo, hi) -> (K,) bool: the boxes this map draws; None: all
+        scissor = None          # texels (x, y, w, h) this map is drawn in; None: all
+        moving = key[5] if target is self.whole else key[3]
         if target is self.near:
             ranges, masked = self._casters_in(scene, fit)
+            draws = self._near_draws
+            window = lambda lo, hi: overlaps_window(fit, lo, hi)      # noqa: E731
+        if moving and scene.bounds_scene is not None:
+            region = self._receiver_region(frame, fit, target)
+            window = region.casts if window is None else (
+                lambda lo, hi: overlaps_window(fit, lo, hi) & region.casts(lo, hi))
+            scissor = region.texel_rect()
+            draws, masked, culled = self._draws_in(region.casts, draws, masked)
+            ranges = _merged(draws)
+            if target is self.whole:
+                self.moving_culled = culled
         lod_ranges = []
         levels = self._lod_levels(frame, fit, key[4] if target is self.whole else None)
-        if levels is not None and target is self.near:
+        if levels is not None and window is not None:
             # a flattened site's primitive reaches every window: its clusters are tested too
-            levels[~overlaps_window(fit, *scene.lod.boxes())] = NOT_DRAWN
+            levels[~window(*scene.lod.boxes())] = NOT_DRAWN
         if levels is not None:
-            draws = self._caster_draws if target is not self.near else self._near_draws
             ranges, lod_ranges = caster_ranges(scene.lod, draws, levels)
         mvp = mat_bytes(fit.scene_to_clip())
+        ctx.scissor = scissor
+        try:
+            self._draw_casters(frame, mvp, ranges, lod_ranges, masked, window)
+        finally:
+            ctx.scissor = None
+
+    def _draw_casters(self, frame, mvp: bytes, ranges, lod_ranges, masked, window) -> None:
+        """Draw the casters into the bound map: scene-buffer ``ranges`` and ``lod_ranges``
+        ((first, count, triangles)), textured MASK draws ``masked``, and the instances whose
+        boxes pass ``window`` (None: all)."""
+        ctx = self.ctx
+        scene = frame.gpu_scene
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.CULL_FACE | ctx.BLEND)
         ctx.depth_func = "<"
@@ -318,11 +388,42 @@ class ShadowMapPass(RenderPass):
                 vao.render(ctx.TRIANGLES, vertices=d.count, first=d.first)
                 frame.shadow_draw_calls += 1
                 frame.shadow_triangles += d.triangles
-        # instanced casters: all in the whole map, those reaching its window in the near one
-        window = None if target is not self.near else (
-            lambda lo, hi: overlaps_window(fit, lo, hi))
+        # instanced casters: all in the still whole map, those reaching its window (near map) or
+        # shading this view (the whole map while the sun moves) in the others
         draw_instanced_casters(ctx, frame, scene, self.programs, mvp, window)
         ctx.disable(ctx.DEPTH_TEST)
+
+    def _moving_fit(self, frame, fit: ShadowFit) -> ShadowFit:
+        """The whole map's box while the sun moves: ``fit``'s, with ``SUN_MOVING_SIZE_DIVISOR``
+        times fewer texels a side (none below the smallest map size)."""
+        size_px = max(SHADOW_MAP_SIZES[0], self.size_px // SUN_MOVING_SIZE_DIVISOR)
+        if size_px == fit.size_px:
+            return fit
+        return fit_shadow_box(*self._caster_bounds(frame.gpu_scene), frame.sun_dir, size_px)
+
+    def _receiver_region(self, frame, fit: ShadowFit, target: _Map) -> ReceiverRegion:
+        """The receivers of ``target``'s map this frame: the view frustum within the scene's
+        bounds, less what the near map covers for the whole map."""
+        scene = frame.gpu_scene
+        w, h = frame.size
+        corners = frustum_corners(frame.view_rel, frame.camera.fov_y_deg, w / h, frame.near_m,
+                                  frame.far_m)
+        lo, hi = scene.bounds_scene
+        near = self._near_fit_now if target is self.whole else None
+        return ReceiverRegion(fit, near, corners, lo, hi)
+
+    @staticmethod
+    def _draws_in(window, draws, masked):
+        """(those of ``draws``, those of ``masked`` whose box passes ``window``, how many of
+        both were left out)."""
+        both = draws + masked
+        if not both:
+            return [], [], 0
+        keep = window(np.array([d.lo for d in both]), np.array([d.hi for d in both]))
+        n = len(draws)
+        draws = [d for d, k in zip(draws, keep[:n]) if k]
+        masked = [d for d, k in zip(masked, keep[n:]) if k]
+        return draws, masked, int(len(both) - keep.sum())
 
     @staticmethod
     def _lod_levels(frame, fit: ShadowFit, key_lod=None):
@@ -379,7 +480,7 @@ class ShadowMapPass(RenderPass):
     def _release_target(self) -> None:
         self.whole.release()
         self.near.release()
-        self._fits = self._near_casters = None
+        self._fits = self._near_casters = self._bounds_for = None
 
     def release(self) -> None:
         self._release_target()
