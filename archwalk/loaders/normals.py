@@ -82,14 +82,14 @@ def use_compiled(triangles: int) -> bool:
     return kernel_module is not None and kernel_module.kernels_cached()
 
 
-def _cache_index_seen() -> bool:
-    """Whether numba's disk cache may hold the kernels: an index file of ``corner_normals`` in
-    one of the places numba writes it (``NUMBA_CACHE_DIR``, ``__pycache__`` beside the source,
-    the user's cache folder).  A quick look without importing numba; `kernels_cached` decides."""
+def _cache_index_seen(pattern: str = "_normals_kernel.corner_normals-*.nbi") -> bool:
+    """Whether numba's disk cache may hold the kernels: an index file matching ``pattern`` (by
+    default that of ``corner_normals``) in one of the places numba writes it
+    (``NUMBA_CACHE_DIR``, ``__pycache__`` beside the source, the user's cache folder).  A quick
+    look without importing numba; `kernels_cached` decides."""
     import os
     from pathlib import Path
 
-    pattern = "_normals_kernel.corner_normals-*.nbi"
     override = os.environ.get("NUMBA_CACHE_DIR")
     if override:
         return any(Path(override).rglob(pattern))

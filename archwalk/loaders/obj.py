@@ -2,7 +2,8 @@
 
 Our own parser rather than trimesh's: that one fan-triangulates n-gons (filling in the door
 openings Blender writes as concave U-shaped n-gons) and is slow.  Here the bulk lines are parsed
-vectorised (`archwalk.loaders.obj_parse`) and polygons are ear-clipped
+vectorised (`archwalk.loaders.obj_parse`), or for big files by compiled kernels that give the
+same result (`archwalk.loaders.obj_fast`), and polygons are ear-clipped
 (`archwalk.loaders.polygons`).
 
 Semantics: 'o' and 'g' start objects named after them (faces under the same name are kept
@@ -22,8 +23,9 @@ import numpy as np
 
 from archwalk.errors import InputError
 from archwalk.loaders import mtl as mtl_mod
-from archwalk.loaders.obj_parse import (ParseError, classify, gather, parse_faces, parse_floats,
-                                        prepare, resolve_indices)
+from archwalk.loaders import obj_fast
+from archwalk.loaders.obj_parse import (LineMap, ParseError, classify, gather, parse_faces,
+                                        parse_floats, prepare, resolve_indices)
 from archwalk.loaders.polygons import triangulate_faces
 from archwalk.loaders.raw import Progress, RawObject, RawPrimitive, RawScene
 from archwalk.scene import Material
@@ -41,11 +43,13 @@ def _report(progress: Progress, fraction: float, message: str) -> None:
         progress(fraction, message)
 
 
-def read(path: str, progress: Progress = None) -> RawScene:
+def read(path: str, progress: Progress = None, compiled: bool | None = None) -> RawScene:
     """Read an OBJ file and the MTL files and textures it names.
 
     Raises InputError for a file that is missing, not text, or malformed (the message names the
     line).  Missing MTL files, materials and textures are warnings in ``RawScene.warnings``.
+    ``compiled``: True for the numba kernels, False for the numpy code, None to let
+    `obj_fast.use_compiled` decide (the results are the same).
     """
     path = os.fspath(path)
     try:
@@ -57,14 +61,22 @@ def read(path: str, progress: Progress = None) -> RawScene:
     except OSError as exc:
         raise InputError(path, exc.strerror or str(exc)) from None
     _report(progress, 0.05, "parsing OBJ")
+    if compiled is None:
+        compiled = obj_fast.use_compiled(data)
+    kernels = obj_fast._kernel_module() if compiled else None
     line_map = None
     try:
-        text, starts, ends, line_map = prepare(data)
+        scanned = obj_fast.scan(kernels, data) if kernels is not None else None
+        if scanned is not None:
+            text, starts, ends, kinds = scanned
+            line_map = LineMap(np.zeros(0, dtype=np.int64))
+        else:
+            (text, starts, ends, line_map), kinds = prepare(data), None
         del data
         # inf/NaN coordinates (reported by the normaliser) must not print numpy RuntimeWarnings
         # while n-gons are triangulated, as the glTF and three.js readers do.
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            return _build(path, text, starts, ends, progress)
+            return _build(path, text, starts, ends, progress, kernels, kinds)
     except ParseError as exc:
         line = line_map.physical(exc.line) if line_map is not None else exc.line + 1
         raise InputError(path, f"line {line}: {exc.message}") from None
@@ -121,8 +133,12 @@ def _statements(text: bytes, starts, ends, other: np.ndarray, stem: str):
             states, mtllibs, unknown)
 
 
-def _build(path: str, text: bytes, starts, ends, progress: Progress) -> RawScene:
-    kinds = classify(text, starts)
+def _build(path: str, text: bytes, starts, ends, progress: Progress, kernels, kinds) -> RawScene:
+    """The scene from prepared text; ``kernels``: `archwalk.loaders._obj_kernel` or None for the
+    numpy code; ``kinds``: `obj_parse.classify`'s result when known already."""
+    if kinds is None:
+        kinds = classify(text, starts)
+    text_arr = np.frombuffer(text, dtype=np.uint8) if kernels is not None else None
     stem = os.path.splitext(os.path.basename(path))[0] or "object"
     event_lines, event_state, states, mtllibs, unknown = _statements(
         text, starts, ends, kinds["other"], stem)
@@ -135,24 +151,24 @@ def _build(path: str, text: bytes, starts, ends, progress: Progress) -> RawScene
     for fraction, (kind, want, least) in zip((0.15, 0.25, 0.3), (("v", 3, 3), ("vt", 2, 1),
                                                                     ("vn", 3, 3))):
         _report(progress, fraction, f"parsing '{kind}' lines")
+        if kernels is not None:
+            arrays[kind] = obj_fast.read_floats(kernels, text_arr, text, starts, ends, kinds[kind],
+                                                len(kind), want, least, kind)
+            continue
         arr, newlines, lines = gather(text, starts, ends, kinds[kind], len(kind))
         arrays[kind] = parse_floats(arr, newlines, lines, want, least, kind)
         del arr
     _report(progress, 0.35, "parsing faces")
     face_lines = kinds["f"]
-    arr, newlines, _ = gather(text, starts, ends, face_lines, 1)
-    v_raw, t_raw, n_raw, counts, corner_face = parse_faces(arr, newlines, face_lines)
-    del arr, newlines
-    if len(face_lines) == 0:
-        raise InputError(path, "no faces (only points or lines: nothing to walk in)")
-
-    vi = resolve_indices(v_raw, np.searchsorted(kinds["v"], face_lines), len(arrays["v"]),
-                         corner_face, face_lines, "vertices")
-    ti = resolve_indices(t_raw, np.searchsorted(kinds["vt"], face_lines), len(arrays["vt"]),
-                         corner_face, face_lines, "texture coordinates")
-    ni = resolve_indices(n_raw, np.searchsorted(kinds["vn"], face_lines), len(arrays["vn"]),
-                         corner_face, face_lines, "normals")
-    del v_raw, t_raw, n_raw
+    compiled_faces = None
+    if kernels is not None and len(face_lines):
+        compiled_faces = obj_fast.read_faces(kernels, text_arr, text, starts, ends, face_lines,
+                                             kinds, [len(arrays[k]) for k in ("v", "vt", "vn")])
+    if compiled_faces is not None:
+        vi, ti, ni, counts, corner_face = compiled_faces
+    else:
+        vi, ti, ni, counts, corner_face = _read_faces(path, text, starts, ends, face_lines,
+                                                      kinds, arrays)
 
     _report(progress, 0.55, "triangulating")
     tri_corners, tri_face, skipped = triangulate_faces(arrays["v"], vi, counts)
@@ -186,8 +202,12 @@ def _build(path: str, text: bytes, starts, ends, progress: Progress) -> RawScene
 
     _report(progress, 0.8, "building primitives")
     objects: dict[str, RawObject] = {}
-    for state, corners, vertex in _deduplicate(tri_corners, tri_state, vi, ti, ni,
-                                               len(arrays["vn"])):
+    if kernels is not None:
+        welded = obj_fast.weld(kernels, tri_corners.reshape(-1), vi, ti, ni, tri_state,
+                               len(arrays["v"]))
+    else:
+        welded = _deduplicate(tri_corners, tri_state, vi, ti, ni, len(arrays["vn"]))
+    for state, corners, vertex in welded:
         obj_name, mat_name = states[state]
         mat = material_index[mat_name]
         prim = _primitive(corners, vertex, vi, ti, ni, arrays, mat, transforms[mat])
@@ -196,6 +216,24 @@ def _build(path: str, text: bytes, starts, ends, progress: Progress) -> RawScene
     return RawScene(objects=list(objects.values()), materials=materials, format="obj",
                     native_units=None, native_up="y", warnings=warnings,
                     dependencies=library.dependencies)
+
+
+def _read_faces(path: str, text: bytes, starts, ends, face_lines, kinds, arrays):
+    """(vi, ti, ni, counts, corner_face) of the 'f' lines by the numpy code: 0-based indices
+    (-1 where absent), corners per face, each corner's face."""
+    arr, newlines, _ = gather(text, starts, ends, face_lines, 1)
+    v_raw, t_raw, n_raw, counts, corner_face = parse_faces(arr, newlines, face_lines)
+    del arr, newlines
+    if len(face_lines) == 0:
+        raise InputError(path, "no faces (only points or lines: nothing to walk in)")
+
+    vi = resolve_indices(v_raw, np.searchsorted(kinds["v"], face_lines), len(arrays["v"]),
+                         corner_face, face_lines, "vertices")
+    ti = resolve_indices(t_raw, np.searchsorted(kinds["vt"], face_lines), len(arrays["vt"]),
+                         corner_face, face_lines, "texture coordinates")
+    ni = resolve_indices(n_raw, np.searchsorted(kinds["vn"], face_lines), len(arrays["vn"]),
+                         corner_face, face_lines, "normals")
+    return vi, ti, ni, counts, corner_face
 
 
 def _deduplicate(tri_corners, tri_state, vi, ti, ni, n_normals):

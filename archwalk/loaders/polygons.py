@@ -163,6 +163,8 @@ def triangulate_faces(positions: np.ndarray, corners: np.ndarray, counts: np.nda
 
     if not pieces:
         return np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64), skipped
+    if len(pieces) == 1 and len(big) == 0:
+        return pieces[0][0], pieces[0][1], skipped  # only triangles or only quads: in face order
     tri_corners = np.concatenate([p[0] for p in pieces])
     tri_face = np.concatenate([p[1] for p in pieces])
     # Keep the file's face order (triangles, quads and n-gons were gathered separately).

@@ -12,9 +12,9 @@ batches (also the coherent order of batches of 8192 and more), the capsule conta
 afterwards a scene's collision loads from the cache.  Scenes store float32 triangles (see
 `archwalk.walk.bvh.BVH`), so only that storage is compiled, from float32 input (a scene's) and
 float64 input (door leaves); the any-hit queries (`RayCaster.occluded_batch`, used by
-`archwalk bench`) and float64 storage compile on their first use as before.  Its last step compiles the loader's normals kernels
-(`archwalk.loaders._normals_kernel`), which loading takes only once they are cached
-(`archwalk.loaders.normals.use_compiled`); `kernels_cached` counts them too.  ``python -m archwalk.walk.warmup`` runs it in a process of its own and
+`archwalk bench`) and float64 storage compile on their first use as before.  Its last step compiles the loader's normals and OBJ kernels
+(`archwalk.loaders._normals_kernel`, `archwalk.loaders._obj_kernel`), which loading takes only
+once they are cached (`archwalk.loaders.normals.use_compiled`, `archwalk.loaders.obj_fast.use_compiled`); `kernels_cached` counts them too.  ``python -m archwalk.walk.warmup`` runs it in a process of its own and
 prints one progress line per step (``step K N what``, then ``done``): the viewer does that on a
 first start so that compilation, which holds the interpreter lock for much of its time, never
 freezes the window (`archwalk.app.loading.precompile`).  `kernels_cached` answers, without compiling
@@ -64,7 +64,7 @@ def _queries(caster) -> None:
 
 
 STEPS = ("importing numba", "building a collision tree", "ray queries", "big ray batches",
-         "normals kernels")
+         "loader kernels")
 
 
 def compile_kernels(progress=None) -> None:
@@ -89,11 +89,14 @@ def compile_kernels(progress=None) -> None:
     d = rng.normal(size=(_BIG_RAYS, 3))
     big.cast_batch(o, d, 30.0)
     step(4)
-    # The loader's normals kernels (archwalk.loaders.normals.use_compiled takes them only once
-    # they are cached, for models without normals): compiled here so that the next start has them.
+    # The loader's normals and OBJ kernels (archwalk.loaders.normals.use_compiled and
+    # archwalk.loaders.obj_fast.use_compiled take them only once they are cached, for big
+    # models): compiled here so that the next start has them.
     from archwalk.loaders._normals_kernel import compile_kernels as compile_normals
+    from archwalk.loaders._obj_kernel import compile_kernels as compile_obj
 
     compile_normals()
+    compile_obj()
 
 
 def _dispatchers() -> list:
@@ -129,9 +132,9 @@ def kernels_cached() -> bool:
             if not any(isinstance(key, tuple) and len(key) > 1 and key[1] == magic
                        for key in index):
                 return False
-        from archwalk.loaders import _normals_kernel
+        from archwalk.loaders import _normals_kernel, _obj_kernel
 
-        return _normals_kernel.kernels_cached()
+        return _normals_kernel.kernels_cached() and _obj_kernel.kernels_cached()
     except Exception:  # noqa: BLE001 - numba internals differ: treat the cache as cold
         return False
 
