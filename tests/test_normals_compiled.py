@@ -117,3 +117,99 @@ def test_compiled_matches_numpy_on_the_sample_house():
 
 def test_small_models_stay_on_the_numpy_path():
     assert not N.use_compiled(N.COMPILED_LOADED_MIN_TRIANGLES - 1)
+
+
+def _uv_sphere(segments: int, rings: int):
+    """A unit sphere around the origin: ``rings - 1`` latitude rings of ``segments`` vertices
+    and the two poles, no seam duplicates, counter-clockwise outward."""
+    theta = np.pi * np.arange(1, rings) / rings                  # from +Y down
+    phi = 2 * np.pi * np.arange(segments) / segments
+    ring = np.stack([np.sin(theta)[:, None] * np.cos(phi), np.repeat(np.cos(theta)[:, None],
+                     segments, 1), -np.sin(theta)[:, None] * np.sin(phi)], -1).reshape(-1, 3)
+    pos = np.vstack([ring, [[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]]])
+    north, south = len(ring), len(ring) + 1
+    i = np.arange(segments)
+    j = (i + 1) % segments
+    tri = [np.stack([np.full(segments, north), i, j], 1)]
+    for r in range(rings - 2):
+        a, b = r * segments + i, r * segments + j
+        tri += [np.stack([a, a + segments, b + segments], 1), np.stack([a, b + segments, b], 1)]
+    last = (rings - 2) * segments
+    tri.append(np.stack([np.full(segments, south), last + j, last + i], 1))
+    return pos, np.concatenate(tri)
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_cube_soup_welds_to_24_vertices_with_axis_normals(compiled):
+    from test_loaders_normalize import CUBE_CORNERS, CUBE_FACES
+
+    soup = CUBE_CORNERS[CUBE_FACES].reshape(-1, 3).astype(np.float64)
+    soup[soup == 0.0] = -0.0                 # signed zeros still weld with the other corners
+    soup[::2][soup[::2] == 0.0] = 0.0
+    pos, normal, _, idx = N.weld_and_compute_normals(soup, np.arange(36).reshape(12, 3),
+                                                     compiled=compiled)
+    assert len(pos) == 24
+    np.testing.assert_array_equal(pos[idx], soup.reshape(12, 3, 3))      # the same triangles
+    # every corner's normal is its face's axis: the cross product of two of its edges
+    tri = soup.reshape(12, 3, 3)
+    axis = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    axis /= np.abs(axis).max(axis=1)[:, None]
+    for k in range(3):
+        np.testing.assert_array_equal(normal[idx[:, k]], axis)
+
+
+def _radial_error(segments, rings, compiled):
+    """The largest distance of a ring vertex's normal from its radial direction."""
+    pos, tri = _uv_sphere(segments, rings)
+    out_pos, normal, _, idx = N.compute_normals(pos, tri, compiled=compiled)
+    ring = np.abs(out_pos[:, 1]) < 1.0
+    assert np.count_nonzero(ring) == len(pos) - 2   # 7.5 degrees or less apart: none splits
+    radial = out_pos[ring] / np.linalg.norm(out_pos[ring], axis=1)[:, None]
+    return float(np.max(np.linalg.norm(normal[ring] - radial, axis=1)))
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_sphere_normals_converge_to_the_radial_direction(compiled):
+    # The angle-weighted mean of a lat-long tessellation tilts off radial by O(h^2) in the
+    # segment angle h: 48 x 24 segments (h = 7.5 deg) within 1e-2, and halving h cuts it >= 3x
+    # (4x in the limit; the 96-segment poles take the fan path).  A pole of valence 48 is one
+    # smoothing group, symmetric: exactly +-Y up to rounding.
+    coarse = _radial_error(48, 24, compiled)
+    fine = _radial_error(96, 48, compiled)
+    assert coarse < 1e-2 and fine < coarse / 3.0
+    pos, tri = _uv_sphere(48, 24)
+    out_pos, normal, _, _ = N.compute_normals(pos, tri, compiled=compiled)
+    poles = np.flatnonzero(np.abs(out_pos[:, 1]) == 1.0)
+    assert len(poles) == 2
+    np.testing.assert_allclose(normal[poles], out_pos[poles], atol=1e-12)
+
+
+def test_scene_normals_count_zero_area_triangles_and_reuse_their_workspace():
+    rng = np.random.default_rng(7)
+    meshes = [_folded_grid(rng, n) for n in (30, 8, 30)]
+    workspace = N.SplitWorkspace()
+    for pos, tri in meshes:
+        ref = N.weld_and_compute_normals(pos, tri, 40.0, compiled=False)
+        got = N.scene_normals(pos, tri, 40.0, compiled=True, workspace=workspace)
+        assert got[4] == N.degenerate_count(pos, tri) > 0
+        np.testing.assert_array_equal(got[3], ref[3])
+        np.testing.assert_array_equal(got[0], ref[0].astype(np.float32))
+        assert got[0].dtype == got[1].dtype == np.float32
+        assert np.max(np.abs(got[1] - ref[1])) <= 1e-7         # float32 rounding
+    # the results are the caller's: a later call does not overwrite them
+    first = N.scene_normals(*meshes[0], 40.0, compiled=True, workspace=workspace)
+    kept = [a.copy() for a in first[:4] if a is not None]
+    N.scene_normals(*meshes[1], 40.0, compiled=True, workspace=workspace)
+    for a, b in zip(kept, [a for a in first[:4] if a is not None]):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_compiled_split_refuses_indices_outside_the_vertices():
+    pos, tri = _folded_grid(np.random.default_rng(1), 4)
+    bad = tri.copy()
+    bad[3, 1] = len(pos)
+    with pytest.raises(ValueError):
+        N.weld_and_compute_normals(pos, bad, compiled=True)
+    bad[3, 1] = -1
+    with pytest.raises(ValueError):
+        N.compute_normals(pos, bad, compiled=True)

@@ -46,8 +46,8 @@ import os
 import numpy as np
 
 from archwalk.errors import InputError
-from archwalk.loaders.normals import (degenerate_count, smooth_vertex_normals, use_compiled,
-                                      weld_and_compute_normals)
+from archwalk.loaders.normals import (SplitWorkspace, degenerate_count, scene_normals,
+                                      smooth_vertex_normals, use_compiled)
 from archwalk.loaders.options import LoadOptions
 from archwalk.loaders.raw import Progress, RawScene
 from archwalk.scene import (InstanceGroup, Material, Primitive, Room, Scene, SceneObject,
@@ -120,8 +120,9 @@ def normalize(raw: RawScene, path, options: LoadOptions | None = None,
     if not prims:
         raise InputError(source, "the model has no triangles")
 
-    lo = np.min([p[1].min(axis=0) for p in prims], axis=0)
-    hi = np.max([p[1].max(axis=0) for p in prims], axis=0)
+    # column by column: 6x faster than min(axis=0) over (N,3) rows
+    lo = np.array([min(float(p[1][:, k].min()) for p in prims) for k in range(3)])
+    hi = np.array([max(float(p[1][:, k].max()) for p in prims) for k in range(3)])
     if max(np.abs(lo).max(), np.abs(hi).max()) > MAX_FILE_COORD:
         raise InputError(source, f"coordinates reach {max(np.abs(lo).max(), np.abs(hi).max()):.3g} "
                          f"file units (more than {MAX_FILE_COORD:.0g}); the file looks corrupt")
@@ -157,16 +158,21 @@ def normalize(raw: RawScene, path, options: LoadOptions | None = None,
     # One choice for the whole model: the compiled kernels' fixed cost is paid once.
     compiled = use_compiled(sum(len(p[2]) for p in prims if p[3].normals is None))
     done = degenerate = 0
+    workspace = SplitWorkspace()   # this call's own: loads on other threads have theirs
     copies: dict[tuple, list] = {}   # instance key -> [(object, primitive index, file world)]
     for obj_index, positions, indices, rprim, material in prims:
-        local = positions @ linear.T - origin
-        degenerate += degenerate_count(local, indices, compiled)
+        local = _rows_times(positions, linear)   # a new array: shifted in place
+        local -= origin
         uvs = _clean_uvs(rprim.uvs, len(local), objects[obj_index].name, warnings)
         normals = _clean_normals(rprim.normals, rotation, local, indices,
                                  objects[obj_index].name, warnings)
         if normals is None:
-            local, normals, uvs, indices = weld_and_compute_normals(local, indices, crease,
-                                                                     uvs, compiled)
+            # the split counts the zero-area triangles on its way
+            local, normals, uvs, indices, prim_degenerate = scene_normals(
+                local, indices, crease, uvs, compiled, workspace)
+            degenerate += prim_degenerate
+        else:
+            degenerate += degenerate_count(local, indices, compiled)
         objects[obj_index].primitives.append(Primitive(
             positions=np.ascontiguousarray(local, dtype=np.float32),
             normals=np.ascontiguousarray(normals, dtype=np.float32),
@@ -269,7 +275,9 @@ def _validated_primitives(raw: RawScene, source: str, materials: list[Material],
                 # A reader broke the RawPrimitive contract: our bug, not the user's file.
                 raise RuntimeError(f"{raw.format} reader gave object '{obj.name}' positions "
                                    f"{positions.shape} and indices {indices.shape}")
-            bad = int(np.count_nonzero(~np.all(np.isfinite(positions), axis=1)))
+            # the quick test first: counting per row costs 20x more
+            bad = 0 if np.isfinite(positions).all() else \
+                int(np.count_nonzero(~np.all(np.isfinite(positions), axis=1)))
             if bad:
                 raise InputError(source, f"object '{obj.name}' has {bad} "
                                  f"vert{'ex' if bad == 1 else 'ices'} with NaN or infinite coordinates")
@@ -289,6 +297,21 @@ def _validated_primitives(raw: RawScene, source: str, materials: list[Material],
                 material = fallback_material
             out.append((obj_index, positions, indices, rprim, material))
     return out
+
+
+def _rows_times(rows: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """``rows @ m.T`` for (N,3) float64 rows and a 3x3 ``m`` that is a scaled signed axis
+    permutation (what units and the up axis make): one product per coordinate, the same
+    values (up to the sign of a zero), always in a new array.  A 900k x 3 matmul took 0.5 s
+    on the shared 2-core machine (OpenBLAS's threads stall when the cores are busy), this
+    ~0.02 s.  Other matrices take the matmul."""
+    column = np.argmax(np.abs(m), axis=1)
+    factor = m[np.arange(3), column]
+    if np.count_nonzero(m) != 3 or len(set(column.tolist())) != 3:
+        return rows @ m.T
+    if np.array_equal(column, [0, 1, 2]):
+        return rows * factor if np.any(factor != 1.0) else rows.copy()
+    return rows[:, column] * factor
 
 
 def _world(transform, linear: np.ndarray) -> np.ndarray:
@@ -330,7 +353,7 @@ def _clean_normals(normals, rotation, local, indices, name: str, warnings: list[
         if normals.shape != local.shape:
             warnings.append(f"object '{name}': normals do not match its vertices; recomputed")
             return None
-        normals = normals @ rotation.T
+        normals = _rows_times(normals, rotation)
         length = np.linalg.norm(normals, axis=1)
     bad = ~np.isfinite(length) | (length < 1e-12)
     out = np.zeros_like(normals)

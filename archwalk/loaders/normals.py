@@ -27,7 +27,7 @@ normal is ever NaN.
 
 Two implementations of the corner pass and of `weld` give the same result (normals equal to
 ~1e-16, identical vertex splitting): the vectorised numpy code below, which is the reference, and
-the numba kernels of `archwalk.loaders._normals_kernel` (about 10x faster).  The kernels cost a
+the numba kernels of `archwalk.loaders._normals_kernel` (about 13x faster).  The kernels cost a
 fixed ~1.1 s to import numba and load them from numba's disk cache, and 8-15 s to compile on
 a cold cache (2-core machine, idle to busy), so `use_compiled` takes them only where that pays: from
 ``COMPILED_MIN_TRIANGLES`` triangles needing normals when they are cached (or already loaded in
@@ -44,9 +44,10 @@ DEFAULT_CREASE_DEG = 40.0
 MAX_PAIRWISE_VALENCE = 48
 _PAIR_CHUNK = 4_000_000  # corner pairs per vectorised batch (bounds memory to ~200 MB)
 _FALLBACK = np.array([0.0, 1.0, 0.0])
+_NO_CLASSES = np.zeros(0, dtype=np.int32)  # `_normals_kernel.split_normals` without a weld
 _DEGENERATE_CHUNK = 65_536  # triangles per batch of `degenerate_count`
 # Break-even points of the compiled path (see the module docstring; numpy costs ~2.5 µs and the
-# kernels ~0.25 µs per triangle here): fixed cost / saving per triangle.
+# kernels ~0.2 µs per triangle on a quiet machine): fixed cost / saving per triangle.
 COMPILED_MIN_TRIANGLES = 400_000         # ~1.1 s (numba import + cache load) / 2.3 µs
 COMPILED_LOADED_MIN_TRIANGLES = 20_000   # kernels already in this process: no fixed cost left
 COMPILED_COLD_MIN_TRIANGLES = 8_000_000  # 8-15 s compile (busy machine) / 2.3 µs: 3.5-6.5 M
@@ -70,7 +71,7 @@ def use_compiled(triangles: int) -> bool:
     import sys
 
     kernel_module = sys.modules.get("archwalk.loaders._normals_kernel")
-    if kernel_module is not None and kernel_module.corner_normals.signatures:
+    if kernel_module is not None and kernel_module.split_normals.signatures:
         return True
     if triangles < COMPILED_MIN_TRIANGLES:
         return False
@@ -82,9 +83,9 @@ def use_compiled(triangles: int) -> bool:
     return kernel_module is not None and kernel_module.kernels_cached()
 
 
-def _cache_index_seen(pattern: str = "_normals_kernel.corner_normals-*.nbi") -> bool:
+def _cache_index_seen(pattern: str = "_normals_kernel.split_normals-*.nbi") -> bool:
     """Whether numba's disk cache may hold the kernels: an index file matching ``pattern`` (by
-    default that of ``corner_normals``) in one of the places numba writes it
+    default that of ``split_normals``) in one of the places numba writes it
     (``NUMBA_CACHE_DIR``, ``__pycache__`` beside the source, the user's cache folder).  A quick
     look without importing numba; `kernels_cached` decides."""
     import os
@@ -217,24 +218,19 @@ def compute_normals(
     cos_crease = np.cos(np.radians(float(crease_angle_deg)))
     corner_vertex = tri.ravel()
     kernels = _kernel_module() if (use_compiled(m) if compiled is None else compiled) else None
-    if kernels is not None:
-        corner_normal = np.empty((3 * m, 3))
-        representative = np.empty(3 * m, dtype=np.int64)
-        kernels.corner_normals(pos, tri, float(cos_crease), MAX_PAIRWISE_VALENCE, corner_normal,
-                               representative)
-        first, corner_id, lost_count = kernels.split_vertices(representative, corner_normal)
-        if lost_count:
-            _repair_lost(corner_normal, corner_vertex, pos, tri)
-    else:
-        unit, _ = face_normals(pos, tri)
-        corner_face = np.repeat(np.arange(m), 3)
-        corner_normal, representative = _corner_normals(
-            corner_vertex, unit[corner_face], corner_angles(pos, tri).ravel(), cos_crease)
-        _repair_lost(corner_normal, corner_vertex, pos, tri)
-        is_rep = representative == np.arange(3 * m)
-        new_id = np.cumsum(is_rep) - 1
-        first = np.flatnonzero(is_rep)
-        corner_id = new_id[representative].astype(np.uint32)
+    if kernels is not None and _fits_kernels(len(pos), m):
+        first_vertex, normal, corner_id, _ = _split_compiled(kernels, pos, tri, cos_crease, None)
+        out_uv = None if uvs is None else np.asarray(uvs)[first_vertex]
+        return pos[first_vertex], normal, out_uv, corner_id
+    unit, _ = face_normals(pos, tri)
+    corner_face = np.repeat(np.arange(m), 3)
+    corner_normal, representative = _corner_normals(
+        corner_vertex, unit[corner_face], corner_angles(pos, tri).ravel(), cos_crease)
+    _repair_lost(corner_normal, corner_vertex, pos, tri)
+    is_rep = representative == np.arange(3 * m)
+    new_id = np.cumsum(is_rep) - 1
+    first = np.flatnonzero(is_rep)
+    corner_id = new_id[representative].astype(np.uint32)
 
     out_vertex = corner_vertex[first]
     out_uv = None if uvs is None else np.asarray(uvs)[out_vertex]
@@ -250,22 +246,83 @@ def _repair_lost(corner_normal, corner_vertex, pos, tri) -> None:
         corner_normal[lost] = smooth[corner_vertex[lost]]
 
 
+def _fits_kernels(n_vertices: int, n_triangles: int) -> bool:
+    """Whether the kernels' 32-bit corner slots and vertex rows can hold this mesh (3 x 715 M
+    triangles; larger ones take the numpy path)."""
+    return 3 * n_triangles < 2**31 and n_vertices < 2**31
+
+
+class SplitWorkspace:
+    """The compiled split's scratch arrays (~150 bytes per triangle), kept from one mesh of a
+    scene to the next: first touching fresh memory (the kernel zeroing its pages) cost about
+    0.1 µs per triangle here, as much as half of the split itself.  One per thread: the
+    results `scene_normals` returns are copies, but a call overwrites the previous one's
+    scratch."""
+
+    def __init__(self) -> None:
+        self._arrays = None
+        self._size = (0, 0)
+
+    def arrays(self, kernels, n_vertices: int, n_triangles: int) -> tuple:
+        """The ``work`` tuple of `_normals_kernel.split_normals` for this mesh (views of
+        arrays grown to the largest mesh so far)."""
+        if self._arrays is None or n_vertices > self._size[0] or n_triangles > self._size[1]:
+            self._size = (max(n_vertices, self._size[0]), max(n_triangles, self._size[1]))
+            self._arrays = None   # the old arrays go before the new ones are made
+            self._arrays = kernels.split_work(*self._size)
+        start, record, corner, first_vertex, normal = self._arrays
+        nc = 3 * n_triangles
+        return start[:n_vertices], record[:nc], corner[:nc], first_vertex[:nc], normal[:nc]
+
+
+def _split_compiled(kernels, pos, tri, cos_crease: float, vertex_class, workspace=None):
+    """`compute_normals` by `_normals_kernel.split_normals` for pos (N,3) float64, tri (M,3)
+    int64, vertex_class from `_weld_classes` or None: (first_vertex (K,) int64: the input
+    vertex of each output vertex, normals (K,3) float64, indices (M,3) uint32, the number of
+    zero-area triangles), views of ``workspace``'s arrays (a `SplitWorkspace`) if one is
+    given.  Raises ValueError for an index outside pos."""
+    welded = vertex_class is not None
+    work = (kernels.split_work(len(pos), len(tri)) if workspace is None
+            else workspace.arrays(kernels, len(pos), len(tri)))
+    count, degenerate = kernels.split_normals(
+        pos, tri, vertex_class if welded else _NO_CLASSES, welded, float(cos_crease),
+        MAX_PAIRWISE_VALENCE, work)
+    if count < 0:
+        raise ValueError("indices outside the vertex array")
+    corner_id = work[2].view(np.uint32).reshape(-1, 3)
+    return work[3][:count], work[4][:count], corner_id, int(degenerate)
+
+
+def _weld_classes(kernels, positions, uvs):
+    """(N,) int32: each vertex's first bit-identical vertex (position and uv, -0.0 = 0.0), or
+    None when all are distinct."""
+    columns = positions if uvs is None else np.hstack([positions, uvs])
+    columns = np.ascontiguousarray(columns, dtype=np.float64)   # the kernel reads -0.0 as 0.0
+    vertex_class = np.empty(len(columns), dtype=np.int32)
+    distinct = kernels.weld_classes(columns.view(np.uint64), vertex_class,
+                                    kernels.weld_table(len(columns)))
+    return None if distinct == len(columns) else vertex_class
+
+
 def weld(positions: np.ndarray, indices: np.ndarray, uvs: np.ndarray | None,
          compiled: bool = False):
     """Merge vertices with bit-identical position (and uv), so that triangle soups (STL, some
     PLY/OBJ exports) can be smoothed; `compute_normals` splits them again at hard edges.
     Returns (positions, indices int64 (M,3), uvs), the inputs themselves when no two vertices
     are equal.  The numpy path orders the merged vertices by their bytes, the compiled one
-    (``compiled=True``) keeps their order of first occurrence, which its corner pass reads about
-    1.4x faster; `compute_normals`' result does not depend on the vertex order."""
+    (``compiled=True``) keeps their order of first occurrence; `compute_normals`' result does
+    not depend on the vertex order."""
+    kernels = _kernel_module() if compiled and len(positions) < 2**31 else None
+    if kernels is not None:
+        vertex_class = _weld_classes(kernels, positions, uvs)
+        if vertex_class is None:
+            return positions, indices, uvs
+        is_first = vertex_class == np.arange(len(vertex_class))
+        first = np.flatnonzero(is_first)
+        new_id = (np.cumsum(is_first) - 1)[vertex_class]
+        return positions[first], new_id[indices], None if uvs is None else uvs[first]
     columns = positions if uvs is None else np.hstack([positions, uvs])
     columns = np.ascontiguousarray(columns, dtype=np.float64) + 0.0  # -0.0 -> 0.0
-    kernels = _kernel_module() if compiled else None
-    if kernels is not None:
-        new_id, first = kernels.weld_rows(columns.view(np.uint64))
-        if len(first) == len(positions):
-            return positions, indices, uvs
-        return (positions[first], new_id[indices], None if uvs is None else uvs[first])
     rows = columns.view(np.dtype((np.void, columns.dtype.itemsize * columns.shape[1]))).ravel()
     _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
     if len(first) == len(positions):
@@ -277,10 +334,43 @@ def weld(positions: np.ndarray, indices: np.ndarray, uvs: np.ndarray | None,
 def weld_and_compute_normals(positions, indices, crease_angle_deg: float = DEFAULT_CREASE_DEG,
                              uvs=None, compiled: bool | None = None):
     """`weld`, then `compute_normals` (same arguments and result as the latter)."""
+    return _weld_and_split(positions, indices, crease_angle_deg, uvs, compiled)[:4]
+
+
+def scene_normals(positions, indices, crease_angle_deg: float = DEFAULT_CREASE_DEG,
+                  uvs=None, compiled: bool | None = None,
+                  workspace: SplitWorkspace | None = None):
+    """`weld_and_compute_normals` with the arrays a `Primitive` stores, and the zero-area
+    triangles counted on the way: (positions (K,3) float32, normals (K,3) float32, uvs (K,2)
+    float32 or None, indices (M,3) uint32, number of zero-area triangles as
+    `degenerate_count`), all fresh arrays.  The float32 arrays are the float64 results
+    rounded once.  ``workspace``: scratch kept between the meshes of a scene."""
+    pos, normal, out_uv, corner_id, degenerate = _weld_and_split(
+        positions, indices, crease_angle_deg, uvs, compiled, workspace)
+    return (pos.astype(np.float32), normal.astype(np.float32),
+            None if out_uv is None else out_uv.astype(np.float32),
+            np.array(corner_id, dtype=np.uint32), degenerate)
+
+
+def _weld_and_split(positions, indices, crease_angle_deg, uvs, compiled, workspace=None):
+    """(`weld_and_compute_normals`' four arrays, number of zero-area triangles); the compiled
+    path welds by vertex classes inside the split instead of rewriting the arrays."""
+    tri = np.ascontiguousarray(np.asarray(indices).reshape(-1, 3), dtype=np.int64)
     if compiled is None:
-        compiled = use_compiled(len(indices))
-    positions, indices, uvs = weld(positions, indices, uvs, compiled=compiled)
-    return compute_normals(positions, indices, crease_angle_deg, uvs=uvs, compiled=compiled)
+        compiled = use_compiled(len(tri))
+    kernels = _kernel_module() if compiled else None
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    if kernels is None or not len(tri) or not _fits_kernels(len(pos), len(tri)):
+        degenerate = degenerate_count(pos, tri, compiled=kernels is not None)
+        welded, tri, uvs = weld(pos, tri, uvs, compiled=kernels is not None)
+        return (*compute_normals(welded, tri, crease_angle_deg, uvs=uvs,
+                                 compiled=kernels is not None), degenerate)
+    vertex_class = _weld_classes(kernels, pos, uvs)
+    cos_crease = np.cos(np.radians(float(crease_angle_deg)))
+    first_vertex, normal, corner_id, degenerate = _split_compiled(kernels, pos, tri, cos_crease,
+                                                                  vertex_class, workspace)
+    out_uv = None if uvs is None else np.asarray(uvs)[first_vertex]
+    return pos[first_vertex], normal, out_uv, corner_id, degenerate
 
 
 def _corner_normals(corner_vertex, corner_fn, corner_weight, cos_crease):
