@@ -5,7 +5,8 @@ checkout of archwalk in alternating fresh processes.
         [--kinds from_scene,walk_caster] [--against /path/to/other/checkout]
 
 Each measurement is one fresh process: it loads the model (the scene cache makes that fast),
-builds a small caster first so that numba's cache loading is not timed, then resets its peak
+builds two small casters first (from a scene and from a triangle soup) so that numba's cache
+loading is not timed, then resets its peak
 resident size (``/proc/self/clear_refs`` 5) and times ``RayCaster.from_scene`` or the viewer's
 ``walk_caster``.  Reported per triangle: wall seconds per million, CPU seconds per million (all
 threads: on a shared machine the wall time depends on what else runs, the CPU time much less),
@@ -39,7 +40,13 @@ def status(key):
 from archwalk.loaders import load_scene
 from archwalk.walk.raycast import RayCaster
 from archwalk.walk.warmup import _triangles
-RayCaster(_triangles(70_000))                     # numba's cache loading, not timed
+from archwalk.scene import Material, Primitive, Scene, SceneObject
+import numpy as np
+warm = _triangles(70_000).reshape(-1, 3)           # numba's cache loading, not timed: a scene
+RayCaster.from_scene(Scene([SceneObject("w", [Primitive(
+    warm, np.zeros_like(warm), None, np.arange(len(warm), dtype=np.uint32).reshape(-1, 3), 0)])],
+    [Material("m")]))                              # (from_scene's path) and a triangle soup
+RayCaster(_triangles(70_000))
 scene = load_scene(sys.argv[1])
 gc.collect()
 with open("/proc/self/clear_refs", "w") as fh:

@@ -111,3 +111,45 @@ def test_scene_triangles_are_the_soup_rows():
     e_tris, e_obj = scene_triangles(empty)
     assert e_tris.shape == (0, 3, 3) and e_obj.shape == (0,)
     assert RayCaster.from_scene(empty).hittable_count == 0
+
+
+def test_from_scene_builds_the_soup_tree_without_the_soup():
+    """`RayCaster.from_scene` builds from the primitives' indexed vertices: the same nodes,
+    triangle store, slot map and object ids as the caster over `scene_triangles`' soup, for a
+    scene of one big primitive (its own arrays) and small ones (joined into one part), with a
+    non-finite, a zero-area and an out-of-range (clipped) triangle, on the parallel build."""
+    from archwalk.scene import Material, Primitive, Scene, SceneObject
+    from archwalk.walk.raycast import _PART_MIN
+
+    rng = np.random.default_rng(5)
+
+    def prim(n_tris, material):
+        n_vertices = max(3, n_tris)           # about as many vertices as triangles (shared)
+        pos = rng.uniform(-5, 5, size=(n_vertices, 3)).astype(np.float32)
+        near = rng.integers(0, n_vertices, size=(n_tris, 1))
+        idx = np.minimum(near + rng.integers(0, 3, size=(n_tris, 3)), n_vertices - 1)
+        return Primitive(pos, np.zeros_like(pos), None, idx.astype(np.uint32), material)
+
+    big = prim(_PARALLEL_MIN, 0)
+    big.positions[7] = [np.inf, 0.0, 0.0]
+    big.indices[3] = [1, 1, 2]                               # zero area
+    small = [prim(n, 1) for n in (10, 3000, _PART_MIN, 5)]
+    small[0].indices[4] = [0, 1, 1_000_000]                  # clipped to the last vertex
+    scene = Scene([SceneObject("a", [small[0], big]), SceneObject("none"),
+                   SceneObject("b", small[1:])], [Material("m0"), Material("m1")])
+    tris, obj = scene_triangles(scene)
+    soup = RayCaster(tris, obj)
+    indexed = RayCaster.from_scene(scene)
+    assert soup.skipped_nonfinite >= 1 and soup.skipped_degenerate >= 1
+    assert (indexed.skipped_nonfinite, indexed.skipped_degenerate) == (
+        soup.skipped_nonfinite, soup.skipped_degenerate)
+    assert indexed.triangle_count == len(tris) == scene.triangle_count
+    assert indexed.bvh.triangles.dtype == np.float32
+    np.testing.assert_array_equal(indexed.bvh.nodes.view(np.uint32),
+                                  soup.bvh.nodes.view(np.uint32))
+    np.testing.assert_array_equal(indexed.bvh.slot_to_input, soup.bvh.slot_to_input)
+    np.testing.assert_array_equal(indexed.bvh.triangles, tris[soup.bvh.slot_to_input])
+    np.testing.assert_array_equal(indexed.object_ids, obj)
+    assert indexed.bvh.depth == soup.bvh.depth
+    _assert_valid_tree(indexed.bvh, len(tris), skipped=np.flatnonzero(
+        ~np.isin(np.arange(len(tris)), indexed.bvh.slot_to_input)))

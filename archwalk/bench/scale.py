@@ -61,8 +61,8 @@ out = {"import_s": t1 - t0, "load_s": t2 - t1, "triangles": scene.triangle_count
 if sys.argv[3] == "bvh":
     import numpy as np
     from archwalk.walk.raycast import RayCaster
-    from archwalk.walk.warmup import _triangles
-    RayCaster(_triangles(70_000))                  # numba's cache loading, not timed
+    from archwalk.walk.warmup import _scene, _triangles
+    RayCaster.from_scene(_scene(_triangles(70_000)))   # numba's cache loading, not timed
     t3 = time.perf_counter()
     RayCaster.from_scene(scene)
     out["bvh_s"] = time.perf_counter() - t3

@@ -162,13 +162,21 @@ def wide_storage(count: int) -> np.ndarray:
     return aligned_empty((count, WIDE_COLUMNS), np.float32)
 
 
-def collapse_tree(nb: np.ndarray, ni: np.ndarray, depth: int) -> tuple[np.ndarray, int]:
+def collapse_tree(nb: np.ndarray, ni: np.ndarray, depth: int,
+                  inner: int | None = None) -> tuple[np.ndarray, int]:
     """The wide nodes (float32 (W, 32), see the module docstring) and the wide depth of a
-    binary tree (``nb`` (M, 6) float32 boxes, ``ni`` (M, 2) int32 links, binary ``depth``)."""
+    binary tree (``nb`` (M, 6) float32 boxes, ``ni`` (M, 2) int32 links, binary ``depth``).
+    ``inner``: the binary tree's inner node count when known, an upper bound of W (each wide
+    node opens a distinct inner node): the nodes are then written in one pass into storage of
+    that many rows, whose rows past W are never written (so never made resident), instead of a
+    counting pass first."""
     nb = np.ascontiguousarray(nb)
     ni = np.ascontiguousarray(ni)
-    empty = np.zeros((0, WIDE_COLUMNS), np.float32)
-    count, _ = collapse(nb, ni, depth, empty, empty.view(np.int32))
-    out = wide_storage(count)
-    _, wide_depth = collapse(nb, ni, depth, out, out.view(np.int32))
-    return out, int(wide_depth)
+    if inner is None:
+        empty = np.zeros((0, WIDE_COLUMNS), np.float32)
+        count, _ = collapse(nb, ni, depth, empty, empty.view(np.int32))
+        out = wide_storage(count)
+    else:
+        out = wide_storage(max(int(inner), 1))
+    count, wide_depth = collapse(nb, ni, depth, out, out.view(np.int32))
+    return out[:count], int(wide_depth)

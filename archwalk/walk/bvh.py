@@ -9,7 +9,8 @@ lossless (see `BVH`), with ``slot_to_input`` mapping a slot back to the caller's
 
 The build works on float32 boxes: the top levels run on one thread until the tree has split into
 subtrees of at most 1/64 of the triangles, which are then built in parallel, each into its own
-region of slots, and collapsed from where they were built.
+region of slots, and collapsed from where they were built.  `build_bvh_indexed` takes the boxes and the stored triangles straight from indexed
+vertices (a scene's primitives), so no triangle soup is made.
 """
 
 from __future__ import annotations
@@ -43,6 +44,49 @@ def _assign_tasks(sizes: np.ndarray, workers: int) -> np.ndarray:
     return out
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _prepare_one(ax, ay, az, bx, by, bz, cx, cy, cz, boxes, status, t):
+    """Status and box of triangle t with float64 corners a, b, c (see `prepare_triangles`)."""
+    if not (abs(ax) < np.inf and abs(ay) < np.inf and abs(az) < np.inf
+            and abs(bx) < np.inf and abs(by) < np.inf and abs(bz) < np.inf
+            and abs(cx) < np.inf and abs(cy) < np.inf and abs(cz) < np.inf):
+        status[t] = 1
+        return
+    e1x = bx - ax
+    e1y = by - ay
+    e1z = bz - az
+    e2x = cx - ax
+    e2y = cy - ay
+    e2z = cz - az
+    nx = e1y * e2z - e1z * e2y
+    ny = e1z * e2x - e1x * e2z
+    nz = e1x * e2y - e1y * e2x
+    n2 = nx * nx + ny * ny + nz * nz
+    l2 = max(e1x * e1x + e1y * e1y + e1z * e1z, e2x * e2x + e2y * e2y + e2z * e2z)
+    # Zero area up to a few ulps of the longest edge: such a triangle can never be hit.
+    if not n2 > (2.0 ** -50 * l2) ** 2:
+        status[t] = 2
+        return
+    status[t] = 0
+    _round_out(min(ax, bx, cx), max(ax, bx, cx), boxes, t, 0)
+    _round_out(min(ay, by, cy), max(ay, by, cy), boxes, t, 1)
+    _round_out(min(az, bz, cz), max(az, bz, cz), boxes, t, 2)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _round_out(lo, hi, boxes, t, k):
+    """boxes[t, k], boxes[t, k + 3] = the float64 interval lo..hi in float32, rounded outward."""
+    lo32 = np.float32(lo)
+    hi32 = np.float32(hi)
+    # Round outward; nextafter (a libm call) only where rounding went the wrong way.
+    if np.float64(lo32) > lo:
+        lo32 = np.nextafter(lo32, np.float32(-np.inf))
+    if np.float64(hi32) < hi:
+        hi32 = np.nextafter(hi32, np.float32(np.inf))
+    boxes[t, k] = lo32
+    boxes[t, k + 3] = hi32
+
+
 @njit(cache=True, error_model="numpy", parallel=True)
 def prepare_triangles(tris, boxes, status):
     """Per triangle of ``tris`` (float32 or float64 (T, 3, 3)): status 0 = usable, 1 = not
@@ -50,48 +94,57 @@ def prepare_triangles(tris, boxes, status):
     status 0).  Arithmetic is float64 for either dtype, so float32 triangles and the same values
     in float64 give the same boxes and status."""
     for t in prange(tris.shape[0]):
-        finite = True
+        _prepare_one(np.float64(tris[t, 0, 0]), np.float64(tris[t, 0, 1]),
+                     np.float64(tris[t, 0, 2]), np.float64(tris[t, 1, 0]),
+                     np.float64(tris[t, 1, 1]), np.float64(tris[t, 1, 2]),
+                     np.float64(tris[t, 2, 0]), np.float64(tris[t, 2, 1]),
+                     np.float64(tris[t, 2, 2]), boxes, status, t)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _vertex(indices, t, v, last):
+    """Vertex v of indexed triangle t, clipped to the last vertex (as np.take's mode="clip")."""
+    i = np.int64(indices[t, v])
+    return last if i > last else i
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def prepare_indexed(positions, indices, row0, boxes, status):
+    """`prepare_triangles` for the triangles ``indices`` (K, 3) of vertices ``positions``
+    (V, 3) float32, written to rows row0 .. row0 + K of boxes and status: the same values as
+    for the triangle soup of those rows, without the soup."""
+    last = positions.shape[0] - 1
+    for t in prange(indices.shape[0]):
+        a = _vertex(indices, t, 0, last)
+        b = _vertex(indices, t, 1, last)
+        c = _vertex(indices, t, 2, last)
+        _prepare_one(np.float64(positions[a, 0]), np.float64(positions[a, 1]),
+                     np.float64(positions[a, 2]), np.float64(positions[b, 0]),
+                     np.float64(positions[b, 1]), np.float64(positions[b, 2]),
+                     np.float64(positions[c, 0]), np.float64(positions[c, 1]),
+                     np.float64(positions[c, 2]), boxes, status, row0 + t)
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def _scatter_indexed(positions, indices, row0, input_to_slot, out):
+    """out[input_to_slot[row0 + t]] = the corners of indexed triangle t (rows whose slot is -1,
+    left out of the tree, are skipped)."""
+    last = positions.shape[0] - 1
+    for t in prange(indices.shape[0]):
+        j = input_to_slot[row0 + t]
+        if j < 0:
+            continue
         for v in range(3):
+            i = _vertex(indices, t, v, last)
             for k in range(3):
-                if not abs(np.float64(tris[t, v, k])) < np.inf:
-                    finite = False
-        if not finite:
-            status[t] = 1
-            continue
-        ax = np.float64(tris[t, 0, 0])
-        ay = np.float64(tris[t, 0, 1])
-        az = np.float64(tris[t, 0, 2])
-        e1x = np.float64(tris[t, 1, 0]) - ax
-        e1y = np.float64(tris[t, 1, 1]) - ay
-        e1z = np.float64(tris[t, 1, 2]) - az
-        e2x = np.float64(tris[t, 2, 0]) - ax
-        e2y = np.float64(tris[t, 2, 1]) - ay
-        e2z = np.float64(tris[t, 2, 2]) - az
-        nx = e1y * e2z - e1z * e2y
-        ny = e1z * e2x - e1x * e2z
-        nz = e1x * e2y - e1y * e2x
-        n2 = nx * nx + ny * ny + nz * nz
-        l2 = max(e1x * e1x + e1y * e1y + e1z * e1z, e2x * e2x + e2y * e2y + e2z * e2z)
-        # Zero area up to a few ulps of the longest edge: such a triangle can never be hit.
-        if not n2 > (2.0 ** -50 * l2) ** 2:
-            status[t] = 2
-            continue
-        status[t] = 0
-        for k in range(3):
-            a = np.float64(tris[t, 0, k])
-            b = np.float64(tris[t, 1, k])
-            c = np.float64(tris[t, 2, k])
-            lo = min(a, b, c)
-            hi = max(a, b, c)
-            lo32 = np.float32(lo)
-            hi32 = np.float32(hi)
-            # Round outward; nextafter (a libm call) only where rounding went the wrong way.
-            if np.float64(lo32) > lo:
-                lo32 = np.nextafter(lo32, np.float32(-np.inf))
-            if np.float64(hi32) < hi:
-                hi32 = np.nextafter(hi32, np.float32(np.inf))
-            boxes[t, k] = lo32
-            boxes[t, k + 3] = hi32
+                out[j, v, k] = positions[i, k]
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def _invert(source, input_to_slot):
+    """input_to_slot[source[j]] = j (the other entries are left as they are)."""
+    for j in prange(source.shape[0]):
+        input_to_slot[source[j]] = j
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -167,20 +220,40 @@ class BuiltBVH:
     skipped_degenerate: int
 
 
-def _prepared_boxes(triangles: np.ndarray):
-    """(boxes (P, 6) float32 of the usable triangles, their input indices (P,) int32 or None
-    when all T are usable, non-finite count, zero-area count)."""
-    count = int(triangles.shape[0])
-    boxes = np.empty((count, 6), np.float32)
-    status = np.empty(count, np.uint8)
-    if count:
-        prepare_triangles(triangles, boxes, status)
+def _usable(boxes: np.ndarray, status: np.ndarray):
+    """(boxes (P, 6) of the usable triangles, their input indices (P,) int32 or None when all
+    are usable, non-finite count, zero-area count) from the per-triangle ``status``.  The boxes
+    (the build's biggest temporary) are mapped on their own (`aligned_empty`), so that freeing
+    them gives their memory back to the system: a block freed to malloc's heap below a live
+    one stays resident."""
     nonfinite = int(np.count_nonzero(status == 1))
     degenerate = int(np.count_nonzero(status == 2))
     if nonfinite + degenerate == 0:
         return boxes, None, 0, 0
     keep = np.flatnonzero(status == 0).astype(np.int32)
-    return np.ascontiguousarray(boxes[keep]), keep, nonfinite, degenerate
+    usable = aligned_empty((len(keep), 6), np.float32)
+    np.take(boxes, keep, axis=0, out=usable)
+    return usable, keep, nonfinite, degenerate
+
+
+def _prepared_boxes(triangles: np.ndarray):
+    """`_usable` for the triangle soup ``triangles`` (T, 3, 3)."""
+    count = int(triangles.shape[0])
+    boxes = aligned_empty((count, 6), np.float32)
+    status = np.empty(count, np.uint8)
+    if count:
+        prepare_triangles(triangles, boxes, status)
+    return _usable(boxes, status)
+
+
+def _indexed_boxes(parts, count: int):
+    """`_usable` for the indexed triangles of ``parts()`` (see `build_bvh_indexed`)."""
+    boxes = aligned_empty((count, 6), np.float32)
+    status = np.empty(count, np.uint8)
+    for row0, positions, indices in parts():
+        if indices.shape[0]:
+            prepare_indexed(positions, indices, row0, boxes, status)
+    return _usable(boxes, status)
 
 
 def _sparse_empty(shape: tuple, dtype) -> np.ndarray:
@@ -198,8 +271,9 @@ def _sparse_empty(shape: tuple, dtype) -> np.ndarray:
 def _binary_tree(boxes: np.ndarray):
     """The binary tree over ``boxes`` (P, 6) (reordered in place): (node boxes (M, 6) float32,
     node links (M, 2) int32 as `archwalk.walk._bvh4.collapse` reads them, the boxes' original
-    positions in their new order (P,) int32, depth).  Slots no subtree used are left untouched
-    (never written, so the pages behind them are never made resident) and unreachable."""
+    positions in their new order (P,) int32, depth, inner node count).  Slots no subtree used
+    are left untouched (never written, so the pages behind them are never made resident) and
+    unreachable."""
     n = int(boxes.shape[0])
     idx = np.arange(n, dtype=np.int32)
     tmp = np.empty(12, np.float32)
@@ -220,8 +294,9 @@ def _binary_tree(boxes: np.ndarray):
     nb[0] = tmp[0:6]
     frontier = np.empty((max_front, 4), np.int64)
     frontier_cb = np.empty((max_front, 6), np.float32)
-    _, depth, n_front = build_subtree(boxes, idx, 0, 0, n, 0, tmp[6:12].copy(), nb, ni, 1,
-                                      slot_limit, defer_below, frontier, frontier_cb)
+    top_used, depth, n_front = build_subtree(boxes, idx, 0, 0, n, 0, tmp[6:12].copy(), nb, ni,
+                                             1, slot_limit, defer_below, frontier, frontier_cb)
+    inner = (int(top_used) - 1) // 2          # each split takes a pair of slots
     if parallel and n_front > 0:
         used = np.zeros(n_front, np.int64)
         depths = np.zeros(n_front, np.int64)
@@ -230,33 +305,66 @@ def _binary_tree(boxes: np.ndarray):
         build_frontier(boxes, idx, nb, ni, frontier, frontier_cb, workers, _TOP_SLOTS, used,
                        depths)
         depth = max(depth, int(depths.max()))
+        inner += int(used.sum()) // 2
     # Each subtree's links are absolute slot numbers, so the collapse reads the regions where
     # they were built: no packing copy.
-    return nb, ni, idx, int(depth)
+    return nb, ni, idx, int(depth), inner
+
+
+def _built(prepared, store) -> BuiltBVH:
+    """The BVH from ``prepared()`` (`_usable`'s tuple) and ``store(source)``, the triangle store
+    in slot order for the input rows ``source`` (P,) int32.  The boxes and the binary tree are
+    released before the store is made, so they never coexist with it."""
+    boxes, keep, nonfinite, degenerate = prepared()
+    n = int(boxes.shape[0])
+    if n == 0:
+        empty = BVH(np.zeros((0, WIDE_COLUMNS), np.float32), np.zeros((0, 3, 3), np.float32),
+                    np.zeros(0, np.int32), 0)
+        return BuiltBVH(empty, nonfinite, degenerate)
+    nb, ni, idx, depth, inner = _binary_tree(boxes)
+    del boxes
+    nodes, wide_depth = collapse_tree(nb, ni, depth, inner)
+    del nb, ni
+    if keep is None:
+        source = idx
+    else:
+        source = keep[idx]
+        del keep
+    del idx
+    return BuiltBVH(BVH(nodes, store(source), source, wide_depth), nonfinite, degenerate)
 
 
 def build_bvh(triangles: np.ndarray) -> BuiltBVH:
     """Build over the triangles ``triangles`` ((T, 3, 3) float32 or float64, scene frame,
     metres), leaving out those with a non-finite coordinate or zero area.  float32 input is
     stored as it is; float64 input is stored float32 when every coordinate is a float32
-    number, else float64.  The build's temporaries (boxes, the binary tree) are released before
-    the triangle store is made, so they never coexist with it."""
-    boxes, keep, nonfinite, degenerate = _prepared_boxes(triangles)
-    n = int(boxes.shape[0])
-    if n == 0:
-        empty = BVH(np.zeros((0, WIDE_COLUMNS), np.float32), np.zeros((0, 3, 3), np.float32),
-                    np.zeros(0, np.int32), 0)
-        return BuiltBVH(empty, nonfinite, degenerate)
-    nb, ni, idx, depth = _binary_tree(boxes)
-    del boxes
-    nodes, wide_depth = collapse_tree(nb, ni, depth)
-    del nb, ni
-    source = idx if keep is None else keep[idx]
-    del idx, keep
-    if triangles.dtype == np.float32 or _inexact_in_float32(triangles, source) == 0:
-        dtype = np.float32
-    else:
-        dtype = np.float64
-    ordered = aligned_empty((n, 3, 3), dtype)
-    _gather(triangles, source, ordered)
-    return BuiltBVH(BVH(nodes, ordered, source, wide_depth), nonfinite, degenerate)
+    number, else float64."""
+    def store(source):
+        if triangles.dtype == np.float32 or _inexact_in_float32(triangles, source) == 0:
+            dtype = np.float32
+        else:
+            dtype = np.float64
+        ordered = aligned_empty((len(source), 3, 3), dtype)
+        _gather(triangles, source, ordered)
+        return ordered
+
+    return _built(lambda: _prepared_boxes(triangles), store)
+
+
+def build_bvh_indexed(parts, count: int) -> BuiltBVH:
+    """`build_bvh` over ``count`` indexed triangles without their soup: ``parts()`` yields
+    (first row, positions (V, 3) float32 C-contiguous, indices (K, 3) uint32 C-contiguous) for
+    rows first .. first + K, together covering rows 0 .. count (it is called twice: for the
+    boxes and for the triangle store).  Builds exactly the tree, and stores exactly the
+    float32 triangles, that `build_bvh` gives for the soup of those rows."""
+    def store(source):
+        input_to_slot = aligned_empty((count,), np.int32)
+        input_to_slot.fill(-1)
+        _invert(source, input_to_slot)
+        ordered = aligned_empty((len(source), 3, 3), np.float32)
+        for row0, positions, indices in parts():
+            if indices.shape[0]:
+                _scatter_indexed(positions, indices, row0, input_to_slot, ordered)
+        return ordered
+
+    return _built(lambda: _indexed_boxes(parts, count), store)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _batches, _contacts
-from .bvh import build_bvh
+from .bvh import build_bvh, build_bvh_indexed
 
 _SERIAL_MAX = 64  # batches up to this size skip the thread pool (its start-up costs ~10 us)
 _SORT_MIN = 8192  # batches from this size are traced in a coherent order (see ray_order)
@@ -116,6 +116,45 @@ def scene_triangles(scene) -> tuple[np.ndarray, np.ndarray]:
     return tris, obj_ids
 
 
+_PART_MIN = 32768  # primitives with fewer triangles are passed to the build several at once
+
+
+def _indexed_parts(prims):
+    """(first row, positions (V, 3) float32, indices (K, 3) uint32) covering the rows of
+    `scene_triangles` for the primitives ``prims`` ((object index, primitive) with triangles):
+    a big primitive's own arrays, small consecutive ones joined into one part of at least
+    _PART_MIN triangles (so a scene of thousands of small primitives costs a few kernel calls,
+    and the copies are a few of them at a time)."""
+    row = 0
+    group: list = []
+    group_rows = 0
+    for _, p in prims:
+        if not group and p.triangle_count >= _PART_MIN:
+            yield row, np.ascontiguousarray(p.positions), np.ascontiguousarray(
+                p.indices, dtype=np.uint32)
+            row += p.triangle_count
+            continue
+        group.append(p)
+        group_rows += p.triangle_count
+        if group_rows >= _PART_MIN:
+            yield row, *_joined(group)
+            row += group_rows
+            group, group_rows = [], 0
+    if group:
+        yield row, *_joined(group)
+
+
+def _joined(prims) -> tuple[np.ndarray, np.ndarray]:
+    """One (positions, indices) for the triangles of ``prims``, in their order: each
+    primitive's indices clipped to its own vertices (as np.take's mode="clip") and offset."""
+    offsets = np.cumsum([0] + [len(p.positions) for p in prims])
+    positions = np.concatenate([p.positions for p in prims]).astype(np.float32, copy=False)
+    indices = np.concatenate([
+        np.minimum(p.indices, max(len(p.positions) - 1, 0)).astype(np.uint32) + np.uint32(o)
+        for p, o in zip(prims, offsets[:-1])])
+    return np.ascontiguousarray(positions), np.ascontiguousarray(indices)
+
+
 class ObjectIds:
     """The object index of each triangle a caster numbers (``_object_ids``, (T,) int32)."""
 
@@ -158,6 +197,10 @@ class RayCaster(ObjectIds):
                 raise ValueError(f"object_ids must be ({count},), got shape {ids.shape}")
         built = build_bvh(tris)
         del tris
+        self._adopt(built, count, ids)
+
+    def _adopt(self, built, count: int, ids: np.ndarray) -> None:
+        """Take the built hierarchy ``built`` over ``count`` input triangles of objects ``ids``."""
         self._count = count
         self.skipped_nonfinite = built.skipped_nonfinite
         self.skipped_degenerate = built.skipped_degenerate
@@ -175,9 +218,23 @@ class RayCaster(ObjectIds):
 
     @classmethod
     def from_scene(cls, scene) -> "RayCaster":
-        """A caster over every triangle of an `archwalk.scene.Scene`, in its scene frame."""
-        tris, obj_ids = scene_triangles(scene)
-        return cls(tris, obj_ids)
+        """A caster over every triangle of an `archwalk.scene.Scene`, in its scene frame: the
+        caster `RayCaster(*scene_triangles(scene))` gives, built from the primitives' indexed
+        vertices when they are float32 (a loaded scene's) without that soup of 36 bytes a
+        triangle."""
+        prims = [(i, p) for i, p in scene.primitives() if p.triangle_count]
+        if not all(p.positions.dtype == np.float32 for _, p in prims):
+            tris, obj_ids = scene_triangles(scene)
+            return cls(tris, obj_ids)
+        count = sum(p.triangle_count for _, p in prims)
+        ids = np.empty(count, np.int32)
+        row = 0
+        for i, p in prims:
+            ids[row:row + p.triangle_count] = i
+            row += p.triangle_count
+        caster = cls.__new__(cls)
+        caster._adopt(build_bvh_indexed(lambda: _indexed_parts(prims), count), count, ids)
+        return caster
 
     # ------------------------------------------------------------------ bookkeeping
     @property

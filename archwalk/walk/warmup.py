@@ -44,6 +44,17 @@ def _triangles(count: int) -> np.ndarray:
     return tris.astype(np.float32)
 
 
+def _scene(triangles: np.ndarray):
+    """A one-primitive `archwalk.scene.Scene` whose triangles are ``triangles`` (T, 3, 3)
+    float32 (unshared vertices)."""
+    from archwalk.scene import Material, Primitive, Scene, SceneObject
+
+    positions = triangles.reshape(-1, 3)
+    indices = np.arange(len(positions), dtype=np.uint32).reshape(-1, 3)
+    return Scene([SceneObject("warm-up", [Primitive(positions, np.zeros_like(positions), None,
+                                                    indices, 0)])], [Material("warm-up")])
+
+
 # Kernels `compile_kernels` leaves to their first use (see the module docstring).
 NOT_PRECOMPILED = frozenset({"occluded_rays", "occluded_parallel"})
 
@@ -79,6 +90,8 @@ def compile_kernels(progress=None) -> None:
 
     step(1)
     big = RayCaster(_triangles(_BIG_TRIANGLES))
+    # A scene's caster is built from its indexed vertices (RayCaster.from_scene).
+    RayCaster.from_scene(_scene(_triangles(_BIG_TRIANGLES)))
     # Door leaves' casters get float64 triangles (the float64 soup's rows).
     RayCaster(_triangles(256).astype(np.float64))
     step(2)
