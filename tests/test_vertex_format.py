@@ -35,7 +35,8 @@ def test_octahedral_round_trip_of_unit_vectors():
     rng = np.random.default_rng(7)
     n = rng.normal(size=(200_000, 3))
     special = [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1],
-               [1, 1, 1], [-1, -1, -1], [1, -1, 0], [0, 1, -1], [-1, 0, -1e-9], [1e-9, 0, -1]]
+               [1, 1, 1], [-1, -1, -1], [1, -1, 0], [0, 1, -1], [-1, 0, -1e-9], [1e-9, 0, -1],
+               [-0.0, -0.0, -1], [-0.0, 1, -0.0], [-1, -0.0, -0.0]]   # signed zeros fold too
     n = np.vstack([n, special])
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     code = octahedral_encode(n)

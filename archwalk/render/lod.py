@@ -45,7 +45,7 @@ class GpuLod:
         self._reorder(draws, prims, reordered)
         self.ibo = None
         if len(lod.level_indices):
-            self.ibo = gpu_scene.ctx.buffer(self._level_indices(draws).tobytes())
+            self.ibo = gpu_scene.ctx.buffer(self._level_indices(draws))
         first0 = np.array([draws[i].first for i in self.cluster_draw], np.int64).reshape(-1)
         # (C, L + 1) index ranges: column 0 full detail (scene buffer), then the levels
         full = first0 + 3 * lod.full_first
@@ -103,13 +103,15 @@ class GpuLod:
     def _level_indices(self, draws) -> np.ndarray:
         """The level rows with each cluster's primitive's first vertex added."""
         lod = self.lod
-        out = lod.level_indices.astype(np.uint32).copy()
+        out = np.array(lod.level_indices, dtype=np.uint32)      # one copy, added to in place
         for c in range(len(lod.lo)):
             base = np.uint32(draws[self.cluster_draw[c]].base_vertex)
+            if base == 0:
+                continue
             for k in range(lod.levels):
                 f, n = lod.level_first[c, k], lod.level_count[c, k]
                 if f >= 0:
-                    out[f:f + n] = lod.level_indices[f:f + n] + base
+                    out[f:f + n] += base
         return out
 
     def has(self, item) -> bool:

@@ -29,18 +29,30 @@ BYTES_PER_UV = 8
 
 def octahedral_encode(normals) -> np.ndarray:
     """(N, 3) normals (any length > 0; float32 or float64) -> (N, 2) int16 octahedral code.
-    Works in float32 on the given rows only (callers pass chunks, not the whole scene)."""
+    Works in float32 on the given rows only (callers pass chunks, not the whole scene); one
+    column at a time with no boolean gathers, since it runs on the window's thread before the
+    first frame."""
     n = np.asarray(normals, dtype=np.float32).reshape(-1, 3)
-    l1 = np.abs(n).sum(axis=1, keepdims=True)
-    safe = np.where(l1 > 0.0, l1, 1.0)
-    p = n[:, :2] / safe
-    p[l1[:, 0] == 0.0] = (0.0, 1.0)          # a zero normal: +Y, what the G-buffer uses for it
-    lower = n[:, 2] < 0.0
-    if lower.any():
-        q = p[lower]
-        sign = np.where(q >= 0.0, 1.0, -1.0).astype(np.float32)
-        p[lower] = (1.0 - np.abs(q[:, ::-1])) * sign
-    return np.rint(np.clip(p, -1.0, 1.0) * OCT_SCALE).astype(np.int16)
+    x, y, z = n[:, 0], n[:, 1], n[:, 2]
+    l1 = np.abs(x)
+    l1 += np.abs(y)
+    l1 += np.abs(z)
+    zero = l1 == 0.0          # a zero normal: +Y, what the G-buffer uses for it
+    l1[zero] = 1.0
+    px = x / l1
+    py = y / l1
+    py[zero] = 1.0
+    lower = z < 0.0           # the lower half folds over the upper one
+    out = np.empty((len(n), 2), np.int16)
+    for col, a, b in ((0, px, py), (1, py, px)):
+        folded = 1.0 - np.abs(b)
+        folded *= np.where(a >= 0.0, np.float32(1.0), np.float32(-1.0))
+        v = np.where(lower, folded, a)
+        np.clip(v, -1.0, 1.0, out=v)
+        v *= np.float32(OCT_SCALE)
+        np.rint(v, out=v)
+        out[:, col] = v
+    return out
 
 
 def octahedral_decode(code) -> np.ndarray:
