@@ -30,7 +30,7 @@ W, H = 192, 144
 # again each frame; measured when written: 0.17 % of the texels over 5 %, the largest 6.3 %.
 # The previous camera told 1 deg off gives 5.2 % over 5 % (largest 29 %), 3 deg 32 %.
 REL_TOL, REL_OVER_SHARE, REL_MAX = 0.05, 0.01, 0.15
-# a disoccluded texel looked up afresh: the fresh renderer's value up to float16 rounding
+# a disoccluded texel looked up afresh: the fresh renderer's value up to RGB9E5 rounding
 FRESH_TOL = 0.002
 PILLAR = ((2.0, 0.0, 1.7), (2.4, 3.0, 2.1))    # between the camera and the east wall
 
@@ -67,12 +67,20 @@ def _gi_pass(r):
     return r.pass_named("gi_irradiance")
 
 
+def decode_rgb9e5(words: np.ndarray) -> np.ndarray:
+    """(..., 3) float of uint32 RGB9E5 words (the GL_RGB9_E5 layout: red in bits 0-8, green
+    9-17, blue 18-26, the exponent biased by 15 in 27-31; value = mantissa x 2^(e - 15 - 9))."""
+    words = np.asarray(words, np.uint32)
+    mantissas = np.stack([(words >> s) & 511 for s in (0, 9, 18)], axis=-1).astype(np.float64)
+    return mantissas * np.exp2((words >> 27).astype(np.float64) - 24.0)[..., None]
+
+
 def _half_irradiance(r) -> np.ndarray:
     """(h, w, 3) float, GL rows (bottom first): the half-size irradiance drawn last (texel q:
     the surface of full-size pixel 2q), which the lighting pass upsamples."""
-    tex = _gi_pass(r).half_textures[0]
-    raw = np.frombuffer(tex.read(), np.float16).reshape(tex.height, tex.width, 4)
-    return raw[..., :3].astype(np.float64)
+    tex = _gi_pass(r).half_textures[1]
+    raw = np.frombuffer(tex.read(), np.uint32).reshape(tex.height, tex.width)
+    return decode_rgb9e5(raw)
 
 
 def _looked_up(r) -> np.ndarray:

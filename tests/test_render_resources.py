@@ -262,3 +262,19 @@ def test_wrap_current_context_adopts_a_window_context(xvfb_display, subprocess_e
     proc = subprocess.run([sys.executable, "-c", "import test_render_resources as t; t.window_check()"],
                           env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and "WINDOW-OK" in proc.stdout, proc.stdout + proc.stderr
+
+
+def test_extension_lines_of_includes_come_right_after_the_version(monkeypatch):
+    # GLSL wants #extension before any other code: an included file's line moves up, once
+    files = {"main.glsl": 'uniform float u;\n#include "a.glsl"\n#include "b.glsl"\nvoid main() {}\n',
+             "a.glsl": "#extension GL_ARB_texture_gather : enable\nfloat a() { return 1.0; }\n",
+             "b.glsl": "  #extension GL_ARB_texture_gather : enable\nfloat b() { return 2.0; }\n"}
+    monkeypatch.setattr(shaders, "read_shader_file", lambda name: files[name])
+    text, _ = shaders.load_source("main.glsl", {"FOO": 1})
+    assert text.startswith("#version 330 core\n#extension GL_ARB_texture_gather : enable\n"
+                           "#define FOO 1\n")
+    assert text.count("#extension") == 1
+    # the line numbers of the files stay theirs: the moved line leaves an empty one
+    lines = text.splitlines()
+    a_start = lines.index("#line 1 1")
+    assert lines[a_start + 1] == "" and lines[a_start + 2].startswith("float a()")

@@ -1,11 +1,12 @@
 """GLSL sources from ``archwalk/shaders/`` with ``#include "name.glsl"`` and program building.
 
 A source file holds no ``#version`` line: `load_source` writes ``#version 330 core``, then the
-caller's ``#define``s, then the file with its includes expanded (recursively; a file included
-twice is expanded once, and a cycle is an error).  Each file gets a ``#line 1 <n>`` directive
-so that the driver's error log can be translated back to ``file.glsl:line``.  `build_program`
-can hand a fragment shader's uniforms over as flat varyings (`flat_uniforms`), which the
-full-screen passes do.
+``#extension`` lines of the file and its includes (GLSL wants them before any other code), then
+the caller's ``#define``s, then the file with its includes expanded (recursively; a file
+included twice is expanded once, and a cycle is an error).  Each file gets a ``#line 1 <n>``
+directive so that the driver's error log can be translated back to ``file.glsl:line``.
+`build_program` can hand a fragment shader's uniforms over as flat varyings (`flat_uniforms`),
+which the full-screen passes do.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from importlib import resources
 from pathlib import Path, PurePath
 
 _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$')
+_EXTENSION = re.compile(r"^\s*#\s*extension\b")
 # Mesa: "0:12(3): error: ..."; NVIDIA: "0(12) : error ..."
 _LOG_LOCATION = re.compile(r"^(\d+)[:(](\d+)\)?")
 
@@ -40,9 +42,8 @@ def read_shader_file(name) -> str:
 def load_source(name: str, defines: dict | None = None) -> tuple[str, list[str]]:
     """(GLSL text, file names by source-string number) for ``name`` with includes expanded."""
     files: list[str] = []
-    lines = ["#version 330 core"]
-    for key, value in (defines or {}).items():
-        lines.append(f"#define {key} {value}")
+    lines: list[str] = []
+    extensions: list[str] = []
     done: set[str] = set()
 
     def expand(fname: str, stack: tuple[str, ...]):
@@ -59,11 +60,16 @@ def load_source(name: str, defines: dict | None = None) -> tuple[str, list[str]]
             if match:
                 expand(match.group(1), stack + (fname,))
                 lines.append(f"#line {lineno + 1} {number}")
+            elif _EXTENSION.match(line):
+                extensions.append(line.strip())
+                lines.append("")           # keeps the file's line numbers
             else:
                 lines.append(line)
 
     expand(name, ())
-    return "\n".join(lines) + "\n", files
+    head = ["#version 330 core", *dict.fromkeys(extensions)]
+    head += [f"#define {key} {value}" for key, value in (defines or {}).items()]
+    return "\n".join(head + lines) + "\n", files
 
 
 def _translate_log(log: str, files: list[str]) -> str:

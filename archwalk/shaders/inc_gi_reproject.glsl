@@ -1,15 +1,16 @@
-// Temporal reprojection of the half-size baked irradiance (gi_irradiance.frag.glsl, REPROJECT;
-// archwalk/render/passes/gi_irradiance.py).  Irradiance is diffuse, the same from any view, so a
-// texel whose surface point the previous frame's pair saw on the same surface takes that value
+// Temporal reprojection of the low-resolution baked irradiance (gi_irradiance.frag.glsl,
+// REPROJECT; archwalk/render/passes/gi_irradiance.py).  Irradiance is diffuse, the same from
+// any view, so a texel whose surface point the previous frame's pair saw on the same surface takes that value
 // instead of the probe lookup: the point is projected with the previous frame's camera and
-// the previous texels around it that stood for the same surface (the same G-buffer normal,
-// within GI_REPROJECT_COS, and the point on their plane, within GI_REPROJECT_TOLERANCE x depth)
+// the previous texels around it that stood for the same surface (the same normal, within
+// GI_REPROJECT_COS, and the point on their plane, within GI_REPROJECT_TOLERANCE x depth)
 // are blended bilinearly; with less than half the weight on it, the texel is looked up
 // afresh.  Rejected too: points the previous frame did not see (disocclusions, beyond its
 // edges) and the texels of this frame's refresh tiles (gi_refresh_tile), which bound the age
 // of every value.
-uniform sampler2D u_gi_previous;         // previous half size: (E / pi, plane offset there)
-uniform sampler2D u_gi_previous_normal;  // previous half size: the G-buffer normal texel
+// (inc_gi_pack.glsl's key and RGB9E5 irradiance; the plane offset taken from the previous eye)
+uniform usampler2D u_gi_previous_key;         // previous low-resolution pair: surface keys
+uniform usampler2D u_gi_previous_irradiance;  // previous low-resolution pair: E / pi
 uniform mat4 u_gi_previous_clip;    // offset from this frame's eye (world axes, m) -> previous clip
 uniform vec3 u_gi_eye_delta;        // this frame's eye - the previous frame's eye (world, m)
 uniform int u_gi_refresh_index;     // frame number % 16: the Bayer cell refreshed this frame
@@ -41,13 +42,13 @@ bool gi_reprojected(ivec2 q, ivec2 full, vec3 p, vec3 n, float z, out vec3 previ
         return false;
     }
     // previous full-size pixel coordinates (pixel k's centre at k + 0.5); texel t stands for
-    // pixel 2t, so in texel units the point is at s / 2 - 0.25
+    // pixel GI_SCALE t, so in texel units the point is at (s - 0.5) / GI_SCALE
     vec2 s = (clip.xy / clip.w * 0.5 + 0.5) * vec2(full);
     if (any(lessThan(s, vec2(0.0))) || any(greaterThan(s, vec2(full)))) {
         return false;
     }
-    ivec2 low = textureSize(u_gi_previous, 0);
-    vec2 f = s * 0.5 - 0.25;
+    ivec2 low = textureSize(u_gi_previous_key, 0);
+    vec2 f = (s - 0.5) * (1.0 / float(GI_SCALE));
     ivec2 base = ivec2(floor(f));
     vec2 a = f - vec2(base);
     // the previous texel's plane offset was taken from the previous eye: p + eye_delta is this
@@ -57,24 +58,23 @@ bool gi_reprojected(ivec2 q, ivec2 full, vec3 p, vec3 n, float z, out vec3 previ
     // bilinear between the four previous texels around the point that stood for its surface:
     // a nearest texel alone is up to half a texel off, and the irradiance's slope times that
     // (up to 15 % at 192 x 144 beside a window) would be the error of every reused value
+    uvec4 keys = gi_gather(u_gi_previous_key, base);
+    uvec4 light = gi_gather(u_gi_previous_irradiance, base);
+    // texels beyond the previous image's edges (clamped by the gather) take no part
+    bvec2 low_in = greaterThanEqual(base, ivec2(0));
+    bvec2 high_in = lessThan(base + 1, low);
+    vec4 inside = vec4(all(low_in), high_in.x && low_in.y, low_in.x && high_in.y,
+                       all(high_in));
+    vec4 bilinear = vec4((1.0 - a.x) * (1.0 - a.y), a.x * (1.0 - a.y), (1.0 - a.x) * a.y,
+                         a.x * a.y) + 1e-4;
     vec3 sum = vec3(0.0);
     float weight = 0.0;
-    for (int j = 0; j <= 1; ++j) {
-        for (int i = 0; i <= 1; ++i) {
-            ivec2 t = base + ivec2(i, j);
-            if (any(lessThan(t, ivec2(0))) || any(greaterThanEqual(t, low))) {
-                continue;
-            }
-            vec4 tap = texelFetch(u_gi_previous, t, 0);
-            vec3 nt = texelFetch(u_gi_previous_normal, t, 0).xyz * (255.0 / 127.0)
-                    - 128.0 / 127.0;
-            if (dot(n, nt) < GI_REPROJECT_COS || abs(offset - tap.w) > tolerance) {
-                continue;
-            }
-            float w = (i == 0 ? 1.0 - a.x : a.x) * (j == 0 ? 1.0 - a.y : a.y) + 1e-4;
-            sum += w * tap.rgb;
-            weight += w;
-        }
+    for (int k = 0; k < 4; ++k) {
+        bool same = dot(n, gi_key_normal(keys[k])) >= GI_REPROJECT_COS
+                    && abs(offset - gi_key_offset(keys[k])) <= tolerance;
+        float w = same ? bilinear[k] * inside[k] : 0.0;
+        sum += w * gi_unpack_rgb9e5(light[k]);
+        weight += w;
     }
     if (weight < 0.5) {     // mostly another surface: a silhouette or a corner
         return false;

@@ -1,8 +1,8 @@
 // Deferred sun + sky lighting into a linear HDR target; the sky where nothing was drawn.
 // With HAS_SHADOWS the sun term is scaled by the shadow map's visibility (inc_shadow.glsl).
 // With HAS_GI the baked bounce light (the gi_irradiance pass's full-size image: E / pi, night
-// floor included; with GI_HALF its half-size pair, upsampled here: a frame whose view moved,
-// gi_irradiance.py) replaces the hemisphere ambient; SSAO then multiplies the baked term
+// floor included; with GI_HALF its half- or quarter-size pair, upsampled here: a frame whose
+// view moved, gi_irradiance.py) replaces the hemisphere ambient; SSAO then multiplies the baked term
 // (short-range occlusion), never the hemisphere ambient as well.
 #include "inc_color.glsl"
 #include "inc_sky.glsl"
@@ -37,7 +37,7 @@ uniform sampler2D u_emissive;
 #endif
 #ifdef HAS_GI
 #ifdef GI_HALF
-// u_gi_half, u_gi_half_normal: the gi_irradiance pass's half-size pair
+// u_gi_half_key, u_gi_half_irradiance: the gi_irradiance pass's low-resolution pair
 #include "inc_gi_upsample.glsl"
 #else
 uniform sampler2D u_gi_irradiance;   // full size, from the gi_irradiance pass

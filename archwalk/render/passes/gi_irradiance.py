@@ -1,5 +1,6 @@
-"""Baked bounce light, evaluated at half resolution, reprojected from the frame before and
-cached while the view stands still: ``depth`` + ``normal`` -> ``gi_irradiance``, the probes'
+"""Baked bounce light, evaluated at half resolution (quarter where the view's pixels are small
+enough: `low_res_scale`), reprojected from the frame before and cached while the view stands
+still: ``depth`` + ``normal`` -> ``gi_irradiance``, the probes'
 irradiance (inc_gi.glsl, `archwalk.gi.probes.sample` in GLSL, night floor included) at each
 pixel's surface: half size while the view moves (the lighting pass upsamples it), full size
 from a view's second frame (the lighting pass reads one texel a pixel).
@@ -9,9 +10,10 @@ bilinear moment lookup and a Chebyshev test each) made that pass 5.9-7.0x slower
 Here a quarter of the pixels pay for it, and of those only the ones a moving camera has not
 seen, and none on a frame whose view did not change:
 
-1. half size (a pair of textures owned by the pass, two pairs used in turn): texel q stands for
-   the surface of full-size pixel 2q and stores its irradiance, the plane offset dot(p, n) of
-   that surface and the G-buffer normal texel there (gi_irradiance.frag.glsl).  A first draw
+1. half size, or quarter (a pair of textures owned by the pass, two pairs used in turn): texel
+   q stands for the surface of full-size pixel 2q (4q) and stores its irradiance and a key of
+   that surface, its plane offset dot(p, n) and normal (gi_irradiance.frag.glsl, packed as
+   inc_gi_pack.glsl says: two R32UI words, read four texels a gather).  A first draw
    writes every texel the sky's value and marks, in a depth target, the texels that still need
    the probe lookup; the lookup is a second draw depth-tested against the mark, so blocks with
    no marked texel skip it entirely (llvmpipe shades 4 x 4 blocks):
@@ -25,8 +27,8 @@ seen, and none on a frame whose view did not change:
      (4 x 4 texels, taking turns by a 4 x 4 Bayer matrix: index = frame number % 16) bound
      every value's age to 16 frames, so repeated resampling cannot drift;
    - without one (the first frame, a new grid, sun or size), every surface texel is marked;
-2. full size: each pixel blends the half-size texels around it that lie on its own surface,
-   bilinearly, or takes the best-matching one at a one-pixel sliver (inc_gi_upsample.glsl;
+2. full size: each pixel blends the low-resolution texels around it that lie on its own
+   surface, bilinearly, or takes the best-matching one at a sliver (inc_gi_upsample.glsl;
    the depth- and normal-aware upsample of ``ao_half`` is the model).  On a frame whose view
    changed the lighting pass does it as it reads (GI_HALF): a full-size pass of its own
    fetched depth and normal again and wrote an image the lighting pass read back, 25-35 ms at
@@ -61,37 +63,53 @@ AMBIENT_UNIFORMS = ("u_ambient_sky", "u_ambient_ground", "u_ambient_floor")
 REFRESH_TILE = 4
 REFRESH_BAYER = ((0, 8, 2, 10), (12, 4, 14, 6), (3, 11, 1, 9), (15, 7, 13, 5))
 REFRESH_FRAMES = 16
+# The low-resolution grid: texel q stands for full-size pixel SCALE q.  Quarter size (1/16 of the
+# pixels pay for the reprojection and the lookup) where 4 pixels span at most this angle at the
+# view's centre, else half size.  Why an angle: the upsample's error is the irradiance's
+# curvature across a texel's footprint; tests/test_render_gi.py holds half size to its
+# tolerances at 192 x 144 and 80 deg (a texel 23 mrad), and at twice that footprint (96 x 72)
+# it is 13x over them, so quarter size is kept to half that texel (1280 x 720 at 60 deg: 6.4)
+QUARTER_MAX_TEXEL_MRAD = 12.0
+
+
+def low_res_scale(size: tuple[int, int], proj) -> int:
+    """Full-size pixels per low-resolution texel on each axis (2 or 4) for a frame of ``size``
+    (width, height in pixels) and projection ``proj`` (4x4, the renderer's): 4 where 4 pixels
+    at the view's centre span at most QUARTER_MAX_TEXEL_MRAD vertically."""
+    pixel_rad = 2.0 / (abs(float(np.asarray(proj)[1][1])) * max(int(size[1]), 1))
+    return 4 if 4.0 * pixel_rad * 1000.0 <= QUARTER_MAX_TEXEL_MRAD else 2
 
 
 class _HalfPair:
-    """One half-size pair: irradiance + plane offset (RGBA16F) and the G-buffer normal texel
-    (RGBA8), drawn with the shared lookup mark."""
+    """One low-resolution pair: the surface keys and the RGB9E5 irradiance (two R32UI textures,
+    inc_gi_pack.glsl), drawn with the shared lookup mark."""
 
-    def __init__(self, ctx, half: tuple[int, int], mask):
-        self.gi = ctx.texture(half, 4, dtype="f2")
-        self.normal = ctx.texture(half, 4, dtype="f1")
-        for tex in (self.gi, self.normal):
-            tex.filter = (ctx.NEAREST, ctx.NEAREST)
-            tex.repeat_x = tex.repeat_y = False
-        self.fbo = ctx.framebuffer(color_attachments=[self.gi, self.normal],
+    def __init__(self, ctx, low: tuple[int, int], mask):
+        self.key = ctx.texture(low, 1, dtype="u4")
+        self.irradiance = ctx.texture(low, 1, dtype="u4")
+        for tex in (self.key, self.irradiance):
+            tex.filter = (ctx.NEAREST, ctx.NEAREST)     # integer textures: nearest only
+            tex.repeat_x = tex.repeat_y = False         # the gathers clamp at the edges
+        self.fbo = ctx.framebuffer(color_attachments=[self.key, self.irradiance],
                                    depth_attachment=mask)
 
     def release(self) -> None:
-        for obj in (self.fbo, self.gi, self.normal):
+        for obj in (self.fbo, self.key, self.irradiance):
             obj.release()
 
 
 class _Targets:
-    """The pass's own textures for one frame size: two half-size pairs (this frame's and the
-    previous frame's, swapped after each draw), the lookup mark and the full-size upsampled
-    irradiance."""
+    """The pass's own textures for one frame size and scale (`low_res_scale`): two
+    low-resolution pairs (this frame's and the previous frame's, swapped after each draw), the
+    lookup mark and the full-size upsampled irradiance."""
 
-    def __init__(self, ctx, size: tuple[int, int]):
+    def __init__(self, ctx, size: tuple[int, int], scale: int):
         w, h = size
-        half = (max(1, -(-w // 2)), max(1, -(-h // 2)))
+        low = (max(1, -(-w // scale)), max(1, -(-h // scale)))
         self.size = size
-        self.mask = ctx.depth_texture(half)
-        self.pairs = [_HalfPair(ctx, half, self.mask), _HalfPair(ctx, half, self.mask)]
+        self.scale = scale
+        self.mask = ctx.depth_texture(low)
+        self.pairs = [_HalfPair(ctx, low, self.mask), _HalfPair(ctx, low, self.mask)]
         self.full = ctx.texture(size, 4, dtype="f4")
         self.full.filter = (ctx.NEAREST, ctx.NEAREST)
         self.full.repeat_x = self.full.repeat_y = False
@@ -131,17 +149,34 @@ class GIIrradiancePass(RenderPass):
 
     def __init__(self, ctx):
         super().__init__(ctx)
-        self.probes = FullscreenProgram(ctx, "gi_irradiance.frag.glsl", {"HAS_GI": 1})
-        self.sky_mask = FullscreenProgram(ctx, "gi_irradiance.frag.glsl",
-                                          {"HAS_GI": 1, "SKY_MASK": 1})
-        self.reproject = FullscreenProgram(ctx, "gi_irradiance.frag.glsl", {"REPROJECT": 1})
-        self.upsample = FullscreenProgram(ctx, "gi_upsample.frag.glsl")
+        self._programs: dict[tuple, FullscreenProgram] = {}
+        self.program("probes", 2)         # a bad shader fails early
         self.targets: _Targets | None = None
         self.history: _History | None = None
         self.frame_number = 0          # draws so far: picks the refresh tiles
         self.reprojected = False       # whether the last draw reused the previous pair
         self.half_key = None           # cache_key of the half-size pair drawn last
         self.full_key = None           # cache_key the full-size texture was upsampled for
+
+    # the draws' programs: fragment shader and its switches (GI_QUARTER added at scale 4)
+    PROGRAMS = {"probes": ("gi_irradiance.frag.glsl", ("HAS_GI",)),
+                "sky_mask": ("gi_irradiance.frag.glsl", ("HAS_GI", "SKY_MASK")),
+                "reproject": ("gi_irradiance.frag.glsl", ("REPROJECT",)),
+                "upsample": ("gi_upsample.frag.glsl", ())}
+
+    def program(self, name: str, scale: int) -> FullscreenProgram:
+        """The program of draw ``name`` (PROGRAMS) for ``scale``, compiled on first use."""
+        key = (name, scale)
+        if key not in self._programs:
+            fragment, switches = self.PROGRAMS[name]
+            defines = dict.fromkeys(switches + (("GI_QUARTER",) if scale == 4 else ()), 1)
+            self._programs[key] = FullscreenProgram(self.ctx, fragment, defines)
+        return self._programs[key]
+
+    @property
+    def scale(self) -> int:
+        """Full-size pixels per texel of the low-resolution pair drawn last (2 or 4)."""
+        return self.targets.scale
 
     def stage(self, frame) -> str:
         """"half": draw the half-size pair (the lighting pass upsamples it); "full": the pair is
@@ -186,17 +221,18 @@ class GIIrradiancePass(RenderPass):
 
     @property
     def half_textures(self):
-        """(irradiance + plane offset, normal texel) of the half-size pair drawn last (the
-        upsample's input, and the next frame's previous pair)."""
+        """(surface keys, RGB9E5 irradiance), inc_gi_pack.glsl, of the low-resolution pair drawn
+        last (the upsample's input, and the next frame's previous pair)."""
         last = self.targets.pairs[1]          # swapped after the draw
-        return last.gi, last.normal
+        return last.key, last.irradiance
 
     def execute(self, frame, graph) -> None:
         size = (int(frame.size[0]), int(frame.size[1]))
-        if self.targets is None or self.targets.size != size:
+        scale = low_res_scale(size, frame.proj)
+        if self.targets is None or (self.targets.size, self.targets.scale) != (size, scale):
             if self.targets is not None:
                 self.targets.release()
-            self.targets = _Targets(self.ctx, size)
+            self.targets = _Targets(self.ctx, size, scale)
             self.history = None
             self.half_key = self.full_key = None
         values = frame.common_uniforms()
@@ -204,10 +240,10 @@ class GIIrradiancePass(RenderPass):
         textures = {"u_depth": graph.texture("depth"), "u_normal": graph.texture("normal")}
         textures.update(frame.irradiance.textures)
         if self.stage(frame) == "full":
-            gi, normal = self.half_textures
-            self.upsample.draw(self.targets.full_fbo,
-                               {"u_depth": textures["u_depth"], "u_normal": textures["u_normal"],
-                                "u_gi_half": gi, "u_gi_half_normal": normal}, values)
+            key, irradiance = self.half_textures
+            self.program("upsample", scale).draw(self.targets.full_fbo, {
+                "u_depth": textures["u_depth"], "u_normal": textures["u_normal"],
+                "u_gi_half_key": key, "u_gi_half_irradiance": irradiance}, values)
             self.full_key = self.cache_key(frame)
             return
         validity = self.history_key(frame)
@@ -218,9 +254,10 @@ class GIIrradiancePass(RenderPass):
         self.reprojected = self.history is not None and self.history.validity == validity
         if self.reprojected:
             delta = np.asarray(frame.camera.position_m, np.float64) - self.history.position_m
-            self.reproject.draw(current.fbo, {
+            self.program("reproject", scale).draw(current.fbo, {
                 "u_depth": textures["u_depth"], "u_normal": textures["u_normal"],
-                "u_gi_previous": previous.gi, "u_gi_previous_normal": previous.normal,
+                "u_gi_previous_key": previous.key,
+                "u_gi_previous_irradiance": previous.irradiance,
             }, {**values,
                 "u_gi_previous_clip": mat_bytes(self.history.clip_from_offset(
                     frame.camera.position_m)),
@@ -228,16 +265,18 @@ class GIIrradiancePass(RenderPass):
                 "u_gi_refresh_index": self.frame_number % REFRESH_FRAMES},
                 depth_func="1", depth_write=True)
         else:
-            self.sky_mask.draw(current.fbo, textures, values, depth_func="1", depth_write=True)
-        self.probes.draw(current.fbo, textures, values, depth_func="<")
+            self.program("sky_mask", scale).draw(current.fbo, textures, values, depth_func="1",
+                                                 depth_write=True)
+        self.program("probes", scale).draw(current.fbo, textures, values, depth_func="<")
         self.half_key = self.cache_key(frame)
         self.history = _History(validity, frame)
         self.frame_number += 1
         self.targets.swap()       # this frame's pair becomes the previous one
 
     def release(self) -> None:
-        for program in (self.probes, self.sky_mask, self.reproject, self.upsample):
+        for program in self._programs.values():
             program.release()
+        self._programs = {}
         if self.targets is not None:
             self.targets.release()
             self.targets = None

@@ -12,8 +12,9 @@ resource ``shadow_map`` available.
 With baked bounce light (``frame.irradiance``, a `archwalk.render.irradiance.GpuIrradiance` the
 renderer holds after `Renderer.set_irradiance`) the program variant HAS_GI replaces the
 hemisphere ambient by the probes' irradiance at each pixel's surface, which SSAO multiplies
-instead: one fetch of the full-size ``gi_irradiance`` the gi_irradiance pass made (at half
-resolution, upsampled, cached while the view stands still; `archwalk.render.passes.gi_irradiance`);
+instead: one fetch of the full-size ``gi_irradiance`` the gi_irradiance pass made (at half or
+quarter resolution, upsampled, cached while the view stands still; while the view moves this
+pass upsamples the low-resolution pair itself: `archwalk.render.passes.gi_irradiance`);
 without a grid the shader is the same as before, bit for bit.
 
 With the tone map folded in (``options.fold_tonemap``, the default) the pass also tone-maps,
@@ -116,12 +117,13 @@ class LightingPass(RenderPass):
         if emission:
             textures["u_emissive"] = graph.texture("emissive")
         baked = graph.available(GI_IRRADIANCE)
-        gi_half = False
+        gi_half = gi_quarter = False
         if baked:
             gi = graph.imported(GI_IRRADIANCE)
             gi_half = not gi.full_ready(frame)
+            gi_quarter = gi_half and gi.scale == 4
             if gi_half:
-                textures["u_gi_half"], textures["u_gi_half_normal"] = gi.half_textures
+                textures["u_gi_half_key"], textures["u_gi_half_irradiance"] = gi.half_textures
             else:
                 textures["u_gi_irradiance"] = gi.texture
         near_map = shadow is not None and shadow.near is not None
@@ -129,7 +131,7 @@ class LightingPass(RenderPass):
                                           ("HAS_NEAR_SHADOWS", near_map),
                                           ("TONEMAP", fold_tonemap), ("AO_HALF", ao_half),
                                           ("GLASS", glass), ("HAS_GI", baked),
-                                          ("GI_HALF", gi_half),
+                                          ("GI_HALF", gi_half), ("GI_QUARTER", gi_quarter),
                                           ("HAS_EMISSION", emission)) if on]
         if not self.split_sky:
             self._program(*switches).draw(graph.framebuffer(targets), textures, values)
