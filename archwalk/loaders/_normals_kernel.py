@@ -46,14 +46,14 @@ _QS = (-2.40339491173441421878e+00, 2.02094576023350569471e+00, -6.8828397160545
        7.70381505559019352791e-02)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
 def _acos_ratio(z):
     p = z * (_PS[0] + z * (_PS[1] + z * (_PS[2] + z * (_PS[3] + z * (_PS[4] + z * _PS[5])))))
     q = 1.0 + z * (_QS[0] + z * (_QS[1] + z * (_QS[2] + z * _QS[3])))
     return p / q
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
 def _acos(x):
     """acos(x) in radians for x in [-1, 1], within 1 ulp of libm's."""
     if x >= 1.0:
@@ -74,13 +74,13 @@ def _acos(x):
     return 2.0 * (df + (_acos_ratio(z) * s + c))
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
 def _angle(dot, length_product):
     cos = dot / length_product if length_product > 0 else 1.0
     return _acos(min(1.0, max(-1.0, cos)))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _count_corners(tri, vertex_class, welded, start):
     """Pass 1: start (N,) int64 = the first slot of each vertex's corners (an exclusive prefix
     sum of the valences); vertex = vertex_class[index] when ``welded``.  False when an index
@@ -103,7 +103,7 @@ def _count_corners(tri, vertex_class, welded, start):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _face_records(pos, tri, vertex_class, welded, start, record, slot_of):
     """Pass 2: record[slot] = (face unit normal x, y, z, corner angle in radians) for every
     corner, slot_of[corner] (int32) = its slot; start[v] advances to the end of vertex v's
@@ -162,7 +162,7 @@ def _face_records(pos, tri, vertex_class, welded, start, record, slot_of):
     return degenerate
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
 def _set_normal(record, s, ax, ay, az, sx, sy, sz):
     """record[s]'s normal = (ax, ay, az) normalised; where that has no length (a group of
     degenerate faces) the vertex's smooth sum (sx, sy, sz) normalised, or +Y."""
@@ -177,7 +177,7 @@ def _set_normal(record, s, ax, ay, az, sx, sy, sz):
     record[s, 2] = az / length
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _smooth_sum(record, s, k):
     """The angle-weighted sum of the face normals of slots s..s+k (in slot order, which is
     corner order: the summation order of `normals.smooth_vertex_normals`)."""
@@ -189,7 +189,7 @@ def _smooth_sum(record, s, k):
     return sx, sy, sz
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
 def _pairwise_vertex(s, k, record, cos_crease, lf, lw, acc, mask):
     """One vertex of valence k <= 64, slots s..s+k: every corner's normal is the angle-weighted
     sum over the corners whose face normal is within the crease of its own; corners with the
@@ -238,7 +238,7 @@ def _pairwise_vertex(s, k, record, cos_crease, lf, lw, acc, mask):
             _set_normal(record, s + i, ax, ay, az, sx, sy, sz)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _fan_vertex(s, k, record):
     """One vertex of high valence, slots s..s+k: its corners grouped by face direction rounded
     to 1/40 (about 1.5 degrees; round half to even as np.round), each group sharing one normal
@@ -276,7 +276,7 @@ def _fan_vertex(s, k, record):
             _set_normal(record, s + i, sums[i, 0], sums[i, 1], sums[i, 2], sx, sy, sz)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def split_normals(pos, tri, vertex_class, welded, cos_crease, max_pairwise, work):
     """Split the vertices of triangles tri (M,3) int64 over pos (N,3) float64 at hard edges;
     returns (the number K of output vertices, the number of zero-area faces), or (-1, 0) when
@@ -297,7 +297,7 @@ def split_normals(pos, tri, vertex_class, welded, cos_crease, max_pairwise, work
     return count, degenerate
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _group_vertices(end, record, cos_crease, max_pairwise):
     """Pass 3: every vertex's smoothing groups; end[v] = the end of vertex v's slots (its start
     is the previous vertex's end).  Each record's angle is replaced by the slot of its group's
@@ -316,7 +316,7 @@ def _group_vertices(end, record, cos_crease, max_pairwise):
         begin = end[v]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _number_corners(tri, vertex_class, welded, corner, record, first_vertex, normal):
     """Pass 4, in corner order: corner[c] (the slot of corner c) becomes its output vertex;
     first_vertex, normal as `split_normals`.  A numbered group's first record holds
@@ -342,13 +342,13 @@ def _number_corners(tri, vertex_class, welded, corner, record, first_vertex, nor
     return count
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
 def _plus_zero(bits):
     """The bits of a float64 with -0.0 read as 0.0 (equal numbers weld)."""
     return np.uint64(0) if bits == np.uint64(0x8000000000000000) else bits
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def weld_classes(bits, vertex_class, table):
     """Fill vertex_class (N,) int32 with, for each row of bits (N,C) uint64 (the raw bit
     patterns of a vertex's float64 attributes), the first row equal to it (-0.0 = 0.0);
@@ -387,7 +387,7 @@ def weld_classes(bits, vertex_class, table):
     return distinct
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def degenerate_faces(pos, tri):
     """The number of faces of tri (M,3) int64 over pos (N,3) float64 whose normal
     `face_normals_angles` would set to zero (the same test)."""

@@ -42,6 +42,8 @@ Steps, in order:
 from __future__ import annotations
 
 import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -158,32 +160,19 @@ def normalize(raw: RawScene, path, options: LoadOptions | None = None,
     # One choice for the whole model: the compiled kernels' fixed cost is paid once.
     compiled = use_compiled(sum(len(p[2]) for p in prims if p[3].normals is None))
     done = degenerate = 0
-    workspace = SplitWorkspace()   # this call's own: loads on other threads have theirs
     copies: dict[tuple, list] = {}   # instance key -> [(object, primitive index, file world)]
-    for obj_index, positions, indices, rprim, material in prims:
-        local = _rows_times(positions, linear)   # a new array: shifted in place
-        local -= origin
-        uvs = _clean_uvs(rprim.uvs, len(local), objects[obj_index].name, warnings)
-        normals = _clean_normals(rprim.normals, rotation, local, indices,
-                                 objects[obj_index].name, warnings)
-        if normals is None:
-            # the split counts the zero-area triangles on its way
-            local, normals, uvs, indices, prim_degenerate = scene_normals(
-                local, indices, crease, uvs, compiled, workspace)
-            degenerate += prim_degenerate
-        else:
-            degenerate += degenerate_count(local, indices, compiled)
-        objects[obj_index].primitives.append(Primitive(
-            positions=np.ascontiguousarray(local, dtype=np.float32),
-            normals=np.ascontiguousarray(normals, dtype=np.float32),
-            uvs=None if uvs is None else np.ascontiguousarray(uvs, dtype=np.float32),
-            indices=np.ascontiguousarray(indices, dtype=np.uint32).reshape(-1, 3),
-            material=material,
-        ))
+    names = [objects[item[0]].name for item in prims]
+    for item, (primitive, prim_degenerate, prim_warnings) in zip(
+            prims, _normalised_primitives(prims, names, linear, rotation, origin, crease,
+                                          compiled)):
+        obj_index, rprim = item[0], item[3]
+        warnings.extend(prim_warnings)
+        degenerate += prim_degenerate
+        objects[obj_index].primitives.append(primitive)
         if rprim.instance_key is not None and rprim.instance_world is not None:
             copies.setdefault(rprim.instance_key, []).append(
                 (obj_index, len(objects[obj_index].primitives) - 1, rprim.instance_world))
-        done += len(indices)
+        done += len(primitive.indices)
         if progress is not None:
             progress(done / total, "computing normals")
 
@@ -322,6 +311,62 @@ def _world(transform, linear: np.ndarray) -> np.ndarray:
     a = np.eye(4)
     a[:3, :3] = linear
     return a @ m
+
+
+# Models at least this big (triangles) normalise their primitives on two threads: the compiled
+# kernels and numpy's array loops release the interpreter lock, so two meshes go at once.
+PARALLEL_MIN_TRIANGLES = 1_000_000
+_PARALLEL_WORKERS = 2
+
+
+def _normalised_primitives(prims, names, linear, rotation, origin, crease: float,
+                           compiled: bool):
+    """(Primitive, zero-area triangles, warnings) of each of ``prims`` (`_validated_primitives`
+    items), in their order; ``names`` the objects' names for the warnings.  Positions go to the
+    scene frame (``linear`` then minus ``origin``, metres)."""
+    per_thread = threading.local()
+
+    def one(k: int):
+        _, positions, indices, rprim, material = prims[k]
+        workspace = getattr(per_thread, "workspace", None)
+        if workspace is None:
+            workspace = per_thread.workspace = SplitWorkspace()   # scratch: one per thread
+        return _normalised_primitive(positions, indices, rprim, material, names[k], linear,
+                                     rotation, origin, crease, compiled, workspace)
+
+    if len(prims) < 2 or sum(len(item[2]) for item in prims) < PARALLEL_MIN_TRIANGLES:
+        return map(one, range(len(prims)))
+    pool = ThreadPoolExecutor(max_workers=_PARALLEL_WORKERS,
+                              thread_name_prefix="archwalk-normalise")
+    # largest first, so that the threads end together; the results come back in file order
+    futures = {k: pool.submit(one, k)
+               for k in sorted(range(len(prims)), key=lambda k: -len(prims[k][2]))}
+    pool.shutdown(wait=False)
+    return (futures[k].result() for k in range(len(prims)))
+
+
+def _normalised_primitive(positions, indices, rprim, material, name: str, linear, rotation,
+                          origin, crease: float, compiled: bool, workspace):
+    """One primitive of `normalize`: (Primitive, zero-area triangles, its warnings)."""
+    warnings: list[str] = []
+    local = _rows_times(positions, linear)   # a new array: shifted in place
+    local -= origin
+    uvs = _clean_uvs(rprim.uvs, len(local), name, warnings)
+    normals = _clean_normals(rprim.normals, rotation, local, indices, name, warnings)
+    if normals is None:
+        # the split counts the zero-area triangles on its way
+        local, normals, uvs, indices, degenerate = scene_normals(
+            local, indices, crease, uvs, compiled, workspace)
+    else:
+        degenerate = degenerate_count(local, indices, compiled)
+    primitive = Primitive(
+        positions=np.ascontiguousarray(local, dtype=np.float32),
+        normals=np.ascontiguousarray(normals, dtype=np.float32),
+        uvs=None if uvs is None else np.ascontiguousarray(uvs, dtype=np.float32),
+        indices=np.ascontiguousarray(indices, dtype=np.uint32).reshape(-1, 3),
+        material=material,
+    )
+    return primitive, degenerate, warnings
 
 
 def _clean_uvs(uvs, count: int, name: str, warnings: list[str]):
