@@ -52,16 +52,39 @@ def _plane_quad(point, normal, half_width_m, below_m, above_m):
     return np.array([[a, b, c], [a, c, d]])
 
 
-def _scene_and_grid(fov_deg):
-    """The two planes sized to fill the view at ``fov_deg``, and a grid baked 100 m away."""
+def _crease(edge, near_m, span_m):
+    """The near plane below the edge line through ``edge`` and the far plane above it, their
+    normals 0.8 v +- 0.6 u with v the unit vector from the edge to the eye and u its
+    perpendicular in the y-z plane: both planes then have the same camera-relative offset
+    dot(p, n) (their normals differ along u, which is perpendicular to the edge's offset from
+    the eye), so the upsample's plane test accepts the other plane's texels everywhere."""
+    v = (EYE - edge) / np.linalg.norm(EYE - edge)
+    u = np.array([0.0, v[2], -v[1]])
+    near_normal, far_normal = 0.8 * v + 0.6 * u, 0.8 * v - 0.6 * u
+    near = _plane_quad(edge, near_normal, span_m, span_m, 0.0)
+    up = np.cross(far_normal, [1.0, 0.0, 0.0])
+    up = up / np.linalg.norm(up) * np.sign(up[1])
+    # up the far plane goes towards the camera (+z): stop short of the camera's plane
+    far = _plane_quad(edge, far_normal, span_m, 0.0, 0.8 * near_m / up[2])
+    return near, far
+
+
+def _scene_and_grid(fov_deg, crease: bool = False):
+    """The two planes sized to fill the view at ``fov_deg``, and a grid baked 100 m away.
+    ``crease``: the far plane starts at the near one's top edge and rises towards the camera (a
+    concave fold, no depth step, `_crease`): only the upsample's facing test keeps the two
+    planes' texels apart."""
     t = math.tan(math.radians(fov_deg) / 2.0)
     near_m = 6.0 / t * 0.25       # the near plane a quarter of the far one's width away ...
     far_m = 2.0 * near_m          # ... and the far one twice as far
     edge = EYE + near_m * np.array([0.0, EDGE_SHARE * t, -1.0])
     span_m = 3.0 * t * far_m
-    near = _plane_quad(edge, NEAR_NORMAL, span_m, span_m, 0.0)
-    far = _plane_quad(EYE + far_m * np.array([0.0, 0.0, -1.0]), FAR_NORMAL, span_m, span_m,
-                      span_m)
+    if crease:
+        near, far = _crease(edge, near_m, span_m)
+    else:
+        near = _plane_quad(edge, NEAR_NORMAL, span_m, span_m, 0.0)
+        far = _plane_quad(EYE + far_m * np.array([0.0, 0.0, -1.0]), FAR_NORMAL, span_m, span_m,
+                          span_m)
     scene = flat_scene(np.concatenate([near, far]), (*ALBEDO, 1.0))
     light = SunSky.from_sun(sun_direction(SUN_AZ_DEG, SUN_EL_DEG))
     grid = bake(LightScene.from_scene(scene), light, BakeSettings(rays_per_probe=16, bounces=1),
@@ -93,9 +116,10 @@ def _check(name, r, expected, surface):
                              f"{', '.join(str(p) for p in paths)}")
 
 
+@pytest.mark.parametrize("crease", [False, True], ids=["depth_step", "crease"])
 @pytest.mark.parametrize("fov_deg, scale", VIEWS)
-def test_the_upsample_keeps_each_plane_s_light_at_a_depth_edge(ctx, fov_deg, scale):
-    scene, grid = _scene_and_grid(fov_deg)
+def test_the_upsample_keeps_each_plane_s_light_at_a_depth_edge(ctx, fov_deg, scale, crease):
+    scene, grid = _scene_and_grid(fov_deg, crease)
     camera = Camera(position_m=list(EYE), yaw_deg=0.0, pitch_deg=0.0, fov_y_deg=fov_deg)
     assert np.allclose(camera.forward(), [0.0, 0.0, -1.0])
     r = Renderer(ctx, RenderOptions(**OPTIONS))
@@ -122,9 +146,10 @@ def test_the_upsample_keeps_each_plane_s_light_at_a_depth_edge(ctx, fov_deg, sca
         expected = _expected(normals, surface)
         # the two planes' light differs by far more than the tolerance: a blend across fails
         assert np.abs(expected[0] - expected[-1]).max() > 10 * TOL
-        _check(f"gi_upsample_edge_moving_x{scale}", r, expected, surface)   # the lighting pass's
+        kind = "crease" if crease else "edge"
+        _check(f"gi_upsample_{kind}_moving_x{scale}", r, expected, surface)   # the lighting pass's
         r.render(camera, (W, H))        # the view again: the upsample pass's full-size image
         assert gi.full_key is not None and gi.full_key == gi.half_key
-        _check(f"gi_upsample_edge_still_x{scale}", r, expected, surface)
+        _check(f"gi_upsample_{kind}_still_x{scale}", r, expected, surface)
     finally:
         r.release()
