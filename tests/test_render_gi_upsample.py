@@ -6,7 +6,9 @@ far one tilted down (more ground light), with a horizontal edge between them.  E
 texel of its own plane among the four it blends (the edge is a straight row boundary), so a
 correct upsample gives every surface pixel its own plane's light, edge rows included; one that
 blends across the edge (no surface test, or taps shifted) is off by up to the planes'
-difference on the rows next to the edge."""
+difference on the rows next to the edge.  The crease variant joins the two planes along the
+edge with the same plane offset, so that only the facing test separates them there (with that
+test removed, the variant fails by 12-24 levels)."""
 
 from __future__ import annotations
 
