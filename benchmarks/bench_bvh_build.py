@@ -47,7 +47,11 @@ RayCaster.from_scene(Scene([SceneObject("w", [Primitive(
     warm, np.zeros_like(warm), None, np.arange(len(warm), dtype=np.uint32).reshape(-1, 3), 0)])],
     [Material("m")]))                              # (from_scene's path) and a triangle soup
 RayCaster(_triangles(70_000))
-scene = load_scene(sys.argv[1])
+from archwalk.errors import InputError
+try:
+    scene = load_scene(sys.argv[1])
+except InputError as exc:
+    sys.exit(str(exc))                             # one line: the model and what is wrong
 gc.collect()
 with open("/proc/self/clear_refs", "w") as fh:
     fh.write("5")                                  # VmHWM := VmRSS
@@ -88,6 +92,10 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--against", type=Path, default=None, help="another archwalk checkout")
     args = ap.parse_args()
+    for model in args.models.split(","):
+        if not Path(model).is_file():
+            raise SystemExit(f"{model}: no such file (benchmarks/bench_scale.py makes the "
+                             "estates)")
     trees = {"this": ROOT} | ({"other": args.against.resolve()} if args.against else {})
     results: dict = {}
     for r in range(args.rounds):
