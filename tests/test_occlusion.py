@@ -227,6 +227,25 @@ def test_a_cluster_behind_a_wall_is_culled_and_one_peeking_over_it_is_drawn(
         ref.release()
 
 
+def test_a_picking_frame_leaves_the_clusters_visible_set_in_place(ctx, tmp_path, monkeypatch):
+    """A picking (ID) frame draws full detail by object; the frame after it goes back to the
+    clusters and must not draw the hidden one again (it did while each layout change forgot
+    the visible set)."""
+    r = street_renderer(ctx, tmp_path, monkeypatch)
+    try:
+        peeking = cluster_at(r, 8.0)
+        for z in (0.0, 0.001):
+            cam = Camera(position_m=[0, 1.7, z])
+            stats = r.render(cam, (W, H))
+        assert stats.triangles == 2 + site_triangles_at_levels(r, cam, [peeking])
+        r.render(cam, (W, H), extra_outputs=("id",))
+        after = r.render(cam, (W, H))
+        assert after.clusters_occluded == 1
+        assert after.triangles == 2 + site_triangles_at_levels(r, cam, [peeking])
+    finally:
+        r.release()
+
+
 def test_per_object_culling_alone_cannot_hide_part_of_a_site_mesh(ctx, tmp_path, monkeypatch):
     r = street_renderer(ctx, tmp_path, monkeypatch)
     r.pass_named("gbuffer").occlusion.per_cluster = False

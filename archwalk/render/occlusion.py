@@ -130,22 +130,33 @@ class OcclusionCuller:
         self._queries: list = []
         self._scene_key = None
         self.visible: np.ndarray | None = None     # (units,) bool, last frame's answer
+        # the last answer of each other layout of the same scene: a picking frame (objects
+        # only, full detail) between two frames with levels leaves the levels' set in place
+        self._other_layouts: dict[tuple, np.ndarray] = {}
         self._turn = 0
 
     def reset(self) -> None:
         """Forget the visible set (a new scene, or culling switched off)."""
         self._scene_key = None
         self.visible = None
+        self._other_layouts = {}
 
     def first_phase(self, frame, clusters: int = 0) -> np.ndarray | None:
         """(units,) bool: the units to draw before the test, or None for all of them.  Units
         are the scene's objects, then (``clusters`` > 0) the LOD clusters; a frame with
-        another layout (levels attached or switched off, a picking frame) starts afresh."""
+        another layout (levels attached or switched off, a picking frame) takes the set that
+        layout last had in this scene, or none."""
         scene = frame.gpu_scene
         layout = (id(scene), scene.object_lo.shape[0], clusters)
-        if self._scene_key != layout or self.visible is None:
+        if self._scene_key != layout:
+            kept = {k: v for k, v in self._other_layouts.items() if k[0] == layout[0]}
+            if self._scene_key is not None and self._scene_key[0] == layout[0] \
+                    and self.visible is not None:
+                kept[self._scene_key] = self.visible
+            # an older set only costs draws: phase 2 still finds every unit that shows
+            self.visible = kept.pop(layout, None)
+            self._other_layouts = kept
             self._scene_key = layout
-            self.visible = None
         return self.visible
 
     def test(self, frame, fbo, objects: np.ndarray, clusters: np.ndarray | None = None
