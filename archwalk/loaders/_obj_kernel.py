@@ -419,15 +419,6 @@ def kernels_cached() -> bool:
     """True when every kernel has an entry in numba's disk cache for this CPU and their current
     source (so the first call loads instead of compiling); False when one has none or numba's
     cache cannot be inspected."""
-    try:
-        from numba.core.registry import cpu_target
+    from archwalk.loaders.numba_cache import disk_cached
 
-        magic = cpu_target.target_context.codegen().magic_tuple()
-        for name in _KERNELS:
-            index = globals()[name]._cache._cache_file._load_index()
-            if not any(isinstance(key, tuple) and len(key) > 1 and key[1] == magic
-                       for key in index):
-                return False
-        return True
-    except Exception:  # noqa: BLE001 - numba internals differ: treat the cache as cold
-        return False
+    return disk_cached(globals()[name] for name in _KERNELS)

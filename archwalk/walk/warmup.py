@@ -131,25 +131,19 @@ def _dispatchers() -> list:
 
 
 def kernels_cached() -> bool:
-    """True when every kernel has an entry in numba's disk cache for this machine's CPU and
-    its current source (so the first query loads instead of compiling); False when one has
-    none, or when numba's cache cannot be inspected (then assume the worst)."""
+    """True when every collision and loader kernel has an entry in numba's disk cache for this
+    machine's CPU and its current source (so the first query loads instead of compiling);
+    False when one has none, or when numba's cache cannot be inspected (then assume the
+    worst)."""
+    from archwalk.loaders import _normals_kernel, _obj_kernel
+    from archwalk.loaders.numba_cache import disk_cached
+
     try:
-        from numba.core.registry import cpu_target
-
-        magic = cpu_target.target_context.codegen().magic_tuple()
-        for dispatcher in _dispatchers():
-            # numba's own index of the function's cached overloads (empty when missing, stale
-            # or written by another numba version); keys are (signature, magic tuple, hashes).
-            index = dispatcher._cache._cache_file._load_index()
-            if not any(isinstance(key, tuple) and len(key) > 1 and key[1] == magic
-                       for key in index):
-                return False
-        from archwalk.loaders import _normals_kernel, _obj_kernel
-
-        return _normals_kernel.kernels_cached() and _obj_kernel.kernels_cached()
-    except Exception:  # noqa: BLE001 - numba internals differ: treat the cache as cold
+        dispatchers = _dispatchers()
+    except Exception:  # noqa: BLE001 - numba cannot be imported: nothing is cached
         return False
+    return (disk_cached(dispatchers) and _normals_kernel.kernels_cached()
+            and _obj_kernel.kernels_cached())
 
 
 def main() -> int:
