@@ -10,11 +10,12 @@ Coordinate frames
   scene frame, in metres, with the node hierarchy's transforms already applied (baked).
 
 Instancing: primitives that are rigid copies of one another (one glTF mesh primitive placed by
-several nodes, or by EXT_mesh_gpu_instancing) stay expanded here — every copy is a `Primitive`
-with its own scene-frame positions, so collision, GI, doors and spawn read them as before — and
-`Scene.instance_groups` records which ones they are (`InstanceGroup`), so that the renderer can
-upload one copy and draw the others with per-instance matrices.  No extra CPU copy is kept:
-the group's geometry is its first member's primitive.
+several nodes, or by EXT_mesh_gpu_instancing; the instances of a three.js InstancedMesh) stay
+expanded here — every copy is a `Primitive` with its own scene-frame positions, so collision,
+GI, doors and spawn read them as before — and `Scene.instance_groups` records which ones they
+are (`InstanceGroup`), so that the renderer can upload one copy and draw the others with
+per-instance matrices.  No extra CPU copy is kept: the group's geometry is its first member's
+primitive.
 
 Loaders build a `Scene` through `archwalk.loaders.load_scene`, which normalises once at load;
 the renderer and the ray caster only ever read it.
@@ -212,7 +213,8 @@ class Scene:
     storeys:      the building's storeys, lowest first (IFC only; empty for other formats).
     rooms:        room volumes, not drawn, not collided with (IFC IfcSpace; else empty).
     site:         the model's place on Earth and its true north, or None (IFC only).
-    instance_groups: rigid copies among the primitives (`InstanceGroup`; glTF only, else empty).
+    instance_groups: rigid copies among the primitives (`InstanceGroup`; glTF and three.js
+                  format 4 only, else empty).
     """
 
     objects: list[SceneObject]

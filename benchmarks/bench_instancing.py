@@ -4,8 +4,17 @@ normals) placed 9 times 60 m apart in a 3 x 3 grid, written twice as GLB:
 * *instanced*: one glTF mesh per material, used by 9 nodes (translations), so the loader makes
   `InstanceGroup`s and the GPU scene uploads each mesh once (`archwalk.render.instancing`);
 * *flattened*: the `bench_scale.py` estate, the 9 copies baked into one mesh per material;
-* *expanded* (with ``--baseline DIR``, a checkout from before instancing): the instanced file
-  read by that checkout, which copies each node's mesh (117 primitives).
+* *expanded* (with ``--expand``): the instanced file drawn with its instance groups dropped
+  (the GPU scene uploads and draws every copy by itself, as before instancing; 117 primitives);
+* a baseline (with ``--baseline DIR``, another checkout, its row named ``--baseline-label``):
+  the instanced file read and drawn by that checkout.
+
+With ``--lod PX`` the frame-time process draws with levels of detail at ``PX`` pixels
+(``render.lod_pixel_error``; made or read from the cache before the timed frames): instances
+then take their own level (`archwalk.render.lod.instance_levels_for_view`); after the timed
+frames it renders the view once more at full detail for the levels' image error (8-bit beauty,
+largest channel difference per pixel: mean, p95, p99).  ``archwalk
+render`` (the peak RSS and first-frame process) never attaches levels.
 
 Per file, alternating, ``--rounds`` times, with the scene cache warm (one ``archwalk info``
 first): the peak RSS of an ``archwalk render --stats`` process (its own VmHWM) and its frame's
@@ -15,6 +24,7 @@ and the median wall time of ``--frames`` re-renders of the same view (shadow map
 the first, ctx.finish() each) — the frame time.  Medians are printed; ``--json`` writes all.
 
     python benchmarks/bench_instancing.py --rounds 3 --baseline ../before --json instancing.json
+    python benchmarks/bench_instancing.py --cases instanced --expand --lod 1 --baseline ../base
 """
 
 from __future__ import annotations
@@ -48,12 +58,16 @@ from archwalk.render.context import create_offscreen_context
 from archwalk.render.options import RenderOptions
 from archwalk.render.renderer import Renderer
 eye, target = (np.array([float(c) for c in s.split(",")]) for s in sys.argv[2:4])
+lod_px, expand = float(sys.argv[5]), sys.argv[6] == "1"
 scene = load_scene(sys.argv[1])
+if expand:
+    scene.instance_groups = []       # every copy uploaded and drawn by itself
 ctx = create_offscreen_context()
-r = Renderer(ctx, RenderOptions())
+r = Renderer(ctx, RenderOptions(lod_pixel_error=lod_px))
 r.set_scene(scene)
+lod_attached = lod_px > 0 and r.wait_for_lod(900.0)
 cam = Camera.look_at(eye, target)
-stats = r.render(cam, (1280, 720))
+first = stats = r.render(cam, (1280, 720))      # the shadow maps: drawn here, then cached
 ctx.finish()
 times = []
 for _ in range(int(sys.argv[4])):
@@ -61,14 +75,28 @@ for _ in range(int(sys.argv[4])):
     stats = r.render(cam, (1280, 720))
     ctx.finish()
     times.append((time.perf_counter() - t0) * 1000.0)
+lod_error = None
+if lod_attached:
+    # the levels' image error: this view's beauty against full detail (lod_pixel_error 0)
+    with_levels = r.read_aov("beauty").astype(np.float64)
+    r.options.lod_pixel_error = 0.0
+    r.render(cam, (1280, 720))
+    diff = np.abs(with_levels - r.read_aov("beauty").astype(np.float64)).max(axis=2)
+    lod_error = {"mean_levels": float(diff.mean()), "p95_levels": float(np.percentile(diff, 95)),
+                 "p99_levels": float(np.percentile(diff, 99))}
 gs = r.gpu_scene
 # (a checkout from before instancing has no buffer_bytes: the same three buffers then)
 gpu_bytes = getattr(gs, "buffer_bytes", None)
 if gpu_bytes is None:
     gpu_bytes = sum(b.size for b in (gs.vbo, gs.ibo, gs.uv_vbo) if b is not None)
+lod = getattr(gs, "lod", None)
 print(json.dumps({"gpu_buffer_bytes": int(gpu_bytes), "frame_ms": times,
                   "draw_calls": stats.draw_calls, "triangles": stats.triangles,
-                  "instance_groups": len(getattr(scene, "instance_groups", []))}))
+                  "shadow_draw_calls": first.shadow_draw_calls,
+                  "shadow_triangles": first.shadow_triangles,
+                  "lod_attached": bool(lod_attached), "lod_image_error": lod_error,
+                  "lod_index_bytes": int(getattr(lod, "extra_bytes", 0) or 0),
+                  "instance_groups": len(getattr(gs, "instance_groups", []))}))
 """
 
 
@@ -124,10 +152,17 @@ def files(folder: Path) -> dict:
     return out
 
 
-def render_process(path: Path, png: Path, checkout: Path) -> dict:
-    """``archwalk render --stats`` of ``checkout`` in a process of its own, with its peak RSS."""
+# the expanded case of `render_process`: the GPU scene makes no instance groups
+EXPAND_PATCH = ("from archwalk.render.gpu_scene import GpuScene\n"
+                "GpuScene._instanced_members = lambda self, scene: {}\n")
+
+
+def render_process(path: Path, png: Path, checkout: Path, expand: bool = False) -> dict:
+    """``archwalk render --stats`` of ``checkout`` in a process of its own, with its peak RSS;
+    ``expand``: with every copy uploaded and drawn by itself."""
     code = ("import json, resource, runpy, sys\n"
-            "sys.argv = ['archwalk'] + sys.argv[1:]\n"
+            + (EXPAND_PATCH if expand else "")
+            + "sys.argv = ['archwalk'] + sys.argv[1:]\n"
             "try:\n    runpy.run_module('archwalk', run_name='__main__')\n"
             "finally:\n"
             "    hwm = [l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM:')]\n"
@@ -153,54 +188,83 @@ def main(argv=None) -> int:
     parser.add_argument("--frames", type=int, default=5)
     parser.add_argument("--folder", type=Path,
                         default=Path(tempfile.gettempdir()) / "archwalk_bench_scale")
+    parser.add_argument("--cases", default="instanced,flattened",
+                        help="comma-separated: instanced, flattened")
+    parser.add_argument("--expand", action="store_true",
+                        help="adds the 'expanded' row: the instanced file without its groups")
     parser.add_argument("--baseline", type=Path,
-                        help="a checkout from before instancing: adds the 'expanded' row")
+                        help="another checkout: adds a row of the instanced file drawn by it")
+    parser.add_argument("--baseline-label", default="baseline")
+    parser.add_argument("--lod", type=float, default=0.0,
+                        help="lod_pixel_error of the frame-time process (0: full detail)")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
     paths = files(args.folder)
-    cases = {name: (path, REPO) for name, path in paths.items()}
+    wanted = [c.strip() for c in args.cases.split(",") if c.strip()]
+    if any(c not in paths for c in wanted):
+        parser.error(f"--cases: choose among {', '.join(paths)}")
+    # name -> (file, checkout, expanded)
+    cases = {name: (paths[name], REPO, False) for name in wanted}
+    if args.expand:
+        cases["expanded"] = (paths["instanced"], REPO, True)
     if args.baseline is not None:
-        cases["expanded"] = (paths["instanced"], args.baseline.resolve())
-    for path, checkout in cases.values():          # the scene cache, written once
+        if args.baseline_label in cases:
+            parser.error(f"--baseline-label {args.baseline_label!r} names another row")
+        cases[args.baseline_label] = (paths["instanced"], args.baseline.resolve(), False)
+    for path, checkout, _ in cases.values():          # the scene cache, written once
         subprocess.run([sys.executable, "-m", "archwalk", "info", str(path)], cwd=checkout,
                        env=_env(checkout), capture_output=True, check=True)
     runs = {name: [] for name in cases}
     pngs = {name: args.folder / f"bench_instancing_{name}.png" for name in cases}
     for _ in range(args.rounds):
-        for name, (path, checkout) in cases.items():
-            stats = render_process(path, pngs[name], checkout)
+        for name, (path, checkout, expand) in cases.items():
+            stats = render_process(path, pngs[name], checkout, expand)
             proc = subprocess.run([sys.executable, "-c", FRAME_SCRIPT, str(path), EYE, TARGET,
-                                   str(args.frames)], capture_output=True, text=True,
-                                  cwd=checkout, env=_env(checkout))
+                                   str(args.frames), str(args.lod), "1" if expand else "0"],
+                                  capture_output=True, text=True, cwd=checkout,
+                                  env=_env(checkout))
             if proc.returncode != 0:
                 raise SystemExit(f"frame timing of {path.name} failed: {proc.stderr[-400:]}")
             stats.update(json.loads(proc.stdout.strip().splitlines()[-1]))
             runs[name].append(stats)
-    print(f"{'':10} {'GPU MB':>8} {'peak RSS MB':>11} {'draws':>6} {'shadow draws':>12} "
-          f"{'triangles':>10} {'1st frame ms':>12} {'gbuffer ms':>10} {'shadow ms':>9} "
-          f"{'frame ms':>9}")
+    print(f"{'':10} {'GPU MB':>8} {'LOD MB':>7} {'peak RSS MB':>11} {'draws':>6} "
+          f"{'shadow draws':>12} {'triangles':>10} {'shadow tris':>11} {'1st frame ms':>12} "
+          f"{'gbuffer ms':>10} {'shadow ms':>9} {'frame ms':>9}")
     summary = {}
     for name, rs in runs.items():
+        # draws and triangles: the frame-time process's later frames (with --lod, levels)
         row = {"gpu_buffer_mb": rs[0]["gpu_buffer_bytes"] / 2**20,
+               "lod_index_mb": rs[0].get("lod_index_bytes", 0) / 2**20,
+               "lod_attached": rs[0].get("lod_attached", False),
+               "lod_image_error": rs[0].get("lod_image_error"),
                "peak_rss_mb": float(np.median([r["peak_rss_mb"] for r in rs])),
                "draw_calls": rs[0]["draw_calls"],
                "shadow_draw_calls": rs[0]["shadow_draw_calls"],
                "triangles": rs[0]["triangles"],
+               "shadow_triangles": rs[0].get("shadow_triangles", 0),
                "frame_ms": float(np.median([np.median(r["frame_ms"]) for r in rs])),
                "first_frame_ms": float(np.median([r["cpu_ms"] for r in rs])),
                "gbuffer_ms": float(np.median([r["pass_ms"].get("gbuffer", np.nan) for r in rs])),
                "shadow_ms": float(np.median([r["pass_ms"].get("shadow_map", np.nan)
                                              for r in rs]))}
         summary[name] = row
-        print(f"{name:10} {row['gpu_buffer_mb']:8.1f} {row['peak_rss_mb']:11.0f} "
-              f"{row['draw_calls']:6d} {row['shadow_draw_calls']:12d} {row['triangles']:10d} "
+        print(f"{name:10} {row['gpu_buffer_mb']:8.1f} {row['lod_index_mb']:7.1f} "
+              f"{row['peak_rss_mb']:11.0f} {row['draw_calls']:6d} {row['shadow_draw_calls']:12d} "
+              f"{row['triangles']:10d} {row['shadow_triangles']:11d} "
               f"{row['first_frame_ms']:12.1f} {row['gbuffer_ms']:10.1f} {row['shadow_ms']:9.1f} "
-              f"{row['frame_ms']:9.1f}")
+              f"{row['frame_ms']:9.1f}" + ("" if row["lod_attached"] or args.lod <= 0
+                                           else "  (no levels attached)"))
+    for name, row in summary.items():
+        if row["lod_image_error"]:
+            e = row["lod_image_error"]
+            print(f"{name}: beauty with levels against full detail: mean {e['mean_levels']:.3f} "
+                  f"levels, p95 {e['p95_levels']:.1f}, p99 {e['p99_levels']:.1f}")
     from PIL import Image
 
     summary["image_difference"] = {}
-    instanced = np.asarray(Image.open(pngs["instanced"]).convert("RGB"), np.float64)
-    for other in [n for n in cases if n != "instanced"]:
+    instanced = np.asarray(Image.open(pngs["instanced"]).convert("RGB"), np.float64) \
+        if "instanced" in pngs else None
+    for other in [n for n in cases if n != "instanced" and instanced is not None]:
         diff = np.abs(instanced - np.asarray(Image.open(pngs[other]).convert("RGB"),
                                              np.float64)).max(axis=2)
         summary["image_difference"][other] = {

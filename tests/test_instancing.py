@@ -15,6 +15,7 @@ import pytest
 
 import imgcheck
 from test_loaders_gltf import FLOAT, GltfBuilder
+from test_loaders_threejs import rot_y
 from archwalk.camera import Camera
 from archwalk.loaders import cache, load_scene
 from archwalk.loaders.options import LoadOptions
@@ -248,3 +249,128 @@ def test_near_shadow_map_draws_the_instances_in_its_window(ctx, tmp_path):
     assert_same_images(inst, flat, "near_shadow")
     # whole map: ground + all 6 boxes; near map: ground + the boxes reaching its window only
     assert inst[3].shadow_triangles == flat[3].shadow_triangles < 2 * (2 + COPIES * 12)
+
+
+# -- three.js JSON 4 InstancedMesh ------------------------------------------------------------
+
+def threejs_instanced_file(tmp_path) -> str:
+    """A ground and one InstancedMesh of a 1 x 2 x 0.5 m box (three.js BoxGeometry, centred)
+    placed 5 times: moved, turned 90 degrees, turned 30 degrees, and mirrored in x."""
+    from test_loaders_threejs import column_major, geometry, material, mesh, scene, translation, \
+        write
+
+    mirror = np.diag([-1.0, 1.0, 1.0, 1.0])
+    placements = [translation(-5.0, 1.0, -1.0), translation(-2.5, 1.0, -1.5),
+                  translation(0.0, 1.0, -1.0) @ rot_y(90), translation(2.5, 1.0, -1.0) @ rot_y(30),
+                  translation(5.0, 1.0, -1.5) @ mirror]
+    box = {"uuid": "box", "type": "BoxGeometry", "width": 1.0, "height": 2.0, "depth": 0.5}
+    quad = [-20, 0, -20, 20, 0, -20, 20, 0, 20, -20, 0, 20]
+    ground_geo = geometry("ground", quad, index=[0, 2, 1, 0, 3, 2], normals=[0, 1, 0] * 4)
+    boxes = mesh("boxes", "box", "m", type="InstancedMesh", count=len(placements),
+                 instanceMatrix={"type": "Float32Array", "itemSize": 16,
+                                 "array": np.concatenate([column_major(m) for m in placements])
+                                 .tolist()})
+    doc = scene([mesh("ground", "ground", "m"), boxes], [ground_geo, box], [material("m")])
+    return write(tmp_path, doc, "instanced.json")
+
+
+def assert_nearly_same(a, b, name: str, max_share: float = 0.002) -> None:
+    """At most ``max_share`` of the pixels more than 2 levels apart: the instance matrices turn
+    by 30 degrees in float32 on the GPU, the expanded copy was turned in float64 on the CPU, so
+    a pixel centre on an edge may fall on either side."""
+    diff = np.abs(a.astype(np.int32) - b.astype(np.int32)).max(axis=-1)
+    share = float(np.count_nonzero(diff > 2)) / diff.size
+    if share > max_share:
+        paths = imgcheck.write_failure_images(name, a, b)
+        raise AssertionError(f"{name}: {share:.4f} of the pixels differ by more than 2 levels "
+                             f"(allowed {max_share}); see {', '.join(map(str, paths))}")
+
+
+def test_threejs_instanced_mesh_is_one_group_drawn_like_expanded(ctx, tmp_path):
+    scene = load_scene(threejs_instanced_file(tmp_path), LoadOptions(use_cache=False, units="m"))
+    (group,) = scene.instance_groups
+    # the mirrored copy is left out of the group (drawn as it is); the other four are rigid
+    assert group.count == 4
+    np.testing.assert_array_equal(group.transforms[0], np.eye(4))
+    boxes = scene.find_object("boxes")
+    assert len(boxes.primitives) == 5
+    np.testing.assert_allclose(group.transforms[2][:3, :3], rot_y(90)[:3, :3], atol=1e-6)
+    first = boxes.primitives[group.members[0][1]]
+    for (o, p), m in zip(group.members, group.transforms):
+        np.testing.assert_allclose(first.positions @ m[:3, :3].T + m[:3, 3],
+                                   scene.objects[o].primitives[p].positions, atol=1e-5)
+    inst, flat = render(ctx, scene), render(ctx, expanded(scene))
+    assert np.count_nonzero(inst[2] == boxes_id(scene)) > 500      # the boxes are in view
+    assert_nearly_same(inst[0], flat[0], "threejs_instanced_beauty")
+    # ground, one instanced draw, the mirrored copy; against ground and five copies
+    assert inst[3].draw_calls == 3 and flat[3].draw_calls == 6
+    assert inst[3].triangles == flat[3].triangles == 2 + 5 * 12
+
+
+def boxes_id(scene) -> int:
+    return next(i for i, o in enumerate(scene.objects) if o.name == "boxes") + 1
+
+
+# -- instanced glass ---------------------------------------------------------------------------
+
+def glass_file(tmp_path) -> str:
+    """A ground, a wall behind, and overlapping glass panes seen one behind the other: one
+    blue pane mesh placed by three nodes (z = 0, -1, -3) and a red pane of its own at z = -2,
+    so that back to front the copies are split by the red one: C, red, B, A."""
+    b = GltfBuilder()
+    ground(b)
+    blue = b.material(name="blue glass", alphaMode="BLEND", doubleSided=True,
+                      pbrMetallicRoughness={"baseColorFactor": [0.1, 0.3, 0.9, 0.4]})
+    red = b.material(name="red glass", alphaMode="BLEND", doubleSided=True,
+                     pbrMetallicRoughness={"baseColorFactor": [0.9, 0.1, 0.1, 0.5]})
+    quad = [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 2.0, 0.0], [-1.0, 2.0, 0.0]]
+    up = [[0.0, 0.0, 1.0]] * 4
+    pane = b.mesh([b.primitive(quad, [0, 1, 2, 0, 2, 3], normals=up, material=blue)],
+                  name="pane")
+    for name, x, z in (("A", 0.0, 0.0), ("B", 0.5, -1.0), ("C", -0.5, -3.0)):
+        b.node(name=name, mesh=pane, translation=[x, 0.0, z])
+    b.node(name="red", mesh=b.mesh([b.primitive(quad, [0, 1, 2, 0, 2, 3], normals=up,
+                                                material=red)]), translation=[0.0, 0.5, -2.0])
+    wall = [[-20, 0, -8], [20, 0, -8], [20, 10, -8], [-20, 10, -8]]
+    b.node(name="wall", mesh=b.mesh([b.primitive(wall, [0, 1, 2, 0, 2, 3],
+                                                 normals=[[0, 0, 1]] * 4)]))
+    return str(b.write_glb(tmp_path / "glass.glb"))
+
+
+def instanced_glass_runs(monkeypatch, scene) -> list:
+    """Record the object names of each run of instances the glass pass draws."""
+    from archwalk.render.instancing import GpuInstanceGroup
+
+    runs = []
+    original = GpuInstanceGroup.set_order
+
+    def spy(group, members):
+        runs.append([scene.objects[group.items[k].object_index].name for k in members])
+        return original(group, members)
+
+    monkeypatch.setattr(GpuInstanceGroup, "set_order", spy)
+    return runs
+
+
+@pytest.mark.parametrize("eye, target, order, opaque_draws", [
+    # from +z: back to front C, red, then B and A in one instanced draw; ground and wall
+    ([0.3, 1.2, 6.0], [0.0, 1.0, -3.0], [["C"], ["B", "A"]], 2),
+    # from between the wall and C, looking at +z: A, B in one draw, red, then C; the ground
+    ([-0.2, 1.2, -6.0], [0.0, 1.0, 0.0], [["A", "B"], ["C"]], 1)])
+def test_instanced_glass_blends_back_to_front_like_expanded(ctx, tmp_path, monkeypatch, eye,
+                                                            target, order, opaque_draws):
+    scene = load_scene(glass_file(tmp_path), NO_CACHE)
+    (group,) = scene.instance_groups
+    assert group.count == 3
+    cam = Camera.look_at(eye, target)
+    flat = render(ctx, expanded(scene), cam)
+    runs = instanced_glass_runs(monkeypatch, scene)
+    inst = render(ctx, scene, cam)
+    assert runs == order
+    assert_same_images(inst, flat, f"instanced_glass_{order[0][0]}")
+    # the three copies uploaded once (4 quads of 88 bytes and 2 x 3 instance rows) against 6
+    assert (inst[4], flat[4]) == (4 * 88 + 2 * 3 * 68, 6 * 88)
+    # glass: 3 draws against the 4 panes one by one
+    assert flat[3].draw_calls == opaque_draws + 4
+    assert inst[3].draw_calls == opaque_draws + 3
+    assert inst[3].triangles == flat[3].triangles

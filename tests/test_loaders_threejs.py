@@ -281,17 +281,19 @@ def test_hidden_objects_and_lines(tmp_path):
     assert any("Line objects are not drawn" in w for w in raw.warnings)
 
 
-def test_instanced_mesh_is_baked(tmp_path):
+def test_instanced_mesh_gives_one_tagged_primitive_per_instance(tmp_path):
     inst = np.concatenate([column_major(translation(0, 0, 0)), column_major(translation(5, 0, 0)),
                            column_major(translation(9, 9, 9))])
     obj = mesh("chairs", "g", "m", matrix=translation(0, 1, 0), type="InstancedMesh", count=2,
                instanceMatrix={"type": "Float32Array", "itemSize": 16, "array": inst.tolist()})
     raw = threejs.read(write(tmp_path, scene([obj], [geometry("g", TRI_POS)],
                                              [material("m")])), None)
-    prim = raw.objects[0].primitives[0]
-    np.testing.assert_allclose(prim.positions, [[0, 1, 0], [1, 1, 0], [0, 2, 0],
-                                                [5, 1, 0], [6, 1, 0], [5, 2, 0]])
-    np.testing.assert_array_equal(prim.indices, [[0, 1, 2], [3, 4, 5]])
+    first, second = raw.objects[0].primitives      # count 2: the third matrix is unused
+    np.testing.assert_allclose(first.positions, [[0, 1, 0], [1, 1, 0], [0, 2, 0]])
+    np.testing.assert_allclose(second.positions, [[5, 1, 0], [6, 1, 0], [5, 2, 0]])
+    np.testing.assert_array_equal(second.indices, [[0, 1, 2]])
+    assert first.instance_key == second.instance_key is not None
+    np.testing.assert_allclose(second.instance_world, translation(5, 1, 0))
 
 
 def test_interleaved_attribute(tmp_path):

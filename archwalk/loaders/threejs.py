@@ -7,8 +7,10 @@ format 3.2) go to `archwalk.loaders.threejs_legacy`; other JSON is refused.
 
 * The object tree (``object``, ``children``) with each ``matrix`` (16 numbers, column-major).
   Every ``Mesh`` becomes one `RawObject` named by its ``name`` (else its geometry's name, else
-  ``object_<k>``), made unique with ``.1``, ``.2``...; an ``InstancedMesh`` bakes every
-  instance (``instanceMatrix``) into its primitives; named non-mesh objects (groups, cameras,
+  ``object_<k>``), made unique with ``.1``, ``.2``...; an ``InstancedMesh`` gives one primitive
+  per instance (``instanceMatrix``) and part, each tagged with ``RawPrimitive.instance_key`` and
+  its world matrix as glTF's ``EXT_mesh_gpu_instancing`` copies are, so the normaliser makes them
+  an `archwalk.scene.InstanceGroup` (drawn instanced); named non-mesh objects (groups, cameras,
   a ``spawn`` marker; not the root ``Scene``) are kept without primitives, for their
   ``world_transform``.  Objects with ``visible: false`` (and their children) are kept but not
   drawn.  Lines, points and sprites are skipped with a warning.
@@ -33,6 +35,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -127,6 +130,7 @@ class _Reader:
         self._images: dict[str, tuple[Texture | None, str]] = {}
         self._geometries: dict[str, LocalGeometry | None] = {}
         self._default: int | None = None
+        self._instanced_meshes = 0     # numbers the InstancedMeshes: their instance keys
         self.geometry_specs = self._by_uuid("geometries")
         self.texture_specs = self._by_uuid("textures")
         self.image_specs = self._by_uuid("images")
@@ -384,9 +388,21 @@ class _Reader:
         else:
             parts = [(0, n_index, material)]
         prims = []
-        for start, count, mat_uuid in parts:
-            prim = self._primitive(geometry, start, count, mat_uuid, worlds)
-            if prim is not None:
+        copies = len(worlds) > 1
+        if copies:
+            self._instanced_meshes += 1
+        for part, (start, count, mat_uuid) in enumerate(parts):
+            local = self._local_part(geometry, start, count, mat_uuid)
+            if local is None or not len(worlds):
+                continue
+            if not copies:
+                prims.append(_placed(local, worlds))
+                continue
+            # one primitive per instance, tagged: the renderer draws them instanced
+            for world_k in worlds:
+                prim = _placed(local, world_k[None])
+                prim.instance_key = ("InstancedMesh", self._instanced_meshes, part)
+                prim.instance_world = world_k
                 prims.append(prim)
         return prims, geo_name
 
@@ -406,31 +422,49 @@ class _Reader:
             mats = mats[:count]
         return mats.reshape(-1, 4, 4).transpose(0, 2, 1)  # each one column-major
 
-    def _primitive(self, geo: LocalGeometry, start: int, count: int, mat_uuid,
-                   worlds: np.ndarray) -> RawPrimitive | None:
+    def _local_part(self, geo: LocalGeometry, start: int, count: int, mat_uuid):
+        """The triangles [start, start + count) of ``geo``'s index list with their own
+        vertices, in the geometry's local frame, as a `_LocalPart`; None when there are none."""
         mat_index, uv_matrix, back_side = self._material_for(mat_uuid)
         if geo.index is not None:
             flat = geo.index[start:start + count]
         else:
             flat = np.arange(start, min(start + count, len(geo.positions)), dtype=np.uint32)
         flat = flat[: len(flat) - len(flat) % 3]
-        if not len(flat) or not len(worlds):
+        if not len(flat):
             return None
         indices = np.ascontiguousarray(flat.reshape(-1, 3), dtype=np.uint32)
         indices, positions, normals, uvs = compact_vertices(indices, geo.positions, geo.normals,
                                                             geo.uvs)
-        # BackSide: three.js draws the back faces lit from behind; reversing the winding and
-        # the normals gives the same picture with front faces.
-        out_pos, out_n, indices = transform_geometry(positions, normals, indices, worlds,
-                                                     flip=back_side)
-        if out_n is not None and back_side:
-            out_n = -out_n
-        out_uv = None
         if uvs is not None:
-            uv = rows_times(uvs, uv_matrix[:2, :2]) + uv_matrix[:2, 2]
-            out_uv = np.tile(uv.astype(np.float32), (len(worlds), 1))
-        return RawPrimitive(positions=out_pos, indices=indices, material=mat_index,
-                            normals=out_n, uvs=out_uv)
+            uvs = (rows_times(uvs, uv_matrix[:2, :2]) + uv_matrix[:2, 2]).astype(np.float32)
+        return _LocalPart(positions, normals, indices, uvs, mat_index, back_side)
+
+
+@dataclass
+class _LocalPart:
+    """One material's triangles of a geometry, in its local frame (file units)."""
+
+    positions: np.ndarray          # (N, 3)
+    normals: np.ndarray | None     # (N, 3)
+    indices: np.ndarray            # (M, 3) uint32
+    uvs: np.ndarray | None         # (N, 2) float32, glTF convention
+    material: int                  # index into the reader's materials
+    back_side: bool                # three.js BackSide: winding and normals reversed
+
+
+def _placed(local: _LocalPart, worlds: np.ndarray) -> RawPrimitive:
+    """``local`` placed by each of ``worlds`` ((K, 4, 4), file units), the K copies in one
+    primitive."""
+    # BackSide: three.js draws the back faces lit from behind; reversing the winding and
+    # the normals gives the same picture with front faces.
+    out_pos, out_n, indices = transform_geometry(local.positions, local.normals, local.indices,
+                                                 worlds, flip=local.back_side)
+    if out_n is not None and local.back_side:
+        out_n = -out_n
+    out_uv = None if local.uvs is None else np.tile(local.uvs, (len(worlds), 1))
+    return RawPrimitive(positions=out_pos, indices=indices, material=local.material,
+                        normals=out_n, uvs=out_uv)
 
 
 def _uv_matrix(texture: dict) -> np.ndarray:

@@ -19,6 +19,7 @@ the estates and stopped at 32-40 % of the triangles when asked for 6-25 %.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -97,7 +98,10 @@ def drawable_primitives(scene):
 
 def cluster_order(positions: np.ndarray, triangles: np.ndarray, cell_m: float = CELL_M):
     """(order, starts): the triangles sorted by the grid cell of their centroid, and where
-    each cell's run starts (plus the end).  ``positions`` (N, 3) metres, ``triangles`` (T, 3)."""
+    each cell's run starts (plus the end).  ``positions`` (N, 3) metres, ``triangles`` (T, 3);
+    an infinite ``cell_m`` keeps them all in one cluster, in their own order."""
+    if not math.isfinite(cell_m):
+        return np.arange(len(triangles)), np.array([0, len(triangles)])
     centroid = positions[triangles].mean(axis=1, dtype=np.float64)
     cell = np.floor((centroid - centroid.min(axis=0)) / cell_m).astype(np.int64)
     dims = cell.max(axis=0) + 1
@@ -142,15 +146,26 @@ def build_scene_lod(scene, fractions=LEVEL_FRACTIONS, cell_m: float = CELL_M,
     an empty `SceneLod` without it).  About 1.3 s per million triangles on one core of the
     2-core machine."""
     acc = _Accumulator(len(fractions) + 1)   # + the sloppy level
-    # members of instance groups are drawn whole through their group (render.instancing)
-    grouped = {id(scene.objects[o].primitives[p]) for g in scene.instance_groups
-               for o, p in g.members}
+    sources, copies = instance_sources(scene)
     big = [(draw_index, prim) for draw_index, prim in enumerate(drawable_primitives(scene))
-           if prim.triangle_count >= min_triangles and id(prim) not in grouped]
+           if prim.triangle_count >= min_triangles and id(prim) not in copies]
     mo = _simplifier() if big else None
     for draw_index, prim in big:
-        _add_primitive(mo, acc, draw_index, prim, fractions, cell_m)
+        # an instance group's source is one cluster: each instance picks one level for the
+        # whole mesh (render.lod.instance_levels_for_view), so every level is one index range
+        _add_primitive(mo, acc, draw_index, prim, fractions,
+                       math.inf if id(prim) in sources else cell_m)
     return acc.result()
+
+
+def instance_sources(scene) -> tuple[set, set]:
+    """(ids of the instance groups' sources (member 0), ids of their other members): the
+    copies get no levels, since the renderer draws them from their source's ranges."""
+    sources, copies = set(), set()
+    for group in scene.instance_groups:
+        for k, (o, p) in enumerate(group.members):
+            (copies if k else sources).add(id(scene.objects[o].primitives[p]))
+    return sources, copies
 
 
 def _add_primitive(mo, acc, draw_index, prim, fractions, cell_m) -> None:

@@ -36,6 +36,18 @@ def set_uniforms(program, values: dict) -> None:
             program[name].value = value
 
 
+def scene_ready_for_draws(frame, programs) -> bool:
+    """Whether ``frame`` has a GPU scene with vertices to draw; if so, the frame's common
+    uniforms (`Frame.common_uniforms`) are written to each of ``programs`` ({key: program})."""
+    scene = frame.gpu_scene
+    if scene is None or scene.vbo is None:
+        return False
+    common = frame.common_uniforms()
+    for program in programs.values():
+        set_uniforms(program, common)
+    return True
+
+
 class CameraHistory:
     """The previous frame's camera (a deep copy) and size (pixels): motion blur's input.  The
     renderer owns one and calls `remember` after each frame; `rewind` undoes that before the

@@ -4,8 +4,8 @@ range per primitive, textures, and per-object / per-primitive bounds for culling
 Why merged buffers: a single vertex array per program means no rebinding between draws; the
 object id travels as a per-draw uniform, so the id buffer still names every object.
 
-Instancing (`archwalk.render.instancing`): of each `Scene.instance_groups` group that is not
-glass, only the source primitive's vertices and indices are uploaded; every member keeps its
+Instancing (`archwalk.render.instancing`): of each `Scene.instance_groups` group, only the
+source primitive's vertices and indices are uploaded; every member keeps its
 DrawItem (``draws`` stays one item per drawn primitive, in scene order) with ``instanced`` set
 to its `GpuInstanceGroup`, the source's index range and its own box.  Passes draw those items
 through their group (``instance_groups``), never one by one.  `expand_instances` gives a group's
@@ -179,7 +179,8 @@ class GpuScene:
 
     def _instanced_members(self, scene: Scene) -> dict:
         """{(object, primitive index): (group number, member k)} of the groups drawn
-        instanced: not glass, members alike in material, size and uvs."""
+        instanced: members alike in material, size and uvs (glass too: the glass pass keeps
+        its back-to-front order, `archwalk.render.passes.glass.draw_in_order`)."""
         out = {}
         for g, group in enumerate(scene.instance_groups):
             try:
@@ -187,8 +188,7 @@ class GpuScene:
             except IndexError:
                 continue
             p0 = prims[0]
-            material = p0.material if 0 <= p0.material < len(self.materials) else 0
-            if self.materials[material].alpha_mode == AlphaMode.BLEND or p0.triangle_count == 0:
+            if p0.triangle_count == 0:
                 continue
             if any(p.material != p0.material or p.triangle_count != p0.triangle_count
                    or len(p.positions) == 0 or (p.uvs is None) != (p0.uvs is None)
@@ -267,8 +267,8 @@ class GpuScene:
     def expand_instances(self, draw_indices) -> None:
         """Give every member of the groups holding ``draw_indices`` geometry of its own
         (appended to the buffers; the source keeps its range), so that those primitives can be
-        rewritten (`archwalk.render.moving_parts`).  Levels of detail never cover instanced
-        members, so theirs stay valid."""
+        rewritten (`archwalk.render.moving_parts`).  Levels of detail cover only a group's
+        source (`archwalk.lod.build`), whose index range stays: they stay valid."""
         groups = {id(self.draws[i].instanced): self.draws[i].instanced for i in draw_indices
                   if self.draws[i].instanced is not None}
         if not groups or self.vbo is None:

@@ -12,14 +12,31 @@ casters outside the view) and ``visible`` (the members a draw picks: in the view
 occluded for the G-buffer, reaching the near shadow map's window for that map; rewritten only
 when that set changes).  The G-buffer culls per instance: the frustum by each
 instance's box, occlusion by its object (its member DrawItem goes through
-`archwalk.render.occlusion.draw_visible`'s two phases like any other item).  Levels of detail do not apply: instances are drawn at full detail.  Groups are never made for BLEND materials (glass is sorted back to
-front per object), and a member that `archwalk.render.moving_parts` moves is taken out of its
-group first (`GpuScene.expand_instances`).
+`archwalk.render.occlusion.draw_visible`'s two phases like any other item).
+
+Levels of detail (`archwalk.render.lod`): a group's source has one LOD cluster, the whole mesh
+(`archwalk.lod.build`), so each of its levels is one index range.  On a G-buffer frame with
+levels each instance takes the coarsest level whose error, times its scale, projects below
+``render.lod_pixel_error`` pixels at its box's nearest distance
+(`archwalk.render.lod.instance_levels_for_view`), and the group is drawn with one instanced
+draw per level in use, each from an instance buffer of its own (``level <l>``: GL 3.3 has no
+base instance, so the rows of one level cannot be picked out of a shared buffer); frames
+writing object ids draw full detail.  Shadow maps take each instance's level by its error in
+texels (`archwalk.render.lod.instance_levels_for_texels`).
+
+Glass (BLEND) groups are not in ``frame.instanced_draws``: the renderer puts each of their
+instances in the frustum among the other glass items and sorts them all back to front as it
+sorts expanded copies; the glass pass (`archwalk.render.passes.glass.draw_in_order`) draws each run of consecutive members
+of one group as one instanced draw with their rows in that order, which blends exactly as the
+expanded copies one after the other.  A member that `archwalk.render.moving_parts` moves is
+taken out of its group first (`GpuScene.expand_instances`).
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from archwalk.render.lod import group_level_range
 
 INSTANCE_DTYPE = np.dtype([("model", "<f4", 16), ("object", "<u4")])
 INSTANCE_FORMAT = "16f u /i"     # moderngl: a mat4 and a uint per instance
@@ -45,11 +62,16 @@ class GpuInstanceGroup:
         self.transforms = np.asarray(transforms, np.float64)
         self.object_indices = np.array([d.object_index for d in self.items], np.int64)
         self.rows = instance_rows(self.transforms, self.object_indices + 1)
+        # (K,) each instance's uniform scale (its matrix is a rotation times it): LOD errors
+        self.scales = np.cbrt(np.abs(np.linalg.det(self.transforms[:, :3, :3])))
         self.in_frustum = np.ones(self.count, bool)   # this frame's (`visible_groups`)
         self.all = self.ctx.buffer(self.rows.tobytes())
         self.visible = self.ctx.buffer(reserve=max(1, self.rows.nbytes))
         self.visible_count = 0
         self._visible_mask = None
+        # {"level <l>": [buffer, mask, count]}: the instances drawn at LOD level l, made when
+        # a frame first draws some at that level
+        self._level_rows: dict[str, list] = {}
         self._vaos: dict = {}
 
     @property
@@ -62,7 +84,8 @@ class GpuInstanceGroup:
 
     @property
     def buffer_bytes(self) -> int:
-        return int(self.all.size + self.visible.size)
+        return int(self.all.size + self.visible.size
+                   + sum(entry[0].size for entry in self._level_rows.values()))
 
     def boxes(self) -> tuple[np.ndarray, np.ndarray]:
         """(K, 3) lo, hi: each member's box, scene frame, metres."""
@@ -80,36 +103,75 @@ class GpuInstanceGroup:
             self.visible_count = int(len(chosen))
         return self.visible_count
 
-    def vertex_array(self, gpu_scene, program, textured: bool, which: str):
+    def set_order(self, members: np.ndarray) -> int:
+        """Put the members ``members`` ((n,) indices into ``items``) in the ``visible`` buffer
+        in that order (the order the instances are drawn, and blended, in); their count."""
+        chosen = self.rows[np.asarray(members, np.int64)]
+        if len(chosen):
+            self.visible.write(chosen.tobytes())
+        self._visible_mask = None         # no mask gives this content: `set_visible` rewrites
+        self.visible_count = int(len(chosen))
+        return self.visible_count
+
+    def set_level(self, level: int, mask: np.ndarray) -> tuple[str, int]:
+        """Put the members where ``mask`` (K,) is True in LOD level ``level``'s instance
+        buffer; (its name for `vertex_array` and `render`, their count)."""
+        which = f"level {level}"
+        if which not in self._level_rows:
+            self._level_rows[which] = [self.ctx.buffer(reserve=max(1, self.rows.nbytes)), None, 0]
+        entry = self._level_rows[which]
+        mask = np.asarray(mask, bool)
+        if entry[1] is None or not np.array_equal(mask, entry[1]):
+            chosen = self.rows[mask]
+            if len(chosen):
+                entry[0].write(chosen.tobytes())
+            entry[1], entry[2] = mask.copy(), int(len(chosen))
+        return which, entry[2]
+
+    def _instance_buffer(self, which: str):
+        return self._level_rows[which][0] if which.startswith("level ") else getattr(self, which)
+
+    def vertex_array(self, gpu_scene, program, textured: bool, which: str, index_buffer=None):
         """The (cached) vertex array of the scene's buffers plus instance buffer ``which``
-        ("all" or "visible") for ``program``."""
-        key = (id(program), textured, which)
+        ("all", "visible" or a `set_level` name) for ``program``; ``index_buffer``: another
+        one over the same vertices (the levels of detail's), default the scene's."""
+        key = (id(program), textured, which, id(index_buffer))
         if key not in self._vaos:
             content = gpu_scene.vertex_content(textured)
-            content.append((getattr(self, which), INSTANCE_FORMAT) + INSTANCE_ATTRIBUTES)
-            vao = self.ctx.vertex_array(program, content, index_buffer=gpu_scene.ibo,
+            content.append((self._instance_buffer(which), INSTANCE_FORMAT) + INSTANCE_ATTRIBUTES)
+            indices = gpu_scene.ibo if index_buffer is None else index_buffer
+            vao = self.ctx.vertex_array(program, content, index_buffer=indices,
                                         index_element_size=4, skip_errors=True)
-            self._vaos[key] = (vao, program)
+            self._vaos[key] = (vao, program, index_buffer)
         return self._vaos[key][0]
 
-    def render(self, vao, which: str = "visible") -> int:
-        """Draw the instances of ``which`` with ``vao``; the number drawn."""
-        n = self.count if which == "all" else self.visible_count
+    def render(self, vao, which: str = "visible", first: int | None = None,
+               count: int | None = None) -> int:
+        """Draw the instances of ``which`` with ``vao``, indices [first, first + count)
+        (default: the source's); the number of instances drawn."""
+        if which == "all":
+            n = self.count
+        elif which == "visible":
+            n = self.visible_count
+        else:
+            n = self._level_rows[which][2]
         if n:
-            vao.render(self.ctx.TRIANGLES, vertices=self.source.count, first=self.source.first,
-                       instances=n)
+            vao.render(self.ctx.TRIANGLES,
+                       vertices=self.source.count if count is None else count,
+                       first=self.source.first if first is None else first, instances=n)
         return n
 
     def release_vertex_arrays(self) -> None:
         """Drop the cached vertex arrays (the scene's buffers were replaced)."""
-        for vao, _ in self._vaos.values():
+        for vao, *_ in self._vaos.values():
             vao.release()
         self._vaos = {}
 
     def release(self) -> None:
         self.release_vertex_arrays()
-        for buf in (self.all, self.visible):
+        for buf in [self.all, self.visible] + [e[0] for e in self._level_rows.values()]:
             buf.release()
+        self._level_rows = {}
 
 
 def visible_groups(gpu_scene, clip_from_scene) -> list[GpuInstanceGroup]:
@@ -135,20 +197,18 @@ def instanced_items(groups) -> list:
 
 
 def draw_instanced(ctx, frame, programs, material_uniforms, program_key=None,
-                   members=None) -> None:
+                   members=None, levels_of=None) -> None:
     """Draw ``frame.instanced_draws``, one instanced draw per group, of its instances in the
     frustum — and, with ``members`` (DrawItems), only those (the G-buffer's occlusion
     phases) — with the programs and per-material uniforms of
     `archwalk.render.passes.gbuffer`'s ``draw_scene_items``; ``u_instanced`` is 1 only during
-    these draws."""
-    from archwalk.render.frame import set_uniforms
+    these draws.  ``levels_of(group)``: (K,) LOD level per instance, or None for full detail
+    (then one instanced draw per level in use)."""
+    from archwalk.render.frame import scene_ready_for_draws
 
-    scene = frame.gpu_scene
-    if scene is None or scene.vbo is None or not frame.instanced_draws:
+    if not frame.instanced_draws or not scene_ready_for_draws(frame, programs):
         return
-    common = frame.common_uniforms()
-    for program in programs.values():
-        set_uniforms(program, common)
+    scene = frame.gpu_scene
     chosen = None if members is None else {id(d) for d in members}
     if chosen is not None and not chosen:
         return
@@ -156,32 +216,63 @@ def draw_instanced(ctx, frame, programs, material_uniforms, program_key=None,
         mask = group.in_frustum
         if chosen is not None:
             mask = mask & np.fromiter((id(d) in chosen for d in group.items), bool, group.count)
-        if not group.set_visible(mask):
+        levels = levels_of(group) if levels_of is not None else None
+        if levels is None:
+            if group.set_visible(mask):
+                draw_group(ctx, frame, scene, group, programs, material_uniforms, program_key,
+                            [("visible", None)])
             continue
-        item = group.source
-        material = scene.materials[item.material_index]
-        program = programs[program_key(material) if program_key else material.textured]
-        if material.double_sided:
-            ctx.disable(ctx.CULL_FACE)
-        else:
-            ctx.enable(ctx.CULL_FACE)
-            ctx.cull_face = "back"
-        material.bind_textures(program)
-        set_uniforms(program, material_uniforms(item, material))
-        set_uniforms(program, {"u_instanced": 1})
-        drawn = group.render(group.vertex_array(scene, program, material.textured, "visible"))
-        set_uniforms(program, {"u_instanced": 0})
-        frame.draw_calls += 1
-        frame.triangles += item.triangles * drawn
-        frame.textured_draw_calls += 1 if material.textured else 0
+        draws = []
+        for level in np.unique(levels[mask]):
+            which, n = group.set_level(int(level), mask & (levels == level))
+            if n:
+                draws.append((which, group_level_range(scene.lod, group, int(level))))
+        draw_group(ctx, frame, scene, group, programs, material_uniforms, program_key, draws)
     ctx.disable(ctx.CULL_FACE)
 
 
-def draw_instanced_casters(ctx, frame, gpu_scene, programs, mvp: bytes, window=None) -> None:
+def draw_group(ctx, frame, scene, group, programs, material_uniforms, program_key,
+                draws) -> None:
+    """Draw ``group``'s instances of each (instance buffer name, LOD range or None for the
+    source's full range) of ``draws``."""
+    from archwalk.render.frame import set_uniforms
+
+    if not draws:
+        return
+    item = group.source
+    material = scene.materials[item.material_index]
+    program = programs[program_key(material) if program_key else material.textured]
+    if material.double_sided:
+        ctx.disable(ctx.CULL_FACE)
+    else:
+        ctx.enable(ctx.CULL_FACE)
+        ctx.cull_face = "back"
+    material.bind_textures(program)
+    set_uniforms(program, material_uniforms(item, material))
+    set_uniforms(program, {"u_instanced": 1})
+    for which, lod_range in draws:
+        if lod_range is None:
+            vao = group.vertex_array(scene, program, material.textured, which)
+            drawn = group.render(vao, which)
+            frame.triangles += item.triangles * drawn
+        else:
+            in_level_buffer, first, count = lod_range
+            vao = group.vertex_array(scene, program, material.textured, which,
+                                     scene.lod.ibo if in_level_buffer else None)
+            drawn = group.render(vao, which, first, count)
+            frame.triangles += (count // 3) * drawn
+        frame.draw_calls += 1
+        frame.textured_draw_calls += 1 if material.textured else 0
+    set_uniforms(program, {"u_instanced": 0})
+
+
+def draw_instanced_casters(ctx, frame, gpu_scene, programs, mvp: bytes, window=None,
+                           levels_of=None) -> None:
     """Draw the instances of the groups that cast shadows (OPAQUE, and MASK that keeps some
     fragments) into the bound shadow map: ``programs`` are the shadow pass's {textured MASK:
     program}, ``mvp`` its light matrix; ``window(lo, hi)`` -> (K,) bool picks the instances
-    whose boxes reach the map (the near map), None = all of them."""
+    whose boxes reach the map (the near map), None = all of them; ``levels_of(group)``: (K,)
+    LOD level per instance or None (full detail: one draw of the group)."""
     from archwalk.scene import AlphaMode
 
     for group in gpu_scene.instance_groups:
@@ -197,13 +288,27 @@ def draw_instanced_casters(ctx, frame, gpu_scene, programs, mvp: bytes, window=N
             program["u_base_texture"].value = 0
             program["u_base_alpha"].value = float(m.base_color[3])
             program["u_alpha_cutoff"].value = float(m.alpha_cutoff)
-        which = "all"
-        if window is not None:
-            which = "visible"
-            if not group.set_visible(window(*group.boxes())):
-                continue
+        levels = levels_of(group) if levels_of is not None else None
         program["u_instanced"].value = 1
-        drawn = group.render(group.vertex_array(gpu_scene, program, masked, which), which)
+        if levels is None:
+            which = "all"
+            if window is not None:
+                which = "visible"
+                if not group.set_visible(window(*group.boxes())):
+                    program["u_instanced"].value = 0
+                    continue
+            drawn = group.render(group.vertex_array(gpu_scene, program, masked, which), which)
+            frame.shadow_draw_calls += 1
+            frame.shadow_triangles += group.source.triangles * drawn
+        else:
+            shown = np.ones(group.count, bool) if window is None else window(*group.boxes())
+            for level in np.unique(levels[shown]):
+                which, n = group.set_level(int(level), shown & (levels == level))
+                in_level_buffer, first, count = group_level_range(gpu_scene.lod, group,
+                                                                  int(level))
+                vao = group.vertex_array(gpu_scene, program, masked, which,
+                                         gpu_scene.lod.ibo if in_level_buffer else None)
+                drawn = group.render(vao, which, first, count)
+                frame.shadow_draw_calls += 1
+                frame.shadow_triangles += (count // 3) * drawn
         program["u_instanced"].value = 0
-        frame.shadow_draw_calls += 1
-        frame.shadow_triangles += group.source.triangles * drawn

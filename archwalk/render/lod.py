@@ -56,9 +56,16 @@ class GpuLod:
         self.in_lod_ibo = np.column_stack([np.zeros(len(full), bool), lod.level_first >= 0])
         # (C, L + 1) metres; full detail has none
         self.error_m = np.column_stack([np.zeros(len(full)), lod.level_error_m])
-        # instanced members (render.instancing) are drawn whole through their group: no levels
+        # instanced members (render.instancing) are drawn through their group, whose source
+        # has one cluster (lod.build): each instance takes one of its levels
         self.clusters_of = {id(draws[i]): np.flatnonzero(self.cluster_draw == i)
                             for i in np.unique(self.cluster_draw) if draws[i].instanced is None}
+        self.group_cluster = {}    # {id(GpuInstanceGroup): its source's one cluster}
+        draw_number = {id(d): i for i, d in enumerate(draws)}
+        for group in gpu_scene.instance_groups:
+            own = np.flatnonzero(self.cluster_draw == draw_number[id(group.source)])
+            if len(own) == 1:
+                self.group_cluster[id(group)] = int(own[0])
         self.extra_bytes = 0 if self.ibo is None else int(self.ibo.size)
         # the triangle order and the level rows are on the GPU now: keep only the small arrays
         self.lod = dataclasses.replace(lod, order=lod.order[:0],
@@ -95,8 +102,8 @@ class GpuLod:
             reordered = cluster_ordered_rows(prims, lod)
         for p, draw_index in enumerate(lod.primitive):
             draw = draws[draw_index]
-            if draw.instanced is not None:
-                continue      # no index range of its own (a member) or shared by all members
+            if draw.instanced is not None and draw is not draw.instanced.source:
+                continue      # a member: no index range of its own (its source's is shared)
             data = np.add(reordered[p], draw.base_vertex, dtype=np.uint32, casting="unsafe")
             self.scene.ibo.write(data, offset=4 * draw.first)
 
@@ -159,6 +166,43 @@ def levels_for_view(gpu_lod: GpuLod, eye_scene_m, fov_y_deg: float, height_px: i
     dist_m = np.maximum(np.linalg.norm(eye - np.clip(eye, lo, hi), axis=1), near_m)
     px_per_m_at_1m = 0.5 * height_px / np.tan(np.radians(fov_y_deg) / 2.0)
     return coarsest_below(gpu_lod.error_m * (px_per_m_at_1m / dist_m)[:, None], threshold_px)
+
+
+def instance_levels_for_view(gpu_lod: GpuLod, group, eye_scene_m, fov_y_deg: float,
+                             height_px: int, near_m: float, threshold_px: float):
+    """(K,) level of each instance of ``group`` (a `render.instancing.GpuInstanceGroup`) for
+    a perspective view from ``eye_scene_m`` (scene frame, metres), or None when its source has
+    no levels: the rule of `levels_for_view` with the instance's own box and its source's error
+    times the instance's scale."""
+    cluster = gpu_lod.group_cluster.get(id(group))
+    if cluster is None:
+        return None
+    lo, hi = group.boxes()
+    eye = np.asarray(eye_scene_m, np.float64)
+    dist_m = np.maximum(np.linalg.norm(eye - np.clip(eye, lo, hi), axis=1), near_m)
+    px_per_m_at_1m = 0.5 * height_px / np.tan(np.radians(fov_y_deg) / 2.0)
+    error_m = gpu_lod.error_m[cluster][None, :] * group.scales[:, None]
+    return coarsest_below(error_m * (px_per_m_at_1m / dist_m)[:, None], threshold_px)
+
+
+def instance_levels_for_texels(gpu_lod: GpuLod, group, texel_m: float,
+                               threshold_texels: float):
+    """(K,) level of each instance of ``group`` for an orthographic map of ``texel_m`` metres
+    a texel (the rule of `levels_for_texels`, its source's error times the instance's scale),
+    or None when its source has no levels."""
+    cluster = gpu_lod.group_cluster.get(id(group))
+    if cluster is None:
+        return None
+    error_m = gpu_lod.error_m[cluster][None, :] * group.scales[:, None]
+    return coarsest_below(error_m / float(texel_m), threshold_texels)
+
+
+def group_level_range(gpu_lod: GpuLod, group, level: int) -> tuple[bool, int, int]:
+    """(in the levels' index buffer, first index, index count) of ``group``'s source at
+    ``level`` (0 = full detail)."""
+    c = gpu_lod.group_cluster[id(group)]
+    return bool(gpu_lod.in_lod_ibo[c, level]), int(gpu_lod.first[c, level]), \
+        int(gpu_lod.count[c, level])
 
 
 def levels_for_texels(gpu_lod: GpuLod, texel_m: float, threshold_texels: float) -> np.ndarray:

@@ -177,13 +177,25 @@ class Renderer:
             outside = boxes_outside_frustum(scene.object_lo[idx], scene.object_hi[idx],
                                             std @ frame.view_rel)
             visible[idx[outside]] = False
-        frame.instanced_draws = visible_groups(
-            scene, std @ frame.view_rel if self.options.frustum_culling else None)
+        groups = visible_groups(scene, std @ frame.view_rel if self.options.frustum_culling
+                                else None)
+        glass = [g for g in groups
+                 if scene.materials[g.source.material_index].alpha_mode == AlphaMode.BLEND]
+        glass_groups = {id(g) for g in glass}
+        frame.instanced_draws = [g for g in groups if id(g) not in glass_groups]
+        # instanced glass goes with the other glass, one item per instance in the frustum, so
+        # that the sort below orders its copies too (the glass pass draws runs of one group's
+        # items as one instanced draw)
+        glass_shown = {id(d) for g in glass for d, shown in zip(g.items, g.in_frustum) if shown}
         opaque, blend = [], []
         for d in scene.draws:
-            if d.instanced is None and visible[d.object_index]:
+            if not visible[d.object_index]:
+                continue
+            if d.instanced is None:
                 m = scene.materials[d.material_index]
                 (blend if m.alpha_mode == AlphaMode.BLEND else opaque).append(d)
+            elif id(d) in glass_shown:
+                blend.append(d)
         # Front to back (nearest point of each primitive's box to the eye), opaque before alpha
         # MASK: early depth then rejects hidden fragments before shading — llvmpipe shades every
         # fragment that passes, and program / state changes cost little next to overdraw.

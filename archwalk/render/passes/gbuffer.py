@@ -21,19 +21,20 @@ Single-sided materials cull back faces; double-sided ones do not and flip the no
 With ``occlusion_culling`` objects hidden behind others are not drawn (`render.occlusion`;
 with levels of detail, clusters one by one).
 With levels of detail attached (`render.lod`) and ``lod_pixel_error`` > 0, distant clusters are
-drawn simplified, and clusters outside the view frustum not at all, except on frames writing
-object ids (picking always sees full detail).
+drawn simplified, and clusters outside the view frustum not at all, and each instance of an
+instance group takes its own level (`render.instancing`), except on frames writing object ids
+(picking always sees full detail).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from archwalk.render.frame import set_uniforms
+from archwalk.render.frame import scene_ready_for_draws, set_uniforms
 from archwalk.render.framegraph import ResourceDesc
 from archwalk.render import occlusion
 from archwalk.render.instancing import draw_instanced, instanced_items
-from archwalk.render.lod import NOT_DRAWN, levels_for_view
+from archwalk.render.lod import NOT_DRAWN, instance_levels_for_view, levels_for_view
 from archwalk.render.projection import boxes_outside_frustum, projection_matrix
 from archwalk.render.passes.base import RenderPass
 from archwalk.render.shaders import build_program
@@ -47,12 +48,9 @@ def draw_scene_items(ctx, frame, programs, items, material_uniforms, program_key
     """Draw ``items`` (DrawItems) with ``programs[program_key(material)]`` (default: the
     material's ``textured``); shared by G-buffer and glass.  ``lod_levels``: (clusters,) level
     per cluster of ``frame.gpu_scene.lod`` (`archwalk.render.lod`), None = full detail."""
-    scene = frame.gpu_scene
-    if scene is None or scene.vbo is None:
+    if not scene_ready_for_draws(frame, programs):
         return
-    common = frame.common_uniforms()
-    for program in programs.values():
-        set_uniforms(program, common)
+    scene = frame.gpu_scene
     cull = None
     for item in items:
         material = scene.materials[item.material_index]
@@ -104,6 +102,24 @@ def view_lod_levels(frame, with_id: bool):
                                 frame.near_m, frame.far_m, reversed_z=False)
         levels[boxes_outside_frustum(*lod.boxes(), std @ frame.view_rel)] = NOT_DRAWN
     return levels
+
+
+def view_instance_levels(frame):
+    """``levels_of(group)``: (K,) LOD level of each instance of an instance group for this
+    frame's view, or None where its source has no levels; each group's computed once a frame
+    (the occlusion phases ask twice).  Only for frames that `view_lod_levels` gives levels."""
+    lod = frame.gpu_scene.lod
+    eye = np.asarray(frame.camera.position_m, np.float64) - frame.gpu_scene.origin_m
+    threshold = float(frame.options.lod_pixel_error)
+    known: dict = {}
+
+    def levels_of(group):
+        if id(group) not in known:
+            known[id(group)] = instance_levels_for_view(lod, group, eye, frame.camera.fov_y_deg,
+                                                        frame.size[1], frame.near_m, threshold)
+        return known[id(group)]
+
+    return levels_of
 
 
 class GBufferPass(RenderPass):
@@ -191,6 +207,7 @@ class GBufferPass(RenderPass):
             program_key, material_uniforms = self._emission_key, self._emission_uniforms
         items = frame.opaque_draws
         levels = view_lod_levels(frame, with_id)
+        levels_of = view_instance_levels(frame) if levels is not None else None
         instanced = frame.instanced_draws
         try:
             if not (frame.options.occlusion_culling
@@ -198,7 +215,8 @@ class GBufferPass(RenderPass):
                     + sum(g.source.triangles * int(g.in_frustum.sum()) for g in instanced)
                     >= occlusion.MIN_TRIANGLES):
                 self.occlusion.reset()
-                draw_instanced(ctx, frame, programs, material_uniforms, program_key)
+                draw_instanced(ctx, frame, programs, material_uniforms, program_key,
+                               levels_of=levels_of)
                 draw_scene_items(ctx, frame, programs, items, material_uniforms,
                                  program_key, levels)
                 return
@@ -212,7 +230,7 @@ class GBufferPass(RenderPass):
 
             def draw(part, part_levels):
                 draw_instanced(ctx, frame, programs, material_uniforms, program_key,
-                               [d for d in part if d.instanced is not None])
+                               [d for d in part if d.instanced is not None], levels_of)
                 draw_scene_items(ctx, frame, programs, [d for d in part if d.instanced is None],
                                  material_uniforms, program_key, part_levels)
 

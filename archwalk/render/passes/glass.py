@@ -1,6 +1,7 @@
 """Glass pass: alpha-BLEND materials drawn forward, before lighting, into ``glass_over``.
 
-Back to front by object distance (the renderer sorts ``frame.blend_draws``), depth-tested
+Back to front by object distance (the renderer sorts ``frame.blend_draws``; instanced glass
+is drawn in that order too, `draw_in_order`), depth-tested
 against the G-buffer depth without writing it, lit by the same sun + sky (inc_sky.glsl).
 Glass shading does not depend on what lies behind it, so the layers are composited over
 nothing: ``glass_over`` (cleared to 0) ends as the layers' premultiplied HDR colour C and their
@@ -22,6 +23,8 @@ from __future__ import annotations
 
 from archwalk.render.framegraph import ResourceDesc
 from archwalk.render.passes.base import RenderPass
+from archwalk.render.frame import scene_ready_for_draws
+from archwalk.render.instancing import draw_group
 from archwalk.render.passes.gbuffer import GL_FRAMEBUFFER_SRGB, draw_scene_items
 from archwalk.render.shaders import build_program
 
@@ -65,9 +68,9 @@ class GlassPass(RenderPass):
                 ctx, "mesh.vert.glsl", "glass.frag.glsl",
                 {"HAS_TEXTURE": 1, "HAS_EMISSIVE_TEXTURE": 1})
         try:
-            draw_scene_items(ctx, frame, self.programs, frame.blend_draws,
-                             lambda item, m: {"u_base_color": m.base_color,
-                                              "u_emissive": m.emissive}, self._program_key)
+            draw_in_order(ctx, frame, self.programs, frame.blend_draws,
+                          lambda item, m: {"u_base_color": m.base_color,
+                                           "u_emissive": m.emissive}, self._program_key)
         finally:
             ctx.disable_direct(GL_FRAMEBUFFER_SRGB)
             ctx.disable(ctx.DEPTH_TEST | ctx.BLEND)
@@ -76,3 +79,30 @@ class GlassPass(RenderPass):
         for program in self.programs.values():
             program.release()
         self.programs = {}
+
+
+def draw_in_order(ctx, frame, programs, items, material_uniforms, program_key=None) -> None:
+    """Draw ``items`` (DrawItems, some of them instance group members) in their order, as
+    ``draw_scene_items`` would draw them expanded: each run of consecutive members of one group
+    is one instanced draw of those instances in that order.
+    GL draws the instances of one draw one after the other, so blending (the glass pass, back
+    to front) sees the same sequence of layers."""
+    if not scene_ready_for_draws(frame, programs):
+        return
+    scene = frame.gpu_scene
+    start = 0
+    while start < len(items):
+        group = items[start].instanced
+        end = start + 1
+        while end < len(items) and items[end].instanced is group:
+            end += 1
+        run = items[start:end]
+        if group is None:
+            draw_scene_items(ctx, frame, programs, run, material_uniforms, program_key)
+        else:
+            member = {id(d): k for k, d in enumerate(group.items)}
+            group.set_order([member[id(d)] for d in run])
+            draw_group(ctx, frame, scene, group, programs, material_uniforms, program_key,
+                       [("visible", None)])
+            ctx.disable(ctx.CULL_FACE)
+        start = end

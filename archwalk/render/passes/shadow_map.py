@@ -14,7 +14,9 @@ on a wide site a second, near one around the visitor.
   near map draws only the casters whose box reaches its window as seen from the sun.  With
   levels of detail (`render.lod`), each cluster is drawn at the coarsest level whose error is
   below ``lod_pixel_error`` texels of the map being drawn (orthographic: the same everywhere),
-  and the near map skips the clusters whose box does not reach its window.
+  and the near map skips the clusters whose box does not reach its window; each instance of an
+  instance group takes the level of its source's error times its scale
+  (`render.lod.instance_levels_for_texels`).
 * **A moving sun**: both maps are drawn on every frame of the move, so they draw only the
   casters that can shade what this frame sees (`render.shadow_receivers`: the view frustum in
   the scene's bounds, less the near window for the whole map), inside a scissor around those
@@ -43,7 +45,8 @@ import numpy as np
 
 from archwalk.render.frame import mat_bytes
 from archwalk.render.instancing import draw_instanced_casters
-from archwalk.render.lod import NOT_DRAWN, caster_ranges, levels_for_texels
+from archwalk.render.lod import (NOT_DRAWN, caster_ranges, instance_levels_for_texels,
+                                 levels_for_texels)
 from archwalk.render.passes.base import RenderPass
 from archwalk.render.shaders import build_program
 from archwalk.render.shadow_fit import ShadowFit, fit_near_window, fit_shadow_box, overlaps_window
@@ -340,7 +343,13 @@ class ShadowMapPass(RenderPass):
             if target is self.whole:
                 self.moving_culled = culled
         lod_ranges = []
-        levels = self._lod_levels(frame, fit, key[4] if target is self.whole else None)
+        key_lod = key[4] if target is self.whole else None
+        levels = self._lod_levels(frame, fit, key_lod)
+        instance_levels = None
+        if levels is not None:      # one level per instance, by its scale (render.lod)
+            threshold = self._lod_threshold(frame, key_lod)
+            instance_levels = lambda group: instance_levels_for_texels(    # noqa: E731
+                scene.lod, group, fit.texel_m, threshold)
         if levels is not None and window is not None:
             # a flattened site's primitive reaches every window: its clusters are tested too
             levels[~window(*scene.lod.boxes())] = NOT_DRAWN
@@ -349,14 +358,16 @@ class ShadowMapPass(RenderPass):
         mvp = mat_bytes(fit.scene_to_clip())
         ctx.scissor = scissor
         try:
-            self._draw_casters(frame, mvp, ranges, lod_ranges, masked, window)
+            self._draw_casters(frame, mvp, ranges, lod_ranges, masked, window, instance_levels)
         finally:
             ctx.scissor = None
 
-    def _draw_casters(self, frame, mvp: bytes, ranges, lod_ranges, masked, window) -> None:
+    def _draw_casters(self, frame, mvp: bytes, ranges, lod_ranges, masked, window,
+                      instance_levels=None) -> None:
         """Draw the casters into the bound map: scene-buffer ``ranges`` and ``lod_ranges``
         ((first, count, triangles)), textured MASK draws ``masked``, and the instances whose
-        boxes pass ``window`` (None: all)."""
+        boxes pass ``window`` (None: all), at ``instance_levels(group)`` ((K,) or None: full
+        detail)."""
         ctx = self.ctx
         scene = frame.gpu_scene
         ctx.enable(ctx.DEPTH_TEST)
@@ -390,7 +401,7 @@ class ShadowMapPass(RenderPass):
                 frame.shadow_triangles += d.triangles
         # instanced casters: all in the still whole map, those reaching its window (near map) or
         # shading this view (the whole map while the sun moves) in the others
-        draw_instanced_casters(ctx, frame, scene, self.programs, mvp, window)
+        draw_instanced_casters(ctx, frame, scene, self.programs, mvp, window, instance_levels)
         ctx.disable(ctx.DEPTH_TEST)
 
     def _moving_fit(self, frame, fit: ShadowFit) -> ShadowFit:
@@ -431,10 +442,15 @@ class ShadowMapPass(RenderPass):
         ``render.lod_pixel_error``, or below the threshold of the map's key's ``key_lod``
         (levels id, threshold) when given), or None for full detail."""
         lod = frame.gpu_scene.lod
-        threshold = float(frame.options.lod_pixel_error if key_lod is None else key_lod[1])
+        threshold = ShadowMapPass._lod_threshold(frame, key_lod)
         if lod is None or threshold <= 0.0:
             return None
         return levels_for_texels(lod, fit.texel_m, threshold)
+
+    @staticmethod
+    def _lod_threshold(frame, key_lod=None) -> float:
+        """The LOD error allowed in a map, texels (`_lod_levels`)."""
+        return float(frame.options.lod_pixel_error if key_lod is None else key_lod[1])
 
     def _casters_in(self, scene, fit: ShadowFit):
         """(merged ranges, textured MASK draws) of the casters reaching ``fit``'s window."""
