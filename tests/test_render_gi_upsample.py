@@ -107,8 +107,8 @@ def _expected(normals, surface):
     return out
 
 
-def _check(name, r, expected, surface):
-    actual = np.where(surface[..., None], r.read_aov("beauty").astype(np.float64), 0.0)
+def _check(name, beauty, expected, surface):
+    actual = np.where(surface[..., None], beauty.astype(np.float64), 0.0)
     err = np.abs(actual - expected).max(axis=-1)
     if err[surface].max() > TOL:
         rows = sorted({int(y) for y in np.nonzero(surface & (err > TOL))[0]})
@@ -133,9 +133,11 @@ def test_the_upsample_keeps_each_plane_s_light_at_a_depth_edge(ctx, fov_deg, sca
         before.position_m = list(EYE + np.array([0.0, 0.05, 0.2]))
         r.render(before, (W, H))
         r.render(camera, (W, H))
+        # read first: an AOV the frame did not keep renders the view again (a still frame)
+        moving = r.read_aov("beauty")
         gi = r.pass_named("gi_irradiance")
         assert gi.scale == scale == low_res_scale((W, H), perspective(fov_deg, W / H, 0.1, 100.0))
-        assert gi.reprojected
+        assert gi.reprojected and gi.full_key is None   # the lighting pass did the upsample
         normals = r.read_aov("normal").astype(np.float64)
         surface = r.read_aov("id") > 0
         assert surface.all()
@@ -149,9 +151,9 @@ def test_the_upsample_keeps_each_plane_s_light_at_a_depth_edge(ctx, fov_deg, sca
         # the two planes' light differs by far more than the tolerance: a blend across fails
         assert np.abs(expected[0] - expected[-1]).max() > 10 * TOL
         kind = "crease" if crease else "edge"
-        _check(f"gi_upsample_{kind}_moving_x{scale}", r, expected, surface)   # the lighting pass's
+        _check(f"gi_upsample_{kind}_moving_x{scale}", moving, expected, surface)  # lighting's
         r.render(camera, (W, H))        # the view again: the upsample pass's full-size image
         assert gi.full_key is not None and gi.full_key == gi.half_key
-        _check(f"gi_upsample_{kind}_still_x{scale}", r, expected, surface)
+        _check(f"gi_upsample_{kind}_still_x{scale}", r.read_aov("beauty"), expected, surface)
     finally:
         r.release()
