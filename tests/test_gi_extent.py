@@ -152,8 +152,9 @@ def test_fused_bounce_is_blend_at_the_hits_projected():
     got = _bounce.bounce(rays, previous, 32, basis)
     radiance = np.zeros((rays.dirs.shape[0], 3))
     radiance[~rays.hit] = rays.sky
+    # the bake's own lookup at its hits: `probes.cage` with visibility rays (gi/visibility.py)
     radiance[rays.hit] = rays.reflected_sun + rays.albedo * blend(
-        previous, *cage(previous, rays.points, rays.normals), rays.normals)
+        previous, *rays.cage(previous), rays.normals)
     y = basis.reshape(3, 32, 9)
     want = np.matmul(y.transpose(0, 2, 1), radiance.reshape(3, 32, 3)) * (4 * np.pi / 32)
     want = want * SH_COSINE[None, :, None]

@@ -7,6 +7,8 @@ with the project's BVH ray caster (`archwalk.walk.raycast.RayCaster`).  Pure num
 * `probes` — the baked representation (a probe grid: L2 SH irradiance + DDGI distance moments)
   and `sample`, the lookup the lighting pass will do.
 * `bake` — filling the probes (progressive, several bounces); `cache` — keeping bakes on disk.
+* `visibility` — the bake's lookup at its rays' hits: `probes.cage` with shadow rays where the
+  distance moments cannot tell whether a probe sees the point (what keeps sealed rooms dark).
 * `extent` — where to bake: the building's box (`bake_bounds`), not the site around it.
 
 Units everywhere: "irradiance" means E / pi, the quantity that a Lambertian surface multiplies

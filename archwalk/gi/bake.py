@@ -9,7 +9,9 @@ times before reaching the shaded point (DDGI's "infinite bounce" by iteration, d
 convergence offline instead of across frames).  A hit outside the grid's box gets the
 hemisphere ambient there (`probes.sample`'s rule), as the renderer shows it.  Each bounce of a
 chunk is one compiled pass (`_bounce.bounce`: lookup at the hits, radiance and SH projection
-fused); the hits' cage weights are computed once for all bounces.
+fused); the hits' cage weights are computed once for all bounces, by `visibility.traced_cage`:
+the moments' weights, with a shadow ray to the probe where the moments cannot tell whether it
+sees the hit (without them light from outside reached sealed rooms, archwalk/gi/visibility.py).
 
 Probes inside solids: a probe whose rays see the back of a triangle (its winding) 25 % of the
 time or more is inside something; it is moved through the closest back face it sees (at most
@@ -31,7 +33,8 @@ import numpy as np
 
 from ._bounce import bounce
 from ._sampling import direct_sun, random_rotations, sphere_fibonacci
-from .probes import ProbeGrid, cage, sh_basis, texel_directions
+from .probes import ProbeGrid, sh_basis, texel_directions
+from .visibility import traced_cage
 
 _INSIDE_FRACTION = 0.25
 _MAX_RELOCATE = 0.45  # spacings
@@ -108,13 +111,18 @@ class _Rays:
         self.reflected_sun = self.albedo * direct_sun(ls.caster, self.points, self.normals, light)
         self.sky = light.environment(self.dirs[~self.hit])
         self.count = n * r + h.size
+        self.caster = ls.caster
+        self.visibility_rays = 0
         self._cage = self._slots = self._miss = None
 
     def cage(self, previous: ProbeGrid):
-        """`probes.cage` of the hits in ``previous``: the probes' geometry is the same for every
-        bounce, so it is computed once."""
+        """`visibility.traced_cage` of the hits in ``previous`` (`probes.cage` with shadow rays
+        where the moments are unsure): the probes' geometry is the same for every bounce, so it
+        is computed once."""
         if self._cage is None:
-            self._cage = cage(previous, self.points, self.normals)
+            index, weight, inside, self.visibility_rays = traced_cage(
+                previous, self.caster, self.points, self.normals)
+            self._cage = index, weight, inside
         return self._cage
 
     def hit_slot(self) -> np.ndarray:
@@ -184,7 +192,8 @@ def bake(light_scene, light, settings: BakeSettings = BakeSettings(), bounds=Non
     (`archwalk.gi.lights.SunSky`) on a grid over ``bounds`` ((lo, hi) scene frame, metres;
     default the scene's bounds; `archwalk.gi.extent.bake_bounds` gives the building's, outside
     which `probes.sample` is the hemisphere ambient).  ``timings``: trace_s (probe rays,
-    relocation, shadow rays) and bounces_s (the rest: distance moments, the rays' SH basis and
+    relocation, shadow rays), visibility_s (the hits' cage lookups and their visibility rays,
+    `visibility.traced_cage`) and bounces_s (the rest: distance moments, the rays' SH basis and
     every bounce, `_bounce.bounce`)."""
     started = time.perf_counter()
     lo, hi = bounds if bounds is not None else light_scene.bounds()
@@ -226,6 +235,13 @@ def bake(light_scene, light, settings: BakeSettings = BakeSettings(), bounds=Non
                      np.zeros((total, 9, 3), np.float32),
                      moments.reshape(total, m, m, 2).astype(np.float32),
                      settings.normal_bias_spacings * spacing, *ambient)
+    visibility_s = 0.0
+    if settings.bounces > 1:   # the hits' lookups, with their visibility rays, for bounce 2 on
+        seen = time.perf_counter()
+        for r in chunks:
+            r.cage(grid)
+            rays_traced += r.visibility_rays
+        visibility_s = time.perf_counter() - seen
     previous = None
     for b in range(settings.bounces):
         sh = [bounce(r, previous, settings.rays_per_probe, y) for r, y in zip(chunks, basis)]
@@ -236,7 +252,8 @@ def bake(light_scene, light, settings: BakeSettings = BakeSettings(), bounds=Non
         report((steps - settings.bounces + b + 1) / steps, f"bounce {b + 1} of {settings.bounces}")
     seconds = time.perf_counter() - started
     return BakeResult(grid, rays_traced, seconds, int(total - active.sum()),
-                      {"trace_s": traced_s, "bounces_s": seconds - traced_s})
+                      {"trace_s": traced_s, "visibility_s": visibility_s,
+                       "bounces_s": seconds - traced_s - visibility_s})
 
 
 def _merge(rays: _Rays, again: _Rays, moved: np.ndarray) -> _Rays:
@@ -264,5 +281,7 @@ def _merge(rays: _Rays, again: _Rays, moved: np.ndarray) -> _Rays:
     miss_rank = np.cumsum(~hit_all) - 1
     merged.sky = cat(rays.sky, again.sky)[miss_rank[perm[~hit_all[perm]]]]
     merged.count = 0
+    merged.caster = rays.caster
+    merged.visibility_rays = 0
     merged._cage = merged._slots = merged._miss = None
     return merged

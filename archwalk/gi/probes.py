@@ -135,6 +135,62 @@ def _inside_weight(g, counts):
     return f
 
 
+@numba.njit(cache=True, inline="always")
+def cell_base(g, counts, base, alpha):
+    """Fill base (3,) int64 with the lower corner of the grid cell around grid coordinates g
+    and alpha (3,) with g's position in it (clamped to [0, 1]: the outermost cell's lookup)."""
+    for a in range(3):
+        b = min(max(int(np.floor(g[a])), 0), max(counts[a] - 2, 0))
+        base[a] = b
+        alpha[a] = min(max(g[a] - b, 0.0), 1.0)
+
+
+@numba.njit(cache=True, inline="always")
+def corner_probe(base, alpha, counts, corner):
+    """(probe index, trilinear weight) of cage corner 0..7 (bit a: +1 along axis a)."""
+    i0 = i1 = i2 = 0
+    tri = 1.0
+    for a in range(3):
+        off = (corner >> a) & 1
+        idx = min(base[a] + off, counts[a] - 1)
+        if a == 0:
+            i0 = idx
+        elif a == 1:
+            i1 = idx
+        else:
+            i2 = idx
+        tri *= alpha[a] if off else 1.0 - alpha[a]
+    return i0 + counts[0] * (i1 + counts[1] * i2), tri
+
+
+@numba.njit(cache=True, inline="always")
+def tap_terms(positions, moments, p, px, py, pz, nx, ny, nz):
+    """(facing weight ((dir . n + 1) / 2)^2 + 0.2, distance, mean, mean-square distance of the
+    probe's moments towards the point) of probe p seen from the lookup point (px, py, pz) with
+    unit normal (nx, ny, nz)."""
+    dx, dy, dz = positions[p, 0] - px, positions[p, 1] - py, positions[p, 2] - pz
+    dist = np.sqrt(dx * dx + dy * dy + dz * dz)
+    if dist > 1e-9:
+        dx, dy, dz = dx / dist, dy / dist, dz / dist
+    facing = (dx * nx + dy * ny + dz * nz + 1.0) * 0.5
+    mean, mean2 = _moments_at(moments, p, -dx, -dy, -dz)
+    return facing * facing + 0.2, dist, mean, mean2
+
+
+@numba.njit(cache=True, inline="always")
+def moment_weight(w, dist, mean, mean2):
+    """Facing weight w times DDGI's Chebyshev visibility (cubed; none when the point is nearer
+    than the mean distance), tiny weights crushed."""
+    if dist > mean:
+        var = abs(mean2 - mean * mean)
+        cheb = var / (var + (dist - mean) * (dist - mean))
+        w *= max(cheb * cheb * cheb, 0.0)
+    w = max(w, 1e-6)
+    if w < 0.2:
+        w *= w * w / 0.04  # crush tiny weights: they are light through walls
+    return w
+
+
 @numba.njit(cache=True, parallel=True)
 def _cage_kernel(points, normals, origin, spacing, counts, positions, active, moments, bias,
                  out_index, out_weight, out_inside):
@@ -155,38 +211,16 @@ def _cage_kernel(points, normals, origin, spacing, counts, positions, active, mo
             continue
         base = np.empty(3, np.int64)
         alpha = np.empty(3)
-        for a in range(3):
-            b = min(max(int(np.floor(g[a])), 0), max(counts[a] - 2, 0))
-            base[a] = b
-            alpha[a] = min(max(g[a] - b, 0.0), 1.0)
+        cell_base(g, counts, base, alpha)
         wsum = 0.0
         for corner in range(8):
-            idx = np.empty(3, np.int64)
-            tri = 1.0
-            for a in range(3):
-                off = (corner >> a) & 1
-                idx[a] = min(base[a] + off, counts[a] - 1)
-                tri *= alpha[a] if off else 1.0 - alpha[a]
-            p = idx[0] + counts[0] * (idx[1] + counts[1] * idx[2])
+            p, tri = corner_probe(base, alpha, counts, corner)
             out_index[i, corner] = p
             out_weight[i, corner] = 0.0
             if not active[p]:
                 continue
-            dx, dy, dz = positions[p, 0] - px, positions[p, 1] - py, positions[p, 2] - pz
-            dist = np.sqrt(dx * dx + dy * dy + dz * dz)
-            if dist > 1e-9:
-                dx, dy, dz = dx / dist, dy / dist, dz / dist
-            facing = (dx * nx + dy * ny + dz * nz + 1.0) * 0.5
-            w = facing * facing + 0.2
-            mean, mean2 = _moments_at(moments, p, -dx, -dy, -dz)
-            if dist > mean:
-                var = abs(mean2 - mean * mean)
-                cheb = var / (var + (dist - mean) * (dist - mean))
-                w *= max(cheb * cheb * cheb, 0.0)
-            w = max(w, 1e-6)
-            if w < 0.2:
-                w *= w * w / 0.04  # crush tiny weights: they are light through walls
-            w *= tri
+            w, dist, mean, mean2 = tap_terms(positions, moments, p, px, py, pz, nx, ny, nz)
+            w = moment_weight(w, dist, mean, mean2) * tri
             out_weight[i, corner] = w
             wsum += w
         for corner in range(8):
