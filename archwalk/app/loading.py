@@ -233,9 +233,13 @@ def _walking(scene, settings, replayer):
     from archwalk.app.walker import make_controller
     from archwalk.walk.door_caster import walk_caster
 
+    from archwalk.app.heap import release_free_heap
+
     caster = walk_caster(scene, settings.walk)  # door leaves swing unless door_opening is "off"
+    release_free_heap()     # the build's temporaries: freed, not yet given back
     controller = make_controller(scene, settings, replayer, caster=caster)
     caster.cast(np.zeros(3), np.array([0.0, -1.0, 0.0]))
+    release_free_heap()     # the spawn search's
     return caster, controller
 
 

@@ -374,6 +374,10 @@ class Viewer(StartupActions, ViewerActions):
         """Render if anything that shows changed, then present the image to the window; a
         still frame with nothing new to show does no GL work.  True when the back buffer was
         drawn (and must be swapped); ``force`` draws it anyway (a screenshot reads it)."""
+        if self.renderer.attach_lod():   # levels made meanwhile: their job's arrays freed now
+            from archwalk.app.heap import release_free_heap
+
+            release_free_heap()
         camera = self.controller.camera(self.settings.render.fov_y_deg)
         key = (_camera_key(camera), size)
         last = self._rendered_key

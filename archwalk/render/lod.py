@@ -68,8 +68,10 @@ class GpuLod:
                 self.group_cluster[id(group)] = int(own[0])
         self.extra_bytes = 0 if self.ibo is None else int(self.ibo.size)
         # the triangle order and the level rows are on the GPU now: keep only the small arrays
-        self.lod = dataclasses.replace(lod, order=lod.order[:0],
-                                       level_indices=lod.level_indices[:0])
+        # (empty arrays of their own: a slice ``[:0]`` is a view that keeps the whole array,
+        # 8 bytes a triangle of the LOD primitives, alive)
+        self.lod = dataclasses.replace(lod, order=_emptied(lod.order),
+                                       level_indices=_emptied(lod.level_indices))
         # cluster boxes (scene frame, m); a moved part's clusters take its draw's new box
         self.lo, self.hi = lod.lo.copy(), lod.hi.copy()
         self._pose_version = gpu_scene.pose_version
@@ -148,6 +150,11 @@ class GpuLod:
         if self.ibo is not None:
             self.ibo.release()
             self.ibo = None
+
+
+def _emptied(array: np.ndarray) -> np.ndarray:
+    """An empty array of ``array``'s dtype and trailing shape that shares no memory with it."""
+    return np.empty((0,) + array.shape[1:], array.dtype)
 
 
 def coarsest_below(error_ratio: np.ndarray, threshold: float) -> np.ndarray:

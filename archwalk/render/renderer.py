@@ -126,15 +126,36 @@ class Renderer:
             if not start:
                 return
             self.lod_job = LodJob(scene.scene)
-        elif self.lod_job.done and scene.lod is None and self.lod_job.result is not None:
-            result, self.lod_job.result = self.lod_job.result, None    # attached once
-            reordered, self.lod_job.reordered = self.lod_job.reordered, None
-            if len(result.lo):       # a scene of small primitives has none
-                try:
-                    scene.lod = GpuLod(scene, result, reordered)
-                except ValueError:   # levels of another scene: keep full detail
-                    return
-                self._last = None
+        elif self._attach_lod():
+            self._last = None
+
+    def _attach_lod(self) -> bool:
+        """Attach the finished job's levels to the GPU scene (once); whether it did."""
+        scene, job = self.gpu_scene, self.lod_job
+        if not (job.done and scene.lod is None and job.result is not None):
+            return False
+        result, job.result = job.result, None    # attached once
+        reordered, job.reordered = job.reordered, None
+        if not len(result.lo):       # a scene of small primitives has none
+            return False
+        try:
+            scene.lod = GpuLod(scene, result, reordered)
+        except ValueError:           # levels of another scene: keep full detail
+            return False
+        return True
+
+    def attach_lod(self) -> bool:
+        """Between frames (a live view, every loop step): attach levels of detail that became
+        ready since the last render, so that their job's arrays (the triangles in cluster
+        order, 12 bytes a triangle of the LOD primitives, and the level rows) are freed now and
+        not at the next render, which a still view may not do for a long while (a 10 M model's
+        collision structure is built meanwhile).  The image shown stays as it is; the next
+        render draws the levels.  True when they were attached by this call."""
+        scene = self.gpu_scene
+        if (scene is None or scene.vbo is None or self.lod_job is None
+                or self.options.lod_pixel_error <= 0.0):
+            return False
+        return self._attach_lod()
 
     def lod_status(self) -> str:
         """One line on the levels of detail (`render.lod.status_text`)."""

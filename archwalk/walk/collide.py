@@ -119,7 +119,9 @@ class RayCollider:
         # Swinging door leaves (`archwalk.walk.door_caster.DoorCaster`), for the controller.
         self.doors = getattr(caster, "doors", None)
         ids = getattr(caster, "object_ids", None)
-        self.object_ids = None if ids is None else np.asarray(ids, dtype=np.int64)
+        # The caster's own (T,) int32 ids, not an int64 copy: 8 bytes a triangle less, and
+        # only the few looked up per query are widened (`_objects`).
+        self.object_ids = None if ids is None else np.asarray(ids)
         self.sweep_resolution = int(sweep_resolution)
         self.min_normal_y = math.cos(math.radians(max_slope_deg)) - 1e-9
 
@@ -127,7 +129,8 @@ class RayCollider:
         tri = np.asarray(tri, dtype=np.int64)
         if self.object_ids is None:
             return np.full(tri.shape, -1, dtype=np.int64)
-        return np.where(tri >= 0, self.object_ids[np.clip(tri, 0, None)], -1)
+        found = self.object_ids[np.clip(tri, 0, None)].astype(np.int64)
+        return np.where(tri >= 0, found, -1)
 
     def contacts(self, a, b, radius):
         tri, q, s, dist = self.caster.capsule_contacts(np.asarray(a, float), np.asarray(b, float),

@@ -22,7 +22,7 @@ import numpy as np
 
 from archwalk.walk.door_motion import DoorSet
 from archwalk.walk.doors import find_leaves, leaf_rows, settle_hinges
-from archwalk.walk.raycast import Hit, ObjectIds, RayCaster, scene_triangles
+from archwalk.walk.raycast import Hit, ObjectIds, RayCaster
 
 
 def walk_caster(scene, options):
@@ -31,17 +31,14 @@ def walk_caster(scene, options):
     ``RayCaster.from_scene(scene)``."""
     if options.door_opening == "off":
         return RayCaster.from_scene(scene)
-    # find_leaves makes the float64 soup only when some name matches, and drops it on return;
-    # the casters are built from the float32 rows of `scene_triangles` (the same rows).
+    # find_leaves makes the float64 soup rows of the candidate objects only (never the whole
+    # scene's); leaf rows are rows of `scene_triangles`, the casters' numbering.
     leaves = find_leaves(scene, options.door_words)
     if not leaves:
         return RayCaster.from_scene(scene)
-    tris, obj_ids = scene_triangles(scene)
-    keep = np.ones(len(tris), bool)
-    keep[leaf_rows(leaves)] = False
-    tris, obj_ids = tris[keep], obj_ids[keep]     # the whole soup is freed before the build
-    static = RayCaster(tris, obj_ids)
-    del tris
+    # every triangle but the leaves', numbered in soup order, built from the primitives'
+    # indexed vertices: no soup of the scene (36 bytes a triangle, twice while it was masked)
+    static = RayCaster.from_scene(scene, leave_out=leaf_rows(leaves))
     settle_hinges(leaves, static)
     return DoorCaster(static, DoorSet(leaves, options, static))
 
@@ -64,8 +61,8 @@ class DoorCaster(ObjectIds):
             [[0], np.cumsum(counts)[:-1]]).astype(np.int64)
         self._object_ids = np.concatenate(
             [np.asarray(static.object_ids)]
-            + [np.full(len(leaf.triangles), leaf.object_index) for leaf in doors.leaves]
-        ).astype(np.int32)
+            + [np.full(len(leaf.triangles), leaf.object_index, np.int32)
+               for leaf in doors.leaves])     # int32 throughout: no int64 copy of every id
         self.skipped_nonfinite = static.skipped_nonfinite
         self.skipped_degenerate = static.skipped_degenerate
 

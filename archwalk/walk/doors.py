@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -142,19 +142,39 @@ def find_leaves(scene, door_words: str = DEFAULT_DOOR_WORDS, soup=None) -> list[
               if named[i] or any(p.material in door_mats for p in obj.primitives)]
     if not wanted:
         return []
-    tris, obj_ids, mat_ids = scene.triangle_soup() if soup is None else soup
     mat_is_door = np.zeros(max(len(scene.materials), 1), bool)
     mat_is_door[sorted(door_mats)] = True
+    # The soup lists objects in order, so an object's rows are one run, from its first row.
+    first_row = np.concatenate([[0], np.cumsum([sum(p.triangle_count for p in obj.primitives)
+                                                for obj in scene.objects])]).astype(np.int64)
     leaves = []
     for index in wanted:
-        # The soup lists objects in order, so an object's rows are one run.
-        lo, hi = np.searchsorted(obj_ids, [index, index + 1])
+        if soup is None:
+            # only this object's rows of the soup: never the whole scene's float64 soup (72
+            # bytes a triangle) for a few doors
+            tris, mat_ids = _object_soup(scene.objects[index])
+            row0 = int(first_row[index])
+        else:
+            tris, mat_ids, row0 = soup[0], soup[2], 0
+        lo, hi = int(first_row[index]) - row0, int(first_row[index + 1]) - row0
         rows = np.arange(lo, hi)
         if not named[index]:
             rows = rows[mat_is_door[np.clip(mat_ids[rows], 0, len(mat_is_door) - 1)]]
         if rows.size:
-            leaves.extend(_object_leaves(scene.objects[index].name, index, tris, rows))
+            found = _object_leaves(scene.objects[index].name, index, tris, rows)
+            leaves.extend(replace(leaf, rows=leaf.rows + row0) for leaf in found)
     return leaves
+
+
+def _object_soup(obj) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of ``Scene.triangle_soup()`` of one object: (vertices float64 (T, 3, 3) scene
+    frame, metres; material index (T,) int32)."""
+    prims = [p for p in obj.primitives if p.triangle_count]
+    if not prims:
+        return np.zeros((0, 3, 3)), np.zeros(0, np.int32)
+    tris = np.concatenate([p.positions[p.indices].astype(np.float64) for p in prims])
+    mats = np.concatenate([np.full(p.triangle_count, p.material, np.int32) for p in prims])
+    return tris, mats
 
 
 def settle_hinges(leaves: list[DoorLeaf], static_caster) -> None:

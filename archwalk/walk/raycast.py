@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from archwalk.scene import Primitive
+
 from . import _batches, _contacts
 from .bvh import build_bvh, build_bvh_indexed
 
@@ -98,7 +100,11 @@ def scene_triangles(scene) -> tuple[np.ndarray, np.ndarray]:
     primitive's positions are (what the loaders produce: the same values as the float64 soup at
     half its memory, 36 bytes a triangle), else float64.  Filled in place, one primitive at a
     time, so no per-primitive copies are concatenated."""
-    prims = [(i, p) for i, p in scene.primitives() if p.triangle_count]
+    return _soup([(i, p) for i, p in scene.primitives() if p.triangle_count])
+
+
+def _soup(prims) -> tuple[np.ndarray, np.ndarray]:
+    """`scene_triangles` of the (object index, primitive) pairs ``prims``, in their order."""
     dtype = (np.float32 if all(p.positions.dtype == np.float32 for _, p in prims)
              else np.float64)
     total = sum(p.triangle_count for _, p in prims)
@@ -153,6 +159,27 @@ def _joined(prims) -> tuple[np.ndarray, np.ndarray]:
         np.minimum(p.indices, max(len(p.positions) - 1, 0)).astype(np.uint32) + np.uint32(o)
         for p, o in zip(prims, offsets[:-1])])
     return np.ascontiguousarray(positions), np.ascontiguousarray(indices)
+
+
+def _without_rows(prims, rows: np.ndarray) -> list:
+    """``prims`` ((object index, primitive) pairs with triangles, in `scene_triangles` order)
+    without the soup rows ``rows`` (sorted): a primitive that loses some gets a copy of its
+    kept indices over the same vertex arrays; one that loses all is dropped."""
+    out = []
+    row = 0
+    for i, p in prims:
+        n = p.triangle_count
+        lo, hi = np.searchsorted(rows, [row, row + n])
+        if hi > lo:
+            keep = np.ones(n, bool)
+            keep[rows[lo:hi] - row] = False
+            if keep.any():
+                out.append((i, Primitive(p.positions, p.normals, p.uvs,
+                                         np.ascontiguousarray(p.indices[keep]), p.material)))
+        else:
+            out.append((i, p))
+        row += n
+    return out
 
 
 class ObjectIds:
@@ -217,14 +244,18 @@ class RayCaster(ObjectIds):
         self._contacts = _contacts.ContactBuffer()
 
     @classmethod
-    def from_scene(cls, scene) -> "RayCaster":
+    def from_scene(cls, scene, leave_out=None) -> "RayCaster":
         """A caster over every triangle of an `archwalk.scene.Scene`, in its scene frame: the
         caster `RayCaster(*scene_triangles(scene))` gives, built from the primitives' indexed
         vertices when they are float32 (a loaded scene's) without that soup of 36 bytes a
-        triangle."""
+        triangle.  ``leave_out``: sorted rows of `scene_triangles` to leave out (door leaves);
+        the caster then numbers the rest in their order, as ``RayCaster(tris[keep],
+        obj_ids[keep])`` would, still without the soup."""
         prims = [(i, p) for i, p in scene.primitives() if p.triangle_count]
+        if leave_out is not None and len(leave_out):
+            prims = _without_rows(prims, np.asarray(leave_out, np.int64))
         if not all(p.positions.dtype == np.float32 for _, p in prims):
-            tris, obj_ids = scene_triangles(scene)
+            tris, obj_ids = _soup(prims)
             return cls(tris, obj_ids)
         count = sum(p.triangle_count for _, p in prims)
         ids = np.empty(count, np.int32)
