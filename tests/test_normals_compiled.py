@@ -213,3 +213,24 @@ def test_compiled_split_refuses_indices_outside_the_vertices():
     bad[3, 1] = -1
     with pytest.raises(ValueError):
         N.compute_normals(pos, bad, compiled=True)
+
+
+def test_the_kernels_acos_is_within_a_few_ulp_of_libms():
+    # the corner angles' polynomial acos (no division, no range branch) on the whole of
+    # [-1, 1], densest near the ends where sqrt(1 - x) carries it; beyond +-1 it clamps
+    from numba import njit
+
+    from archwalk.loaders import _normals_kernel as K
+
+    @njit
+    def acos_all(xs):
+        out = np.empty_like(xs)
+        for i in range(xs.size):
+            out[i] = K._acos(xs[i])
+        return out
+
+    ends = np.logspace(-17, -1, 400)
+    xs = np.concatenate([np.linspace(-1.0, 1.0, 200_001), 1.0 - ends, ends - 1.0, ends, -ends])
+    assert np.max(np.abs(acos_all(xs) - np.arccos(xs))) <= 1.2e-15
+    np.testing.assert_array_equal(acos_all(np.array([1.0, 2.0, -1.0, -2.0])),
+                                  [0.0, 0.0, np.pi, np.pi])

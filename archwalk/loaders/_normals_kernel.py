@@ -1,7 +1,7 @@
 """The compiled (numba) form of `archwalk.loaders.normals`' corner normals and weld: the same
 method as the numpy code there (which stays as the reference and as the path taken when
 compiling would cost more than it saves, see `normals.use_compiled`), with the same vertex
-splitting and normals equal to ~1e-16.
+splitting and normals equal to ~3e-15.
 Every array argument is C-contiguous with the dtypes documented, so each kernel has exactly one
 compiled signature, the one `compile_kernels` compiles (the viewer's warm-up process calls it, so
 that later starts find it in numba's disk cache).
@@ -15,9 +15,10 @@ angle where its face lies cost ~4 cache misses per corner):
 2. faces, in order: each face's unit normal and its corners' angles, written into its corners'
    slots as one 32-byte record (normal, angle);
 3. vertices, in order: each vertex reads its records (contiguous), compares its corners pairwise
-   (valence <= ``max_pairwise``) or groups them by quantised face direction (fan centres),
-   exactly as the numpy code does, and stores per slot the slot of its group's first corner, and
-   in that first slot's record the group's normal;
+   (valence <= ``max_pairwise``; the partner sets first, then one sum per group) or groups them
+   by quantised face direction (fan centres), exactly as the numpy code does, and stores per
+   slot the slot of its group's first corner (in a separate int32 array), and in that first
+   slot's record the group's normal;
 4. corners, in order: a corner that is its group's first gets the next output vertex (so output
    vertices are numbered by their first corner, as in the numpy code), the others take their
    group's.
@@ -34,44 +35,36 @@ import numpy as np
 from numba import njit
 
 
-# fdlibm's acos (e_acos.c, error < 1 ulp; libm's acos costs ~23 ns here, and two of them a
-# face were a third of the corner pass): a rational approximation around 0 and, for |x| >= 0.5,
-# of acos as 2 asin(sqrt((1 - |x|) / 2)).
-_PIO2_HI = 1.57079632679489655800e+00
-_PIO2_LO = 6.12323399573676603587e-17
+# acos(x) = sqrt(1 - x) P(x) on [0, 1], P of degree 17 (a Chebyshev least-squares fit of
+# acos(x) / sqrt(1 - x), which is analytic there, to 40-digit values; within 5 ulp, 9e-16, of
+# the exact acos on [-1, 1], tests/test_normals_compiled.py).  Unlike fdlibm's rational form
+# (one or two divisions, a branch at |x| = 0.5 that a mesh's random angles mispredict) it has
+# no division and one well-predicted branch (x < 0: not for the two smaller angles of a face).
+_ACOS_P = (1.5707963267948966, -0.21460183660241727, 0.08904862253437368, -0.05079281395946,
+           0.033681273928618354, -0.02437415368377773, 0.01867071194026789,
+           -0.014876088587496578, 0.012169439182598269, -0.010061558892498552,
+           0.008188707402711888, -0.006292738981397178, 0.0043240457653709865,
+           -0.0024982306724771856, 0.001134243133533205, -0.00037240633876675134,
+           7.769345398425487e-05, -7.674044968443306e-06)
 _PI = 3.14159265358979311600e+00
-_PS = (1.66666666666666657415e-01, -3.25565818622400915405e-01, 2.01212532134862925881e-01,
-       -4.00555345006794114027e-02, 7.91534994289814532176e-04, 3.47933107596021167570e-05)
-_QS = (-2.40339491173441421878e+00, 2.02094576023350569471e+00, -6.88283971605453293030e-01,
-       7.70381505559019352791e-02)
-
-
-@njit(cache=True, error_model="numpy", nogil=True, inline="always")
-def _acos_ratio(z):
-    p = z * (_PS[0] + z * (_PS[1] + z * (_PS[2] + z * (_PS[3] + z * (_PS[4] + z * _PS[5])))))
-    q = 1.0 + z * (_QS[0] + z * (_QS[1] + z * (_QS[2] + z * _QS[3])))
-    return p / q
 
 
 @njit(cache=True, error_model="numpy", nogil=True, inline="always")
 def _acos(x):
-    """acos(x) in radians for x in [-1, 1], within 1 ulp of libm's."""
-    if x >= 1.0:
-        return 0.0
-    if x <= -1.0:
-        return _PI + 2.0 * _PIO2_LO
-    if abs(x) < 0.5:
-        return _PIO2_HI - (x - (_PIO2_LO - x * _acos_ratio(x * x)))
-    if x < 0.0:
-        z = (1.0 + x) * 0.5
-        s = math.sqrt(z)
-        return _PI - 2.0 * (s + (_acos_ratio(z) * s - _PIO2_LO))
-    z = (1.0 - x) * 0.5
-    s = math.sqrt(z)
-    t = s * 134217729.0          # Veltkamp split: df = s to 26 bits, so df * df is exact
-    df = t - (t - s)
-    c = (z - df * df) / (s + df)
-    return 2.0 * (df + (_acos_ratio(z) * s + c))
+    """acos(x) in radians for x in [-1, 1] (clamped), within 5 ulp (9e-16) of the exact value."""
+    a = min(abs(x), 1.0)
+    c = _ACOS_P
+    # Estrin's scheme: a short dependency chain, so the two angles of a face overlap
+    a2 = a * a
+    a4 = a2 * a2
+    a8 = a4 * a4
+    p = (((c[0] + c[1] * a) + (c[2] + c[3] * a) * a2)
+         + ((c[4] + c[5] * a) + (c[6] + c[7] * a) * a2) * a4) \
+        + ((((c[8] + c[9] * a) + (c[10] + c[11] * a) * a2)
+            + ((c[12] + c[13] * a) + (c[14] + c[15] * a) * a2) * a4)
+           + (c[16] + c[17] * a) * a8) * a8
+    y = math.sqrt(1.0 - a) * p
+    return y if x >= 0.0 else _PI - y
 
 
 @njit(cache=True, error_model="numpy", nogil=True, inline="always")
@@ -107,9 +100,11 @@ def _count_corners(tri, vertex_class, welded, start):
 def _face_records(pos, tri, vertex_class, welded, start, record, slot_of):
     """Pass 2: record[slot] = (face unit normal x, y, z, corner angle in radians) for every
     corner, slot_of[corner] (int32) = its slot; start[v] advances to the end of vertex v's
-    slots.  The normal and the degenerate test are those of `normals.face_normals`; of the
-    three angles the largest (opposite the longest edge, >= 60 degrees) is pi minus the
-    other two, which saves an acos and stays within ~4e-16 rad.  Degenerate faces have a zero
+    slots.  The normal and the degenerate test are those of `normals.face_normals`, bit for
+    bit (c - a is -(a - c) exactly); of the three angles the largest (opposite the longest
+    edge, >= 60 degrees) is pi minus the other two, which saves an acos and stays within
+    ~4e-16 rad, and each other one's cosine divides by one square root of the product of
+    its edges' squared lengths.  Degenerate faces have a zero
     normal, so their angle weighs nothing and is 0.  Returns the number of degenerate
     faces."""
     degenerate = 0
@@ -121,32 +116,30 @@ def _face_records(pos, tri, vertex_class, welded, start, record, slot_of):
         abx, aby, abz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
         bcx, bcy, bcz = pos[c, 0] - pos[b, 0], pos[c, 1] - pos[b, 1], pos[c, 2] - pos[b, 2]
         cax, cay, caz = pos[a, 0] - pos[c, 0], pos[a, 1] - pos[c, 1], pos[a, 2] - pos[c, 2]
-        # face normal from e1 = b - a, e2 = c - a (as np.cross(b - a, c - a))
-        e2x, e2y, e2z = pos[c, 0] - pos[a, 0], pos[c, 1] - pos[a, 1], pos[c, 2] - pos[a, 2]
-        cx = aby * e2z - abz * e2y
-        cy = abz * e2x - abx * e2z
-        cz = abx * e2y - aby * e2x
+        # face normal from e1 = b - a, e2 = c - a = -ca exactly (as np.cross(b - a, c - a))
+        cx = abz * cay - aby * caz
+        cy = abx * caz - abz * cax
+        cz = aby * cax - abx * cay
         length = math.sqrt(cx * cx + cy * cy + cz * cz)
         ab2 = abx * abx + aby * aby + abz * abz
-        scale = ab2 + (e2x * e2x + e2y * e2y + e2z * e2z)
+        ca2 = cax * cax + cay * cay + caz * caz
+        scale = ab2 + ca2
         ux = uy = uz = w0 = w1 = w2 = 0.0
         if length > 1e-12 * scale:
             ux, uy, uz = cx / length, cy / length, cz / length
             bc2 = bcx * bcx + bcy * bcy + bcz * bcz
-            ca2 = cax * cax + cay * cay + caz * caz
-            lab, lbc, lca = math.sqrt(ab2), math.sqrt(bc2), math.sqrt(ca2)
             # the angle at corner k lies between edge k and the reversed edge k-1
             if bc2 >= ca2 and bc2 >= ab2:
-                w1 = _angle(-(bcx * abx + bcy * aby + bcz * abz), lbc * lab)
-                w2 = _angle(-(cax * bcx + cay * bcy + caz * bcz), lca * lbc)
+                w1 = _angle(-(bcx * abx + bcy * aby + bcz * abz), math.sqrt(bc2 * ab2))
+                w2 = _angle(-(cax * bcx + cay * bcy + caz * bcz), math.sqrt(ca2 * bc2))
                 w0 = math.pi - w1 - w2
             elif ca2 >= ab2:
-                w0 = _angle(-(abx * cax + aby * cay + abz * caz), lab * lca)
-                w2 = _angle(-(cax * bcx + cay * bcy + caz * bcz), lca * lbc)
+                w0 = _angle(-(abx * cax + aby * cay + abz * caz), math.sqrt(ab2 * ca2))
+                w2 = _angle(-(cax * bcx + cay * bcy + caz * bcz), math.sqrt(ca2 * bc2))
                 w1 = math.pi - w0 - w2
             else:
-                w0 = _angle(-(abx * cax + aby * cay + abz * caz), lab * lca)
-                w1 = _angle(-(bcx * abx + bcy * aby + bcz * abz), lbc * lab)
+                w0 = _angle(-(abx * cax + aby * cay + abz * caz), math.sqrt(ab2 * ca2))
+                w1 = _angle(-(bcx * abx + bcy * aby + bcz * abz), math.sqrt(bc2 * ab2))
                 w2 = math.pi - w0 - w1
         else:
             degenerate += 1
@@ -163,10 +156,10 @@ def _face_records(pos, tri, vertex_class, welded, start, record, slot_of):
 
 
 @njit(cache=True, error_model="numpy", nogil=True, inline="always")
-def _set_normal(record, s, ax, ay, az, sx, sy, sz):
-    """record[s]'s normal = (ax, ay, az) normalised; where that has no length (a group of
-    degenerate faces) the vertex's smooth sum (sx, sy, sz) normalised, or +Y."""
-    length = math.sqrt(ax * ax + ay * ay + az * az)
+def _set_normal(record, s, ax, ay, az, length, sx, sy, sz):
+    """record[s]'s normal = (ax, ay, az) normalised (length: its length); where that has no
+    length (a group of degenerate faces) the vertex's smooth sum (sx, sy, sz) normalised, or
+    +Y."""
     if not length > 1e-30:
         ax, ay, az = sx, sy, sz
         length = math.sqrt(ax * ax + ay * ay + az * az)
@@ -190,10 +183,11 @@ def _smooth_sum(record, s, k):
 
 
 @njit(cache=True, error_model="numpy", nogil=True, inline="always")
-def _pairwise_vertex(s, k, record, cos_crease, lf, lw, acc, mask):
+def _pairwise_vertex(s, k, record, rep, cos_crease, lf, lw, mask):
     """One vertex of valence k <= 64, slots s..s+k: every corner's normal is the angle-weighted
     sum over the corners whose face normal is within the crease of its own; corners with the
-    same set of such partners share the first one's vertex copy.  lf, acc (64,3), lw, mask
+    same set of such partners share the first one's vertex copy: rep[slot] = the slot of its
+    group's first corner, whose record's normal becomes the group's.  lf (64,3), lw, mask
     (64,) are scratch."""
     for i in range(k):
         lf[i, 0] = record[s + i, 0]
@@ -201,48 +195,48 @@ def _pairwise_vertex(s, k, record, cos_crease, lf, lw, acc, mask):
         lf[i, 2] = record[s + i, 2]
         lw[i] = record[s + i, 3]
         mask[i] = np.uint64(0)
-        acc[i, 0] = 0.0
-        acc[i, 1] = 0.0
-        acc[i, 2] = 0.0
-    # close(i, j) is symmetric: each pair's dot product is computed once; every acc[i] sums
-    # its partners in increasing order, so corners with the same partners get the same sum.
+    # close(i, j) is symmetric: each pair's dot product is computed once, and only the partner
+    # sets are built here (without branches); the sums are made once per group below.
     for i in range(k):
-        for j in range(i, k):
-            d = lf[i, 0] * lf[j, 0] + lf[i, 1] * lf[j, 1] + lf[i, 2] * lf[j, 2]
-            if d > cos_crease:
-                mask[i] |= np.uint64(1) << np.uint64(j)
-                acc[i, 0] += lf[j, 0] * lw[j]
-                acc[i, 1] += lf[j, 1] * lw[j]
-                acc[i, 2] += lf[j, 2] * lw[j]
-                if j != i:
-                    mask[j] |= np.uint64(1) << np.uint64(i)
-                    acc[j, 0] += lf[i, 0] * lw[i]
-                    acc[j, 1] += lf[i, 1] * lw[i]
-                    acc[j, 2] += lf[i, 2] * lw[i]
+        xi, yi, zi = lf[i, 0], lf[i, 1], lf[i, 2]
+        row = mask[i] | (np.uint64(xi * xi + yi * yi + zi * zi > cos_crease) << np.uint64(i))
+        for j in range(i + 1, k):
+            close = np.uint64(xi * lf[j, 0] + yi * lf[j, 1] + zi * lf[j, 2] > cos_crease)
+            row |= close << np.uint64(j)
+            mask[j] |= close << np.uint64(i)
+        mask[i] = row
     smooth_done = False
     sx = sy = sz = 0.0
     for i in range(k):
         j = 0
         while mask[j] != mask[i]:
             j += 1
-        record[s + i, 3] = s + j       # the angle was copied to lw: the field now holds the rep
+        rep[s + i] = s + j
         if j == i:
-            ax, ay, az = acc[i, 0], acc[i, 1], acc[i, 2]
-            if not smooth_done and not math.sqrt(ax * ax + ay * ay + az * az) > 1e-30:
+            # the group's partners in increasing order: the summation order of the numpy code
+            ax = ay = az = 0.0
+            partners = mask[i]
+            for q in range(k):
+                if (partners >> np.uint64(q)) & np.uint64(1):
+                    ax += lf[q, 0] * lw[q]
+                    ay += lf[q, 1] * lw[q]
+                    az += lf[q, 2] * lw[q]
+            length = math.sqrt(ax * ax + ay * ay + az * az)
+            if not smooth_done and not length > 1e-30:
                 # from the scratch copy: earlier groups' normals have overwritten records
                 for q in range(k):
                     sx += lf[q, 0] * lw[q]
                     sy += lf[q, 1] * lw[q]
                     sz += lf[q, 2] * lw[q]
                 smooth_done = True
-            _set_normal(record, s + i, ax, ay, az, sx, sy, sz)
+            _set_normal(record, s + i, ax, ay, az, length, sx, sy, sz)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _fan_vertex(s, k, record):
+def _fan_vertex(s, k, record, rep):
     """One vertex of high valence, slots s..s+k: its corners grouped by face direction rounded
     to 1/40 (about 1.5 degrees; round half to even as np.round), each group sharing one normal
-    and copy."""
+    and copy (rep, the record's normal: as `_pairwise_vertex`)."""
     keys = np.empty(k, dtype=np.int64)
     for i in range(k):
         key = 0
@@ -252,7 +246,7 @@ def _fan_vertex(s, k, record):
     by_key = np.argsort(keys, kind="mergesort")   # stable: a group's first is its lowest slot
     sx, sy, sz = _smooth_sum(record, s, k)
     sums = np.empty((k, 3))
-    rep = np.empty(k, dtype=np.int64)
+    first_of = np.empty(k, dtype=np.int64)
     g0 = 0
     while g0 < k:
         g1 = g0 + 1
@@ -267,13 +261,15 @@ def _fan_vertex(s, k, record):
         first = by_key[g0]
         sums[first, 0], sums[first, 1], sums[first, 2] = ax, ay, az
         for g in range(g0, g1):
-            rep[by_key[g]] = first
+            first_of[by_key[g]] = first
         g0 = g1
-    # the normals and reps overwrite the records only now: the sums above read them
+    # the normals overwrite the records only now: the sums above read them
     for i in range(k):
-        record[s + i, 3] = s + rep[i]
-        if rep[i] == i:
-            _set_normal(record, s + i, sums[i, 0], sums[i, 1], sums[i, 2], sx, sy, sz)
+        rep[s + i] = s + first_of[i]
+        if first_of[i] == i:
+            ax, ay, az = sums[i, 0], sums[i, 1], sums[i, 2]
+            _set_normal(record, s + i, ax, ay, az, math.sqrt(ax * ax + ay * ay + az * az),
+                        sx, sy, sz)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -283,53 +279,55 @@ def split_normals(pos, tri, vertex_class, welded, cos_crease, max_pairwise, work
     an index is outside pos.  ``welded``: vertex i is read as vertex_class[i] (int32 (N,), from
     `weld_classes`; ignored otherwise); max_pairwise <= 64; 3M < 2**31.  ``work`` = (start
     (N,) int64, record (3M,4) float64, corner (3M,) int32, first_vertex (3M,) int64, normal
-    (3M,3) float64), allocated by the caller (numpy asks the kernel for huge pages, which
-    makes first touching them far cheaper than numba's own allocations).  Results:
+    (3M,3) float64, rep (3M,) int32), allocated by the caller (numpy asks the kernel for huge
+    pages, which makes first touching them far cheaper than numba's own allocations).  Results:
     first_vertex[:K] the input vertex of each output vertex, normal[:K] its unit normal,
     corner (as uint32) the output vertex of each corner, numbered in the order of their first
     corners."""
-    start, record, corner, first_vertex, normal = work
+    start, record, corner, first_vertex, normal, rep = work
     if not _count_corners(tri, vertex_class, welded, start):
         return -1, 0
     degenerate = _face_records(pos, tri, vertex_class, welded, start, record, corner)
-    _group_vertices(start, record, cos_crease, max_pairwise)
-    count = _number_corners(tri, vertex_class, welded, corner, record, first_vertex, normal)
+    _group_vertices(start, record, rep, cos_crease, max_pairwise)
+    count = _number_corners(tri, vertex_class, welded, corner, record, rep, first_vertex,
+                            normal)
     return count, degenerate
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _group_vertices(end, record, cos_crease, max_pairwise):
+def _group_vertices(end, record, rep, cos_crease, max_pairwise):
     """Pass 3: every vertex's smoothing groups; end[v] = the end of vertex v's slots (its start
-    is the previous vertex's end).  Each record's angle is replaced by the slot of its group's
-    first corner, whose record's normal becomes the group's normal."""
+    is the previous vertex's end).  rep[slot] (int32) = the slot of its group's first corner,
+    whose record's normal becomes the group's normal (the other records are only read: a
+    separate 4-byte rep, not the angle's field, keeps their cache lines clean and pass 4's
+    reads small)."""
     lf = np.empty((64, 3))
     lw = np.empty(64)
-    acc = np.empty((64, 3))
     mask = np.empty(64, dtype=np.uint64)
     begin = 0
     for v in range(end.shape[0]):
         k = end[v] - begin
         if 0 < k <= max_pairwise:
-            _pairwise_vertex(begin, k, record, cos_crease, lf, lw, acc, mask)
+            _pairwise_vertex(begin, k, record, rep, cos_crease, lf, lw, mask)
         elif k > max_pairwise:
-            _fan_vertex(begin, k, record)
+            _fan_vertex(begin, k, record, rep)
         begin = end[v]
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _number_corners(tri, vertex_class, welded, corner, record, first_vertex, normal):
+def _number_corners(tri, vertex_class, welded, corner, record, rep, first_vertex, normal):
     """Pass 4, in corner order: corner[c] (the slot of corner c) becomes its output vertex;
-    first_vertex, normal as `split_normals`.  A numbered group's first record holds
-    -(its output vertex + 1) where the rep slot was, so one cache line answers both
-    questions.  Returns K."""
+    first_vertex, normal as `split_normals`.  A numbered group's first slot's rep holds
+    -(its output vertex + 1) where its own slot was, so one read answers both questions.
+    Returns K."""
     nc = corner.shape[0]
     flat = tri.reshape(nc)
     count = 0
     for c in range(nc):
         s = corner[c]
-        r = np.int64(record[s, 3])
+        r = rep[s]
         if r == s:
-            record[s, 3] = -(count + 1)
+            rep[s] = -(count + 1)
             v = flat[c]
             first_vertex[count] = vertex_class[v] if welded else v
             normal[count, 0] = record[s, 0]
@@ -338,7 +336,7 @@ def _number_corners(tri, vertex_class, welded, corner, record, first_vertex, nor
             corner[c] = count
             count += 1
         else:
-            corner[c] = -np.int64(record[r, 3]) - 1   # r's corner comes before c: numbered
+            corner[c] = -rep[r] - 1   # r's corner comes before c: numbered
     return count
 
 
@@ -413,7 +411,7 @@ def split_work(n_vertices: int, n_triangles: int) -> tuple:
     """The ``work`` arrays of `split_normals` (uninitialised numpy arrays)."""
     nc = 3 * n_triangles
     return (np.empty(n_vertices, dtype=np.int64), np.empty((nc, 4)), np.empty(nc, dtype=np.int32),
-            np.empty(nc, dtype=np.int64), np.empty((nc, 3)))
+            np.empty(nc, dtype=np.int64), np.empty((nc, 3)), np.empty(nc, dtype=np.int32))
 
 
 def weld_table(n_rows: int) -> np.ndarray:

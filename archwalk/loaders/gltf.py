@@ -48,6 +48,7 @@ from archwalk.loaders.gltf_container import GltfDocument
 from archwalk.loaders.gltf_materials import MaterialReader
 from archwalk.loaders.gltf_mesh import (MAX_INSTANCED_VERTICES, MAX_SCENE_VERTICES,
                                         LocalPrimitive, MeshReader, transform_geometry)
+from archwalk.loaders.normals import prefetch_compiled
 from archwalk.loaders.raw import Progress, RawObject, RawPrimitive, RawScene
 from archwalk.scene import Material
 
@@ -64,6 +65,9 @@ def read(path: str, progress: Progress = None) -> RawScene:
 def _read(path: str, progress: Progress) -> RawScene:
     _report(progress, 0.0, "reading glTF")
     doc = GltfDocument(path, _read_file(path))
+    # numba's import and the normals kernels' load, where the normaliser will want them, run
+    # beside the reading of the accessors
+    prefetch_compiled(triangles_without_normals(doc.json))
     _report(progress, 0.05, "reading materials")
     materials_reader = MaterialReader(doc)
     materials = materials_reader.read_all()
@@ -118,6 +122,26 @@ def _read(path: str, progress: Progress) -> RawScene:
     _report(progress, 1.0, "glTF read")
     return RawScene(objects=objects, materials=materials, format="gltf", native_units="m",
                     native_up="y", warnings=doc.warnings, dependencies=doc.dependencies)
+
+
+def triangles_without_normals(gltf_json) -> int:
+    """About how many triangles the meshes of a parsed glTF (its JSON) have without a NORMAL
+    attribute, each mesh counted once, from its accessors' counts; 0 where the JSON is
+    malformed (the reader reports that, this estimate only decides `prefetch_compiled`)."""
+    try:
+        accessors = gltf_json.get("accessors", [])
+        total = 0
+        for mesh in gltf_json.get("meshes", []):
+            for prim in mesh.get("primitives", []):
+                attributes = prim.get("attributes", {})
+                mode = prim.get("mode", 4)
+                if "NORMAL" in attributes or mode not in (4, 5, 6):
+                    continue
+                count = int(accessors[prim.get("indices", attributes.get("POSITION"))]["count"])
+                total += count // 3 if mode == 4 else max(0, count - 2)
+        return total
+    except (AttributeError, KeyError, IndexError, TypeError, ValueError, OverflowError):
+        return 0
 
 
 def _check_scene_size(doc: GltfDocument, accessors: AccessorReader, meshes: MeshReader,

@@ -26,17 +26,21 @@ their own corners get the vertex's plain angle-weighted normal, or +Y if that is
 normal is ever NaN.
 
 Two implementations of the corner pass and of `weld` give the same result (normals equal to
-~1e-16, identical vertex splitting): the vectorised numpy code below, which is the reference, and
+~3e-15, identical vertex splitting): the vectorised numpy code below, which is the reference, and
 the numba kernels of `archwalk.loaders._normals_kernel` (about 13x faster).  The kernels cost a
 fixed ~1.1 s to import numba and load them from numba's disk cache, and 8-15 s to compile on
 a cold cache (2-core machine, idle to busy), so `use_compiled` takes them only where that pays: from
 ``COMPILED_MIN_TRIANGLES`` triangles needing normals when they are cached (or already loaded in
 this process: from ``COMPILED_LOADED_MIN_TRIANGLES``), from ``COMPILED_COLD_MIN_TRIANGLES`` when
 they would have to compile first.  The viewer's warm-up process compiles them on a first start,
-so later starts take the compiled path.
+so later starts take the compiled path.  The glTF reader starts that fixed cost on a thread
+as soon as it has parsed the file's JSON (`prefetch_compiled`), so that it runs beside the
+reading of the accessors.
 """
 
 from __future__ import annotations
+
+import threading
 
 import numpy as np
 
@@ -62,12 +66,68 @@ def _kernel_module():
     return kernels
 
 
+_prefetch_lock = threading.Lock()
+_prefetch_thread: threading.Thread | None = None
+
+
+def prefetch_compiled(triangles: int) -> threading.Thread | None:
+    """Start numba's import and the kernels' load (from numba's disk cache; compiling them
+    only where `use_compiled` would) on a background thread, for a model about to be read
+    whose meshes have about ``triangles`` triangles without normals: ~1.1 s that then overlap
+    the reading instead of following it (`use_compiled` waits for the thread).  Returns the
+    thread, or None where `use_compiled` would not take the kernels (judged, as there, without
+    importing numba), where they are loaded already or a prefetch is still running."""
+    global _prefetch_thread
+    if triangles < COMPILED_MIN_TRIANGLES:
+        return None
+    if triangles < COMPILED_COLD_MIN_TRIANGLES and not _cache_index_seen():
+        return None
+    import sys
+
+    with _prefetch_lock:
+        if _prefetch_thread is not None and _prefetch_thread.is_alive():
+            return None
+        kernel_module = sys.modules.get("archwalk.loaders._normals_kernel")
+        split = getattr(kernel_module, "split_normals", None)   # None while half imported
+        if split is not None and split.signatures:
+            return None
+        # not a daemon: interpreter shutdown (an input error found while reading) waits for
+        # the import instead of tearing it down half done
+        _prefetch_thread = threading.Thread(target=_load_kernels, args=(triangles,),
+                                            name="archwalk-numba-prefetch")
+        _prefetch_thread.start()
+        return _prefetch_thread
+
+
+def _load_kernels(triangles: int) -> None:
+    """`prefetch_compiled`'s thread: import the kernels and load them where cached (or where
+    even compiling them pays, from ``COMPILED_COLD_MIN_TRIANGLES``)."""
+    kernels = _kernel_module()
+    if kernels is None:
+        return
+    if triangles < COMPILED_COLD_MIN_TRIANGLES and not kernels.kernels_cached():
+        return
+    try:
+        kernels.compile_kernels()
+    except Exception:  # noqa: BLE001 - the first real call meets the same problem and reports it
+        pass
+
+
+def _wait_for_prefetch() -> None:
+    """Let a running `prefetch_compiled` thread finish: until then the kernel module may be in
+    ``sys.modules`` half imported."""
+    thread = _prefetch_thread
+    if thread is not None and thread is not threading.current_thread():
+        thread.join()
+
+
 def use_compiled(triangles: int) -> bool:
     """Whether `compute_normals` / `weld_and_compute_normals` should use the compiled kernels
     for a scene with ``triangles`` triangles that need normals (thresholds in the module
     docstring).  Imports numba only for models big enough to possibly take that path."""
     if triangles < COMPILED_LOADED_MIN_TRIANGLES:
         return False
+    _wait_for_prefetch()
     import sys
 
     kernel_module = sys.modules.get("archwalk.loaders._normals_kernel")
@@ -270,9 +330,10 @@ class SplitWorkspace:
             self._size = (max(n_vertices, self._size[0]), max(n_triangles, self._size[1]))
             self._arrays = None   # the old arrays go before the new ones are made
             self._arrays = kernels.split_work(*self._size)
-        start, record, corner, first_vertex, normal = self._arrays
+        start, record, corner, first_vertex, normal, rep = self._arrays
         nc = 3 * n_triangles
-        return start[:n_vertices], record[:nc], corner[:nc], first_vertex[:nc], normal[:nc]
+        return (start[:n_vertices], record[:nc], corner[:nc], first_vertex[:nc], normal[:nc],
+                rep[:nc])
 
 
 def _split_compiled(kernels, pos, tri, cos_crease: float, vertex_class, workspace=None):
