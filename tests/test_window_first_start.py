@@ -103,7 +103,8 @@ def test_live_run_reports_first_frame_and_walk_ready_times(xvfb_display, subproc
                             text=True, timeout=TIMEOUT_S)
     assert result.returncode == 0, result.stderr
     stats = json.loads([ln for ln in result.stdout.splitlines() if ln.startswith("{")][-1])
-    assert 0.0 < stats["first_frame_s"] <= stats["walk_ready_s"] < TIMEOUT_S
+    assert 0.0 < stats["scene_read_s"] < stats["first_frame_s"]
+    assert stats["first_frame_s"] <= stats["walk_ready_s"] < TIMEOUT_S
     assert stats["camera"]["mode"] == "walk" and stats["startup_error"] == ""
 
 

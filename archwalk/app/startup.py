@@ -12,8 +12,10 @@ the visitor is put at the spawn pose and walking switches on.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import os
 import sys
+import threading
 import time
 
 from archwalk.app.stats import LoopStats
@@ -22,6 +24,15 @@ from archwalk.walk.input import FrameInput
 _IMPORTED_S = time.perf_counter()
 PREPARING_WAIT_S = 0.1   # while collision is prepared: the status line needs no faster redraw
 STATUS_COLOUR = (1.0, 0.93, 0.55, 1.0)   # the status line's text (RGBA 0..1): warm yellow
+# The first frame waits at most this long for levels of detail being read from the cache
+# (`Renderer.wait_for_cached_lod`): a full-detail frame of a 10 M triangle model takes longer
+# on a software rasteriser, and a small model's levels are read in milliseconds.
+FIRST_FRAME_LOD_WAIT_S = 3.0
+# Imported on a thread while the model is read (`prefetch_ui_modules`): ImGui's extension
+# module alone takes 0.2-0.4 s, otherwise spent on the window's thread before the first frame.
+# Third-party only, so the thread never holds the import lock of an archwalk module that the
+# reading thread may need.
+PREFETCHED_MODULES = ("imgui_bundle", "imgui_bundle.imgui", "imgui_bundle.implot")
 
 
 class StartupActions:
@@ -34,6 +45,17 @@ class StartupActions:
     def walkable(self) -> bool:
         """Whether collision is ready and the visitor can walk (before: look only)."""
         return self.caster is not None
+
+    def _first_frame_levels(self) -> None:
+        """Before the first frame: wait for levels of detail read from the cache
+        (`Renderer.wait_for_cached_lod`); once attached, their job's arrays are freed."""
+        gpu_scene = self.renderer.gpu_scene
+        if gpu_scene is None or gpu_scene.lod is not None:
+            return
+        if self.renderer.wait_for_cached_lod(FIRST_FRAME_LOD_WAIT_S):
+            from archwalk.app.heap import release_free_heap
+
+            release_free_heap()
 
     def _start_collision(self) -> None:
         from archwalk.app.loading import start_collision
@@ -192,6 +214,22 @@ def draw_message(imgui, window_w: int, window_h: int, text: str) -> str | None:
         answer = "close"
     imgui.end()
     return answer
+
+
+def prefetch_ui_modules() -> threading.Thread:
+    """Start importing `PREFETCHED_MODULES` on a daemon thread (the interpreter lock is free
+    while the model file is read); an import that fails there is left for the window's thread
+    to raise as usual."""
+    def run():
+        for name in PREFETCHED_MODULES:
+            try:
+                importlib.import_module(name)
+            except Exception:  # noqa: BLE001 - the window's own import reports it
+                return
+
+    thread = threading.Thread(target=run, name="archwalk-prefetch", daemon=True)
+    thread.start()
+    return thread
 
 
 def process_age_s() -> float:

@@ -138,10 +138,12 @@ class Viewer(StartupActions, ViewerActions):
         # Collision (the caster, the spawn search) is prepared in the background once the
         # window shows the model: a look-only view from outside until then.
         self.caster = self.collision_job = self.caster_job = None
-        self.controller = preview_controller(scene, settings)
+        self.controller = None
         self.first_frame_s = self.walk_ready_s = None    # process age at those moments
         try:
             self._open_window()
+            # after the window: its view is found while the scene's buffers fill (GpuScene)
+            self.controller = preview_controller(scene, settings)
             self._init_sun()
             self._start_collision()
         except BaseException:
@@ -181,8 +183,8 @@ class Viewer(StartupActions, ViewerActions):
         self.window = GlfwWindow(self._title(), v.width, v.height, vsync=v.vsync,
                                  fullscreen=v.fullscreen)
         self.surface = GlfwSurface(self.window)
-        self.renderer = Renderer(self.surface.ctx, self.settings.render)
-        self.renderer.set_scene(self.scene, live=True)
+        self.renderer = Renderer(self.surface.ctx, self.settings.render, scene=self.scene,
+                                 live=True)
         self.collector = InputCollector(self.window.set_cursor_captured)
         if self.run_options.ui:
             from archwalk.app.imgui_gl import ImGuiLayer
@@ -383,6 +385,8 @@ class Viewer(StartupActions, ViewerActions):
         last = self._rendered_key
         if key != last or self._dirty or self._settle or self.renderer.needs_another_frame():
             extra = ("id",) if self.inspect_wanted else ()
+            if self.first_frame_s is None:
+                self._first_frame_levels()
             self.last_frame_stats = self.renderer.render(camera, size, extra_outputs=extra,
                                                          profile=self.profile)
             self.stats.count_rendered()

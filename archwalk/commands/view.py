@@ -143,9 +143,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "rendered, presented, skipped), the screenshots, the camera at the "
                         "start and the end (camera_start, camera: position_m in the file "
                         "frame, yaw_deg, pitch_deg, mode), and the model, panel_visible, "
-                        "load_error and render options at exit; first_frame_s and "
-                        "walk_ready_s: seconds from the process start to the first frame "
-                        "shown and to walking")
+                        "load_error and render options at exit; scene_read_s, first_frame_s "
+                        "and walk_ready_s: seconds from the process start to the model "
+                        "read (from the cache or the file), the first frame shown and "
+                        "walking")
     if parser.epilog:
         parser.epilog = _SCRIPTING_HELP + "\n\n" + parser.epilog
     else:
@@ -261,8 +262,12 @@ def run(args) -> int:
     if args.install_desktop or args.uninstall_desktop:
         return _desktop(args)
     check_display()  # fail in a second, not after loading a large model
+    from archwalk.app.startup import prefetch_ui_modules
+
+    prefetch_ui_modules()   # ImGui imports while the model is read
 
     from archwalk.app.assets import sample_house_path
+    from archwalk.app.startup import process_age_s
     from archwalk.app.viewer import RunOptions, Viewer
 
     path = Path(args.file) if args.file else sample_house_path()
@@ -270,6 +275,7 @@ def run(args) -> int:
     loaded = settings_mod.load()
     settings = settings_from_args(args, loaded)
     scene, error = _scene_or_error(os.fspath(path), args, settings, started_without_terminal(args))
+    scene_read_s = process_age_s()
     panel = args.panel if args.panel is not None else (not args.file or bool(args.panel_open))
     run_options = RunOptions(record_path=args.record, replay_path=args.replay,
                              screenshot_frames=args.screenshot_at, max_frames=args.frames,
@@ -286,6 +292,7 @@ def run(args) -> int:
         summary["panel_visible"] = viewer.panel_visible
         summary["load_error"] = viewer.load_error
         summary["startup_error"] = error
+        summary["scene_read_s"] = scene_read_s
         summary["first_frame_s"] = viewer.first_frame_s
         summary["walk_ready_s"] = viewer.walk_ready_s
         bounce = viewer.bounce.status()          # the last bake: seconds, probes, rays/s

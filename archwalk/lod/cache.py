@@ -91,12 +91,18 @@ def load(key: str) -> SceneLod | None:
     return SceneLod(**fields)
 
 
-def cached_scene_lod(scene, build, use_cache: bool = True) -> tuple[SceneLod, bool]:
+def cached_scene_lod(scene, build, use_cache: bool = True,
+                     looked_up=None) -> tuple[SceneLod, bool]:
     """(levels of ``scene``, whether they came from the cache); ``build(scene)`` makes them
-    when there is no entry (and they are stored)."""
+    when there is no entry (and they are stored).  ``looked_up(found)``, when given, is told
+    as soon as it is known whether the cache has an entry (before it is read or built)."""
     if not use_cache:
+        if looked_up is not None:
+            looked_up(False)
         return build(scene), False
     key = lod_key(scene)
+    if looked_up is not None:
+        looked_up(entry_path(key).is_file())
     lod = load(key)
     if lod is not None:
         return lod, True

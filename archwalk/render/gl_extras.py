@@ -4,6 +4,8 @@
   needs: with it a float32 depth buffer keeps ~7 significant digits of *distance* at any range.
 * ``glTexImage2D`` — to give a moderngl depth texture GL_DEPTH_COMPONENT32F storage (moderngl
   always makes DEPTH_COMPONENT24).
+* ``glMapBufferRange`` / ``glUnmapBuffer`` (`BufferMapper`) — a buffer's memory for a worker
+  thread to fill (`render.gpu_scene`'s background upload).
 
 Function pointers come from ``eglGetProcAddress`` when an EGL context is current, otherwise
 from ``glXGetProcAddressARB``; under glvnd both return dispatch stubs that call into whichever
@@ -45,6 +47,18 @@ def _loader():
         return None
 
 
+def _entry_points(prototypes: dict) -> list | None:
+    """The current context's GL functions named by ``prototypes`` ({name: ctypes CFUNCTYPE}),
+    in that order, or None where the loader or any entry point is missing."""
+    get = _loader()
+    if get is None:
+        return None
+    addresses = [get(name) for name in prototypes]
+    if not all(addresses):
+        return None
+    return [prototype(address) for prototype, address in zip(prototypes.values(), addresses)]
+
+
 class GLExtras:
     """ctypes wrappers bound to the current context.  Build with `load`."""
 
@@ -58,18 +72,12 @@ class GLExtras:
         """The extras for ``ctx`` (which must be current), or None if clip control is missing."""
         if ctx.version_code < 450 and "GL_ARB_clip_control" not in ctx.extensions:
             return None
-        get = _loader()
-        if get is None:
-            return None
-        addresses = [get(n) for n in (b"glClipControl", b"glTexImage2D", b"glBindTexture")]
-        if not all(addresses):
-            return None
-        u = ctypes.c_uint
-        clip = ctypes.CFUNCTYPE(None, u, u)(addresses[0])
-        tex = ctypes.CFUNCTYPE(None, u, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_int,
-                               ctypes.c_int, u, u, ctypes.c_void_p)(addresses[1])
-        bind = ctypes.CFUNCTYPE(None, u, u)(addresses[2])
-        return cls(clip, tex, bind)
+        u, i = ctypes.c_uint, ctypes.c_int
+        functions = _entry_points({
+            b"glClipControl": ctypes.CFUNCTYPE(None, u, u),
+            b"glTexImage2D": ctypes.CFUNCTYPE(None, u, i, i, i, i, i, u, u, ctypes.c_void_p),
+            b"glBindTexture": ctypes.CFUNCTYPE(None, u, u)})
+        return None if functions is None else cls(*functions)
 
     def clip_zero_to_one(self, enabled: bool) -> None:
         """Depth range [0, 1] in clip space (reversed-Z) or back to GL's default [-1, 1]."""
@@ -85,3 +93,45 @@ class GLExtras:
         self._tex_image_2d(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, w, h, 0,
                            GL_DEPTH_COMPONENT, GL_FLOAT, None)
         self._bind_texture(GL_TEXTURE_2D, 0)
+
+
+GL_COPY_WRITE_BUFFER = 0x8F37
+GL_MAP_WRITE_BIT = 0x0002
+
+
+class BufferMapper:
+    """glMapBufferRange / glUnmapBuffer for moderngl buffers, so that a worker thread can fill
+    a buffer's memory while the window's thread goes on with other GL work (it never calls GL
+    itself).  Build with `load`; map and unmap on the context's thread only."""
+
+    def __init__(self, bind, map_range, unmap):
+        self._bind, self._map_range, self._unmap = bind, map_range, unmap
+
+    @classmethod
+    def load(cls) -> "BufferMapper | None":
+        """The mapper for the current context, or None where an entry point is missing."""
+        u, size = ctypes.c_uint, ctypes.c_ssize_t
+        functions = _entry_points({
+            b"glBindBuffer": ctypes.CFUNCTYPE(None, u, u),
+            b"glMapBufferRange": ctypes.CFUNCTYPE(ctypes.c_void_p, u, size, size, u),
+            b"glUnmapBuffer": ctypes.CFUNCTYPE(ctypes.c_ubyte, u)})
+        return None if functions is None else cls(*functions)
+
+    def map_for_writing(self, buffer):
+        """``buffer``'s whole storage as a writable (size,) uint8 numpy array, or None if the
+        driver refuses; valid until `unmap`.  Callers write every byte they later draw."""
+        import numpy as np
+
+        self._bind(GL_COPY_WRITE_BUFFER, buffer.glo)
+        address = self._map_range(GL_COPY_WRITE_BUFFER, 0, buffer.size, GL_MAP_WRITE_BIT)
+        self._bind(GL_COPY_WRITE_BUFFER, 0)
+        if not address:
+            return None
+        return np.ctypeslib.as_array((ctypes.c_ubyte * buffer.size).from_address(address))
+
+    def unmap(self, buffer) -> bool:
+        """Unmap ``buffer``; False if its content was lost meanwhile (GL_FALSE: write it again)."""
+        self._bind(GL_COPY_WRITE_BUFFER, buffer.glo)
+        ok = bool(self._unmap(GL_COPY_WRITE_BUFFER))
+        self._bind(GL_COPY_WRITE_BUFFER, 0)
+        return ok

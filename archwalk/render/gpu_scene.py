@@ -15,7 +15,10 @@ Vertex layout (`archwalk.render.vertex_format`): 16 bytes interleaved, position 
 frame, m) and the normal in octahedral encoding 2 x int16; uvs 2f in a second buffer, made only
 when some primitive has them (its rows for primitives without uvs are never read: their
 materials never sample a texture).  Both are written primitive by primitive into buffers
-reserved at their full size, so the upload holds no whole-scene temporary.
+reserved at their full size, so the upload holds no whole-scene temporary.  A live view's
+upload (``background``) maps the buffers and has a worker thread pack into their memory while
+the window's thread goes on; `finish_upload` (called by everything that draws or writes them)
+waits for it.
 Emission (`Material.emissive_rgb`, its texture) rides along on each material; ``has_emission``
 says whether any opaque or MASK draw gives off light, so frames of scenes without it pay nothing
 for it (the G-buffer's ``emissive`` target is declared only then; glass emits in its own pass).  A material with an emissive texture
@@ -28,17 +31,23 @@ costs CPU time, so there it stays off.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
 
 from archwalk.render.instancing import GpuInstanceGroup
 from archwalk.render.vertex_format import (BYTES_PER_UV, BYTES_PER_VERTEX, UV_FORMAT,
-                                           VERTEX_FORMAT, pack_vertices)
+                                           VERTEX_DTYPE, VERTEX_FORMAT, octahedral_encode,
+                                           pack_vertices)
 from archwalk.scene import AlphaMode, Scene, Texture, point_bounds
 
 GL_SRGB8_ALPHA8 = 0x8C43
 _UPLOAD_ROWS = 1 << 16     # vertices / triangles written per buffer write (~1 MB temporaries)
+# The background fill's rows per step (~6 MB temporaries): each numpy call hands the interpreter
+# lock back and waits for it again, up to a switch interval (5 ms) behind a busy thread, so
+# fewer, larger steps keep it from crawling beside a levels-of-detail build or numba's loader.
+_FILL_ROWS = 1 << 18
 
 
 def _usable(tex) -> bool:
@@ -97,8 +106,13 @@ class DrawItem:
 class GpuScene:
     """GPU copy of ``scene``; everything it creates is freed by `release`."""
 
-    def __init__(self, ctx, scene: Scene, anisotropy: float = 8.0):
+    def __init__(self, ctx, scene: Scene, anisotropy: float = 8.0, background: bool = False):
+        """``background``: fill the geometry buffers on a worker thread (through mapped buffer
+        memory, `_BackgroundFill`) while the caller goes on with other GL work; anything that
+        draws or writes them first waits for it (`finish_upload`).  The bytes are the same
+        either way."""
         self.ctx = ctx
+        self._fill: _BackgroundFill | None = None
         software = "llvmpipe" in str(ctx.info.get("GL_RENDERER", "")).lower()
         self.anisotropy = 1.0 if software else max(1.0, float(anisotropy))
         self.scene = scene
@@ -114,7 +128,7 @@ class GpuScene:
         # map's cache key holds it.
         self.pose_version = 0
         self.lod = None   # archwalk.render.lod.GpuLod once the levels of detail are attached
-        self._upload_geometry(scene)
+        self._upload_geometry(scene, background)
         n = len(scene.objects)
         self.object_lo = np.full((n, 3), np.inf)
         self.object_hi = np.full((n, 3), -np.inf)
@@ -198,8 +212,8 @@ class GpuScene:
                 out[(int(o), int(p))] = (g, k)
         return out
 
-    def _upload_geometry(self, scene: Scene) -> None:
-        placed = []   # (primitive, first vertex)
+    def _upload_geometry(self, scene: Scene, background: bool) -> None:
+        placed: list[_Placed] = []
         base = 0
         first = 0
         any_uv = False
@@ -228,7 +242,8 @@ class GpuScene:
             # min/max of float32 are exact: no float64 copy of the positions needed
             self.draws.append(DrawItem(obj_index, material, first, count, prim.triangle_count,
                                        *point_bounds(prim.positions), base))
-            placed.append((prim, base))
+            placed.append(_Placed(prim.positions, prim.normals, prim.uvs if has_uv else None,
+                                  prim.indices, base, first))
             if member is not None:
                 grouped.setdefault(member[0], {})[0] = self.draws[-1]
             base += n_vert
@@ -239,15 +254,35 @@ class GpuScene:
         self.vbo = self.ctx.buffer(reserve=base * BYTES_PER_VERTEX)
         self.ibo = self.ctx.buffer(reserve=first * 4)
         self.uv_vbo = self.ctx.buffer(reserve=base * BYTES_PER_UV) if any_uv else None
-        index_offset = 0
-        for prim, vertex0 in placed:
-            self._write_vertices(prim, vertex0, prim.positions, prim.normals, with_uvs=True)
-            tris = prim.indices.reshape(-1, 3)
+        if background:
+            self._fill = _BackgroundFill.start(self, placed)
+        if self._fill is None:
+            self._write_placed(placed)
+
+    def _write_placed(self, placed: list["_Placed"]) -> None:
+        """Write ``placed`` into the buffers, here."""
+        for part in placed:
+            vertex0 = part.vertex0
+            self._write_vertices(part, vertex0, part.positions, part.normals, with_uvs=True)
+            tris = part.indices.reshape(-1, 3)
+            index_offset = 4 * part.index0
             for s in range(0, len(tris), _UPLOAD_ROWS):
                 chunk = np.add(tris[s:s + _UPLOAD_ROWS], vertex0, dtype=np.uint32,
                                casting="unsafe")
                 self.ibo.write(chunk, offset=index_offset)
                 index_offset += chunk.nbytes
+
+    @property
+    def uploading(self) -> bool:
+        """Whether a background fill of the buffers is still under way (`finish_upload`)."""
+        return self._fill is not None and not self._fill.done
+
+    def finish_upload(self) -> None:
+        """Wait for a background fill of the geometry buffers and hand them back to GL; a no-op
+        once done (and for a synchronous upload).  Call on the context's thread."""
+        fill, self._fill = self._fill, None
+        if fill is not None:
+            fill.finish(self)
 
     def _make_groups(self, scene: Scene, grouped: dict) -> None:
         """`GpuInstanceGroup`s of {group number: {member k: DrawItem}}; the members' items take
@@ -269,6 +304,7 @@ class GpuScene:
         (appended to the buffers; the source keeps its range), so that those primitives can be
         rewritten (`archwalk.render.moving_parts`).  Levels of detail cover only a group's
         source (`archwalk.lod.build`), whose index range stays: they stay valid."""
+        self.finish_upload()
         groups = {id(self.draws[i].instanced): self.draws[i].instanced for i in draw_indices
                   if self.draws[i].instanced is not None}
         if not groups or self.vbo is None:
@@ -326,6 +362,7 @@ class GpuScene:
     def rewrite_vertices(self, prim, vertex0: int, positions, normals) -> None:
         """Put ``positions`` / ``normals`` ((N, 3), scene frame) in place of ``prim``'s
         vertices, which start at vertex ``vertex0`` of the buffer (moving parts); uvs stay."""
+        self.finish_upload()
         if self.vbo is not None:
             self._write_vertices(prim, vertex0, positions, normals, with_uvs=False)
 
@@ -342,6 +379,7 @@ class GpuScene:
     def vertex_array(self, program, textured: bool, index_buffer=None):
         """The (cached) vertex array binding the scene's buffers to ``program``; None if empty.
         ``index_buffer``: another index buffer over the same vertices (levels of detail)."""
+        self.finish_upload()
         if self.vbo is None:
             return None
         key = id(program) if index_buffer is None else (id(program), id(index_buffer))
@@ -357,6 +395,7 @@ class GpuScene:
 
     def vertex_content(self, textured: bool) -> list:
         """The per-vertex part of a moderngl vertex array's content (uvs when ``textured``)."""
+        self.finish_upload()
         content = [(self.vbo, VERTEX_FORMAT, "in_position", "in_normal")]
         if textured and self.uv_vbo is not None:
             content.append((self.uv_vbo, UV_FORMAT, "in_uv"))
@@ -373,6 +412,7 @@ class GpuScene:
                    + sum(g.buffer_bytes for g in self.instance_groups))
 
     def release(self) -> None:
+        self.finish_upload()      # the worker must stop writing before the buffers go
         if self.lod is not None:
             self.lod.release()
             self.lod = None
@@ -402,3 +442,89 @@ def _indexed_primitives(scene: Scene):
 def _drawn_primitives(scene: Scene) -> list:
     """The primitives with a DrawItem, in ``GpuScene.draws`` order."""
     return [p for _, p in scene.primitives() if p.triangle_count > 0 and len(p.positions) > 0]
+
+
+@dataclass(frozen=True)
+class _Placed:
+    """One primitive's arrays and where they go: vertex ``vertex0`` and index ``index0`` of the
+    buffers (``uvs`` None: it has none).  The arrays are held here, so a fill under way keeps
+    reading them even if the primitive's attributes are replaced meanwhile."""
+
+    positions: np.ndarray
+    normals: np.ndarray
+    uvs: np.ndarray | None
+    indices: np.ndarray
+    vertex0: int
+    index0: int
+
+
+class _BackgroundFill:
+    """The geometry buffers of a `GpuScene` filled by a worker thread: the window's thread maps
+    them (`gl_extras.BufferMapper`), the worker packs vertices and offsets indices straight
+    into that memory — no whole-scene staging copy, no GL call off the context's thread — and
+    `finish` joins it and unmaps them before anything draws them.  numpy's loops release the
+    interpreter lock, so the packing runs beside the window's own start-up work."""
+
+    def __init__(self, mapper, buffers, arrays, placed):
+        self._mapper, self._buffers, self._placed = mapper, buffers, placed
+        self.error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, args=arrays,
+                                        name="archwalk-upload", daemon=True)
+        self._thread.start()
+
+    @classmethod
+    def start(cls, gpu_scene: "GpuScene", placed) -> "_BackgroundFill | None":
+        """Map ``gpu_scene``'s buffers and start filling them; None where mapping is not
+        available (the caller writes them itself)."""
+        from archwalk.render.gl_extras import BufferMapper
+
+        mapper = BufferMapper.load()
+        if mapper is None:
+            return None
+        buffers = [b for b in (gpu_scene.vbo, gpu_scene.ibo, gpu_scene.uv_vbo) if b is not None]
+        arrays = []
+        for buffer in buffers:
+            memory = mapper.map_for_writing(buffer)
+            if memory is None:
+                for mapped in buffers[:len(arrays)]:
+                    mapper.unmap(mapped)
+                return None
+            arrays.append(memory)
+        vertices = arrays[0].view(VERTEX_DTYPE)
+        indices = arrays[1].view(np.uint32)
+        uvs = arrays[2].view(np.float32).reshape(-1, 2) if len(arrays) > 2 else None
+        return cls(mapper, buffers, (vertices, indices, uvs), placed)
+
+    def _run(self, vertices, indices, uvs) -> None:
+        try:
+            for part in self._placed:
+                vertex0, index0, n_vert = part.vertex0, part.index0, len(part.positions)
+                for s in range(0, n_vert, _FILL_ROWS):
+                    e = min(n_vert, s + _FILL_ROWS)
+                    rows = vertices[vertex0 + s:vertex0 + e]
+                    rows["position"] = part.positions[s:e]
+                    rows["normal"] = octahedral_encode(part.normals[s:e])
+                if uvs is not None and part.uvs is not None:
+                    uvs[vertex0:vertex0 + n_vert] = part.uvs
+                flat = part.indices.reshape(-1)
+                for s in range(0, len(flat), 3 * _FILL_ROWS):
+                    chunk = flat[s:s + 3 * _FILL_ROWS]
+                    np.add(chunk, vertex0, out=indices[index0 + s:index0 + s + len(chunk)],
+                           casting="unsafe")
+        except BaseException as exc:  # noqa: BLE001 - raised again on the window's thread
+            self.error = exc
+
+    @property
+    def done(self) -> bool:
+        return not self._thread.is_alive()
+
+    def finish(self, gpu_scene: "GpuScene") -> None:
+        """Join the worker, unmap the buffers; write them here if the fill failed or the
+        driver lost their content (then the worker's error, if any, is raised)."""
+        self._thread.join()
+        intact = all([self._mapper.unmap(b) for b in self._buffers])
+        if self.error is not None or not intact:
+            gpu_scene._write_placed(self._placed)
+        self._placed = []
+        if self.error is not None:
+            raise self.error

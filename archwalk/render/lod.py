@@ -39,6 +39,7 @@ class GpuLod:
         beforehand (off the main thread); else they are made here."""
         self.scene = gpu_scene
         self.lod = lod
+        gpu_scene.finish_upload()     # its index buffer is rewritten below
         draws = gpu_scene.draws
         prims = drawable_primitives(gpu_scene.scene)
         self.cluster_draw = lod.primitive[lod.cluster_primitive]        # (C,) draw index
@@ -240,6 +241,8 @@ class LodJob:
         self.error: str | None = None
         self.seconds = 0.0
         self.from_cache = False
+        self.cache_hit: bool | None = None     # whether the cache holds them, once looked up
+        self._looked_up = threading.Event()
         self._done = threading.Event()
         self._thread = threading.Thread(target=self._run, args=(use_cache,),
                                         name="archwalk-lod", daemon=True)
@@ -249,7 +252,7 @@ class LodJob:
         t0 = time.perf_counter()
         try:
             self.result, self.from_cache = cached_scene_lod(self.scene, build_scene_lod,
-                                                            use_cache)
+                                                            use_cache, self._note_lookup)
             # the gather of every LOD primitive's triangles in cluster order, here and not on
             # the main thread, where attaching the levels would otherwise stall a frame
             prims = drawable_primitives(self.scene)
@@ -263,7 +266,20 @@ class LodJob:
             self.error = "the levels of detail could not be made: full detail is drawn"
         finally:
             self.seconds = time.perf_counter() - t0
+            self._looked_up.set()
             self._done.set()
+
+    def _note_lookup(self, found: bool) -> None:
+        self.cache_hit = bool(found)
+        self._looked_up.set()
+
+    def wait_if_cached(self, timeout_s: float) -> bool:
+        """Wait (at most ``timeout_s`` seconds in all) until done, but only while the levels
+        are being read from the cache, not built; whether they are done."""
+        deadline_s = time.perf_counter() + timeout_s
+        if not self._looked_up.wait(timeout_s) or not self.cache_hit:
+            return self.done
+        return self._done.wait(max(0.0, deadline_s - time.perf_counter()))
 
     @property
     def done(self) -> bool:

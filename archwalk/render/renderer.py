@@ -62,10 +62,18 @@ def albedo_to_srgb8(stored: np.ndarray) -> np.ndarray:
 class Renderer:
     """Owns every GL object it creates; `release` frees them all."""
 
-    def __init__(self, ctx, options: RenderOptions | None = None, pipeline=PIPELINE):
-        """``pipeline``: the pass classes in execution order, each made as ``cls(ctx)``."""
+    def __init__(self, ctx, options: RenderOptions | None = None, pipeline=PIPELINE, *,
+                 scene=None, live: bool = False):
+        """``pipeline``: the pass classes in execution order, each made as ``cls(ctx)``;
+        ``scene`` / ``live``: `set_scene` first, so that a live view's buffers are filled in
+        the background while the passes compile their shaders."""
         self.ctx = ctx
         self.options = options or RenderOptions()
+        self.gpu_scene: GpuScene | None = None
+        self._last: tuple | None = None      # (camera copy, size, reversed_z, near, far, sinks)
+        self.lod_job: LodJob | None = None    # levels of detail in the making (render.lod)
+        if scene is not None:
+            self.set_scene(scene, live=live)
         self._extras = GLExtras.load(ctx)
         self.reversed_z_available = self._extras is not None
         self.graph = FrameGraph(ctx, float_depth=self._float_depth if self._extras else None)
@@ -73,15 +81,12 @@ class Renderer:
             self.graph.add_pass(cls(ctx))
         self._present = FullscreenProgram(ctx, "present.frag.glsl")
         self.camera_history = CameraHistory()     # motion blur's input: the frame before
-        self.gpu_scene: GpuScene | None = None
         self.irradiance: GpuIrradiance | None = None    # baked bounce light (set_irradiance)
-        self._last: tuple | None = None      # (camera copy, size, reversed_z, near, far, sinks)
         self._graph_reversed_z = self._uses_reversed_z()
         self._timer: PassTimer | None = None    # made (and probed) by the first profiled frame
         self.timer_probe = "not probed (no profiled frame yet)"
         self.frame_s: float | None = None     # live view: seconds per frame (advance_time)
         self._last_passes: list = []          # the passes the last frame ran
-        self.lod_job: LodJob | None = None    # levels of detail in the making (render.lod)
 
     def _float_depth(self, texture) -> None:
         if self._uses_reversed_z():
@@ -102,8 +107,8 @@ class Renderer:
     def set_scene(self, scene, live: bool = False) -> None:
         """Upload ``scene`` (releasing the previous one); None clears it.  ``live``: a view
         that will be drawn frame after frame (the viewer), whose levels of detail start being
-        made (or read from the cache) on a thread before the upload, so that a cached set is
-        usually attached by the first frame."""
+        made (or read from the cache) on a thread before the upload, and whose buffers are
+        filled on another (`GpuScene` ``background``) until the first draw needs them."""
         if self.gpu_scene is not None:
             self.gpu_scene.release()
             self.gpu_scene = None
@@ -112,7 +117,8 @@ class Renderer:
         if scene is not None:
             if live and self.options.lod_pixel_error > 0.0:
                 self.lod_job = LodJob(scene)
-            self.gpu_scene = GpuScene(self.ctx, scene, anisotropy=self.options.anisotropy)
+            self.gpu_scene = GpuScene(self.ctx, scene, anisotropy=self.options.anisotropy,
+                                      background=live)
 
     def _update_lod(self, start: bool) -> None:
         """Attach the levels of detail once made; with ``start``, start making them (a
@@ -156,6 +162,17 @@ class Renderer:
                 or self.options.lod_pixel_error <= 0.0):
             return False
         return self._attach_lod()
+
+    def wait_for_cached_lod(self, timeout_s: float) -> bool:
+        """A live view's first frame: when its levels of detail are being read from the cache
+        (not built), wait for them (at most ``timeout_s`` seconds) and attach them, since a
+        full-detail frame of a big model costs more than that read.  Whether they are
+        attached."""
+        if self.lod_job is None or self.gpu_scene is None:
+            return False
+        if self.lod_job.wait_if_cached(timeout_s):
+            self._update_lod(start=False)
+        return self.gpu_scene.lod is not None
 
     def lod_status(self) -> str:
         """One line on the levels of detail (`render.lod.status_text`)."""
