@@ -307,6 +307,38 @@ def test_threejs_instanced_mesh_is_one_group_drawn_like_expanded(ctx, tmp_path):
     assert inst[3].triangles == flat[3].triangles == 2 + 5 * 12
 
 
+def test_threejs_meshes_sharing_a_geometry_are_one_group_drawn_like_expanded(ctx, tmp_path):
+    from test_loaders_threejs import geometry, material, mesh, scene as doc_scene, translation, \
+        write
+
+    box = {"uuid": "box", "type": "BoxGeometry", "width": 1.0, "height": 2.0, "depth": 0.5}
+    quad = [-20, 0, -20, 20, 0, -20, 20, 0, 20, -20, 0, 20]
+    ground_geo = geometry("ground", quad, index=[0, 2, 1, 0, 3, 2], normals=[0, 1, 0] * 4)
+    # three Meshes share the box and its material (moved, turned 90 and 30 degrees); a fourth
+    # shares the box with another material, so it is not one of them
+    placed = [("a", translation(-4.0, 1.0, -1.0), "m"),
+              ("b", translation(-1.5, 1.0, -1.5) @ rot_y(90), "m"),
+              ("c", translation(1.0, 1.0, -1.0) @ rot_y(30), "m"),
+              ("d", translation(4.0, 1.0, -1.0), "red")]
+    doc = doc_scene([mesh("ground", "ground", "m")]
+                    + [mesh(name, "box", mat, matrix) for name, matrix, mat in placed],
+                    [ground_geo, box], [material("m"), material("red", color=0xCC2222)])
+    scene = load_scene(write(tmp_path, doc, "shared.json"), LoadOptions(use_cache=False, units="m"))
+    (group,) = scene.instance_groups
+    assert sorted(scene.objects[o].name for o, _ in group.members) == ["a", "b", "c"]
+    np.testing.assert_allclose(group.transforms[1][:3, :3], rot_y(90)[:3, :3], atol=1e-6)
+    first = scene.objects[group.members[0][0]].primitives[group.members[0][1]]
+    for (o, p), m in zip(group.members, group.transforms):
+        np.testing.assert_allclose(first.positions @ m[:3, :3].T + m[:3, 3],
+                                   scene.objects[o].primitives[p].positions, atol=1e-5)
+    inst, flat = render(ctx, scene), render(ctx, expanded(scene))
+    assert np.count_nonzero(inst[2] > 1) > 500                       # the boxes are in view
+    assert_nearly_same(inst[0], flat[0], "threejs_shared_geometry_beauty")
+    # ground, one instanced draw, the red box; against ground and four boxes
+    assert inst[3].draw_calls == 3 and flat[3].draw_calls == 5
+    assert inst[3].triangles == flat[3].triangles == 2 + 4 * 12
+
+
 def boxes_id(scene) -> int:
     return next(i for i, o in enumerate(scene.objects) if o.name == "boxes") + 1
 

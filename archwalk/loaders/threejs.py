@@ -10,10 +10,11 @@ format 3.2) go to `archwalk.loaders.threejs_legacy`; other JSON is refused.
   ``object_<k>``), made unique with ``.1``, ``.2``...; an ``InstancedMesh`` gives one primitive
   per instance (``instanceMatrix``) and part, each tagged with ``RawPrimitive.instance_key`` and
   its world matrix as glTF's ``EXT_mesh_gpu_instancing`` copies are, so the normaliser makes them
-  an `archwalk.scene.InstanceGroup` (drawn instanced); named non-mesh objects (groups, cameras,
-  a ``spawn`` marker; not the root ``Scene``) are kept without primitives, for their
-  ``world_transform``.  Objects with ``visible: false`` (and their children) are kept but not
-  drawn.  Lines, points and sprites are skipped with a warning.
+  an `archwalk.scene.InstanceGroup` (drawn instanced), and so are the parts of ``Mesh``es that
+  share one geometry and material (as glTF nodes sharing a mesh are); named non-mesh objects
+  (groups, cameras, a ``spawn`` marker; not the root ``Scene``) are kept without primitives,
+  for their ``world_transform``.  Objects with ``visible: false`` (and their children) are
+  kept but not drawn.  Lines, points and sprites are skipped with a warning.
 * Geometries: see `archwalk.loaders.threejs_geometry`.  A mesh with a material array and
   geometry groups gives one primitive per group.
 * Materials (MeshStandard/Physical/Phong/Lambert/Basic...): ``color`` is 0xRRGGBB sRGB,
@@ -396,7 +397,12 @@ class _Reader:
             if local is None or not len(worlds):
                 continue
             if not copies:
-                prims.append(_placed(local, worlds))
+                # Meshes sharing one geometry and material are copies too: the normaliser groups
+                # the keys it meets twice or more and ignores the others
+                prim = _placed(local, worlds)
+                prim.instance_key = ("geometry", obj.get("geometry"), part, str(mat_uuid))
+                prim.instance_world = worlds[0]
+                prims.append(prim)
                 continue
             # one primitive per instance, tagged: the renderer draws them instanced
             for world_k in worlds:
