@@ -387,8 +387,9 @@ def weld_classes(bits, vertex_class, table):
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def degenerate_faces(pos, tri):
-    """The number of faces of tri (M,3) int64 over pos (N,3) float64 whose normal
-    `face_normals_angles` would set to zero (the same test)."""
+    """The number of faces of tri (M,3) int64 over pos (N,3) float64 whose normal the split's
+    face pass (`_face_records`) sets to zero (the same test, for meshes that keep their own
+    normals and so are never split)."""
     count = 0
     for f in range(tri.shape[0]):
         a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
