@@ -1,6 +1,7 @@
 """The viewer's bounce light (`archwalk.app.bounce_light`): a bake in a background process that
 is shown when ready, baked again once a moved sun holds still, dropped when switched off or when
-another model opens, and a failed bake reported in one line and not retried."""
+another model opens, and a failed bake reported in one line and not retried; the process started
+before any model and kept for the next bake; a still view not drawn again while a bake runs."""
 
 from __future__ import annotations
 
@@ -58,8 +59,7 @@ def test_a_bake_arrives_in_the_background_and_equals_one_baked_here(room):
     light = BounceLight()
     options = _options()
     try:
-        assert light.poll(room, options, use_cache=False) == (False, None)   # the sun settles
-        time.sleep(SETTLE_S + 0.05)
+        # A first target bakes at once (only a changed sun waits to settle: the next test).
         assert light.poll(room, options, use_cache=False) == (False, None)
         assert light.status().state == "baking" and light.baking
         grid = _until_changed(light, room, options)
@@ -167,3 +167,108 @@ def test_the_viewer_shows_the_bake_when_ready_and_drops_it_when_switched_off(
         assert v.renderer.irradiance is None and v.panel_state().bounce.state == "off"
         after = v._window_pixels().astype(np.float64)
         assert np.abs(after - before).mean() < 1.0          # the hemisphere ambient again
+
+
+def test_a_worker_started_before_any_scene_bakes_the_first_job_and_the_next(room):
+    """`prestart` starts the bake's process before a model exists; the first `BounceLight`
+    bakes with that very process, and a moved sun's bake goes to it again (no new process)."""
+    from archwalk.app import bounce_light
+
+    bounce_light.prestart()
+    pid = bounce_light._EARLY[0].proc.pid
+    light = BounceLight()
+    try:
+        assert not bounce_light._EARLY and light._spare.proc.pid == pid
+        light.poll(room, _options(), use_cache=False)    # a first target bakes at once
+        assert light.baking and light._bake._proc.pid == pid
+        _until_changed(light, room, _options())
+        moved = _options(sun_azimuth_deg=150.0)
+        t0 = time.perf_counter()
+        light.poll(room, moved, use_cache=False, now_s=t0)
+        light.poll(room, moved, use_cache=False, now_s=t0 + SETTLE_S + 0.01)
+        assert light.baking and light._bake._proc.pid == pid
+        _until_changed(light, room, moved)
+        assert light.shown == target_for(room, moved)
+        # Switched off: the waiting process ends.
+        spare = light._spare
+        light.poll(room, replace(moved, gi=False), use_cache=False)
+        assert light._spare is None and spare.proc.poll() is not None
+    finally:
+        light.close()
+
+
+def test_the_serving_worker_answers_each_job_and_stops_at_a_bad_one(room, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from archwalk.app.loading import _warmup_env
+    from archwalk.gi.cache import read_grid
+    from archwalk.gi.surfaces import scattering_triangles
+    from archwalk.gi.worker import write_job
+
+    triangles, albedo = scattering_triangles(room)
+    jobs = []
+    for i, azimuth in enumerate((180.0, 150.0)):
+        job, out = tmp_path / f"job{i}.npz", tmp_path / f"grid{i}.npz"
+        write_job(job, triangles, albedo, sun_direction(azimuth, 35.0), "low", False)
+        jobs.append(json.dumps([str(job), str(out)]))
+    proc = subprocess.run([sys.executable, "-m", "archwalk.gi.worker", "--serve"],
+                          input="\n".join(jobs + ["not a job"]) + "\n", capture_output=True,
+                          text=True, env=_warmup_env(), timeout=TIMEOUT_S)
+    lines = proc.stdout.splitlines()
+    assert lines[0] == "ready"
+    assert [line.split(" ")[0] for line in lines if not line.startswith("progress")] == \
+        ["ready", "done", "done"]
+    assert proc.returncode == 1
+    assert proc.stderr.strip().splitlines()[-1] == "the viewer sent a job that is not [JOB, OUT]"
+    first, second = read_grid(str(tmp_path / "grid0.npz")), read_grid(str(tmp_path / "grid1.npz"))
+    ls = LightScene.from_scene(room)
+    here = bake(ls, SunSky.from_sun(sun_direction(180.0, 35.0)), settings_for("low"),
+                bake_bounds(ls)).grid
+    assert np.allclose(first.sh, here.sh, rtol=1e-6, atol=1e-7)
+    assert not np.allclose(first.sh, second.sh)       # the second job's own sun
+
+
+@pytest.mark.window
+def test_a_still_view_is_not_drawn_again_while_a_bake_runs(room, xvfb_display, monkeypatch,
+                                                           tmp_path):
+    """The bake starts before the window opens; while it runs a still view with the panel
+    shown is drawn again only when the panel could change (the bake's progress, an input
+    event), not on every loop step (the old loop drew the panel every step)."""
+    from archwalk.app import bounce_light
+    from archwalk.app.viewer import RunOptions, Viewer
+    from archwalk.settings import Settings
+
+    monkeypatch.setenv("DISPLAY", xvfb_display)
+    monkeypatch.setenv("ARCHWALK_CONFIG_DIR", str(tmp_path / "config"))
+    monkeypatch.setenv("ARCHWALK_CACHE_DIR", str(tmp_path / "cache"))
+    # The job is never sent: the bake stays running as long as the test needs.
+    monkeypatch.setattr(bounce_light._Worker, "send", lambda self, job, out: None)
+    baking_at_window = []
+    open_window = Viewer._open_window
+    monkeypatch.setattr(Viewer, "_open_window",
+                        lambda self: (baking_at_window.append(self.bounce.baking),
+                                      open_window(self)))
+    settings = Settings()
+    settings.viewer.width, settings.viewer.height, settings.viewer.vsync = 160, 120, False
+    settings.render = _options(motion_blur=False, auto_exposure="off")
+    run = RunOptions(gamepad=False, panel_visible=True, wait_for_walking=True)
+    with Viewer(room, settings, run, title_name="room") as v:
+        assert baking_at_window == [True]
+        for _ in range(4):                 # the first frames, the panel settling
+            assert v.step()
+        assert v.bounce.baking and v.bounce.status().state == "baking"
+        drawn = v.gl_frames
+        for _ in range(8):
+            assert v.step()
+        assert v.gl_frames == drawn        # nothing changed: nothing drawn
+        v.bounce._bake.fraction = 0.5      # the bake progressed: its bar is drawn again
+        assert v.step()
+        assert v.gl_frames == drawn + 1
+        v.router.on_cursor_pos(20.0, 20.0)  # the mouse over the panel: drawn
+        assert v.step()
+        assert v.gl_frames == drawn + 2
+        for _ in range(4):
+            v.step()
+        assert v.gl_frames <= drawn + 2 + 2     # then at most the settling frames

@@ -2,10 +2,16 @@
 it is ready, baked again when the sun moves or the model changes.
 
 `BounceLight.poll` runs once per frame on the main thread and costs nothing while nothing
-changes.  A bake runs in ``python -m archwalk.gi.worker`` (numba's kernels hold the interpreter
-lock, so on a thread they would stall the frames), at a lower scheduling priority, started by
-a daemon thread that also writes the job and reads the progress lines.  While the sun moves the
-last grid stays shown; a new bake starts once the sun has held still for ``SETTLE_S`` (or, while
+changes.  A bake runs in ``python -m archwalk.gi.worker --serve`` (numba's kernels hold the
+interpreter lock, so on a thread they would stall the frames); a daemon thread writes the job,
+sends it and reads the progress lines.  The process is started before it is needed (`prestart`:
+``archwalk`` does before it reads the model, the viewer when it opens) so that its interpreter,
+numba and the kernels load meanwhile, and it waits for the next job when a bake ends; the first
+bake of a model starts at once (the viewer asks before its window opens).  It runs at the
+viewer's priority (`WORKER_NICE`): at a lower one it got only what the viewer and every other
+process on the machine left, and under a turning view on a busy machine never finished
+(docs/benchmarks.md, "Bounce light at model open").  While the sun moves the last grid stays
+shown; a new bake starts once the sun has held still for ``SETTLE_S`` (or, while
 the day is animated, as soon as the previous bake ends), so the picture catches up every few
 seconds and the frame rate is never held up.  A bake that fails shows its one-line reason and is
 not tried again for the same model, sun and quality.
@@ -13,6 +19,7 @@ not tried again for the same model, sun and quality.
 
 from __future__ import annotations
 
+import atexit
 import json
 import os
 import shutil
@@ -24,6 +31,7 @@ import time
 from dataclasses import dataclass, field
 
 SETTLE_S = 0.3           # the sun holds still this long before a new bake starts
+WORKER_NICE = 0          # os.nice increment of the bake's process (see the module)
 _SUN_DIGITS = 4          # sun directions equal to this many decimals are the same bake
 
 
@@ -59,19 +67,109 @@ def target_for(scene, render_options) -> BakeTarget:
                       str(render_options.gi_quality))
 
 
-class _Bake:
-    """One bake: a daemon thread that writes the job, runs the worker and follows its output."""
+class _Worker:
+    """A ``python -m archwalk.gi.worker --serve`` process, at `WORKER_NICE`: it loads numba and
+    the bake's kernels as soon as it starts, then bakes the jobs it is sent one after another.
+    Its standard error goes to a file (the reason of a failure is its last line)."""
 
-    def __init__(self, target: BakeTarget, scene, use_cache: bool):
+    def __init__(self):
+        self._dir = tempfile.mkdtemp(prefix="archwalk-gi-worker-")
+        self._errors = open(os.path.join(self._dir, "errors.txt"), "w+", encoding="utf-8",
+                            errors="replace")
+        nice = (lambda: os.nice(WORKER_NICE)) if hasattr(os, "nice") and WORKER_NICE else None
+        from archwalk.app.loading import _warmup_env
+
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "archwalk.gi.worker", "--serve"],
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._errors, text=True,
+                env=_warmup_env(), preexec_fn=nice,
+                creationflags=getattr(subprocess, "CREATE_NO_WINDOW", 0))
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def send(self, job_path: str, out_path: str) -> None:
+        self.proc.stdin.write(json.dumps([job_path, out_path]) + "\n")
+        self.proc.stdin.flush()
+
+    def last_error(self) -> str:
+        self._errors.seek(0)
+        lines = self._errors.read().strip().splitlines()
+        return lines[-1] if lines else f"exit code {self.proc.returncode}"
+
+    def kill(self) -> None:
+        if self.alive:
+            self.proc.kill()
+
+    def close(self) -> None:
+        """Kill the process (if it runs) and remove its files."""
+        proc = getattr(self, "proc", None)
+        if proc is not None:
+            self.kill()
+            try:
+                proc.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                pass
+            for pipe in (proc.stdin, proc.stdout):
+                try:
+                    pipe.close()
+                except OSError:
+                    pass
+        self._errors.close()
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+
+_EARLY: list = []            # the worker `prestart` started before any viewer took it
+_EARLY_LOCK = threading.Lock()
+
+
+def prestart() -> None:
+    """Start a bake worker now (``archwalk`` calls this before it reads the model when bounce
+    light is on), so that its interpreter, numba and kernels load while the model is read and
+    the window opens; the next `BounceLight` bakes with it."""
+    with _EARLY_LOCK:
+        if not _EARLY:
+            _EARLY.append(_Worker())
+            atexit.register(_close_early)
+
+
+def _take_early() -> "_Worker | None":
+    with _EARLY_LOCK:
+        return _EARLY.pop() if _EARLY else None
+
+
+def _close_early() -> None:
+    worker = _take_early()
+    if worker is not None:
+        worker.close()
+
+
+class _Bake:
+    """One bake: a daemon thread that writes the job, sends it to ``worker`` and follows its
+    output.  ``worker`` is given back for the next bake unless the bake failed or was
+    cancelled (`reusable`)."""
+
+    def __init__(self, target: BakeTarget, scene, use_cache: bool, worker: _Worker):
         self.target = target
         self.fraction, self.message = 0.0, "starting"
         self.done, self.error, self.stats, self.out_path = False, "", {}, ""
-        self._proc: subprocess.Popen | None = None
+        self.worker = worker
+        self._proc = worker.proc
         self._cancelled = False
+        self._finished = False           # the worker answered ``done``
         self._dir = tempfile.mkdtemp(prefix="archwalk-gi-")
         self._thread = threading.Thread(target=self._run, args=(scene, use_cache),
                                         name="archwalk-bounce-light", daemon=True)
         self._thread.start()
+
+    @property
+    def reusable(self) -> bool:
+        return self.done and self._finished and not self._cancelled and self.worker.alive
 
     def _run(self, scene, use_cache: bool) -> None:
         try:
@@ -79,61 +177,63 @@ class _Bake:
         except Exception as exc:  # noqa: BLE001 - shown in the panel; the view carries on
             self.error = f"bounce light: {type(exc).__name__}: {exc}"
         finally:
+            if self._cancelled or not self._finished or self.error:
+                self.worker.close()      # killed, dead or confused: the next bake starts one
             if not self.out_path:
                 self.cleanup()           # nothing to read: the files can go now
             self.done = True
 
     def _bake(self, scene, use_cache: bool) -> None:
-        from archwalk.app.loading import _warmup_env
         from archwalk.gi.surfaces import scattering_triangles
         from archwalk.gi.worker import write_job
 
         triangles, albedo = scattering_triangles(scene)
         job, out = os.path.join(self._dir, "job.npz"), os.path.join(self._dir, "grid.npz")
         write_job(job, triangles, albedo, self.target.sun_dir, self.target.quality, use_cache)
-        errors = open(os.path.join(self._dir, "errors.txt"), "w+", encoding="utf-8",
-                      errors="replace")
-        with errors:
-            nice = (lambda: os.nice(10)) if hasattr(os, "nice") else None
-            self._proc = subprocess.Popen(
-                [sys.executable, "-m", "archwalk.gi.worker", job, out],
-                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=errors, text=True,
-                env=_warmup_env(), preexec_fn=nice,
-                creationflags=getattr(subprocess, "CREATE_NO_WINDOW", 0))
-            if self._cancelled:
-                self._proc.kill()
-            for line in self._proc.stdout:
-                self._line(line.rstrip("\n"))
-            code = self._proc.wait()
-            if code < 0 and not self._cancelled:
+        if self._cancelled:
+            return
+        try:
+            self.worker.send(job, out)
+        except OSError:
+            pass                         # the process is gone: its exit code says why
+        for line in self.worker.proc.stdout:
+            if self._line(line.rstrip("\n")):
+                break
+        if self._cancelled:
+            return
+        if not self._finished:
+            code = self.worker.proc.wait()
+            if code < 0:
                 self.error = f"bounce light could not be baked: its process was stopped " \
                              f"(signal {-code}; out of memory?)"
-            elif code != 0 and not self._cancelled:
-                errors.seek(0)
-                last = (errors.read().strip().splitlines() or [f"exit code {code}"])[-1]
+            else:
+                last = self.worker.last_error()
                 self.error = f"bounce light could not be baked: {last[:200]}"
-            elif not self.error and not self._cancelled:
-                self.out_path = out
+        elif not self.error:
+            self.out_path = out
 
-    def _line(self, line: str) -> None:
+    def _line(self, line: str) -> bool:
+        """Follow one line of the worker; True at the job's last line (``done``)."""
         word, _, rest = line.partition(" ")
         if word == "progress":
             fraction, _, message = rest.partition(" ")
             try:
                 self.fraction = min(max(float(fraction), 0.0), 1.0)
             except ValueError:
-                return
+                return False
             self.message = message
         elif word == "done":
+            self._finished = True
             try:
                 self.stats = json.loads(rest)
             except ValueError:
                 self.error = "bounce light: the bake process answered nonsense"
+            return True
+        return False
 
     def cancel(self) -> None:
         self._cancelled = True
-        if self._proc is not None and self._proc.poll() is None:
-            self._proc.kill()
+        self.worker.kill()
 
     def cleanup(self) -> None:
         shutil.rmtree(self._dir, ignore_errors=True)
@@ -150,6 +250,24 @@ class BounceLight:
         self._wanted_since_s = 0.0
         self._last_stats: dict = {}
         self._error = ""
+        self._spare: _Worker | None = _take_early()   # a worker waiting for the next bake
+
+    def prestart(self) -> None:
+        """Start the worker of the next bake now (the viewer does at its start when bounce
+        light is on), unless one waits already."""
+        if self._spare is None or not self._spare.alive:
+            self._close_spare()
+            self._spare = _Worker()
+
+    def _take_worker(self) -> _Worker:
+        self.prestart()
+        worker, self._spare = self._spare, None
+        return worker
+
+    def _close_spare(self) -> None:
+        spare, self._spare = self._spare, None
+        if spare is not None:
+            spare.close()
 
     def poll(self, scene, render_options, use_cache: bool, animating: bool = False,
              now_s: float | None = None):
@@ -163,7 +281,11 @@ class BounceLight:
             return changed, None
         target = target_for(scene, render_options)
         if target != self._wanted:
-            self._wanted, self._wanted_since_s = target, now_s
+            # The first target (bounce light just on, or a model just shown) bakes at once;
+            # a changed one (the sun moved) waits until it holds still.
+            settled = self._wanted is None or self._wanted.scene_id != target.scene_id
+            self._wanted = target
+            self._wanted_since_s = now_s - (SETTLE_S if settled else 0.0)
         if self._bake is not None and self._bake.target.scene_id != target.scene_id:
             self._stop_bake()             # baking for a model no longer shown
         result = self._collect()
@@ -175,7 +297,7 @@ class BounceLight:
         if (self._bake is None and target not in (self.shown, self._failed)
                 and (animating or now_s - self._wanted_since_s >= SETTLE_S)):
             self._error = ""
-            self._bake = _Bake(target, scene, use_cache)
+            self._bake = _Bake(target, scene, use_cache, self._take_worker())
         return False, None
 
     def _collect(self):
@@ -186,6 +308,10 @@ class BounceLight:
         if bake is None or not bake.done:
             return None
         self._bake = None
+        if bake.reusable and self._spare is None:
+            self._spare = bake.worker    # it waits for the next job: no new process to load
+        elif bake.reusable:
+            bake.worker.close()
         if bake.error:
             self._error, self._failed = bake.error, bake.target
             print(f"archwalk: warning: {bake.error}", file=sys.stderr)
@@ -227,16 +353,22 @@ class BounceLight:
 
     def _stop_bake(self) -> None:
         if self._bake is not None:
-            self._bake.cancel()
+            self._bake.cancel()           # its process is killed: the next bake needs another
             self._bake = None
+            if self._wanted is not None:
+                self.prestart()
 
     def _stop(self) -> None:
+        self._wanted = None
         self._stop_bake()
+        self._close_spare()               # bounce light is off: no process waits for it
         self._wanted, self._error, self._failed = None, "", None
 
     def close(self) -> None:
-        """Stop a running bake (its process is killed; its thread removes its files)."""
+        """Stop a running bake (its process is killed; its thread removes its files) and the
+        waiting worker."""
         bake, self._bake = self._bake, None
         if bake is not None:
             bake.cancel()
             bake._thread.join(timeout=5.0)
+        self._close_spare()

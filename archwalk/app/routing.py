@@ -37,11 +37,13 @@ class InputRouter:
         self.pick = pick
         self.drop = drop
         self.cursor = (0.0, 0.0)
+        self.events = 0     # window events routed so far (the viewer: did anything happen?)
 
     def _ui_on(self) -> bool:
         return self.ui is not None and self.visible() and not self.collector.captured
 
     def on_key(self, key: int, action: int, mods: int) -> None:
+        self.events += 1
         down = action != glfw.RELEASE
         # ImGui hears keys only while it is shown (a hidden panel must not pile up input),
         # and every release, so it never keeps a key held.
@@ -53,10 +55,12 @@ class InputRouter:
         self.collector.on_key(key, action, mods)
 
     def on_char(self, codepoint: int) -> None:
+        self.events += 1
         if self._ui_on():
             self.ui.on_char(codepoint)
 
     def on_mouse_button(self, button: int, action: int, mods: int) -> None:
+        self.events += 1
         if self.collector.captured:
             self.collector.on_mouse_button(button, action, mods)
             return
@@ -71,6 +75,7 @@ class InputRouter:
             self.ui.mouse_gone()
 
     def on_cursor_pos(self, x: float, y: float) -> None:
+        self.events += 1
         self.cursor = (float(x), float(y))
         if self.collector.captured:
             self.collector.on_cursor_pos(x, y)
@@ -78,13 +83,16 @@ class InputRouter:
             self.ui.on_cursor_pos(x, y)
 
     def on_scroll(self, dx: float, dy: float) -> None:
+        self.events += 1
         if self._ui_on():
             self.ui.on_scroll(dx, dy)
 
     def on_focus(self, focused: bool) -> None:
+        self.events += 1
         self.collector.on_focus(focused)
         if not focused and self.ui is not None:
             self.ui.mouse_gone()
 
     def on_drop(self, paths) -> None:
+        self.events += 1
         self.drop([str(p) for p in paths])

@@ -12,7 +12,10 @@ One frame (`Viewer.step`):
    A still frame with no panel or help overlay shown (or just hidden), no expose/refresh event
    from the window system (glfw's window-refresh callback) and no screenshot does no GL work
    at all: no present, no swap — the window keeps showing its last image — and the loop sleeps
-   in ``glfw.wait_events_timeout`` until an event arrives;
+   in ``glfw.wait_events_timeout`` until an event arrives.  While bounce light is baked, a
+   still frame with the panel shown is drawn only when the panel could look different (an
+   input event, the bake's progress, a status line: `_overlay_changed`), so the bake has the
+   cores;
 5. the panel (F1, `archwalk.app.panel`) and help overlay (H) are drawn by ImGui over the
    presented image — after FXAA and motion blur, so text stays crisp — and changing the panel
    alone never re-renders the scene;
@@ -54,6 +57,10 @@ _IDLE_WAIT_S = 1.0 / 30.0
 _MINIMISED_WAIT_S = 0.1
 _TITLE_INTERVAL_S = 0.5
 _FRAME_HISTORY = 300     # frame times kept for the Stats graph (about 5-10 s)
+# While a bake runs and the view stands still: the loop wakes this often (input wakes it at once)
+# and draws the panel again only when it changed, so the bake gets the cores.
+_BAKING_IDLE_WAIT_S = 0.1
+_OVERLAY_SETTLE_FRAMES = 2
 
 
 @dataclass
@@ -141,10 +148,14 @@ class Viewer(StartupActions, ViewerActions):
         self.controller = None
         self.first_frame_s = self.walk_ready_s = None    # process age at those moments
         try:
+            self._init_sun()
+            # The bounce light's bake starts before the window opens: it needs only the scene
+            # and the sun, and its process (started early) bakes while the window opens.
+            self.bounce.poll(scene, settings.render, settings.load.use_cache,
+                             animating=self.sun.animate)
             self._open_window()
             # after the window: its view is found while the scene's buffers fill (GpuScene)
             self.controller = preview_controller(scene, settings)
-            self._init_sun()
             self._start_collision()
         except BaseException:
             self.close()
@@ -173,6 +184,9 @@ class Viewer(StartupActions, ViewerActions):
         from archwalk.app.bounce_light import BounceLight
 
         self.bounce = BounceLight()           # bounce light baked in the background
+        if self.settings.render.gi:
+            self.bounce.prestart()            # its process loads while the window opens
+        self.gi_shown_s = None                # process age when bounce light was first shown
         self._door_view = DoorView()          # draws the door leaves where the controller has them
 
     def _open_window(self) -> None:
@@ -229,6 +243,8 @@ class Viewer(StartupActions, ViewerActions):
         self._drew_last = False       # whether the back buffer holds the last frame's picture
         self._ui_shown = False        # whether the last drawn frame showed the panel or help
         self._needs_present = True    # expose/refresh from the window system, or un-minimised
+        self._overlay_signature: tuple | None = None   # what the overlays showed last
+        self._overlay_settle = 0
         # True: present and swap every frame as before (benchmarks compare the two)
         self.present_every_frame = False
 
@@ -344,6 +360,10 @@ class Viewer(StartupActions, ViewerActions):
         if changed:
             self.renderer.set_irradiance(grid)
             self.invalidate()
+            if grid is not None and self.gi_shown_s is None:
+                from archwalk.app.startup import process_age_s
+
+                self.gi_shown_s = process_age_s()
 
     def _wait_s(self) -> float:
         if self._replayer is not None or self.stats.frames == 0:
@@ -355,6 +375,8 @@ class Viewer(StartupActions, ViewerActions):
                  and not self.sun.animate and self.load_job is None)
         if still and self.collision_job is not None:
             return PREPARING_WAIT_S
+        if still and self.bounce.baking:
+            return _BAKING_IDLE_WAIT_S
         return _IDLE_WAIT_S if still else 0.0
 
     def _next_input(self, frame_s: float) -> FrameInput | None:
@@ -400,7 +422,12 @@ class Viewer(StartupActions, ViewerActions):
         else:
             self._last_rendered = False
         ui = self._overlays_shown()
-        if not (self._last_rendered or ui or self._ui_shown or force or self._needs_present
+        overlay_changes = ui or self._ui_shown
+        if overlay_changes and self.bounce.baking and ui == self._ui_shown:
+            # A bake shares the cores: a still panel is drawn again only when what it shows
+            # could have changed (input, the bake's progress, a status line), not every frame.
+            overlay_changes = self._overlay_changed()
+        if not (self._last_rendered or overlay_changes or force or self._needs_present
                 or self.present_every_frame):
             # Nothing changed: the window still shows the last image (counted as shown).
             self.kept_frames += 1
@@ -414,6 +441,25 @@ class Viewer(StartupActions, ViewerActions):
         self._drew_last = True
         self.gl_frames += 1
         self.stats.count_presented()
+        return True
+
+    def _overlay_changed(self) -> bool:
+        """Whether the overlays (panel, help, status line) may look different from the last
+        drawn frame: an input event, the bake's progress or a shown line changed since, or one
+        of the `_OVERLAY_SETTLE_FRAMES` frames after such a change (ImGui shows the effect of
+        an input a frame or two after it)."""
+        b = self.bounce.status()
+        signature = (self.router.events, b.state, round(b.fraction, 2), b.message, b.error,
+                     self._status_line(), self.room_line.text, self.panel_visible,
+                     self.help_visible, self.startup_error, self.pick_message, self.load_error,
+                     self.collision_error, self.load_job is None)
+        if signature != self._overlay_signature:
+            self._overlay_signature = signature
+            self._overlay_settle = _OVERLAY_SETTLE_FRAMES
+        elif self._overlay_settle > 0:
+            self._overlay_settle -= 1
+        else:
+            return False
         return True
 
     def _swap(self) -> None:

@@ -274,6 +274,10 @@ def run(args) -> int:
     _check_paths(args)
     loaded = settings_mod.load()
     settings = settings_from_args(args, loaded)
+    if settings.render.gi:
+        from archwalk.app.bounce_light import prestart
+
+        prestart()   # the bake's process loads numba and its kernels while the model is read
     scene, error = _scene_or_error(os.fspath(path), args, settings, started_without_terminal(args))
     scene_read_s = process_age_s()
     panel = args.panel if args.panel is not None else (not args.file or bool(args.panel_open))
@@ -295,6 +299,7 @@ def run(args) -> int:
         summary["scene_read_s"] = scene_read_s
         summary["first_frame_s"] = viewer.first_frame_s
         summary["walk_ready_s"] = viewer.walk_ready_s
+        summary["gi_shown_s"] = viewer.gi_shown_s
         bounce = viewer.bounce.status()          # the last bake: seconds, probes, rays/s
         summary["bounce_light"] = {"state": bounce.state, "error": bounce.error, **bounce.stats}
         opened_another = viewer.current_path != scene.source_path

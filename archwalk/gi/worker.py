@@ -1,4 +1,5 @@
-"""A bake in a process of its own: ``python -m archwalk.gi.worker JOB.npz OUT.npz``.
+"""A bake in a process of its own: ``python -m archwalk.gi.worker JOB.npz OUT.npz``, or a
+process that waits for bakes: ``python -m archwalk.gi.worker --serve``.
 
 The viewer bakes bounce light while the visitor walks (`archwalk.app.bounce_light`).  numba's
 kernels hold the interpreter lock while they run, so a bake on a thread of the viewer would
@@ -15,6 +16,13 @@ STATS_JSON``: probes, active_probes, spacing_m, rays (traced; 0 from the cache),
 whole job: the BVH, the bake or the cache read), bake_s (the bake alone; None from the cache),
 cached.  Exit code 0 on
 success; otherwise the last line of standard error is the reason.
+
+``--serve`` (the viewer starts it with the window, before the model is read: the interpreter,
+numba and the bake's compiled kernels then load while the window opens instead of after the
+model is shown): the kernels are loaded by a bake of a tiny box (`warm_up`), ``ready`` is
+printed, then each line read from standard input is a job, the JSON list ``[JOB, OUT]``, answered
+as above (progress lines, then ``done``); the process waits for the next job, and ends at the end
+of its input (exit code 0) or at the first job that fails (1, the reason on standard error).
 """
 
 from __future__ import annotations
@@ -66,25 +74,69 @@ def run_job(job_path: str, out_path: str, say=print) -> dict:
             "bake_s": None if result is None else round(result.seconds, 3)}
 
 
-def main(argv=None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 2:
-        print("usage: python -m archwalk.gi.worker JOB.npz OUT.npz", file=sys.stderr)
-        return 2
+def warm_up() -> None:
+    """Load (or, on a cold numba cache, compile) every kernel a bake calls, by baking a closed
+    1 m box at a few probes and rays: the first real job then starts tracing at once."""
+    from archwalk.walk.shapes import box_triangles
 
-    def say(line: str) -> None:
-        print(line, flush=True)
+    from .bake import BakeSettings, bake
+    from .extent import bake_bounds
+    from .lights import SunSky
+    from .surfaces import LightScene
 
+    triangles = np.asarray(box_triangles((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)), np.float64)
+    light_scene = LightScene(triangles.reshape(-1, 3, 3), np.full((len(triangles), 3), 0.5))
+    tiny = BakeSettings(spacing_m=0.5, rays_per_probe=16, bounces=2, chunk_probes=64)
+    bake(light_scene, SunSky.from_sun(np.array([0.3, 0.8, 0.5])), tiny,
+         bake_bounds(light_scene))
+
+
+def _say(line: str) -> None:
+    print(line, flush=True)
+
+
+def _one_job(job_path: str, out_path: str) -> bool:
+    """Run one job, answering on standard output; False (the reason on standard error) when
+    it failed."""
     try:
-        stats = run_job(args[0], args[1], say)
+        stats = run_job(job_path, out_path, _say)
     except MemoryError:
         print("not enough memory for the bake", file=sys.stderr)
-        return 1
+        return False
     except Exception as exc:  # noqa: BLE001 - the viewer shows this line; it keeps walking
         print(f"internal error in the bake: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return False
+    _say("done " + json.dumps(stats))
+    return True
+
+
+def serve(lines) -> int:
+    """``--serve`` (see the module): warm up, say ``ready``, run each job of ``lines``."""
+    try:
+        warm_up()
+    except Exception as exc:  # noqa: BLE001 - as a failed job: the viewer shows the line
+        print(f"internal error in the bake: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
-    say("done " + json.dumps(stats))
+    _say("ready")
+    for line in lines:
+        try:
+            job_path, out_path = json.loads(line)
+        except (ValueError, TypeError):
+            print("the viewer sent a job that is not [JOB, OUT]", file=sys.stderr)
+            return 1
+        if not _one_job(str(job_path), str(out_path)):
+            return 1
     return 0
+
+
+def main(argv=None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if args == ["--serve"]:
+        return serve(sys.stdin)
+    if len(args) != 2:
+        print("usage: python -m archwalk.gi.worker JOB.npz OUT.npz | --serve", file=sys.stderr)
+        return 2
+    return 0 if _one_job(args[0], args[1]) else 1
 
 
 if __name__ == "__main__":
