@@ -166,3 +166,86 @@ def test_the_first_frame_waits_for_levels_read_from_the_cache_never_for_a_build(
     finally:
         reading.release()
         gate.set()
+
+
+def clustered_scene():
+    """Two planes of several 16 m cluster cells each (their cluster order is not the file's
+    order) in two materials, and a small roof without levels between them in the buffers."""
+    return scene_of([("ground", [grid(48, 20.0)]),
+                     ("roof", [grid(2, 0.5, y_m=1.5, tilt=-0.3)]),
+                     ("deck", [grid(40, 18.0, y_m=0.4, material=1)])], MATERIALS)
+
+
+def test_the_fill_writes_cached_levels_cluster_order_and_the_image_is_the_all_at_once_one(
+        ctx, lod_cache_dir, monkeypatch):
+    import archwalk.render.lod as render_lod
+
+    options = RenderOptions(ssao=False, lod_pixel_error=1.0)
+    # all at once: a synchronous upload, the levels built (and stored), then attached by
+    # rewriting the index ranges in cluster order
+    at_once = Renderer(ctx, options, scene=clustered_scene())
+    try:
+        assert at_once.wait_for_lod(120.0) and at_once.lod_job.from_cache is False
+        lod = at_once.gpu_scene.lod.lod
+        assert lod.primitive.tolist() == [0, 2] and len(lod.lo) > 2    # several clusters
+        reference_ibo = at_once.gpu_scene.ibo.read()
+        at_once.render(CAMERA, SIZE, extra_outputs=("depth",))
+        reference = at_once.read_aov("beauty").astype(np.float64)
+        reference_depth = at_once.read_aov("depth").astype(np.float64)
+    finally:
+        at_once.release()
+    real_gather, gathers = render_lod.cluster_ordered_rows, []
+    monkeypatch.setattr(render_lod, "cluster_ordered_rows",
+                        lambda prims, levels: gathers.append(1) or real_gather(prims, levels))
+    live = Renderer(ctx, options, scene=clustered_scene(), live=True)
+    try:
+        assert live.gpu_scene._fill is not None
+        assert live.wait_for_cached_lod(30.0) and live.lod_job.from_cache is True
+        # the worker wrote the cluster order into the mapped buffer: nobody gathered it
+        assert live.lod_job.order_to_fill and gathers == []
+        assert live.gpu_scene.cluster_ordered_lod is not None and live.gpu_scene.lod is not None
+        assert live.gpu_scene.ibo.read() == reference_ibo
+        live.render(CAMERA, SIZE, extra_outputs=("depth",))
+        image = live.read_aov("beauty").astype(np.float64)
+        depth = live.read_aov("depth").astype(np.float64)
+    finally:
+        live.release()
+    assert np.isfinite(reference_depth).sum() > 0.3 * reference_depth.size   # the model is seen
+    imgcheck.assert_close(image, reference, 0.0, "stream_cluster_order_beauty")
+    imgcheck.assert_close(np.nan_to_num(depth, posinf=1e9),
+                          np.nan_to_num(reference_depth, posinf=1e9), 0.0,
+                          "stream_cluster_order_depth")
+
+
+def test_levels_that_do_not_fit_the_scene_leave_the_file_order(ctx, lod_cache_dir):
+    import archwalk.render.lod as render_lod
+
+    scene = clustered_scene()
+    gpu = GpuScene(ctx, scene, background=True)
+    try:
+        gpu.finish_upload()
+        file_order = gpu.ibo.read()
+    finally:
+        gpu.release()
+    levels = render_lod.build_scene_lod(scene)
+    levels.order_offset = levels.order_offset.copy()
+    levels.order_offset[1:] -= 1          # one triangle short per primitive: another scene
+
+    class ReadLevels:             # a LodJob that has read ``levels`` from the cache
+        answers = []
+
+        def levels_for_fill(self, timeout_s):
+            self.answers.append(True)
+            return levels
+
+        def decline_fill(self):
+            self.answers.append(False)
+
+    job = ReadLevels()
+    gpu = GpuScene(ctx, scene, background=True, cluster_order=job)
+    try:
+        gpu.finish_upload()
+        assert job.answers[0] is True and gpu.cluster_ordered_lod is None
+        assert gpu.ibo.read() == file_order
+    finally:
+        gpu.release()

@@ -233,6 +233,38 @@ def test_cache_round_trips_and_its_key_follows_the_geometry(tmp_path, monkeypatc
     assert cached_damaged is False and len(built) == 2
 
 
+def test_cached_levels_big_arrays_are_read_through_a_memory_map_and_equal_np_load(
+        tmp_path, monkeypatch):
+    import dataclasses
+    import mmap
+
+    monkeypatch.setenv("ARCHWALK_CACHE_DIR", str(tmp_path))
+    scene = one_primitive_scene(grid_plane(32))
+    lod_cache.cached_scene_lod(scene, build_scene_lod)
+    path = lod_cache.entry_path(lod_cache.lod_key(scene))
+    with np.load(path, allow_pickle=False) as data:
+        reference = {name: data[name] for name in data.files}
+    mapped, cached = lod_cache.cached_scene_lod(scene, build_scene_lod)
+    assert cached
+    for field in dataclasses.fields(mapped):
+        value = getattr(mapped, field.name)
+        assert value.dtype == reference[field.name].dtype, field.name
+        assert np.array_equal(value, reference[field.name]), field.name
+        root = value
+        while isinstance(root, np.ndarray) and root.base is not None:
+            root = root.base
+        if isinstance(root, memoryview):
+            root = root.obj
+        # the triangle order and the level rows: views of the file; the rest: own copies
+        assert isinstance(root, mmap.mmap) == (field.name in ("order", "level_indices")), \
+            field.name
+    assert not mapped.order.flags.writeable
+    # an entry written compressed (another writer) is read by np.load instead
+    np.savez_compressed(path, **reference)
+    again, cached = lod_cache.cached_scene_lod(scene, build_scene_lod)
+    assert cached and np.array_equal(again.order, reference["order"])
+
+
 def test_while_the_sun_moves_the_whole_site_map_is_drawn_coarser_and_then_at_the_set_error(ctx):
     from archwalk.render.passes.shadow_map import SUN_MOVING_LOD_FACTOR
 

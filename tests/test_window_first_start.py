@@ -35,18 +35,25 @@ def scene(repo_root):
     return load_scene(repo_root / "assets" / "house.glb", LoadOptions(use_cache=False))
 
 
-def test_window_renders_and_looks_around_before_walking_is_ready(xvfb_display, monkeypatch,
-                                                                 tmp_path, scene):
-    from archwalk.app.viewer import RunOptions, Viewer
+def _small_window_settings(monkeypatch, display, tmp_path):
+    """Settings for a W x H window without vsync on ``display``, with its own config dir."""
     from archwalk.settings import Settings
-    from archwalk.views import default_exterior_camera
-    from archwalk.walk.input import FrameInput
 
-    monkeypatch.setenv("DISPLAY", xvfb_display)
+    monkeypatch.setenv("DISPLAY", display)
     monkeypatch.setenv("ARCHWALK_CONFIG_DIR", str(tmp_path / "config"))
     settings = Settings()
     settings.viewer.width, settings.viewer.height = W, H
     settings.viewer.vsync = False
+    return settings
+
+
+def test_window_renders_and_looks_around_before_walking_is_ready(xvfb_display, monkeypatch,
+                                                                 tmp_path, scene):
+    from archwalk.app.viewer import RunOptions, Viewer
+    from archwalk.views import default_exterior_camera
+    from archwalk.walk.input import FrameInput
+
+    settings = _small_window_settings(monkeypatch, xvfb_display, tmp_path)
     gate = threading.Event()          # holds the collision preparation: a slow first start
     run = RunOptions(gamepad=False, wait_for_walking=False, collision_gate=gate)
     wanted = {"frame": FrameInput(frame_s=1 / 30, forward=1.0, run=True, look_dx_px=50.0)}
@@ -121,3 +128,30 @@ def test_cold_cache_is_detected_and_the_warm_up_fills_it(subprocess_env, repo_ro
     compile_kernels(lambda k, n, what: steps.append((k, n)))
     assert [k for k, _ in steps] == list(range(steps[0][1]))
     assert kernels_cached()
+
+
+def test_collision_is_prepared_only_once_the_first_frame_is_on_screen(xvfb_display, monkeypatch,
+                                                                      tmp_path, scene):
+    import archwalk.app.loading as loading
+    from archwalk.app.viewer import RunOptions, Viewer
+
+    settings = _small_window_settings(monkeypatch, xvfb_display, tmp_path)
+    viewer, began = {}, []
+    real_precompile = loading.precompile
+
+    def precompile(progress=None):
+        # when the preparation begins: whether the viewer's first frame was swapped by then
+        began.append("v" in viewer and viewer["v"].first_frame_s is not None)
+        return real_precompile(progress)
+
+    monkeypatch.setattr(loading, "precompile", precompile)
+    run = RunOptions(gamepad=False, wait_for_walking=False)
+    with Viewer(scene, settings, run, title_name="house.glb") as v:
+        viewer["v"] = v
+        time.sleep(0.3)          # time enough for a job that started at once to begin
+        assert began == [] and v.first_frame_s is None
+        deadline = time.monotonic() + TIMEOUT_S
+        while not v.walkable and time.monotonic() < deadline:
+            assert v.step()
+            time.sleep(0.01)
+        assert v.walkable and began == [True]

@@ -6,7 +6,9 @@ window does not wait for that: it opens on the default exterior view (`archwalk.
 cast needed) with a look-only controller — the mouse turns the view, nothing moves — and a line
 "preparing collision - first start only" with its progress, while
 `archwalk.app.loading.start_collision` prepares walking in the background.  When that is done
-the visitor is put at the spawn pose and walking switches on.
+the visitor is put at the spawn pose and walking switches on.  That preparation starts once the
+first frame is on screen (`AfterFirstFrame`): on two cores its build would otherwise take a
+third of the CPU the first frame needs (the buffers' fill, the levels' read, llvmpipe).
 """
 
 from __future__ import annotations
@@ -33,6 +35,23 @@ FIRST_FRAME_LOD_WAIT_S = 3.0
 # Third-party only, so the thread never holds the import lock of an archwalk module that the
 # reading thread may need.
 PREFETCHED_MODULES = ("imgui_bundle", "imgui_bundle.imgui", "imgui_bundle.implot")
+# The collision preparation waits for the first frame at most this long (a window never drawn,
+# minimised from the start, still gets walking).
+COLLISION_HOLD_S = 10.0
+
+
+class AfterFirstFrame:
+    """The collision job's gate (`start_collision`'s ``gate``): open once the first frame is
+    swapped (`shown`) or after `COLLISION_HOLD_S`, then ``then`` (a tests' gate) if given."""
+
+    def __init__(self, then=None):
+        self.shown = threading.Event()
+        self.then = then
+
+    def wait(self) -> None:
+        self.shown.wait(COLLISION_HOLD_S)
+        if self.then is not None:
+            self.then.wait()
 
 
 class StartupActions:
@@ -61,8 +80,11 @@ class StartupActions:
         from archwalk.app.loading import start_collision
 
         self._collision_scene = self.scene
+        self._collision_hold = AfterFirstFrame(self.run_options.collision_gate)
+        if self.first_frame_s is not None:
+            self._collision_hold.shown.set()
         self.collision_job = start_collision(self.scene, self.settings, self._replayer,
-                                             gate=self.run_options.collision_gate)
+                                             gate=self._collision_hold)
 
     def _poll_collision(self) -> bool:
         """Switch walking on when its preparation has just ended; True once it has ended."""

@@ -6,7 +6,10 @@ meshoptimizer's version, and the shape and CRC-32 of every drawable primitive's 
 indices, so any change of the geometry (whatever file
 or option produced it) gives a new entry; about 30 ms for a 5 M-triangle scene.  Entry:
 ``lod-<key>.npz`` (uncompressed, read with ``allow_pickle=False``), written to a temp file and
-moved into place; one that cannot be read is deleted and rebuilt.  The scene cache's eviction
+moved into place; one that cannot be read is deleted and rebuilt.  The two big arrays (the
+triangle order and the level rows, 8 bytes a triangle) are read through a memory map of the
+entry (`_mapped_members`: no copy; their pages are read where they are used, and the map goes
+with them once the levels are attached); the small ones are copied.  The scene cache's eviction
 counts these entries too (least recently used first).
 """
 
@@ -14,7 +17,11 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import io
 import json
+import mmap
+import struct
+import zipfile
 import zlib
 from pathlib import Path
 
@@ -79,9 +86,12 @@ def load(key: str) -> SceneLod | None:
     path = entry_path(key)
     if not path.is_file():
         return None
+    names = [f.name for f in dataclasses.fields(SceneLod)]
     try:
-        with np.load(path, allow_pickle=False) as data:
-            fields = {f.name: data[f.name] for f in dataclasses.fields(SceneLod)}
+        fields = _mapped_members(path, names)
+        if fields is None:
+            with np.load(path, allow_pickle=False) as data:
+                fields = {name: data[name] for name in names}
     except Exception:  # noqa: BLE001 - a damaged entry is rebuilt, never an error
         try:
             path.unlink()
@@ -89,6 +99,44 @@ def load(key: str) -> SceneLod | None:
             pass
         return None
     return SceneLod(**fields)
+
+
+MAPPED_FIELDS = ("order", "level_indices")   # read through the memory map; the rest copied
+_LOCAL_HEADER = struct.Struct("<4s22xHH")     # a zip member's local header: signature, lengths
+
+
+def _mapped_members(path, names) -> dict | None:
+    """{name: array} of the uncompressed .npz ``path``'s members ``names``: `MAPPED_FIELDS`
+    as read-only views of a memory map of the file, the others copied out of it; None when the
+    entry is not laid out so (compressed, another format), and `np.load` reads it instead."""
+    with open(path, "rb") as f:
+        mapped = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+    with zipfile.ZipFile(path) as archive:
+        infos = {info.filename: info for info in archive.infolist()}
+    out = {}
+    for name in names:
+        info = infos.get(name + ".npy")
+        if info is None or info.compress_type != zipfile.ZIP_STORED:
+            return None
+        at = info.header_offset
+        signature, name_len, extra_len = _LOCAL_HEADER.unpack_from(mapped, at)
+        if signature != b"PK\x03\x04":
+            return None
+        start = at + _LOCAL_HEADER.size + name_len + extra_len
+        header = io.BytesIO(mapped[start:start + min(info.file_size, 1 << 16)])
+        version = np.lib.format.read_magic(header)
+        if version == (1, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_1_0(header)
+        elif version == (2, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_2_0(header)
+        else:
+            return None
+        count = int(np.prod(shape, dtype=np.int64))
+        if dtype.hasobject or fortran or header.tell() + count * dtype.itemsize > info.file_size:
+            return None
+        array = np.frombuffer(mapped, dtype, count, start + header.tell()).reshape(shape)
+        out[name] = array if name in MAPPED_FIELDS else array.copy()
+    return out
 
 
 def cached_scene_lod(scene, build, use_cache: bool = True,

@@ -19,6 +19,11 @@ reserved at their full size, so the upload holds no whole-scene temporary.  A li
 upload (``background``) maps the buffers and has a worker thread pack into their memory while
 the window's thread goes on; `finish_upload` (called by everything that draws or writes them)
 waits for it.
+A live view's fill also writes the index buffer in the levels of detail's cluster order when
+they are read from the cache in time (``cluster_order``, `archwalk.render.lod.LodJob`): the
+triangles are gathered straight into the mapped memory, so attaching the levels later rewrites
+nothing (``cluster_ordered_lod``) — no whole-scene gather on the levels' thread, no 12 bytes a
+triangle of temporaries, no index-buffer write on the window's thread before the first frame.
 Emission (`Material.emissive_rgb`, its texture) rides along on each material; ``has_emission``
 says whether any opaque or MASK draw gives off light, so frames of scenes without it pay nothing
 for it (the G-buffer's ``emissive`` target is declared only then; glass emits in its own pass).  A material with an emissive texture
@@ -32,6 +37,7 @@ costs CPU time, so there it stays off.
 from __future__ import annotations
 
 import threading
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,6 +54,10 @@ _UPLOAD_ROWS = 1 << 16     # vertices / triangles written per buffer write (~1 M
 # lock back and waits for it again, up to a switch interval (5 ms) behind a busy thread, so
 # fewer, larger steps keep it from crawling beside a levels-of-detail build or numba's loader.
 _FILL_ROWS = 1 << 18
+# How long the background fill waits, once the vertices are written, for levels of detail being
+# read from the cache (never for a build) before it writes the indices in file order: as long
+# as the first frame waits for them (`archwalk.app.startup.FIRST_FRAME_LOD_WAIT_S`).
+CLUSTER_ORDER_WAIT_S = 3.0
 
 
 def _usable(tex) -> bool:
@@ -106,11 +116,14 @@ class DrawItem:
 class GpuScene:
     """GPU copy of ``scene``; everything it creates is freed by `release`."""
 
-    def __init__(self, ctx, scene: Scene, anisotropy: float = 8.0, background: bool = False):
+    def __init__(self, ctx, scene: Scene, anisotropy: float = 8.0, background: bool = False,
+                 cluster_order=None):
         """``background``: fill the geometry buffers on a worker thread (through mapped buffer
         memory, `_BackgroundFill`) while the caller goes on with other GL work; anything that
         draws or writes them first waits for it (`finish_upload`).  The bytes are the same
-        either way."""
+        either way.  ``cluster_order``: with ``background``, the `archwalk.render.lod.LodJob`
+        of ``scene`` whose levels, when read from the cache in time, give the index buffer's
+        triangle order (``cluster_ordered_lod``)."""
         self.ctx = ctx
         self._fill: _BackgroundFill | None = None
         software = "llvmpipe" in str(ctx.info.get("GL_RENDERER", "")).lower()
@@ -120,7 +133,6 @@ class GpuScene:
         self._textures: list = []
         self._vaos: dict[int, tuple[object, object]] = {}
         self._untextured: dict[int, int] = {}
-        self.materials = self._upload_materials(scene)
         self.vbo = self.ibo = self.uv_vbo = None
         self.draws: list[DrawItem] = []
         self.instance_groups: list[GpuInstanceGroup] = []
@@ -128,7 +140,16 @@ class GpuScene:
         # map's cache key holds it.
         self.pose_version = 0
         self.lod = None   # archwalk.render.lod.GpuLod once the levels of detail are attached
-        self._upload_geometry(scene, background)
+        # A weak reference to the `SceneLod` whose cluster order the index buffer holds
+        # already (the background fill wrote it so; `GpuLod` then rewrites nothing), or None:
+        # the file's order.  Weak: its ``order`` (4 bytes a triangle) is freed once attached.
+        self.cluster_ordered_lod = None
+        try:
+            self.materials = self._upload_materials(scene)
+            self._upload_geometry(scene, background, cluster_order)
+        finally:
+            if cluster_order is not None and self._fill is None:
+                cluster_order.decline_fill()    # no fill writes the order: the job gathers
         n = len(scene.objects)
         self.object_lo = np.full((n, 3), np.inf)
         self.object_hi = np.full((n, 3), -np.inf)
@@ -212,13 +233,14 @@ class GpuScene:
                 out[(int(o), int(p))] = (g, k)
         return out
 
-    def _upload_geometry(self, scene: Scene, background: bool) -> None:
+    def _upload_geometry(self, scene: Scene, background: bool, cluster_order=None) -> None:
         placed: list[_Placed] = []
         base = 0
         first = 0
         any_uv = False
         members = self._instanced_members(scene)
         grouped: dict[int, dict[int, DrawItem]] = {}
+        boxed = []     # (item, positions): the boxes are found while the worker fills
         for obj_index, prim_index, prim in _indexed_primitives(scene):
             n_vert = len(prim.positions)
             if prim.triangle_count == 0 or n_vert == 0:
@@ -226,8 +248,8 @@ class GpuScene:
             member = members.get((obj_index, prim_index))
             if member is not None and member[1] > 0:
                 # drawn from the source's vertices: a box of its own, no buffer space
-                item = DrawItem(obj_index, 0, 0, 0, prim.triangle_count,
-                                *point_bounds(prim.positions))
+                item = DrawItem(obj_index, 0, 0, 0, prim.triangle_count, None, None)
+                boxed.append((item, prim.positions))
                 self.draws.append(item)
                 grouped.setdefault(member[0], {})[member[1]] = item
                 continue
@@ -239,23 +261,38 @@ class GpuScene:
                 # would be arbitrary, so this primitive uses the base colour only.
                 material = self._untextured_copy(material)
             count = 3 * prim.triangle_count
-            # min/max of float32 are exact: no float64 copy of the positions needed
             self.draws.append(DrawItem(obj_index, material, first, count, prim.triangle_count,
-                                       *point_bounds(prim.positions), base))
+                                       None, None, base))
+            boxed.append((self.draws[-1], prim.positions))
             placed.append(_Placed(prim.positions, prim.normals, prim.uvs if has_uv else None,
-                                  prim.indices, base, first))
+                                  prim.indices, base, first, len(self.draws) - 1))
             if member is not None:
                 grouped.setdefault(member[0], {})[0] = self.draws[-1]
             base += n_vert
             first += count
+        if placed:
+            self._reserve_and_write(placed, (base, first, any_uv), background, cluster_order)
+        for item, positions in boxed:
+            # min/max of float32 are exact: no float64 copy of the positions needed
+            item.lo, item.hi = point_bounds(positions)
         self._make_groups(scene, grouped)
-        if not placed:
-            return
+
+    def _reserve_and_write(self, placed: list["_Placed"], sizes: tuple, background: bool,
+                           cluster_order) -> None:
+        """Make the buffers for ``sizes`` = (vertices, indices, whether any uvs) and write
+        ``placed`` into them: here, or on a worker (``background``)."""
+        base, first, any_uv = sizes
         self.vbo = self.ctx.buffer(reserve=base * BYTES_PER_VERTEX)
-        self.ibo = self.ctx.buffer(reserve=first * 4)
-        self.uv_vbo = self.ctx.buffer(reserve=base * BYTES_PER_UV) if any_uv else None
         if background:
-            self._fill = _BackgroundFill.start(self, placed)
+            # the vertices are packed while the other buffers are reserved (llvmpipe clears
+            # each new buffer: 0.1-0.5 s for a 20 M triangle model's indices)
+            self._fill = _BackgroundFill.start(self, placed, cluster_order)
+        try:
+            self.ibo = self.ctx.buffer(reserve=first * 4)
+            self.uv_vbo = self.ctx.buffer(reserve=base * BYTES_PER_UV) if any_uv else None
+        finally:
+            if self._fill is not None:
+                self._fill.map_the_rest(self)    # (none there: the fill ends after the vertices)
         if self._fill is None:
             self._write_placed(placed)
 
@@ -282,7 +319,9 @@ class GpuScene:
         once done (and for a synchronous upload).  Call on the context's thread."""
         fill, self._fill = self._fill, None
         if fill is not None:
-            fill.finish(self)
+            ordered_by = fill.finish(self)
+            if ordered_by is not None:
+                self.cluster_ordered_lod = weakref.ref(ordered_by)
 
     def _make_groups(self, scene: Scene, grouped: dict) -> None:
         """`GpuInstanceGroup`s of {group number: {member k: DrawItem}}; the members' items take
@@ -456,6 +495,31 @@ class _Placed:
     indices: np.ndarray
     vertex0: int
     index0: int
+    draw_index: int = -1     # its item in ``GpuScene.draws``
+
+
+def _on_two_threads(items: list, work) -> None:
+    """``work(*item)`` for every item: every other one on a helper thread, the rest here
+    (numpy's loops hand the interpreter lock back, so the two run side by side); the helper's
+    error, if any, is raised here once both are done."""
+    errors: list = []
+
+    def helper() -> None:
+        try:
+            for item in items[1::2]:
+                work(*item)
+        except BaseException as exc:  # noqa: BLE001 - raised again below
+            errors.append(exc)
+
+    thread = threading.Thread(target=helper, name="archwalk-upload-2", daemon=True)
+    thread.start()
+    try:
+        for item in items[0::2]:
+            work(*item)
+    finally:
+        thread.join()
+    if errors:
+        raise errors[0]
 
 
 class _BackgroundFill:
@@ -463,68 +527,147 @@ class _BackgroundFill:
     them (`gl_extras.BufferMapper`), the worker packs vertices and offsets indices straight
     into that memory — no whole-scene staging copy, no GL call off the context's thread — and
     `finish` joins it and unmaps them before anything draws them.  numpy's loops release the
-    interpreter lock, so the packing runs beside the window's own start-up work."""
+    interpreter lock, so the packing runs beside the window's own start-up work.  The vertex
+    buffer is mapped first and packed while the window's thread reserves the others
+    (`map_the_rest`); the vertices, then the indices, are split between the worker and a helper
+    thread (`_on_two_threads`), and the indices wait (`CLUSTER_ORDER_WAIT_S`) for levels being
+    read from the cache, whose cluster order they are written in."""
 
-    def __init__(self, mapper, buffers, arrays, placed):
-        self._mapper, self._buffers, self._placed = mapper, buffers, placed
+    def __init__(self, mapper, vbo, vertices, placed, cluster_order=None, draw_count=0):
+        self._mapper, self._buffers, self._placed = mapper, [vbo], placed
+        self._cluster_order, self._draw_count = cluster_order, draw_count
         self.error: BaseException | None = None
-        self._thread = threading.Thread(target=self._run, args=arrays,
+        self.ordered_by = None      # the `SceneLod` whose cluster order the indices got
+        # the index and uv buffers, mapped by `map_the_rest` while the vertices are packed:
+        # (indices, uvs) arrays, or None when they could not be mapped
+        self._rest: tuple | None = None
+        self._rest_mapped = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(vertices,),
                                         name="archwalk-upload", daemon=True)
         self._thread.start()
 
     @classmethod
-    def start(cls, gpu_scene: "GpuScene", placed) -> "_BackgroundFill | None":
+    def start(cls, gpu_scene: "GpuScene", placed, cluster_order=None) -> "_BackgroundFill | None":
         """Map ``gpu_scene``'s buffers and start filling them; None where mapping is not
-        available (the caller writes them itself)."""
+        available (the caller writes them itself).  ``cluster_order``: a
+        `archwalk.render.lod.LodJob` made with ``fill_answers``: the fill answers it
+        (`LodJob.levels_for_fill` or `LodJob.decline_fill`) and writes its levels' order."""
         from archwalk.render.gl_extras import BufferMapper
 
         mapper = BufferMapper.load()
         if mapper is None:
             return None
-        buffers = [b for b in (gpu_scene.vbo, gpu_scene.ibo, gpu_scene.uv_vbo) if b is not None]
-        arrays = []
-        for buffer in buffers:
-            memory = mapper.map_for_writing(buffer)
-            if memory is None:
-                for mapped in buffers[:len(arrays)]:
-                    mapper.unmap(mapped)
-                return None
-            arrays.append(memory)
-        vertices = arrays[0].view(VERTEX_DTYPE)
-        indices = arrays[1].view(np.uint32)
-        uvs = arrays[2].view(np.float32).reshape(-1, 2) if len(arrays) > 2 else None
-        return cls(mapper, buffers, (vertices, indices, uvs), placed)
+        memory = mapper.map_for_writing(gpu_scene.vbo)
+        if memory is None:
+            return None
+        return cls(mapper, gpu_scene.vbo, memory.view(VERTEX_DTYPE), placed, cluster_order,
+                   len(gpu_scene.draws))
 
-    def _run(self, vertices, indices, uvs) -> None:
+    def map_the_rest(self, gpu_scene: "GpuScene") -> None:
+        """Map ``gpu_scene``'s index and uv buffers (made after the fill started) and hand
+        them to the worker; where they are missing or cannot be mapped the worker stops after
+        the vertices and `finish` writes everything on the window's thread."""
         try:
+            buffers = [b for b in (gpu_scene.ibo, gpu_scene.uv_vbo) if b is not None]
+            if gpu_scene.ibo is None:
+                return
+            arrays = []
+            for buffer in buffers:
+                memory = self._mapper.map_for_writing(buffer)
+                if memory is None:
+                    for mapped in buffers[:len(arrays)]:
+                        self._mapper.unmap(mapped)
+                    return
+                arrays.append(memory)
+            self._buffers += buffers
+            uvs = arrays[1].view(np.float32).reshape(-1, 2) if len(arrays) > 1 else None
+            self._rest = (arrays[0].view(np.uint32), uvs)
+        finally:
+            self._rest_mapped.set()
+
+    def _run(self, vertices) -> None:
+        lod = None
+        try:
+            _on_two_threads([(part, s) for part in self._placed
+                             for s in range(0, len(part.positions), _FILL_ROWS)],
+                            lambda part, s: self._write_vertices(part, s, vertices))
+            self._rest_mapped.wait()
+            if self._rest is None:
+                return
+            indices, uvs = self._rest
             for part in self._placed:
-                vertex0, index0, n_vert = part.vertex0, part.index0, len(part.positions)
-                for s in range(0, n_vert, _FILL_ROWS):
-                    e = min(n_vert, s + _FILL_ROWS)
-                    rows = vertices[vertex0 + s:vertex0 + e]
-                    rows["position"] = part.positions[s:e]
-                    rows["normal"] = octahedral_encode(part.normals[s:e])
                 if uvs is not None and part.uvs is not None:
-                    uvs[vertex0:vertex0 + n_vert] = part.uvs
-                flat = part.indices.reshape(-1)
-                for s in range(0, len(flat), 3 * _FILL_ROWS):
-                    chunk = flat[s:s + 3 * _FILL_ROWS]
-                    np.add(chunk, vertex0, out=indices[index0 + s:index0 + s + len(chunk)],
-                           casting="unsafe")
+                    uvs[part.vertex0:part.vertex0 + len(part.positions)] = part.uvs
+            # the vertices first: the levels' read (their key, the file) runs meanwhile
+            if self._cluster_order is not None:
+                lod = self._cluster_order.levels_for_fill(CLUSTER_ORDER_WAIT_S)
+            rows_of = self._cluster_rows(lod)
+            _on_two_threads([(part, s) for part in self._placed
+                             for s in range(0, part.indices.size // 3, _FILL_ROWS)],
+                            lambda part, s: self._write_indices(
+                                part, s, indices, rows_of.get(part.draw_index)))
+            self.ordered_by = lod if rows_of else None
         except BaseException as exc:  # noqa: BLE001 - raised again on the window's thread
             self.error = exc
+        finally:
+            if self._cluster_order is not None:
+                self._cluster_order.decline_fill()   # unless answered: the job gathers
+
+    @staticmethod
+    def _write_vertices(part, s: int, vertices) -> None:
+        """``part``'s vertices s .. s + `_FILL_ROWS` at their place."""
+        e = min(len(part.positions), s + _FILL_ROWS)
+        rows = vertices[part.vertex0 + s:part.vertex0 + e]
+        rows["position"] = part.positions[s:e]
+        rows["normal"] = octahedral_encode(part.normals[s:e])
+
+    @staticmethod
+    def _write_indices(part, s: int, indices, order) -> None:
+        """Triangles s .. s + `_FILL_ROWS` of ``part``'s range, offset by its first vertex:
+        its own triangles in ``order`` ((T,) triangle numbers) when given, else in the file's
+        order."""
+        triangles = part.indices.reshape(-1, 3)
+        out = indices[part.index0:part.index0 + triangles.size].reshape(-1, 3)
+        e = min(len(triangles), s + _FILL_ROWS)
+        rows = triangles[s:e] if order is None else triangles[order[s:e]]
+        np.add(rows, part.vertex0, out=out[s:e], casting="unsafe")
+
+    def _cluster_rows(self, lod) -> dict:
+        """{draw index: its (T,) triangle order} from ``lod`` (a `SceneLod`) for the placed
+        parts, or {} when ``lod`` is None, has no clusters or does not fit these primitives
+        (then every part keeps the file's order, and attaching the levels checks them again)."""
+        if lod is None or not len(lod.lo) or not len(lod.primitive):
+            return {}
+        if lod.primitive.min() < 0 or lod.primitive.max() >= self._draw_count:
+            return {}
+        by_draw = {part.draw_index: part for part in self._placed}
+        out = {}
+        for p, draw_index in enumerate(lod.primitive):
+            part = by_draw.get(int(draw_index))
+            order = lod.order[lod.order_offset[p]:lod.order_offset[p + 1]]
+            if part is None:
+                continue       # an instance member: its source's range is shared
+            n = part.indices.size // 3
+            if len(order) != n or (n and (order.min() < 0 or order.max() >= n)):
+                return {}
+            out[int(draw_index)] = order
+        return out
 
     @property
     def done(self) -> bool:
         return not self._thread.is_alive()
 
-    def finish(self, gpu_scene: "GpuScene") -> None:
+    def finish(self, gpu_scene: "GpuScene"):
         """Join the worker, unmap the buffers; write them here if the fill failed or the
-        driver lost their content (then the worker's error, if any, is raised)."""
+        driver lost their content (then the worker's error, if any, is raised).  The
+        `SceneLod` whose cluster order the index buffer holds, or None (the file's order)."""
         self._thread.join()
         intact = all([self._mapper.unmap(b) for b in self._buffers])
-        if self.error is not None or not intact:
-            gpu_scene._write_placed(self._placed)
+        ordered_by = self.ordered_by
+        if self.error is not None or not intact or self._rest is None:
+            gpu_scene._write_placed(self._placed)     # in the file's order
+            ordered_by = None
         self._placed = []
         if self.error is not None:
             raise self.error
+        return ordered_by

@@ -14,7 +14,9 @@ same everywhere in the map).
 
 `LodJob` builds (or reads from the cache) the levels in a background thread, so the first frame
 of a big model is never delayed; the renderer attaches them on the first frame after they are
-ready.
+ready.  A live view's background fill of the scene's buffers (`archwalk.render.gpu_scene`) may
+take the levels' triangle order from the job (``LodJob(fill_answers=True)``): it writes the
+index buffer in cluster order itself, and the job skips its own gather (`cluster_ordered_rows`).
 """
 
 from __future__ import annotations
@@ -101,6 +103,9 @@ class GpuLod:
                 lod.primitive.max() >= len(draws)
                 or any(lengths[p] != draws[i].triangles for p, i in enumerate(lod.primitive)))):
             raise ValueError("levels of detail made for another scene")
+        ordered = self.scene.cluster_ordered_lod
+        if ordered is not None and ordered() is lod:
+            return        # the background fill wrote these very ranges in cluster order
         if reordered is None:
             reordered = cluster_ordered_rows(prims, lod)
         for p, draw_index in enumerate(lod.primitive):
@@ -232,9 +237,14 @@ class LodJob:
     """Builds a scene's levels in a daemon thread (from the cache when it has them).
 
     ``result`` is the `SceneLod` once ``done``; ``error`` a one-line reason when none can be
-    made (meshoptimizer missing); ``seconds`` the time it took; ``from_cache`` whether it was read."""
+    made (meshoptimizer missing); ``seconds`` the time it took; ``from_cache`` whether it was read.
 
-    def __init__(self, scene, use_cache: bool = True):
+    ``fill_answers``: a background fill of the scene's buffers (`archwalk.render.gpu_scene`)
+    will answer, through `levels_for_fill` or `decline_fill`, whether it writes the triangles
+    in the levels' cluster order itself; the job waits for that answer before it gathers them
+    (`cluster_ordered_rows`), and skips the gather when the fill takes the order."""
+
+    def __init__(self, scene, use_cache: bool = True, fill_answers: bool = False):
         self.scene = scene
         self.result: SceneLod | None = None
         self.reordered: list | None = None     # `cluster_ordered_rows` of the result
@@ -242,8 +252,17 @@ class LodJob:
         self.seconds = 0.0
         self.from_cache = False
         self.cache_hit: bool | None = None     # whether the cache holds them, once looked up
+        self.order_to_fill = False   # the scene's background fill took their triangle order
         self._looked_up = threading.Event()
+        self._read = threading.Event()     # the levels are read (or built), not yet gathered
+        self._read_lod: SceneLod | None = None
         self._done = threading.Event()
+        # ``fill_answers``: the job waits for the fill's answer (`levels_for_fill`,
+        # `decline_fill`) before it gathers the triangles itself.
+        self._fill_lock = threading.Lock()
+        self._fill_answered = threading.Event()
+        if not fill_answers:
+            self._fill_answered.set()
         self._thread = threading.Thread(target=self._run, args=(use_cache,),
                                         name="archwalk-lod", daemon=True)
         self._thread.start()
@@ -251,13 +270,18 @@ class LodJob:
     def _run(self, use_cache: bool) -> None:
         t0 = time.perf_counter()
         try:
-            self.result, self.from_cache = cached_scene_lod(self.scene, build_scene_lod,
-                                                            use_cache, self._note_lookup)
+            lod, self.from_cache = cached_scene_lod(self.scene, build_scene_lod, use_cache,
+                                                    self._note_lookup)
+            self._read_lod = lod
+            self._read.set()
             # the gather of every LOD primitive's triangles in cluster order, here and not on
-            # the main thread, where attaching the levels would otherwise stall a frame
+            # the main thread, where attaching the levels would otherwise stall a frame —
+            # unless the scene's background fill writes them in that order itself
             prims = drawable_primitives(self.scene)
-            if len(self.result.primitive) and self.result.primitive.max() < len(prims):
-                self.reordered = cluster_ordered_rows(prims, self.result)
+            if (not self._fill_takes_order() and len(lod.primitive)
+                    and lod.primitive.max() < len(prims)):
+                self.reordered = cluster_ordered_rows(prims, lod)
+            self.result, self._read_lod = lod, None     # (the fill holds its own reference)
         except SimplifierMissing as exc:
             self.error = str(exc)
         except MemoryError:
@@ -267,7 +291,39 @@ class LodJob:
         finally:
             self.seconds = time.perf_counter() - t0
             self._looked_up.set()
+            self._read.set()
             self._done.set()
+
+    def _fill_takes_order(self) -> bool:
+        """Whether the background fill writes the triangle order (waiting for its answer)."""
+        self._fill_answered.wait()
+        return self.order_to_fill
+
+    def levels_for_fill(self, timeout_s: float) -> SceneLod | None:
+        """The fill's answer (on its thread): the levels, whose ``order`` it writes, when they
+        are read from the cache within ``timeout_s`` seconds (never waiting for a build); None
+        when not, and then the job gathers the triangles itself."""
+        lod = None
+        try:
+            deadline_s = time.perf_counter() + timeout_s
+            if self._looked_up.wait(timeout_s) and self.cache_hit and self._read.wait(
+                    max(0.0, deadline_s - time.perf_counter())):
+                lod = self._read_lod
+            return lod
+        finally:
+            self._answer_fill(lod is not None)
+
+    def decline_fill(self) -> None:
+        """The fill's answer when it cannot write the order after all (it failed before
+        asking): the job gathers the triangles itself.  No effect once answered."""
+        self._answer_fill(False)
+
+    def _answer_fill(self, takes_order: bool) -> None:
+        with self._fill_lock:
+            if self._fill_answered.is_set():
+                return
+            self.order_to_fill = takes_order
+            self._fill_answered.set()
 
     def _note_lookup(self, found: bool) -> None:
         self.cache_hit = bool(found)

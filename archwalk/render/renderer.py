@@ -59,6 +59,11 @@ def albedo_to_srgb8(stored: np.ndarray) -> np.ndarray:
     return np.round(np.clip(enc, 0.0, 1.0) * 255.0).astype(np.uint8)
 
 
+# After the buffers' fill, how long the first frame still waits for cached levels: a fill that
+# took their order has ended their job; one that did not leaves them gathering (not waited for).
+_AFTER_FILL_WAIT_S = 0.05
+
+
 class Renderer:
     """Owns every GL object it creates; `release` frees them all."""
 
@@ -116,9 +121,10 @@ class Renderer:
         self.lod_job = None
         if scene is not None:
             if live and self.options.lod_pixel_error > 0.0:
-                self.lod_job = LodJob(scene)
+                # the buffers' background fill answers whether it writes the levels' order
+                self.lod_job = LodJob(scene, fill_answers=True)
             self.gpu_scene = GpuScene(self.ctx, scene, anisotropy=self.options.anisotropy,
-                                      background=live)
+                                      background=live, cluster_order=self.lod_job)
 
     def _update_lod(self, start: bool) -> None:
         """Attach the levels of detail once made; with ``start``, start making them (a
@@ -170,7 +176,14 @@ class Renderer:
         attached."""
         if self.lod_job is None or self.gpu_scene is None:
             return False
-        if self.lod_job.wait_if_cached(timeout_s):
+        job = self.lod_job
+        done = job.wait_if_cached(timeout_s)
+        if not done and job.cache_hit and self.gpu_scene.uploading:
+            # the frame waits for the buffers' fill anyway, and a fill that takes the levels'
+            # order ends their job with its answer (`LodJob.levels_for_fill`)
+            self.gpu_scene.finish_upload()
+            done = job.wait_if_cached(_AFTER_FILL_WAIT_S)
+        if done:
             self._update_lod(start=False)
         return self.gpu_scene.lod is not None
 
