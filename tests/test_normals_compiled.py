@@ -234,3 +234,105 @@ def test_the_kernels_acos_is_within_a_few_ulp_of_libms():
     assert np.max(np.abs(acos_all(xs) - np.arccos(xs))) <= 1.2e-15
     np.testing.assert_array_equal(acos_all(np.array([1.0, 2.0, -1.0, -2.0])),
                                   [0.0, 0.0, np.pi, np.pi])
+
+
+def _shared_and_split_mesh(rng, n: int):
+    """A folded grid (shared vertices, creases that split them, zero-area triangles, a fan
+    centre) in random triangle order, half of it as a soup (every corner its own vertex, so
+    the weld has work), with uvs: (positions, indices, uvs)."""
+    pos, tri = _folded_grid(rng, n)
+    fan_pos, fan_tri = _fan_and_cylinder(rng, 64)
+    pos = np.concatenate([pos, fan_pos + [0.0, 0.0, 2.0 * n]])
+    tri = np.concatenate([tri, fan_tri + len(pos) - len(fan_pos)])
+    tri = tri[rng.permutation(len(tri))]
+    soup = tri[: len(tri) // 2]
+    soup_pos = pos[soup].reshape(-1, 3)
+    pos = np.concatenate([pos, soup_pos])
+    tri = np.concatenate([np.arange(len(soup_pos)).reshape(-1, 3) + len(pos) - len(soup_pos),
+                          tri[len(tri) // 2:]])
+    uvs = np.round(pos[:, [0, 2]] / 4.0, 1)        # equal wherever the position is
+    return pos, tri, uvs
+
+
+def test_the_split_in_parts_gives_the_one_thread_result_bit_for_bit():
+    # every part count cuts the vertices' slots and the corners differently; corners whose
+    # group starts in an earlier part are left to the last pass (and must be, on this mesh)
+    from archwalk.loaders import _normals_kernel as K
+
+    rng = np.random.default_rng(11)
+    pos, tri, _ = _shared_and_split_mesh(rng, 20)
+    vertex_class = N._weld_classes(K, pos, None)
+    assert vertex_class is not None
+    cos_crease = float(np.cos(np.radians(40.0)))
+    one = K.split_work(len(pos), len(tri))
+    count, degenerate = K.split_normals(pos, tri, vertex_class, True, cos_crease,
+                                        N.MAX_PAIRWISE_VALENCE, one)
+    assert degenerate > 0
+    for parts in (2, 3, 4):
+        calls = []
+
+        def recording(batch):
+            calls.append(K.serially(batch))
+            return calls[-1]
+
+        work = K.split_work(len(pos), len(tri), parts)
+        got = K.split_in_parts(pos, tri, vertex_class, True, cos_crease, N.MAX_PAIRWISE_VALENCE,
+                               work, run=recording)
+        assert got == (count, degenerate)
+        numbered = calls[3]                               # pass 4: (end, corners left) a part
+        assert sum(left for _, left in numbered[1:]) > 0
+        np.testing.assert_array_equal(work[2], one[2])    # output vertex of each corner
+        for k in (3, 4, 6):                               # first vertex, normal, position
+            np.testing.assert_array_equal(work[k][:count], one[k][:count])
+
+
+def test_threaded_normals_equal_one_threads_and_the_reference(monkeypatch):
+    # the public path with its threads (the threshold lowered so that a small mesh takes
+    # them), called from two threads at once as the loader's normalising threads do
+    import threading
+
+    rng = np.random.default_rng(12)
+    pos, tri, uvs = _shared_and_split_mesh(rng, 24)
+    ref = N.weld_and_compute_normals(pos, tri, 40.0, uvs=uvs, compiled=False)
+    one = N.weld_and_compute_normals(pos, tri, 40.0, uvs=uvs, compiled=True, threads=1)
+    monkeypatch.setattr(N, "THREADED_MIN_TRIANGLES", 0)
+    results = {}
+
+    def normals(key, threads):
+        results[key] = N.weld_and_compute_normals(pos, tri, 40.0, uvs=uvs, compiled=True,
+                                                  threads=threads)
+
+    callers = [threading.Thread(target=normals, args=(k, 2 + k)) for k in range(2)]
+    for caller in callers:
+        caller.start()
+    normals("here", None)
+    for caller in callers:
+        caller.join()
+    assert len(results) == 3
+    for got in results.values():
+        for a, b in zip(got, one):
+            np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(one[3], ref[3])
+    np.testing.assert_array_equal(one[0], ref[0])
+    np.testing.assert_array_equal(one[2], ref[2])
+    assert np.max(np.abs(one[1] - ref[1])) <= 1e-15
+
+
+def test_helper_threads_return_in_order_and_finish_before_an_error_is_raised():
+    import time
+
+    done = []
+
+    def slow():
+        time.sleep(0.05)
+        done.append("helper")
+        return "b"
+
+    def fails():
+        raise RuntimeError("first call")
+
+    assert N._on_threads([lambda: "a", slow, lambda: "c"]) == ["a", "b", "c"]
+    done.clear()
+    with pytest.raises(RuntimeError):
+        N._on_threads([fails, slow])
+    assert done == ["helper"]        # the helper's writes end before the caller goes on

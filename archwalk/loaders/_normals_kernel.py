@@ -20,8 +20,17 @@ angle where its face lies cost ~4 cache misses per corner):
    slot the slot of its group's first corner (in a separate int32 array), and in that first
    slot's record the group's normal;
 4. corners, in order: a corner that is its group's first gets the next output vertex (so output
-   vertices are numbered by their first corner, as in the numpy code), the others take their
-   group's.
+   vertices are numbered by their first corner, as in the numpy code) and its normal is
+   written out, the others take their group's; then each output vertex's position.
+
+`split_normals` runs the passes on one thread; `split_in_parts` cuts each into P parts that
+its caller runs on P threads (`archwalk.loaders.normals`), with the same results bit for bit:
+pass 1 counts each face range's corners per vertex on its own and gives a vertex's slots to
+the ranges in face order (so slots stay in corner order), pass 2 fills each range's slots with
+that range's cursor, pass 3 cuts the vertices into ranges of about equal slots and also counts
+each range's groups by the part of their first corner (so pass 4 knows where each part's
+output vertices start), and pass 4 leaves a corner whose group's first corner lies in an
+earlier part (known from the slot alone) to a last pass after all parts are numbered.
 
 `weld_classes` finds bit-identical vertices with a hash table whose entries carry 31 bits of
 the hash beside the row, so a vertex without a twin costs one table read and no row compare.
@@ -74,41 +83,52 @@ def _angle(dot, length_product):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _count_corners(tri, vertex_class, welded, start):
-    """Pass 1: start (N,) int64 = the first slot of each vertex's corners (an exclusive prefix
-    sum of the valences); vertex = vertex_class[index] when ``welded``.  False when an index
-    is outside [0, N)."""
-    n_vertices = start.shape[0]
-    start[:] = 0
-    for f in range(tri.shape[0]):
+def count_corners(tri, f0, f1, vertex_class, welded, count):
+    """Pass 1 for the faces f0..f1 (one part): count (N,) int64 = the number of their corners
+    at each vertex; vertex = vertex_class[index] when ``welded``.  False when an index is
+    outside [0, N)."""
+    n_vertices = count.shape[0]
+    count[:] = 0
+    for f in range(f0, f1):
         for k in range(3):
             v = tri[f, k]
             if v < 0 or v >= n_vertices:
                 return False
             if welded:
                 v = vertex_class[v]
-            start[v] += 1
-    total = 0
-    for v in range(n_vertices):
-        count = start[v]
-        start[v] = total
-        total += count
+            count[v] += 1
     return True
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _face_records(pos, tri, vertex_class, welded, start, record, slot_of):
-    """Pass 2: record[slot] = (face unit normal x, y, z, corner angle in radians) for every
-    corner, slot_of[corner] (int32) = its slot; start[v] advances to the end of vertex v's
-    slots.  The normal and the degenerate test are those of `normals.face_normals`, bit for
-    bit (c - a is -(a - c) exactly); of the three angles the largest (opposite the longest
-    edge, >= 60 degrees) is pi minus the other two, which saves an acos and stays within
-    ~4e-16 rad, and each other one's cosine divides by one square root of the product of
-    its edges' squared lengths.  Degenerate faces have a zero
-    normal, so their angle weighs nothing and is 0.  Returns the number of degenerate
-    faces."""
+def part_starts(cursor):
+    """Pass 1's end: cursor (P,N) int64, each row a part's `count_corners`, becomes each
+    part's first slot at each vertex: the slots of a vertex are its part 0 corners, then its
+    part 1 corners, ..., so with the parts in face order the slots stay in corner order (a
+    stable counting sort however many parts there are)."""
+    parts, n_vertices = cursor.shape
+    total = 0
+    for v in range(n_vertices):
+        for p in range(parts):
+            count = cursor[p, v]
+            cursor[p, v] = total
+            total += count
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def face_records(pos, tri, f0, f1, vertex_class, welded, start, record, slot_of):
+    """Pass 2 for the faces f0..f1 (one part, ``start`` its row of `part_starts`' cursor):
+    record[slot] = (face unit normal x, y, z, corner angle in radians) for each of their
+    corners, slot_of[corner] (int32) = its slot; start[v] advances to the end of the part's
+    slots at vertex v (so the last part's row ends as each vertex's end).  The normal and the
+    degenerate test are those of `normals.face_normals`, bit for bit (c - a is -(a - c)
+    exactly); of the three angles the largest (opposite the longest edge, >= 60 degrees) is
+    pi minus the other two, which saves an acos and stays within ~4e-16 rad, and each other
+    one's cosine divides by one square root of the product of its edges' squared lengths.
+    Degenerate faces have a zero normal, so their angle weighs nothing and is 0.  Returns the
+    number of degenerate faces."""
     degenerate = 0
-    for f in range(tri.shape[0]):
+    for f in range(f0, f1):
         a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
         if welded:
             a, b, c = vertex_class[a], vertex_class[b], vertex_class[c]
@@ -274,56 +294,90 @@ def _fan_vertex(s, k, record, rep):
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def split_normals(pos, tri, vertex_class, welded, cos_crease, max_pairwise, work):
-    """Split the vertices of triangles tri (M,3) int64 over pos (N,3) float64 at hard edges;
-    returns (the number K of output vertices, the number of zero-area faces), or (-1, 0) when
-    an index is outside pos.  ``welded``: vertex i is read as vertex_class[i] (int32 (N,), from
-    `weld_classes`; ignored otherwise); max_pairwise <= 64; 3M < 2**31.  ``work`` = (start
-    (N,) int64, record (3M,4) float64, corner (3M,) int32, first_vertex (3M,) int64, normal
-    (3M,3) float64, rep (3M,) int32), allocated by the caller (numpy asks the kernel for huge
-    pages, which makes first touching them far cheaper than numba's own allocations).  Results:
-    first_vertex[:K] the input vertex of each output vertex, normal[:K] its unit normal,
-    corner (as uint32) the output vertex of each corner, numbered in the order of their first
-    corners."""
-    start, record, corner, first_vertex, normal, rep = work
-    if not _count_corners(tri, vertex_class, welded, start):
+    """Split the vertices of triangles tri (M,3) int64 over pos (N,3) float64 at hard edges, all
+    passes on this thread (one part); returns (the number K of output vertices, the number of
+    zero-area faces), or (-1, 0) when an index is outside pos.  ``welded``: vertex i is read as
+    vertex_class[i] (int32 (N,), from `weld_classes`; ignored otherwise); max_pairwise <= 64;
+    3M < 2**31.  ``work`` = `split_work` (N, M, 1): (cursor (1,N) int64, record (3M,4)
+    float64, corner (3M,) int32, first_vertex (3M,) int64, normal (3M,3) float64, rep (3M,)
+    int32, position (3M,3) float64), allocated by the caller (numpy asks the kernel for huge
+    pages, which makes first touching them far cheaper than numba's own allocations).
+    Results: first_vertex[:K] the input vertex of each output vertex, position[:K] its
+    position (pos[first_vertex[:K]]), normal[:K] its unit normal, corner (as uint32) the
+    output vertex of each corner, numbered in the order of their first corners.  The same
+    results as the passes run in parts on several threads (`archwalk.loaders.normals`)."""
+    cursor, record, corner, first_vertex, normal, rep, position = work
+    m = tri.shape[0]
+    if not count_corners(tri, 0, m, vertex_class, welded, cursor[0]):
         return -1, 0
-    degenerate = _face_records(pos, tri, vertex_class, welded, start, record, corner)
-    _group_vertices(start, record, rep, cos_crease, max_pairwise)
-    count = _number_corners(tri, vertex_class, welded, corner, record, rep, first_vertex,
-                            normal)
+    part_starts(cursor)
+    degenerate = face_records(pos, tri, 0, m, vertex_class, welded, cursor[0], record, corner)
+    firsts = np.zeros(1, dtype=np.int64)
+    group_vertices(cursor, 0, cursor.shape[1], record, rep, cos_crease, max_pairwise, firsts)
+    count, _ = number_corners(tri, 0, 3 * m, vertex_class, welded, cursor, 0, corner, record,
+                              rep, first_vertex, normal, 0)
+    gather_positions(pos, first_vertex, 0, count, position)
     return count, degenerate
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _group_vertices(end, record, rep, cos_crease, max_pairwise):
-    """Pass 3: every vertex's smoothing groups; end[v] = the end of vertex v's slots (its start
+def group_vertices(cursor, v0, v1, record, rep, cos_crease, max_pairwise, firsts):
+    """Pass 3 for the vertices v0..v1 (any range: vertices are independent): their smoothing
+    groups.  cursor (P,N) as `face_records` left it, its last row each vertex's end (its start
     is the previous vertex's end).  rep[slot] (int32) = the slot of its group's first corner,
     whose record's normal becomes the group's normal (the other records are only read: a
     separate 4-byte rep, not the angle's field, keeps their cache lines clean and pass 4's
-    reads small)."""
+    reads small).  firsts (P,) int64 += the number of groups whose first corner is in each
+    part (pass 4 numbers each part's from the sum of the earlier parts')."""
     lf = np.empty((64, 3))
     lw = np.empty(64)
     mask = np.empty(64, dtype=np.uint64)
-    begin = 0
-    for v in range(end.shape[0]):
+    parts = cursor.shape[0]
+    end = cursor[parts - 1]
+    begin = end[v0 - 1] if v0 > 0 else 0
+    for v in range(v0, v1):
         k = end[v] - begin
         if 0 < k <= max_pairwise:
             _pairwise_vertex(begin, k, record, rep, cos_crease, lf, lw, mask)
         elif k > max_pairwise:
             _fan_vertex(begin, k, record, rep)
+        p = 0
+        for s in range(begin, end[v]):
+            if rep[s] == s:
+                while s >= cursor[p, v]:
+                    p += 1
+                firsts[p] += 1
         begin = end[v]
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _number_corners(tri, vertex_class, welded, corner, record, rep, first_vertex, normal):
-    """Pass 4, in corner order: corner[c] (the slot of corner c) becomes its output vertex;
-    first_vertex, normal as `split_normals`.  A numbered group's first slot's rep holds
-    -(its output vertex + 1) where its own slot was, so one read answers both questions.
-    Returns K."""
-    nc = corner.shape[0]
-    flat = tri.reshape(nc)
-    count = 0
-    for c in range(nc):
+def number_corners(tri, c0, c1, vertex_class, welded, cursor, part, corner, record, rep,
+                   first_vertex, normal, offset):
+    """Pass 4 for the corners c0..c1 of part ``part``, in corner order: corner[c] (the slot of
+    corner c) becomes its output vertex, the part's output vertices numbered from ``offset``;
+    first_vertex, normal as `split_normals`.  A numbered group's first slot's rep holds -(its
+    output vertex + 1) where its own slot was, so one read answers both questions.  A corner
+    whose group's first corner is in an earlier part (its slot below that part's end at the
+    vertex, cursor[part - 1]) may not be numbered yet (another thread's): it is left as
+    -(its slot + 1) for `deferred_corners`.  Returns (offset + the part's output vertices,
+    the number of corners left)."""
+    # part 0 leaves none: its own loop without the test (which slowed the loop by ~25 %)
+    if part == 0:
+        return _number_range(tri, c0, c1, vertex_class, welded, cursor[0], False, corner,
+                             record, rep, first_vertex, normal, offset)
+    return _number_range(tri, c0, c1, vertex_class, welded, cursor[part - 1], True, corner,
+                         record, rep, first_vertex, normal, offset)
+
+
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
+def _number_range(tri, c0, c1, vertex_class, welded, earlier_end, may_leave, corner, record,
+                  rep, first_vertex, normal, offset):
+    """`number_corners`' loop; earlier_end (N,): the end of the earlier parts' slots at each
+    vertex, read only where ``may_leave``."""
+    flat = tri.reshape(corner.shape[0])
+    count = offset
+    left = 0
+    for c in range(c0, c1):
         s = corner[c]
         r = rep[s]
         if r == s:
@@ -335,9 +389,33 @@ def _number_corners(tri, vertex_class, welded, corner, record, rep, first_vertex
             normal[count, 2] = record[s, 2]
             corner[c] = count
             count += 1
+        elif may_leave and r < earlier_end[vertex_class[flat[c]] if welded else flat[c]]:
+            corner[c] = -(s + 1)
+            left += 1
         else:
-            corner[c] = -rep[r] - 1   # r's corner comes before c: numbered
-    return count
+            corner[c] = -rep[r] - 1   # r's corner comes before c in this part: numbered
+    return count, left
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def gather_positions(pos, first_vertex, k0, k1, position):
+    """position[k] = pos[first_vertex[k]] for k in k0..k1 (after pass 4; a loop of its own:
+    written inside pass 4 the copies made that pass slower than this and it together)."""
+    for k in range(k0, k1):
+        v = first_vertex[k]
+        position[k, 0] = pos[v, 0]
+        position[k, 1] = pos[v, 1]
+        position[k, 2] = pos[v, 2]
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def deferred_corners(corner, c0, c1, rep):
+    """After every part's `number_corners`: the corners c0..c1 they left (-(slot + 1)) take
+    their group's output vertex."""
+    for c in range(c0, c1):
+        if corner[c] < 0:
+            r = rep[-corner[c] - 1]
+            corner[c] = -rep[r] - 1
 
 
 @njit(cache=True, error_model="numpy", nogil=True, inline="always")
@@ -388,7 +466,7 @@ def weld_classes(bits, vertex_class, table):
 @njit(cache=True, error_model="numpy", nogil=True)
 def degenerate_faces(pos, tri):
     """The number of faces of tri (M,3) int64 over pos (N,3) float64 whose normal the split's
-    face pass (`_face_records`) sets to zero (the same test, for meshes that keep their own
+    face pass (`face_records`) sets to zero (the same test, for meshes that keep their own
     normals and so are never split)."""
     count = 0
     for f in range(tri.shape[0]):
@@ -405,14 +483,18 @@ def degenerate_faces(pos, tri):
     return count
 
 
-_KERNELS = ("split_normals", "weld_classes", "degenerate_faces")
+_KERNELS = ("split_normals", "count_corners", "part_starts", "face_records", "group_vertices",
+            "number_corners", "gather_positions", "deferred_corners", "weld_classes",
+            "degenerate_faces")
 
 
-def split_work(n_vertices: int, n_triangles: int) -> tuple:
-    """The ``work`` arrays of `split_normals` (uninitialised numpy arrays)."""
+def split_work(n_vertices: int, n_triangles: int, parts: int = 1) -> tuple:
+    """The ``work`` arrays of `split_normals` (parts = 1) or of the passes run in ``parts``
+    parts (uninitialised numpy arrays; the cursor is (parts, N))."""
     nc = 3 * n_triangles
-    return (np.empty(n_vertices, dtype=np.int64), np.empty((nc, 4)), np.empty(nc, dtype=np.int32),
-            np.empty(nc, dtype=np.int64), np.empty((nc, 3)), np.empty(nc, dtype=np.int32))
+    return (np.empty((parts, n_vertices), dtype=np.int64), np.empty((nc, 4)),
+            np.empty(nc, dtype=np.int32), np.empty(nc, dtype=np.int64), np.empty((nc, 3)),
+            np.empty(nc, dtype=np.int32), np.empty((nc, 3)))
 
 
 def weld_table(n_rows: int) -> np.ndarray:
@@ -421,6 +503,51 @@ def weld_table(n_rows: int) -> np.ndarray:
     while size < 2 * n_rows:
         size *= 2
     return np.full(size, -1, dtype=np.int64)
+
+
+def serially(calls) -> list:
+    """The results of ``calls`` (functions of no arguments), called in order on this thread:
+    `split_in_parts`' runner where no other thread helps."""
+    return [call() for call in calls]
+
+
+def split_in_parts(pos, tri, vertex_class, welded, cos_crease, max_pairwise, work, run=serially):
+    """`split_normals` with each pass cut into P parts (P = work's cursor rows, `split_work`):
+    the faces and corners in P consecutive ranges, the vertices in P ranges of about equal
+    slots; ``run`` calls a pass's P kernel calls (functions of no arguments; the kernels
+    release the interpreter lock, so a runner that calls them on P threads runs them at once)
+    and returns their results in order.  Bit for bit the same results as `split_normals`."""
+    cursor, record, corner, first_vertex, normal, rep, position = work
+    parts, n_vertices = cursor.shape
+    m, nc = len(tri), 3 * len(tri)
+    face_cut = [m * p // parts for p in range(parts + 1)]
+    if not all(run([lambda p=p: count_corners(tri, face_cut[p], face_cut[p + 1], vertex_class,
+                                              welded, cursor[p]) for p in range(parts)])):
+        return -1, 0
+    part_starts(cursor)
+    degenerate = sum(run([lambda p=p: face_records(pos, tri, face_cut[p], face_cut[p + 1],
+                                                   vertex_class, welded, cursor[p], record,
+                                                   corner) for p in range(parts)]))
+    vertex_cut = [0, *np.searchsorted(cursor[parts - 1], [nc * p // parts
+                                                           for p in range(1, parts)]).tolist(),
+                  n_vertices]
+    firsts = np.zeros((parts, parts), dtype=np.int64)   # [vertex range, part of the corner]
+    run([lambda p=p: group_vertices(cursor, vertex_cut[p], vertex_cut[p + 1], record, rep,
+                                    cos_crease, max_pairwise, firsts[p]) for p in range(parts)])
+    offset = np.concatenate([[0], np.cumsum(firsts.sum(axis=0))]).tolist()
+    numbered = run([lambda p=p: number_corners(tri, 3 * face_cut[p], 3 * face_cut[p + 1],
+                                               vertex_class, welded, cursor, p, corner, record,
+                                               rep, first_vertex, normal, offset[p])
+                    for p in range(parts)])
+    left = [p for p in range(1, parts) if numbered[p][1]]
+
+    def last_pass(p):
+        # each part's own output vertices' positions, and the corners it left
+        gather_positions(pos, first_vertex, offset[p], offset[p + 1], position)
+        if p in left:
+            deferred_corners(corner, 3 * face_cut[p], 3 * face_cut[p + 1], rep)
+    run([lambda p=p: last_pass(p) for p in range(parts)])
+    return offset[parts], degenerate
 
 
 def compile_kernels() -> None:
@@ -433,6 +560,9 @@ def compile_kernels() -> None:
     weld_classes(np.ascontiguousarray(pos).view(np.uint64), vertex_class,
                  np.full(16, -1, dtype=np.int64))
     split_normals(pos, tri, vertex_class, True, 0.5, 2, split_work(4, 4))   # vertex 0: a fan
+    work = split_work(4, 4, 2)
+    split_in_parts(pos, tri, vertex_class, True, 0.5, 2, work)
+    deferred_corners(work[2], 0, 0, work[5])   # (the tetrahedron leaves no corner to it)
     degenerate_faces(pos, tri)
 
 

@@ -325,6 +325,10 @@ def _normalised_primitives(prims, names, linear, rotation, origin, crease: float
     items), in their order; ``names`` the objects' names for the warnings.  Positions go to the
     scene frame (``linear`` then minus ``origin``, metres)."""
     per_thread = threading.local()
+    pooled = len(prims) >= 2 and sum(len(item[2]) for item in prims) >= PARALLEL_MIN_TRIANGLES
+    # the meshes already take both cores: each split on one thread (with its passes on two
+    # as well, the 5 M estate's first load was 5 % slower on the busy 2-core machine)
+    split_threads = 1 if pooled else None
 
     def one(k: int):
         _, positions, indices, rprim, material = prims[k]
@@ -332,9 +336,9 @@ def _normalised_primitives(prims, names, linear, rotation, origin, crease: float
         if workspace is None:
             workspace = per_thread.workspace = SplitWorkspace()   # scratch: one per thread
         return _normalised_primitive(positions, indices, rprim, material, names[k], linear,
-                                     rotation, origin, crease, compiled, workspace)
+                                     rotation, origin, crease, compiled, workspace, split_threads)
 
-    if len(prims) < 2 or sum(len(item[2]) for item in prims) < PARALLEL_MIN_TRIANGLES:
+    if not pooled:
         return map(one, range(len(prims)))
     pool = ThreadPoolExecutor(max_workers=_PARALLEL_WORKERS,
                               thread_name_prefix="archwalk-normalise")
@@ -346,8 +350,9 @@ def _normalised_primitives(prims, names, linear, rotation, origin, crease: float
 
 
 def _normalised_primitive(positions, indices, rprim, material, name: str, linear, rotation,
-                          origin, crease: float, compiled: bool, workspace):
-    """One primitive of `normalize`: (Primitive, zero-area triangles, its warnings)."""
+                          origin, crease: float, compiled: bool, workspace, split_threads):
+    """One primitive of `normalize`: (Primitive, zero-area triangles, its warnings);
+    ``split_threads`` as `normals.scene_normals`' ``threads``."""
     warnings: list[str] = []
     local = _rows_times(positions, linear)   # a new array: shifted in place
     local -= origin
@@ -356,7 +361,7 @@ def _normalised_primitive(positions, indices, rprim, material, name: str, linear
     if normals is None:
         # the split counts the zero-area triangles on its way
         local, normals, uvs, indices, degenerate = scene_normals(
-            local, indices, crease, uvs, compiled, workspace)
+            local, indices, crease, uvs, compiled, workspace, split_threads)
     else:
         degenerate = degenerate_count(local, indices, compiled)
     primitive = Primitive(

@@ -27,7 +27,9 @@ normal is ever NaN.
 
 Two implementations of the corner pass and of `weld` give the same result (normals equal to
 ~3e-15, identical vertex splitting): the vectorised numpy code below, which is the reference, and
-the numba kernels of `archwalk.loaders._normals_kernel` (about 13x faster).  The kernels cost a
+the numba kernels of `archwalk.loaders._normals_kernel` (about 13x faster; from
+``THREADED_MIN_TRIANGLES`` triangles their split runs each pass on one thread per core, with the
+same result bit for bit, `_on_threads`).  The kernels cost a
 fixed ~1.1 s to import numba and load them from numba's disk cache, and 8-15 s to compile on
 a cold cache (2-core machine, idle to busy), so `use_compiled` takes them only where that pays: from
 ``COMPILED_MIN_TRIANGLES`` triangles needing normals when they are cached (or already loaded in
@@ -40,7 +42,9 @@ reading of the accessors.
 
 from __future__ import annotations
 
+import os
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -55,6 +59,56 @@ _DEGENERATE_CHUNK = 65_536  # triangles per batch of `degenerate_count`
 COMPILED_MIN_TRIANGLES = 400_000         # ~1.1 s (numba import + cache load) / 2.3 µs
 COMPILED_LOADED_MIN_TRIANGLES = 20_000   # kernels already in this process: no fixed cost left
 COMPILED_COLD_MIN_TRIANGLES = 8_000_000  # 8-15 s compile (busy machine) / 2.3 µs: 3.5-6.5 M
+# The compiled split runs its passes in one part per core (up to 4) on as many threads for
+# meshes from THREADED_MIN_TRIANGLES triangles; below it the 4-5 hand-overs per mesh (~35 µs
+# each) would cost more than they save.  (The weld stays on one thread: cut into hash
+# partitions it took 1.7x its CPU time.)
+THREADED_MIN_TRIANGLES = 50_000
+MAX_THREADS = 4
+
+
+def default_threads() -> int:
+    """The threads the compiled split uses by default: one per core this process may run on,
+    at most ``MAX_THREADS``."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return max(1, min(MAX_THREADS, cores))
+
+
+_helpers_lock = threading.Lock()
+_helpers: ThreadPoolExecutor | None = None
+
+
+def _on_threads(calls) -> list:
+    """The results of ``calls`` (functions of no arguments, numba kernels that release the
+    interpreter lock), the first called on this thread and the others at the same time on
+    helper threads.  Python threads rather than numba's ``parallel=True``: numba's default
+    threading layer (workqueue; TBB is not installed here) aborts the process when two threads
+    enter parallel code at once, and the loader calls this from its own threads."""
+    global _helpers
+    if len(calls) < 2:
+        return [call() for call in calls]
+    with _helpers_lock:
+        if _helpers is None:
+            _helpers = ThreadPoolExecutor(max_workers=MAX_THREADS - 1,
+                                          thread_name_prefix="archwalk-normals")
+        pool = _helpers
+    futures = [pool.submit(call) for call in calls[1:]]
+    try:
+        first = calls[0]()
+    finally:
+        # the helpers write into the caller's arrays: none may outlive this call
+        others = [future.result() for future in futures]
+    return [first, *others]
+
+
+def _parts(threads: int | None, n_triangles: int) -> int:
+    """The parts (threads) the compiled passes use for a mesh of ``n_triangles``."""
+    if n_triangles < THREADED_MIN_TRIANGLES:
+        return 1
+    return max(1, min(MAX_THREADS, default_threads() if threads is None else int(threads)))
 
 
 def _kernel_module():
@@ -255,6 +309,7 @@ def compute_normals(
     crease_angle_deg: float = DEFAULT_CREASE_DEG,
     uvs: np.ndarray | None = None,
     compiled: bool | None = None,
+    threads: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
     """Split vertices at hard edges and compute their normals.
 
@@ -264,7 +319,9 @@ def compute_normals(
     Returns (positions (K,3) float64, normals (K,3) float64 unit, uvs (K,2) or None,
     indices (M,3) uint32) with K >= number of used vertices; triangle order is unchanged.
     ``compiled``: True for the numba kernels, False for the numpy reference, None to let
-    `use_compiled` decide (the results are the same).
+    `use_compiled` decide (the results are the same).  ``threads``: for the compiled path,
+    how many threads run its passes (None: `default_threads`; meshes below
+    ``THREADED_MIN_TRIANGLES`` use one); the results do not depend on it.
     """
     pos = np.ascontiguousarray(positions, dtype=np.float64)
     tri = np.ascontiguousarray(np.asarray(indices).reshape(-1, 3), dtype=np.int64)
@@ -279,9 +336,10 @@ def compute_normals(
     corner_vertex = tri.ravel()
     kernels = _kernel_module() if (use_compiled(m) if compiled is None else compiled) else None
     if kernels is not None and _fits_kernels(len(pos), m):
-        first_vertex, normal, corner_id, _ = _split_compiled(kernels, pos, tri, cos_crease, None)
+        first_vertex, out_pos, normal, corner_id, _ = _split_compiled(
+            kernels, pos, tri, cos_crease, None, threads=threads)
         out_uv = None if uvs is None else np.asarray(uvs)[first_vertex]
-        return pos[first_vertex], normal, out_uv, corner_id
+        return out_pos, normal, out_uv, corner_id
     unit, _ = face_normals(pos, tri)
     corner_face = np.repeat(np.arange(m), 3)
     corner_normal, representative = _corner_normals(
@@ -321,37 +379,45 @@ class SplitWorkspace:
 
     def __init__(self) -> None:
         self._arrays = None
-        self._size = (0, 0)
+        self._size = (0, 0, 0)
 
-    def arrays(self, kernels, n_vertices: int, n_triangles: int) -> tuple:
-        """The ``work`` tuple of `_normals_kernel.split_normals` for this mesh (views of
-        arrays grown to the largest mesh so far)."""
-        if self._arrays is None or n_vertices > self._size[0] or n_triangles > self._size[1]:
-            self._size = (max(n_vertices, self._size[0]), max(n_triangles, self._size[1]))
+    def arrays(self, kernels, n_vertices: int, n_triangles: int, parts: int = 1) -> tuple:
+        """The ``work`` tuple of `_normals_kernel.split_normals` (``parts`` = 1) or
+        `split_in_parts` for this mesh (views of arrays grown to the largest mesh so far)."""
+        if (self._arrays is None or n_vertices > self._size[0] or n_triangles > self._size[1]
+                or parts > self._size[2]):
+            self._size = (max(n_vertices, self._size[0]), max(n_triangles, self._size[1]),
+                          max(parts, self._size[2]))
             self._arrays = None   # the old arrays go before the new ones are made
             self._arrays = kernels.split_work(*self._size)
-        start, record, corner, first_vertex, normal, rep = self._arrays
+        cursor, *per_corner = self._arrays
         nc = 3 * n_triangles
-        return (start[:n_vertices], record[:nc], corner[:nc], first_vertex[:nc], normal[:nc],
-                rep[:nc])
+        # the cursor's rows are n_vertices long and C-contiguous, as the kernels expect
+        cursor = cursor.reshape(-1)[:parts * n_vertices].reshape(parts, n_vertices)
+        return (cursor, *(array[:nc] for array in per_corner))
 
 
-def _split_compiled(kernels, pos, tri, cos_crease: float, vertex_class, workspace=None):
+def _split_compiled(kernels, pos, tri, cos_crease: float, vertex_class, workspace=None,
+                    threads: int | None = None):
     """`compute_normals` by `_normals_kernel.split_normals` for pos (N,3) float64, tri (M,3)
     int64, vertex_class from `_weld_classes` or None: (first_vertex (K,) int64: the input
-    vertex of each output vertex, normals (K,3) float64, indices (M,3) uint32, the number of
-    zero-area triangles), views of ``workspace``'s arrays (a `SplitWorkspace`) if one is
-    given.  Raises ValueError for an index outside pos."""
+    vertex of each output vertex, its positions (K,3) float64 (pos[first_vertex]), normals
+    (K,3) float64, indices (M,3) uint32, the number of zero-area triangles), views of
+    ``workspace``'s arrays (a `SplitWorkspace`) if one is given.  ``threads``: as
+    `compute_normals` (the results do not depend on it).
+    Raises ValueError for an index outside pos."""
     welded = vertex_class is not None
-    work = (kernels.split_work(len(pos), len(tri)) if workspace is None
-            else workspace.arrays(kernels, len(pos), len(tri)))
-    count, degenerate = kernels.split_normals(
-        pos, tri, vertex_class if welded else _NO_CLASSES, welded, float(cos_crease),
-        MAX_PAIRWISE_VALENCE, work)
+    parts = _parts(threads, len(tri))
+    work = (kernels.split_work(len(pos), len(tri), parts) if workspace is None
+            else workspace.arrays(kernels, len(pos), len(tri), parts))
+    args = (pos, tri, vertex_class if welded else _NO_CLASSES, welded, float(cos_crease),
+            MAX_PAIRWISE_VALENCE, work)
+    count, degenerate = (kernels.split_normals(*args) if parts == 1
+                         else kernels.split_in_parts(*args, run=_on_threads))
     if count < 0:
         raise ValueError("indices outside the vertex array")
     corner_id = work[2].view(np.uint32).reshape(-1, 3)
-    return work[3][:count], work[4][:count], corner_id, int(degenerate)
+    return work[3][:count], work[6][:count], work[4][:count], corner_id, int(degenerate)
 
 
 def _weld_classes(kernels, positions, uvs):
@@ -393,27 +459,31 @@ def weld(positions: np.ndarray, indices: np.ndarray, uvs: np.ndarray | None,
 
 
 def weld_and_compute_normals(positions, indices, crease_angle_deg: float = DEFAULT_CREASE_DEG,
-                             uvs=None, compiled: bool | None = None):
+                             uvs=None, compiled: bool | None = None,
+                             threads: int | None = None):
     """`weld`, then `compute_normals` (same arguments and result as the latter)."""
-    return _weld_and_split(positions, indices, crease_angle_deg, uvs, compiled)[:4]
+    return _weld_and_split(positions, indices, crease_angle_deg, uvs, compiled, None,
+                           threads)[:4]
 
 
 def scene_normals(positions, indices, crease_angle_deg: float = DEFAULT_CREASE_DEG,
                   uvs=None, compiled: bool | None = None,
-                  workspace: SplitWorkspace | None = None):
+                  workspace: SplitWorkspace | None = None, threads: int | None = None):
     """`weld_and_compute_normals` with the arrays a `Primitive` stores, and the zero-area
     triangles counted on the way: (positions (K,3) float32, normals (K,3) float32, uvs (K,2)
     float32 or None, indices (M,3) uint32, number of zero-area triangles as
     `degenerate_count`), all fresh arrays.  The float32 arrays are the float64 results
-    rounded once.  ``workspace``: scratch kept between the meshes of a scene."""
+    rounded once.  ``workspace``: scratch kept between the meshes of a scene; ``threads`` as
+    `compute_normals`."""
     pos, normal, out_uv, corner_id, degenerate = _weld_and_split(
-        positions, indices, crease_angle_deg, uvs, compiled, workspace)
+        positions, indices, crease_angle_deg, uvs, compiled, workspace, threads)
     return (pos.astype(np.float32), normal.astype(np.float32),
             None if out_uv is None else out_uv.astype(np.float32),
             np.array(corner_id, dtype=np.uint32), degenerate)
 
 
-def _weld_and_split(positions, indices, crease_angle_deg, uvs, compiled, workspace=None):
+def _weld_and_split(positions, indices, crease_angle_deg, uvs, compiled, workspace=None,
+                    threads=None):
     """(`weld_and_compute_normals`' four arrays, number of zero-area triangles); the compiled
     path welds by vertex classes inside the split instead of rewriting the arrays."""
     tri = np.ascontiguousarray(np.asarray(indices).reshape(-1, 3), dtype=np.int64)
@@ -425,13 +495,13 @@ def _weld_and_split(positions, indices, crease_angle_deg, uvs, compiled, workspa
         degenerate = degenerate_count(pos, tri, compiled=kernels is not None)
         welded, tri, uvs = weld(pos, tri, uvs, compiled=kernels is not None)
         return (*compute_normals(welded, tri, crease_angle_deg, uvs=uvs,
-                                 compiled=kernels is not None), degenerate)
+                                 compiled=kernels is not None, threads=threads), degenerate)
     vertex_class = _weld_classes(kernels, pos, uvs)
     cos_crease = np.cos(np.radians(float(crease_angle_deg)))
-    first_vertex, normal, corner_id, degenerate = _split_compiled(kernels, pos, tri, cos_crease,
-                                                                  vertex_class, workspace)
+    first_vertex, out_pos, normal, corner_id, degenerate = _split_compiled(
+        kernels, pos, tri, cos_crease, vertex_class, workspace, threads)
     out_uv = None if uvs is None else np.asarray(uvs)[first_vertex]
-    return pos[first_vertex], normal, out_uv, corner_id, degenerate
+    return out_pos, normal, out_uv, corner_id, degenerate
 
 
 def _corner_normals(corner_vertex, corner_fn, corner_weight, cos_crease):
