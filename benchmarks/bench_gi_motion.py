@@ -6,6 +6,12 @@ frame and walking forward at ``--walk-m-s`` (1.4 m/s) at ``--fps`` (``--turn-deg
 grid and without) draw every view of the path, alternating which goes first, per-pass timing (``profile=True``);
 per frame the ratio of the two, the first ``--warmup`` frames left out; the median of ratios.
 
+``--cpu-time``: each pass timed by the process's CPU time (every llvmpipe thread) between the
+two ``ctx.finish()`` calls instead of wall time: on a machine shared with other work, their load
+stretches wall time (the rounds' ratios spread 0.7-2.4 at a load average of 10) but hardly the
+CPU time the passes themselves use.  Only where the passes are timed by ``ctx.finish()``
+bracketing (llvmpipe: `gpu_timing` finds no working timer queries).
+
 ``--against DIR``: the same in another checkout (a baseline worktree) in turns with this one,
 each round a child process per checkout (order alternating), so both see the same machine load:
 
@@ -30,6 +36,29 @@ ROOT = Path(__file__).resolve().parent.parent
 SIZE = (1280, 720)
 
 
+def use_cpu_time() -> None:
+    """Time the renderer's passes by process CPU time (see the module's ``--cpu-time``)."""
+    import time
+
+    from archwalk.render import gpu_timing
+
+    wall_begin, wall_end = gpu_timing.PassTimer.begin, gpu_timing.PassTimer.end
+
+    def begin(self, name: str) -> None:
+        if self.use_queries:
+            return wall_begin(self, name)
+        self.ctx.finish()
+        self._t0 = time.process_time()
+
+    def end(self, name: str) -> None:
+        if self.use_queries:
+            return wall_end(self, name)
+        self.ctx.finish()
+        self._ms[name] = (time.process_time() - self._t0) * 1000.0
+
+    gpu_timing.PassTimer.begin, gpu_timing.PassTimer.end = begin, end
+
+
 def child(args) -> dict:
     import numpy as np
 
@@ -46,6 +75,8 @@ def child(args) -> dict:
     from archwalk.render.options import RenderOptions
     from archwalk.render.renderer import Renderer
 
+    if args.cpu_time:
+        use_cpu_time()
     house_path = sample_house_path()
     house = load_scene(str(house_path), LoadOptions(use_cache=False))
     rooms = json.loads(house_path.with_suffix(".json").read_text(encoding="utf-8"))["rooms"]
@@ -78,6 +109,7 @@ def child(args) -> dict:
     for r in (with_grid, without):
         r.release()
     return {"checkout": str(Path(__import__("archwalk").__file__).parent.parent),
+            "clock": "cpu" if args.cpu_time else "wall",
             "gi_ms": statistics.median(gi_ms), "plain_ms": statistics.median(plain_ms),
             "ratio": statistics.median(ratios), "ratios": [round(x, 3) for x in ratios]}
 
@@ -90,6 +122,8 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=12)
     ap.add_argument("--warmup", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=9)
+    ap.add_argument("--cpu-time", action="store_true",
+                    help="time the passes by process CPU time instead of wall time")
     ap.add_argument("--against", default=None, help="another checkout, measured in turns")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -99,7 +133,7 @@ def main() -> None:
     checkouts = [ROOT] + ([Path(args.against).resolve()] if args.against else [])
     passed = ["--turn-deg", str(args.turn_deg), "--fps", str(args.fps),
               "--frames", str(args.frames), "--warmup", str(args.warmup),
-              "--walk-m-s", str(args.walk_m_s)]
+              "--walk-m-s", str(args.walk_m_s)] + (["--cpu-time"] if args.cpu_time else [])
     results = {str(c): [] for c in checkouts}
     for k in range(args.rounds):
         for c in (checkouts if k % 2 == 0 else checkouts[::-1]):

@@ -70,10 +70,10 @@ bool gi_reprojected(ivec2 q, ivec2 full, vec3 p, vec3 n, float z, out vec3 previ
     vec3 sum = vec3(0.0);
     float weight = 0.0;
     for (int k = 0; k < 4; ++k) {
-        bool same = dot(n, gi_key_normal(keys[k])) >= GI_REPROJECT_COS
+        bool same = gi_key_normal_distance2(keys[k], n) <= 2.0 * (1.0 - GI_REPROJECT_COS)
                     && abs(offset - gi_key_offset(keys[k])) <= tolerance;
         float w = same ? bilinear[k] * inside[k] : 0.0;
-        sum += w * gi_unpack_rgb9e5(light[k]);
+        sum += (w * gi_rgb9e5_step(light[k])) * gi_rgb9e5_mantissas(light[k]);
         weight += w;
     }
     if (weight < 0.5) {     // mostly another surface: a silhouette or a corner

@@ -35,19 +35,20 @@ vec3 gi_upsample(ivec2 px, vec3 p, vec3 n, float z) {
     vec3 sum = vec3(0.0);
     float weight = 0.0;
     float best_score = 1e30;
-    vec3 best = vec3(0.0);
+    uint best = 0u;
     for (int k = 0; k < 4; ++k) {
-        vec3 rgb = gi_unpack_rgb9e5(light[k]);
         float plane = abs(offset - gi_key_offset(keys[k])) * inv_tolerance;
-        float facing = (1.0 - dot(n, gi_key_normal(keys[k]))) * 10.0;  // 1 at ~25 deg
+        // 10 (1 - cos): 1 at ~25 deg
+        float facing = gi_key_normal_distance2(keys[k], n) * 5.0;
         float w = bilinear[k] * clamp(1.0 - plane, 0.0, 1.0) * clamp(1.0 - facing, 0.0, 1.0);
-        sum += w * rgb;
+        // the texel's step folded into its weight: the mantissas need no scaling of their own
+        sum += (w * gi_rgb9e5_step(light[k])) * gi_rgb9e5_mantissas(light[k]);
         weight += w;
+        // the best-matching word kept, unpacked once at the end; selects, not a branch
         float score = plane + facing;
-        if (score < best_score) {
-            best_score = score;
-            best = rgb;
-        }
+        bool better = score < best_score;
+        best_score = better ? score : best_score;
+        best = better ? light[k] : best;
     }
-    return weight > 1e-3 ? sum / weight : best;
+    return weight > 1e-3 ? sum / weight : gi_unpack_rgb9e5(best);
 }
