@@ -3,9 +3,9 @@
 `box4_enter` (a wide node's 4 child boxes) against a slab test written here in plain Python
 floats: the same IEEE float64 operations, including rays parallel to a slab, origins exactly on
 one (NaN slabs), empty slots, negative directions and grazing rays.  `leaf4_test` (a leaf's
-triangles at once) against the scalar watertight test `tri_intersect`, triangle by triangle, on
-rays aimed exactly at vertices and edges, rays in a triangle's plane and limits that cut hits
-off."""
+triangles at once, read through their slot rows of vertex indices) against the scalar
+watertight test `tri_intersect`, triangle by triangle, on rays aimed exactly at vertices and
+edges, rays in a triangle's plane and limits that cut hits off."""
 
 import math
 
@@ -128,39 +128,52 @@ def test_grazing_rays_match_including_the_robustness_margin():
 
 
 @njit(cache=False, error_model="numpy")
-def _leaf_both(tris, first, count, o, d, t_max):
+def _leaf_both(verts, slots, first, count, o, d, t_max):
     """(hits, exact, vector t (4,), scalar t (4,)) for slots first .. first + count - 1."""
     kx, ky, kz, sx, sy, sz = ray_setup(d[0], d[1], d[2])
     okx, oky, okz = o[kx], o[ky], o[kz]
-    hits, exact, t0, t1, t2, t3 = leaf4_test(tris, first, count, okx, oky, okz, kx, ky, kz, sx,
-                                             sy, sz, t_max)
+    hits, exact, t0, t1, t2, t3 = leaf4_test(verts, slots, first, count, okx, oky, okz, kx, ky,
+                                             kz, sx, sy, sz, t_max)
     scalar = np.full(4, np.inf)
     for k in range(count):
-        scalar[k] = tri_intersect(tris, first + k, okx, oky, okz, kx, ky, kz, sx, sy, sz, t_max)
+        scalar[k] = tri_intersect(verts, slots, first + k, okx, oky, okz, kx, ky, kz, sx, sy, sz,
+                                  t_max)
     return hits, exact, np.array([t0, t1, t2, t3]), scalar
 
 
 @njit(cache=False, error_model="numpy")
-def _some_hit(tris, o, d):
+def _some_hit(verts, slots, o, d):
     """Slot of a triangle the ray hits (scalar test), or -1."""
     kx, ky, kz, sx, sy, sz = ray_setup(d[0], d[1], d[2])
-    for j in range(tris.shape[0]):
-        if tri_intersect(tris, j, o[kx], o[ky], o[kz], kx, ky, kz, sx, sy, sz,
+    for j in range(slots.shape[0]):
+        if tri_intersect(verts, slots, j, o[kx], o[ky], o[kz], kx, ky, kz, sx, sy, sz,
                          np.inf) < np.inf:
             return j
     return -1
 
 
+def _slot_rows(faces) -> np.ndarray:
+    """Slot rows (T, 4) int32 for triangles ``faces`` (T, 3) of shared vertices, in their
+    order: the 3 vertex rows, then the triangle's index."""
+    rows = np.empty((len(faces), 4), np.int32)
+    rows[:, :3] = faces
+    rows[:, 3] = np.arange(len(faces))
+    return rows
+
+
 def _leaf_cases(dtype):
-    """A small closed noisy sphere and rays: random, aimed exactly at vertices and edge points,
-    and in the plane of a triangle."""
+    """A small closed noisy sphere (its shared vertices in ``dtype`` and its slot rows) and
+    rays: random, aimed exactly at vertices and edge points, and in the plane of a
+    triangle."""
     import trimesh
     mesh = trimesh.creation.icosphere(subdivisions=2)
     rng = np.random.default_rng(4)
     verts = (mesh.vertices * rng.uniform(0.9, 1.1, size=(len(mesh.vertices), 1)))
     verts = verts.astype(np.float32).astype(np.float64)
     faces = np.asarray(mesh.faces)
-    tris = np.ascontiguousarray(verts[faces].astype(dtype))
+    # Faces in a shuffled order, so that a leaf's vertex rows are not consecutive.
+    stored = np.ascontiguousarray(verts.astype(dtype))
+    slots = _slot_rows(faces[rng.permutation(len(faces))])
     rays = []
     for _ in range(300):
         o = rng.uniform(-0.3, 0.3, size=3)
@@ -173,25 +186,26 @@ def _leaf_cases(dtype):
         rays.append((tri[0] - (tri[1] - tri[0]), tri[1] - tri[0]))    # along an edge
         centroid = tri.mean(axis=0)                           # in the plane, through the inside
         rays.append((centroid + 2.0 * (centroid - tri[0]), tri[0] - centroid))
-    return tris, rays, rng
+    return stored, slots, rays, rng
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 def test_leaf_test_matches_the_scalar_triangle_test(dtype):
-    tris, rays, rng = _leaf_cases(dtype)
+    verts, slots, rays, rng = _leaf_cases(dtype)
+    n_tris = len(slots)
     exact_lanes = hit_lanes = 0
     for o, d in rays:
         d = d / np.linalg.norm(d)
         count = int(rng.integers(1, 5))
         # a leaf around a triangle the ray hits, where there is one
-        hit = _some_hit(tris, o, d)
-        centre = hit if hit >= 0 else int(rng.integers(len(tris)))
-        first = min(max(0, centre - int(rng.integers(count))), len(tris) - count)
+        hit = _some_hit(verts, slots, o, d)
+        centre = hit if hit >= 0 else int(rng.integers(n_tris))
+        first = min(max(0, centre - int(rng.integers(count))), n_tris - count)
         t_max = float(rng.choice([np.inf, rng.uniform(0.2, 1.2)]))
         if rng.uniform() < 0.3:         # a limit exactly at a hit: it counts
-            nearest = _leaf_both(tris, first, count, o, d, np.inf)[3].min()
+            nearest = _leaf_both(verts, slots, first, count, o, d, np.inf)[3].min()
             t_max = float(nearest) if nearest < np.inf else t_max
-        hits, exact, vec, scalar = _leaf_both(tris, first, count, o, d, t_max)
+        hits, exact, vec, scalar = _leaf_both(verts, slots, first, count, o, d, t_max)
         assert hits >> count == 0 and exact >> count == 0
         for k in range(count):
             if (exact >> k) & 1:
@@ -208,10 +222,11 @@ def test_leaf_test_matches_the_scalar_triangle_test(dtype):
 
 
 def test_leaf_test_ignores_slots_past_the_count():
-    tris = np.zeros((4, 3, 3), np.float32)
-    tris[:] = [[-1, -1, 1], [1, -1, 1], [0, 1, 1]]     # four copies of a triangle the ray hits
+    verts = np.array([[-1, -1, 1], [1, -1, 1], [0, 1, 1]], np.float32)
+    # four slots of one triangle the ray hits
+    slots = _slot_rows(np.tile(np.arange(3, dtype=np.int32), (4, 1)))
     for count in range(1, 5):
-        hits, exact, vec, scalar = _leaf_both(tris, 0, count, np.zeros(3),
+        hits, exact, vec, scalar = _leaf_both(verts, slots, 0, count, np.zeros(3),
                                               np.array([0.0, 0.0, 1.0]), np.inf)
         assert hits == (1 << count) - 1 and exact == 0
         assert np.all(vec[:count] == 1.0)

@@ -1,9 +1,11 @@
 """Entry-point kernels for ray queries: ranges of rays on one thread, the same over all cores,
 single rays, and the coherent ray order used for big batches.  The per-ray work is the
 traversal in `archwalk.walk._wide_traversal`; ``nb``/``ni`` are the wide nodes as float32 and
-as int32 (the same memory), ``depth`` the wide tree's depth.  Each kernel here handles a whole
-range of rays per call because every call between numba functions that passes arrays pays
-reference counting on each of them.  Scene frame, metres, float64.
+as int32 (the same memory), ``verts``/``slots`` the triangles (the vertices, and per leaf slot
+its vertex rows and input index: `archwalk.walk._kernels`), ``depth`` the wide tree's depth.
+Each kernel here handles a whole range of rays per call because every call between numba
+functions that passes arrays pays reference counting on each of them.  Scene frame, metres,
+float64.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ._kernels import geometric_normal, usable_ray
+from ._kernels import geometric_normal, input_index, usable_ray
 from ._group_traversal import (BEST_J, BEST_T, DIR_X, DIR_Y, DIR_Z, GROUP, RAY, closest_hits,
                                row_size, start_ray)
 from ._wide_traversal import any_hit, closest_hit, stack_size
@@ -96,7 +98,7 @@ def range_ray(o, d, t_max, t_all, order, q):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _trace_range(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end, out_t, out_tri,
+def _trace_range(nb, ni, verts, slots, depth, o, d, t_max, t_all, order, start, end, out_t, out_tri,
                  out_n):
     """Nearest hits of rays ``order[start:end]`` (or ``start:end`` when ``order`` is empty) on one
     thread, in groups of up to ``GROUP`` rays taken in turns (`closest_hits`; the groups of a
@@ -124,40 +126,40 @@ def _trace_range(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, en
                 continue
             start_ray(buf_f, buf_i, g, row, i, ox, oy, oz, dx, dy, dz, tm)
             g += 1
-        closest_hits(nb, ni, tris, perm, buf_f, buf_i, row, g)
+        closest_hits(nb, ni, verts, slots, buf_f, buf_i, row, g)
         for r in range(g):
             f = r * row
             j = buf_i[f + BEST_J]
             if j >= 0:
                 i = buf_i[f + RAY]
                 out_t[i] = buf_f[f + BEST_T]
-                out_tri[i] = perm[j]
-                nx, ny, nz = geometric_normal(tris, j, buf_f[f + DIR_X], buf_f[f + DIR_Y],
-                                              buf_f[f + DIR_Z])
+                out_tri[i] = input_index(slots, j)
+                nx, ny, nz = geometric_normal(verts, slots, j, buf_f[f + DIR_X],
+                                              buf_f[f + DIR_Y], buf_f[f + DIR_Z])
                 out_n[i, 0] = nx
                 out_n[i, 1] = ny
                 out_n[i, 2] = nz
 
 
 @njit(cache=True, error_model="numpy")
-def trace_rays(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end, out_t, out_tri,
+def trace_rays(nb, ni, verts, slots, depth, o, d, t_max, t_all, order, start, end, out_t, out_tri,
                out_n):
     """`_trace_range` as a kernel of its own (what `cast_rays_parallel` runs per chunk)."""
-    _trace_range(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, start, end, out_t, out_tri,
+    _trace_range(nb, ni, verts, slots, depth, o, d, t_max, t_all, order, start, end, out_t, out_tri,
                  out_n)
 
 
 @njit(cache=True, error_model="numpy")
-def trace_query(nb, tris, perm, depth, o, d, t_all, out_t, out_tri, out_n):
+def trace_query(nb, verts, slots, depth, o, d, t_all, out_t, out_tri, out_n):
     """`_trace_range` for every ray of o/d in order, all with the limit ``t_all``: a collision
     query's kernel.  It takes 10 arguments instead of 15 because numba's dispatch costs about
     55 ns per argument, a tenth of a 9-ray query's call overhead."""
-    _trace_range(nb, nb.view(np.int32), tris, perm, depth, o, d, _NO_LIMITS, t_all, _NO_ORDER, 0,
-                 o.shape[0], out_t, out_tri, out_n)
+    _trace_range(nb, nb.view(np.int32), verts, slots, depth, o, d, _NO_LIMITS, t_all, _NO_ORDER,
+                 0, o.shape[0], out_t, out_tri, out_n)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def cast_rays_parallel(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, out_t, out_tri,
+def cast_rays_parallel(nb, ni, verts, slots, depth, o, d, t_max, t_all, order, out_t, out_tri,
                        out_n):
     """`trace_rays` over all cores in chunks of 256 rays taken in ``order`` (see `ray_order`:
     neighbouring rays touch the same nodes, which keeps them in cache)."""
@@ -165,12 +167,12 @@ def cast_rays_parallel(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, out
     chunk = 256
     n_chunks = (n + chunk - 1) // chunk
     for c in prange(n_chunks):
-        trace_rays(nb, ni, tris, perm, depth, o, d, t_max, t_all, order, c * chunk,
+        trace_rays(nb, ni, verts, slots, depth, o, d, t_max, t_all, order, c * chunk,
                    min(n, (c + 1) * chunk), out_t, out_tri, out_n)
 
 
 @njit(cache=True, error_model="numpy")
-def cast_one(nb, ni, tris, perm, obj, depth, o, d, t_max, out):
+def cast_one(nb, ni, verts, slots, obj, depth, o, d, t_max, out):
     """One ray from the (3,) arrays o, d; writes [t, triangle, nx, ny, nz, px, py, pz, object]
     into ``out`` (t = inf and triangle -1 on a miss).  Scalars and (3,) arrays only, so the call
     itself is the whole per-ray overhead (no arrays are made for the ray)."""
@@ -184,11 +186,11 @@ def cast_one(nb, ni, tris, perm, obj, depth, o, d, t_max, out):
         return
     stack_n = np.empty(stack_size(depth), np.int32)
     stack_t = np.empty(stack_size(depth), np.float64)
-    t, j = closest_hit(nb, ni, tris, perm, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max)
+    t, j = closest_hit(nb, ni, verts, slots, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max)
     if j < 0:
         return
-    nx, ny, nz = geometric_normal(tris, j, dx, dy, dz)
-    tri = perm[j]
+    nx, ny, nz = geometric_normal(verts, slots, j, dx, dy, dz)
+    tri = input_index(slots, j)
     out[0] = t
     out[1] = tri
     out[2] = nx
@@ -201,7 +203,7 @@ def cast_one(nb, ni, tris, perm, obj, depth, o, d, t_max, out):
 
 
 @njit(cache=True, error_model="numpy")
-def occluded_rays(nb, ni, tris, depth, o, d, t_max, t_all, order, start, end, out):
+def occluded_rays(nb, ni, verts, slots, depth, o, d, t_max, t_all, order, start, end, out):
     """Any-hit for rays ``order[start:end]`` (or ``start:end``): out[i] is True where ray i hits
     something at 0 <= t <= t_max[i] (or ``t_all`` when t_max is empty)."""
     stack_n = np.empty(stack_size(depth), np.int32)
@@ -210,15 +212,15 @@ def occluded_rays(nb, ni, tris, depth, o, d, t_max, t_all, order, start, end, ou
         out[i] = False
         if not ok:
             continue
-        out[i] = any_hit(nb, ni, tris, stack_n, ox, oy, oz, dx, dy, dz, tm)
+        out[i] = any_hit(nb, ni, verts, slots, stack_n, ox, oy, oz, dx, dy, dz, tm)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def occluded_parallel(nb, ni, tris, depth, o, d, t_max, t_all, order, out):
+def occluded_parallel(nb, ni, verts, slots, depth, o, d, t_max, t_all, order, out):
     """`occluded_rays` over all cores in chunks of 256 rays taken in ``order``."""
     n = o.shape[0]
     chunk = 256
     n_chunks = (n + chunk - 1) // chunk
     for c in prange(n_chunks):
-        occluded_rays(nb, ni, tris, depth, o, d, t_max, t_all, order, c * chunk,
+        occluded_rays(nb, ni, verts, slots, depth, o, d, t_max, t_all, order, c * chunk,
                       min(n, (c + 1) * chunk), out)

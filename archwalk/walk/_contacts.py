@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from ._bvh4 import COL_CHILD, COL_COUNT, WIDE
+from ._kernels import corner, input_index
 from ._wide_traversal import leaf_entry, leaf_range, prefetch_leaf, prefetch_node, stack_size
 
 _TINY = 1e-200  # squared lengths below this are points (a sphere is a capsule with a == b)
@@ -156,7 +157,7 @@ def segment_triangle(p0, p1, a, b, c):
 
 
 @njit(cache=True, error_model="numpy")
-def contacts_kernel(nb, ni, tris, perm, depth, ax, ay, az, bx, by, bz, radius, out_tri, out_pt,
+def contacts_kernel(nb, ni, verts, slots, depth, ax, ay, az, bx, by, bz, radius, out_tri, out_pt,
                     out_ps, out_d):
     """Triangles within ``radius`` of segment ab.  Writes up to len(out_tri) of them and returns
     how many there are in all (the caller grows its buffers and asks again if that is more)."""
@@ -185,7 +186,7 @@ def contacts_kernel(nb, ni, tris, perm, depth, ax, ay, az, bx, by, bz, radius, o
                     link = ni[entry, COL_CHILD + c]
                     n_leaf = ni[entry, COL_COUNT + c]
                     if n_leaf > 0:
-                        prefetch_leaf(tris, link, n_leaf)
+                        prefetch_leaf(slots, link, n_leaf)
                         stack[sp] = leaf_entry(link, n_leaf)
                     else:
                         prefetch_node(nb, link)
@@ -194,17 +195,17 @@ def contacts_kernel(nb, ni, tris, perm, depth, ax, ay, az, bx, by, bz, radius, o
         else:
             first, n_leaf = leaf_range(entry)
             for j in range(first, first + n_leaf):
-                # float64 before any arithmetic (the triangles may be stored float32).
-                va = (np.float64(tris[j, 0, 0]), np.float64(tris[j, 0, 1]),
-                      np.float64(tris[j, 0, 2]))
-                vb = (np.float64(tris[j, 1, 0]), np.float64(tris[j, 1, 1]),
-                      np.float64(tris[j, 1, 2]))
-                vc = (np.float64(tris[j, 2, 0]), np.float64(tris[j, 2, 1]),
-                      np.float64(tris[j, 2, 2]))
+                # float64 before any arithmetic (the vertices may be stored float32).
+                va = (corner(verts, slots, j, 0, 0), corner(verts, slots, j, 0, 1),
+                      corner(verts, slots, j, 0, 2))
+                vb = (corner(verts, slots, j, 1, 0), corner(verts, slots, j, 1, 1),
+                      corner(verts, slots, j, 1, 2))
+                vc = (corner(verts, slots, j, 2, 0), corner(verts, slots, j, 2, 1),
+                      corner(verts, slots, j, 2, 2))
                 dist, qt, qs = segment_triangle(p0, p1, va, vb, vc)
                 if dist <= radius:
                     if count < cap:
-                        out_tri[count] = perm[j]
+                        out_tri[count] = input_index(slots, j)
                         out_d[count] = dist
                         for k in range(3):
                             out_pt[count, k] = qt[k]
@@ -232,7 +233,7 @@ class ContactBuffer:
     def query(self, caster, a: np.ndarray, b: np.ndarray, radius: float):
         if a.shape != (3,) or b.shape != (3,):
             raise ValueError("segment ends must be (3,) points")
-        args = (caster._nb, caster._ni, caster._tris, caster._perm, caster._depth,
+        args = (caster._nb, caster._ni, caster._verts, caster._slots, caster._depth,
                 float(a[0]), float(a[1]), float(a[2]), float(b[0]), float(b[1]), float(b[2]),
                 radius)
         count = contacts_kernel(*args, self.tri, self.pt, self.ps, self.d)

@@ -24,17 +24,22 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._wide_traversal import (_ROBUST, box4_enter, leaf_nearest, prefetch_entry, push_sorted,
-                              stack_size, traversal_setup)
+from ._wide_traversal import (_ROBUST, box4_enter, leaf_nearest, prefetch_entry,
+                              prefetch_leaf_vertices, push_sorted, stack_size, traversal_setup)
 
 GROUP = 16   # rays taken in turns per group (a 9-ray query is one group)
+# Rays still running from which a leaf takes two turns (see `closest_hits`).  Measured (house and
+# house split, one thread, same process against one turn): batches of 50k rays 6-10 % faster
+# with it, 9-ray collision queries 3-7 % slower, so a 9-ray query never uses it.
+_SPLIT_LEAVES_MIN = 10
 STATE = 16   # state columns at the start of each row of both buffers
 # float row: origin, permuted origin, shear, inverse direction, nearest distance, unit direction
 _OX, _OY, _OZ, _OKX, _OKY, _OKZ, _SX, _SY, _SZ, _IX, _IY, _IZ, BEST_T, DIR_X, DIR_Y, DIR_Z = \
     range(STATE)
 # int row: permutation, slab column bases, current entry, stack pointer, nearest slot (-1: none),
-# still running (1/0), the ray's index in the caller's arrays
-_KX, _KY, _KZ, _BX, _BY, _BZ, _ENTRY, _SP, BEST_J, _LIVE, RAY = range(11)
+# still running (1/0), the ray's index in the caller's arrays, whether the current entry (a leaf)
+# has had its vertices asked for (1/0)
+_KX, _KY, _KZ, _BX, _BY, _BZ, _ENTRY, _SP, BEST_J, _LIVE, RAY, _ASKED = range(12)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -77,13 +82,14 @@ def start_ray(buf_f, buf_i, r, row, ray, ox, oy, oz, dx, dy, dz, t_max):
     buf_i[f + BEST_J] = -1
     buf_i[f + _LIVE] = 1
     buf_i[f + RAY] = ray
+    buf_i[f + _ASKED] = 0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def closest_hits(nodes, nodes_i, tris, perm, buf_f, buf_i, row, n):
+def closest_hits(nodes, nodes_i, verts, slots, buf_f, buf_i, row, n):
     """Run rows 0 .. n-1 (set by `start_ray`) to the end; afterwards row r's nearest hit is
-    buf_f[r * row + BEST_T], buf_i[r * row + BEST_J]: (t, slot), slot -1 for a miss.  ``perm``
-    maps slots to input indices (of equally near hits the lowest index wins)."""
+    buf_f[r * row + BEST_T], buf_i[r * row + BEST_J]: (t, slot), slot -1 for a miss.  Of equally
+    near hits the lowest input index (``slots``' last column) wins."""
     if nodes.shape[0] == 0:
         for r in range(n):
             buf_i[r * row + BEST_J] = -1
@@ -115,8 +121,16 @@ def closest_hits(nodes, nodes_i, tris, perm, buf_f, buf_i, row, n):
                 if live <= 2:
                     # Too few rays left to hide a miss behind: ask for every child now.
                     for e in range(base, sp - 1):
-                        prefetch_entry(nodes, tris, buf_i[e])
+                        prefetch_entry(nodes, slots, buf_i[e])
+            elif buf_i[f + _ASKED] == 0 and live >= _SPLIT_LEAVES_MIN:
+                # A leaf takes two turns: this one reads its slot rows (prefetched when it was
+                # popped) and asks for the vertex rows they name, the next one tests it, so the
+                # other rays' turns hide the vertices' misses as they hide the nodes'.
+                prefetch_leaf_vertices(verts, slots, entry)
+                buf_i[f + _ASKED] = 1
+                continue
             else:
+                buf_i[f + _ASKED] = 0
                 okx = buf_f[f + _OKX]
                 oky = buf_f[f + _OKY]
                 okz = buf_f[f + _OKZ]
@@ -126,7 +140,7 @@ def closest_hits(nodes, nodes_i, tris, perm, buf_f, buf_i, row, n):
                 kx = buf_i[f + _KX]
                 ky = buf_i[f + _KY]
                 kz = buf_i[f + _KZ]
-                best_t, best_j = leaf_nearest(tris, perm, entry, okx, oky, okz, kx, ky, kz, sx,
+                best_t, best_j = leaf_nearest(verts, slots, entry, okx, oky, okz, kx, ky, kz, sx,
                                               sy, sz, best_t, best_j)
                 buf_f[f + BEST_T] = best_t
                 buf_i[f + BEST_J] = best_j
@@ -143,7 +157,7 @@ def closest_hits(nodes, nodes_i, tris, perm, buf_f, buf_i, row, n):
             buf_i[f + _ENTRY] = entry
             buf_i[f + _SP] = sp
             if found:
-                prefetch_entry(nodes, tris, entry)
+                prefetch_entry(nodes, slots, entry)
             else:
                 buf_i[f + _LIVE] = 0
                 live -= 1

@@ -1,8 +1,9 @@
 """Numba kernels for one ray against one triangle, shared by the traversals of
 `archwalk.walk._wide_traversal`.
 
-Everything here works in the scene frame, in metres, in float64, on triangles stored in BVH leaf
-order (``tris[j]`` is the triangle of leaf slot ``j``; the caller maps slots back to input indices).
+Everything here works in the scene frame, in metres, in float64, on triangles stored as vertex
+indices in BVH leaf order: ``slots[j, 0:3]`` are the rows of ``verts`` (V, 3) holding the corners of
+the triangle of leaf slot ``j``, and ``slots[j, SLOT_INPUT]`` is its input index (`input_index`).
 
 The ray/triangle test is Woop, Benthin and Wald, "Watertight Ray/Triangle Intersection" (JCGT
 2013): the ray's dominant axis becomes z (kx, ky, kz permutation), the triangle is sheared into ray
@@ -12,7 +13,7 @@ values and no ray slips between them.  When an edge function rounds to exactly 0
 exactly (Dekker's error-free product, the float64 analogue of the paper's double fallback), which
 keeps that decision consistent for both triangles as well.  Both faces are reported.
 
-Triangles may be stored float32 (when that is lossless) or float64: numba compiles one
+Vertices may be stored float32 (when that is lossless) or float64: numba compiles one
 specialisation per dtype, and every coordinate is converted to float64 before any arithmetic, so
 both give bit-identical answers for the same values.
 
@@ -38,6 +39,20 @@ _EPS = 2.0 ** -53
 # lies in the triangle's plane and T / det would be a meaningless number, so it is a miss.
 _NOISE = 2.0 ** -46
 _SPLIT = 134217729.0  # 2**27 + 1, Veltkamp splitting constant for float64
+WIDE_SLOT = 4         # int32 columns of a slot row: its triangle's 3 vertex rows, its input index
+SLOT_INPUT = 3        # the column of the input index
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def input_index(slots, j):
+    """The caller's index of the triangle in leaf slot j."""
+    return slots[j, SLOT_INPUT]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def corner(verts, slots, j, v, k):
+    """Coordinate k of corner v of the triangle in leaf slot j, as float64."""
+    return np.float64(verts[slots[j, v], k])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -92,20 +107,20 @@ def ray_setup(dx, dy, dz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, t_max):
+def tri_intersect(verts, slots, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, t_max):
     """Distance along the (unit) ray to triangle slot j if it is hit at 0 <= t <= t_max, else inf.
     Hits strictly beyond t_max are misses; a hit at exactly t_max is kept only when t_max is not a
     previous hit (the caller passes the current nearest).  okx, oky, okz are the ray origin's
     coordinates permuted by (kx, ky, kz)."""
-    akx = np.float64(tris[j, 0, kx]) - okx
-    aky = np.float64(tris[j, 0, ky]) - oky
-    akz = np.float64(tris[j, 0, kz]) - okz
-    bkx = np.float64(tris[j, 1, kx]) - okx
-    bky = np.float64(tris[j, 1, ky]) - oky
-    bkz = np.float64(tris[j, 1, kz]) - okz
-    ckx = np.float64(tris[j, 2, kx]) - okx
-    cky = np.float64(tris[j, 2, ky]) - oky
-    ckz = np.float64(tris[j, 2, kz]) - okz
+    akx = corner(verts, slots, j, 0, kx) - okx
+    aky = corner(verts, slots, j, 0, ky) - oky
+    akz = corner(verts, slots, j, 0, kz) - okz
+    bkx = corner(verts, slots, j, 1, kx) - okx
+    bky = corner(verts, slots, j, 1, ky) - oky
+    bkz = corner(verts, slots, j, 1, kz) - okz
+    ckx = corner(verts, slots, j, 2, kx) - okx
+    cky = corner(verts, slots, j, 2, ky) - oky
+    ckz = corner(verts, slots, j, 2, kz) - okz
     a_x = akx - sx * akz
     a_y = aky - sy * akz
     b_x = bkx - sx * bkz
@@ -161,18 +176,18 @@ def usable_ray(ox, oy, oz, dx, dy, dz, t_max):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def geometric_normal(tris, j, dx, dy, dz):
+def geometric_normal(verts, slots, j, dx, dy, dz):
     """Unit normal of slot j, flipped to face against the ray direction."""
     # float64 before subtracting: a float32 - float32 difference would stay float32 in numba.
-    ax = np.float64(tris[j, 0, 0])
-    ay = np.float64(tris[j, 0, 1])
-    az = np.float64(tris[j, 0, 2])
-    e1x = np.float64(tris[j, 1, 0]) - ax
-    e1y = np.float64(tris[j, 1, 1]) - ay
-    e1z = np.float64(tris[j, 1, 2]) - az
-    e2x = np.float64(tris[j, 2, 0]) - ax
-    e2y = np.float64(tris[j, 2, 1]) - ay
-    e2z = np.float64(tris[j, 2, 2]) - az
+    ax = corner(verts, slots, j, 0, 0)
+    ay = corner(verts, slots, j, 0, 1)
+    az = corner(verts, slots, j, 0, 2)
+    e1x = corner(verts, slots, j, 1, 0) - ax
+    e1y = corner(verts, slots, j, 1, 1) - ay
+    e1z = corner(verts, slots, j, 1, 2) - az
+    e2x = corner(verts, slots, j, 2, 0) - ax
+    e2y = corner(verts, slots, j, 2, 1) - ay
+    e2z = corner(verts, slots, j, 2, 2) - az
     nx = e1y * e2z - e1z * e2y
     ny = e1z * e2x - e1x * e2z
     nz = e1x * e2y - e1y * e2x

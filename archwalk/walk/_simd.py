@@ -22,7 +22,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from ._bvh4 import WIDE_COLUMNS
-from ._kernels import _NOISE
+from ._kernels import _NOISE, WIDE_SLOT
 
 _EPS = 2.0 ** -53
 # Ize's conservative factor for the far slab distance: 1 + 2 * gamma(3).
@@ -110,30 +110,36 @@ def box4_enter(typingctx, nodes, node, ox, oy, oz, ix, iy, iz, bx, by, bz, t_max
 
 
 @intrinsic
-def leaf4_test(typingctx, tris, first, count, okx, oky, okz, kx, ky, kz, sx, sy, sz, t_max):
+def leaf4_test(typingctx, verts, slots, first, count, okx, oky, okz, kx, ky, kz, sx, sy, sz,
+               t_max):
     """The watertight test of `archwalk.walk._kernels.tri_intersect` for triangle slots
-    first .. first + count - 1 (count 1..4) at once, against the same limit ``t_max``.
+    first .. first + count - 1 (count 1..4) at once, against the same limit ``t_max``; the
+    corners of slot j are the rows ``slots[j, 0:3]`` of ``verts`` (C-contiguous (V, 3) float32
+    or float64, and (P, 4) int32).
 
     Returns (hits, exact, t0, t1, t2, t3): bit k of ``hits`` is set when slot first + k is hit at
     0 <= t <= t_max, at distance tk (the other tk are meaningless); bit k of ``exact`` is set
     when one of that triangle's edge functions rounded to exactly 0, which the scalar test then
     re-evaluates exactly: the caller must run `tri_intersect` on such a slot instead.  Lanes
     past ``count`` read the last slot again and are never set in either mask."""
-    if not (isinstance(tris, types.Array) and tris.ndim == 3
-            and tris.dtype in (types.float32, types.float64)):
+    if not (isinstance(verts, types.Array) and verts.ndim == 2 and verts.layout == "C"
+            and verts.dtype in (types.float32, types.float64)
+            and isinstance(slots, types.Array) and slots.ndim == 2 and slots.layout == "C"
+            and slots.dtype == types.int32):
         return None
     f64 = types.float64
     sig = types.Tuple((types.int64, types.int64, f64, f64, f64, f64))(
-        tris, first, count, f64, f64, f64, kx, ky, kz, f64, f64, f64, f64)
-    wide = tris.dtype == types.float32
+        verts, slots, first, count, f64, f64, f64, kx, ky, kz, f64, f64, f64, f64)
+    wide = verts.dtype == types.float32
 
     def codegen(context, builder, signature, args):
         data = context.make_array(signature.args[0])(context, builder, args[0]).data
-        first_v = _as_i64(builder, args[1])
-        count_v = _as_i64(builder, args[2])
-        origin = args[3:6]
-        perm = [_as_i64(builder, a) for a in args[6:9]]
-        sx_v, sy_v, sz_v = (_splat(builder, a) for a in args[9:12])
+        slot_data = context.make_array(signature.args[1])(context, builder, args[1]).data
+        first_v = _as_i64(builder, args[2])
+        count_v = _as_i64(builder, args[3])
+        origin = args[4:7]
+        perm = [_as_i64(builder, a) for a in args[7:10]]
+        sx_v, sy_v, sz_v = (_splat(builder, a) for a in args[10:13])
         last = builder.sub(builder.add(first_v, count_v), _I64(1))
         slots = []
         for k in range(4):
@@ -141,12 +147,21 @@ def leaf4_test(typingctx, tris, first, count, okx, oky, okz, kx, ky, kz, sx, sy,
             inside = builder.icmp_signed("<", slot, builder.add(first_v, count_v))
             slots.append(builder.select(inside, slot, last))
 
+        # The vertex row of each corner of the 4 slots, rows[k][vertex]: each slot row is one
+        # 16-byte load (its 4 int32), the first 3 of which are the corners' rows.
+        v4i = ir.VectorType(_I32, WIDE_SLOT)
+        rows = []
+        for k in range(4):
+            ptr = builder.gep(slot_data, [builder.mul(slots[k], _I64(WIDE_SLOT))])
+            row = builder.load(builder.bitcast(ptr, v4i.as_pointer()), align=4)
+            rows.append([builder.mul(builder.sext(builder.extract_element(row, _I32(vertex)),
+                                                  _I64), _I64(3)) for vertex in range(3)])
+
         def coordinate(vertex, axis, o):
-            """float64(tris[slot, vertex, axis]) - o for the 4 slots."""
+            """float64(verts[slots[slot, vertex], axis]) - o for the 4 slots."""
             vec = ir.Constant(_V4D, ir.Undefined)
             for k in range(4):
-                flat = builder.add(builder.mul(slots[k], _I64(9)),
-                                   builder.add(_I64(3 * vertex), axis))
+                flat = builder.add(rows[k][vertex], axis)
                 value = builder.load(builder.gep(data, [flat]))
                 if wide:
                     value = builder.fpext(value, _DBL)
@@ -185,7 +200,7 @@ def leaf4_test(typingctx, tris, first, count, okx, oky, okz, kx, ky, kz, sx, sy,
                            cmp("<=", _fabs(builder, det), fmul(_const(_NOISE), scale)))
         t_num = fadd(fadd(fmul(u, fmul(sz_v, a[2])), fmul(v, fmul(sz_v, b[2]))),
                      fmul(w, fmul(sz_v, c[2])))
-        t_lim = fmul(_splat(builder, args[12]), det)
+        t_lim = fmul(_splat(builder, args[13]), det)
         beyond = builder.select(
             cmp(">", det, zero),
             builder.or_(cmp("<", t_num, zero), cmp(">", t_num, t_lim)),

@@ -1,6 +1,7 @@
 """Traversal of the 4-wide BVH (layout in `archwalk.walk._bvh4`) for one ray: nearest hit and
-any hit.  Scene frame, metres, float64 arithmetic on float32 boxes and float32 or float64
-triangles (see `archwalk.walk._kernels`).
+any hit.  Scene frame, metres, float64 arithmetic on float32 boxes and on triangles given as
+vertex rows in leaf-slot order over float32 or float64 vertices (``verts``, ``slots``: see
+`archwalk.walk._kernels`).
 
 Each visit of a wide node tests its 4 child boxes at once with the slab test and Ize's
 correction ("Robust BVH Ray Traversal", JCGT 2013; `archwalk.walk._simd.box4_enter`): the far
@@ -12,7 +13,7 @@ the nearest is visited next; popped entries farther than the best hit so far are
 stack entry >= 0 is a wide node, < 0 a leaf: ``-1 - (first * 8 + count)``.
 
 Every pushed entry is prefetched into L2 (``llvm.prefetch``: both lines of a node; the first and last
-line of a leaf's triangles for the nearest hit, the first for any hit) as it is pushed: a cold
+line of a leaf's slot rows for the nearest hit, the first for any hit) as it is pushed: a cold
 query otherwise waits on one cache miss after another, and the siblings' lines can arrive while
 the nearest child is being visited.  Batches use `archwalk.walk._group_traversal`, which hides
 the misses better by taking several rays in turns.  Functions are
@@ -34,7 +35,7 @@ from numba.extending import intrinsic
 
 from ._bvh4 import COL_CHILD, COL_COUNT, WIDE, WIDE_COLUMNS
 from ._bvh_build import LEAF_SIZE
-from ._kernels import ray_setup, tri_intersect
+from ._kernels import WIDE_SLOT, input_index, ray_setup, tri_intersect
 from ._simd import ROBUST as _ROBUST
 from ._simd import box4_enter, leaf4_test
 if LEAF_SIZE > 4:
@@ -78,13 +79,23 @@ def prefetch_node(nodes, node):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def prefetch_leaf(tris, first, count):
-    """Every cache line of triangle slots first .. first + count - 1."""
-    step = _LINE // tris.itemsize
-    end = (first + count) * 9
-    for e in range(first * 9, end, step):
-        prefetch(tris, e)
-    prefetch(tris, end - 1)
+def prefetch_leaf(slots, first, count):
+    """Every cache line of the rows of triangle slots first .. first + count - 1."""
+    step = _LINE // slots.itemsize
+    end = (first + count) * WIDE_SLOT
+    for e in range(first * WIDE_SLOT, end, step):
+        prefetch(slots, e)
+    prefetch(slots, end - 1)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def prefetch_leaf_vertices(verts, slots, entry):
+    """The vertex rows of the triangles of leaf entry ``entry`` (< 0), read from their slot
+    rows."""
+    first, count = leaf_range(entry)
+    for j in range(first, first + count):
+        for v in range(3):
+            prefetch(verts, slots[j, v] * 3)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -113,11 +124,11 @@ def slab_setup(dx, dy, dz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def push_child(nodes, nodes_i, tris, node, c, hit, stack_n, sp):
+def push_child(nodes, nodes_i, slots, node, c, hit, stack_n, sp):
     """Push child ``c`` of wide node ``node`` if ``hit``, and prefetch what it points to; returns
     the new stack pointer (the caller stores the entry distance beside it).  Written without
     branches (the entry is stored either way and the pointer advances by ``hit``; a prefetch that
-    is not needed goes to the current node or the first triangle, already in cache): whether a
+    is not needed goes to the current node or the first slot row, already in cache): whether a
     ray enters a box is a coin toss to the branch predictor, and a mispredicted branch costs as
     much as the arithmetic of a whole box test."""
     link = nodes_i[node, COL_CHILD + c]
@@ -127,25 +138,25 @@ def push_child(nodes, nodes_i, tris, node, c, hit, stack_n, sp):
     # The first line of a leaf only: prefetching each of its 2-3 lines in a loop cost more on
     # warm queries than it saved on cold ones (measured).
     prefetch_node(nodes, link if (hit and not leaf) else node)
-    prefetch(tris, link * 9 if (hit and leaf) else 0)
+    prefetch(slots, link * WIDE_SLOT if (hit and leaf) else 0)
     return sp + (1 if hit else 0)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def prefetch_entry(nodes, tris, entry):
+def prefetch_entry(nodes, slots, entry):
     """The memory a stack entry points to: both lines of a node, or the first and last line of
-    a leaf's triangles.  Without branches (the prefetches the entry does not need go to element
+    a leaf's slot rows.  Without branches (the prefetches the entry does not need go to element
     0, already in cache): whether the next entry is a node or a leaf is a coin toss to the
     branch predictor."""
     leaf = entry < 0
     node = 0 if leaf else entry
     first, count = leaf_range(entry)
-    first_e = first * 9 if leaf else 0
-    last_e = (first + count) * 9 - 1 if leaf else 0
+    first_e = first * WIDE_SLOT if leaf else 0
+    last_e = (first + count) * WIDE_SLOT - 1 if leaf else 0
     prefetch(nodes, node * WIDE_COLUMNS)
     prefetch(nodes, node * WIDE_COLUMNS + WIDE_COLUMNS // 2)
-    prefetch(tris, first_e)
-    prefetch(tris, last_e)
+    prefetch(slots, first_e)
+    prefetch(slots, last_e)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -203,28 +214,29 @@ def traversal_setup(ox, oy, oz, dx, dy, dz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _nearer(perm, t, j, best_t, best_j):
+def _nearer(slots, t, j, best_t, best_j):
     """Whether a hit at t on slot j replaces the nearest so far.  A hit exactly at t_max counts;
     a miss (inf) never does.  Of hits at the same distance (a ray through a shared edge or
     vertex) the lowest input index wins, so the answer does not depend on the tree's layout or
     visiting order."""
-    return t < best_t or (t == best_t and t < np.inf and (best_j < 0 or perm[j] < perm[best_j]))
+    return t < best_t or (t == best_t and t < np.inf
+                          and (best_j < 0 or input_index(slots, j) < input_index(slots, best_j)))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _leaf_nearest_scalar(tris, perm, first, count, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t,
-                         best_j):
+def _leaf_nearest_scalar(verts, slots, first, count, okx, oky, okz, kx, ky, kz, sx, sy, sz,
+                         best_t, best_j):
     """`leaf_nearest` one triangle at a time, each against the nearest hit so far."""
     for j in range(first, first + count):
-        t = tri_intersect(tris, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t)
-        if _nearer(perm, t, j, best_t, best_j):
+        t = tri_intersect(verts, slots, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t)
+        if _nearer(slots, t, j, best_t, best_j):
             best_t = t
             best_j = j
     return best_t, best_j
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def leaf_nearest(tris, perm, entry, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t, best_j):
+def leaf_nearest(verts, slots, entry, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_t, best_j):
     """The nearest hit so far, (t, slot), after testing the triangles of leaf entry ``entry``.
 
     The leaf's triangles are tested at once against the current nearest (`leaf4_test`).  When
@@ -233,25 +245,25 @@ def leaf_nearest(tris, perm, entry, okx, oky, okz, kx, ky, kz, sx, sy, sz, best_
     through a shared edge or vertex) or one needs the exact edge re-evaluation, the loop runs
     (`_leaf_nearest_scalar`), so ties and exact decisions are the scalar code's."""
     first, count = leaf_range(entry)
-    hits, exact, t0, t1, t2, t3 = leaf4_test(tris, first, count, okx, oky, okz, kx, ky, kz, sx,
-                                             sy, sz, best_t)
+    hits, exact, t0, t1, t2, t3 = leaf4_test(verts, slots, first, count, okx, oky, okz, kx, ky,
+                                             kz, sx, sy, sz, best_t)
     if exact != 0 or (hits & (hits - 1)) != 0:
-        return _leaf_nearest_scalar(tris, perm, first, count, okx, oky, okz, kx, ky, kz, sx, sy,
-                                    sz, best_t, best_j)
+        return _leaf_nearest_scalar(verts, slots, first, count, okx, oky, okz, kx, ky, kz, sx,
+                                    sy, sz, best_t, best_j)
     if hits != 0:
         lane = 0 if hits == 1 else (1 if hits == 2 else (2 if hits == 4 else 3))
         t = t0 if hits == 1 else (t1 if hits == 2 else (t2 if hits == 4 else t3))
         j = first + lane
-        if _nearer(perm, t, j, best_t, best_j):
+        if _nearer(slots, t, j, best_t, best_j):
             best_t = t
             best_j = j
     return best_t, best_j
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def closest_hit(nodes, nodes_i, tris, perm, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max):
-    """Nearest hit of a unit-direction ray at 0 <= t <= t_max: (t, slot) or (inf, -1); ``perm``
-    maps slots to input indices (ties go to the lowest one)."""
+def closest_hit(nodes, nodes_i, verts, slots, stack_n, stack_t, ox, oy, oz, dx, dy, dz, t_max):
+    """Nearest hit of a unit-direction ray at 0 <= t <= t_max: (t, slot) or (inf, -1); of equally
+    near hits the lowest input index (``slots``' last column) wins."""
     if nodes.shape[0] == 0:
         return np.inf, -1
     kx, ky, kz, sx, sy, sz, okx, oky, okz, ix, iy, iz, bx, by, bz = traversal_setup(
@@ -270,9 +282,9 @@ def closest_hit(nodes, nodes_i, tris, perm, stack_n, stack_t, ox, oy, oz, dx, dy
             # Ask for every pushed child's memory now: the siblings' lines can arrive while the
             # nearest child is being visited.
             for e in range(base, sp):
-                prefetch_entry(nodes, tris, stack_n[e])
+                prefetch_entry(nodes, slots, stack_n[e])
         else:
-            best_t, best_j = leaf_nearest(tris, perm, entry, okx, oky, okz, kx, ky, kz, sx, sy,
+            best_t, best_j = leaf_nearest(verts, slots, entry, okx, oky, okz, kx, ky, kz, sx, sy,
                                           sz, best_t, best_j)
         # Pop the next entry that may still hold a nearer hit.
         found = False
@@ -290,7 +302,7 @@ def closest_hit(nodes, nodes_i, tris, perm, stack_n, stack_t, ox, oy, oz, dx, dy
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def any_hit(nodes, nodes_i, tris, stack_n, ox, oy, oz, dx, dy, dz, t_max):
+def any_hit(nodes, nodes_i, verts, slots, stack_n, ox, oy, oz, dx, dy, dz, t_max):
     """True if the unit-direction ray hits anything at 0 <= t <= t_max."""
     if nodes.shape[0] == 0:
         return False
@@ -302,19 +314,19 @@ def any_hit(nodes, nodes_i, tris, stack_n, ox, oy, oz, dx, dy, dz, t_max):
         if entry >= 0:
             t0, t1, t2, t3 = box4_enter(nodes, entry, ox, oy, oz, ix, iy, iz, bx, by, bz,
                                         t_max)
-            sp = push_child(nodes, nodes_i, tris, entry, 0, t0 < np.inf, stack_n, sp)
-            sp = push_child(nodes, nodes_i, tris, entry, 1, t1 < np.inf, stack_n, sp)
-            sp = push_child(nodes, nodes_i, tris, entry, 2, t2 < np.inf, stack_n, sp)
-            sp = push_child(nodes, nodes_i, tris, entry, 3, t3 < np.inf, stack_n, sp)
+            sp = push_child(nodes, nodes_i, slots, entry, 0, t0 < np.inf, stack_n, sp)
+            sp = push_child(nodes, nodes_i, slots, entry, 1, t1 < np.inf, stack_n, sp)
+            sp = push_child(nodes, nodes_i, slots, entry, 2, t2 < np.inf, stack_n, sp)
+            sp = push_child(nodes, nodes_i, slots, entry, 3, t3 < np.inf, stack_n, sp)
         else:
             first, count = leaf_range(entry)
-            hits, exact, _, _, _, _ = leaf4_test(tris, first, count, okx, oky, okz, kx, ky, kz,
-                                                 sx, sy, sz, t_max)
+            hits, exact, _, _, _, _ = leaf4_test(verts, slots, first, count, okx, oky, okz, kx,
+                                                 ky, kz, sx, sy, sz, t_max)
             if hits != 0:
                 return True
             for k in range(count if exact != 0 else 0):
-                if (exact >> k) & 1 and tri_intersect(tris, first + k, okx, oky, okz, kx, ky,
-                                                      kz, sx, sy, sz, t_max) != np.inf:
+                if (exact >> k) & 1 and tri_intersect(verts, slots, first + k, okx, oky, okz,
+                                                      kx, ky, kz, sx, sy, sz, t_max) != np.inf:
                     return True
         if sp == 0:
             break

@@ -4,13 +4,17 @@ heuristic (16 bins per axis, 3 axes) in numba.
 The binary tree (``_bvh_build``: float32 boxes rounded outward from the float64 triangle bounds,
 so every box contains its triangles exactly, leaves of at most LEAF_SIZE triangles) is collapsed
 into a 4-wide tree of 128-byte nodes (``_bvh4``), which is what the kernels in
-`archwalk.walk._kernels` traverse.  Triangles are stored in leaf-slot order, float32 when that is
-lossless (see `BVH`), with ``slot_to_input`` mapping a slot back to the caller's triangle index.
+`archwalk.walk._kernels` traverse.  Triangles are stored as a row of 4 int32 per leaf slot (the
+rows of their 3 corners in a vertex array, and the caller's triangle index): 16 bytes a triangle
+instead of a 36-byte float32 copy of its corners.  A soup's vertices are its corners in slot
+order (float32 when that is lossless, see `BVH`); an indexed scene's are its own float32
+positions, shared without a copy where its primitives are views of one array (a cached scene).
 
 The build works on float32 boxes: the top levels run on one thread until the tree has split into
 subtrees of at most 1/64 of the triangles, which are then built in parallel, each into its own
-region of slots, and collapsed from where they were built.  `build_bvh_indexed` takes the boxes and the stored triangles straight from indexed
-vertices (a scene's primitives), so no triangle soup is made.
+region of slots, and collapsed from where they were built.  `build_bvh_indexed` takes the
+boxes and the slot rows straight from indexed vertices (a scene's primitives), so no triangle
+soup is made.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from numba import njit, prange
 
 from ._bvh4 import COL_CHILD, COL_COUNT, WIDE, WIDE_COLUMNS, aligned_empty, collapse_tree
 from ._bvh_build import LEAF_SIZE, build_frontier, build_subtree, range_bounds
+from ._kernels import SLOT_INPUT, WIDE_SLOT
 
 _TOP_SLOTS = 1024          # node slots reserved for the serial top of a parallel build
 _PARALLEL_MIN = 65536      # smaller inputs are built on one thread
@@ -126,25 +131,26 @@ def prepare_indexed(positions, indices, row0, boxes, status):
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _scatter_indexed(positions, indices, row0, input_to_slot, out):
-    """out[input_to_slot[row0 + t]] = the corners of indexed triangle t (rows whose slot is -1,
-    left out of the tree, are skipped)."""
+def _scatter_indexed(positions, indices, row0, base, input_to_slot, slots):
+    """slots[input_to_slot[row0 + t], 0:3] = the vertex rows of indexed triangle t, its corners
+    ``indices[t]`` of ``positions`` (rows ``base`` .. of the BVH's vertex array; rows whose slot
+    is -1, left out of the tree, are skipped)."""
     last = positions.shape[0] - 1
     for t in prange(indices.shape[0]):
         j = input_to_slot[row0 + t]
         if j < 0:
             continue
         for v in range(3):
-            i = _vertex(indices, t, v, last)
-            for k in range(3):
-                out[j, v, k] = positions[i, k]
+            slots[j, v] = base + _vertex(indices, t, v, last)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _invert(source, input_to_slot):
-    """input_to_slot[source[j]] = j (the other entries are left as they are)."""
+def _invert(source, input_to_slot, slots):
+    """input_to_slot[source[j]] = j (the other entries are left as they are) and the input
+    index column of the slot rows, slots[j, SLOT_INPUT] = source[j]."""
     for j in prange(source.shape[0]):
         input_to_slot[source[j]] = j
+        slots[j, SLOT_INPUT] = source[j]
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -161,34 +167,101 @@ def _inexact_in_float32(tris, source):
     return bad
 
 
+_CHUNK_SLOTS = 4096   # slots per chunk of the soup's vertex merge (chunks run in parallel)
+_WINDOW_SLOTS = 4     # a soup corner is merged with an equal corner of the 4 slots before it
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _same_point(tris, s, w, src, v):
+    """Whether corner w of triangle s and corner v of triangle src are the same bits (values
+    equal, and a zero of the same sign: merging -0.0 with 0.0 could change a ray's answer)."""
+    for k in range(3):
+        a = tris[s, w, k]
+        b = tris[src, v, k]
+        if a != b or (a == 0.0 and np.copysign(1.0, a) != np.copysign(1.0, b)):
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _earlier_corner(tris, source, first, j, v):
+    """(slot, corner) of an earlier corner equal to corner v of slot j: one of slot j's own
+    corners before v, or of the _WINDOW_SLOTS slots before j within its chunk (from
+    ``first``); (-1, -1) when there is none."""
+    src = source[j]
+    for w in range(v):
+        if _same_point(tris, src, w, src, v):
+            return j, w
+    for s in range(j - 1, max(first, j - _WINDOW_SLOTS) - 1, -1):
+        for w in range(3):
+            if _same_point(tris, source[s], w, src, v):
+                return s, w
+    return -1, -1
+
+
 @njit(cache=True, error_model="numpy", parallel=True)
-def _gather(tris, source, out):
-    """out[j] = tris[source[j]] for (T, 3, 3) triangles (out float64, or float32 when the caller
-    checked that the values are float32 numbers)."""
-    for j in prange(source.shape[0]):
-        src = source[j]
-        for v in range(3):
-            for k in range(3):
-                out[j, v, k] = tris[src, v, k]
+def _soup_vertex_counts(tris, source, counts):
+    """counts[c] = the vertices chunk c of the slots (``_CHUNK_SLOTS`` each) needs: its
+    corners less those `_earlier_corner` merges."""
+    n = source.shape[0]
+    for c in prange(counts.shape[0]):
+        first = c * _CHUNK_SLOTS
+        new = 0
+        for j in range(first, min(n, first + _CHUNK_SLOTS)):
+            for v in range(3):
+                s, _ = _earlier_corner(tris, source, first, j, v)
+                if s < 0:
+                    new += 1
+        counts[c] = new
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def _gather_soup(tris, source, starts, verts, slots):
+    """The slot rows of the (T, 3, 3) triangles tris[source[j]], j in slot order, and their
+    vertices: chunk c's from row starts[c] of ``verts`` (float64, or float32 when the caller
+    checked that the values are float32 numbers), a corner `_earlier_corner` finds sharing
+    that corner's row."""
+    n = source.shape[0]
+    for c in prange(starts.shape[0]):
+        first = c * _CHUNK_SLOTS
+        row = starts[c]
+        for j in range(first, min(n, first + _CHUNK_SLOTS)):
+            src = source[j]
+            for v in range(3):
+                s, w = _earlier_corner(tris, source, first, j, v)
+                if s >= 0:
+                    slots[j, v] = slots[s, w]
+                    continue
+                for k in range(3):
+                    verts[row, k] = tris[src, v, k]
+                slots[j, v] = row
+                row += 1
+            slots[j, SLOT_INPUT] = src
 
 
 @dataclass
 class BVH:
     """A built 4-wide hierarchy (layout in `archwalk.walk._bvh4`).
 
-    nodes:          float32 (W, 32) wide nodes, root 0; ``nodes_i`` is the same memory as int32.
-    triangles:      (P, 3, 3) hittable triangles in leaf-slot order, scene frame, metres:
-                    float32 when every coordinate is a float32 number (scene positions are
-                    float32, so this is lossless; the kernels compute in float64 either way),
-                    else float64.
-    slot_to_input:  int32 (P,) the caller's triangle index of each slot.
-    depth:          wide nodes on the longest root-to-leaf path (sizes the traversal stacks).
+    nodes:            float32 (W, 32) wide nodes, root 0; ``nodes_i`` is the same memory as int32.
+    vertices:         (V, 3) C-contiguous, scene frame, metres: the corners of the hittable
+                      triangles (and, when shared, whatever else the caller's array holds).
+                      float32 when every coordinate is a float32 number (scene positions are
+                      float32, so this is lossless; the kernels compute in float64 either way),
+                      else float64.
+    slots:            int32 (P, 4), one row per hittable triangle in leaf-slot order: the rows
+                      of ``vertices`` of its 3 corners, then the caller's triangle index
+                      (``slot_to_input``).
+    depth:            wide nodes on the longest root-to-leaf path (sizes the traversal stacks).
+    shares_vertices:  ``vertices`` is the caller's array (a scene's positions), not a copy made
+                      for the BVH; `nbytes` leaves it out then.
     """
 
     nodes: np.ndarray
-    triangles: np.ndarray
-    slot_to_input: np.ndarray
+    vertices: np.ndarray
+    slots: np.ndarray
     depth: int
+    shares_vertices: bool = False
 
     @property
     def nodes_i(self) -> np.ndarray:
@@ -199,8 +272,21 @@ class BVH:
         return int(self.nodes.shape[0])
 
     @property
+    def slot_to_input(self) -> np.ndarray:
+        """int32 (P,) the caller's triangle index of each slot (a view of ``slots``)."""
+        return self.slots[:, SLOT_INPUT]
+
+    @property
+    def triangles(self) -> np.ndarray:
+        """(P, 3, 3) the hittable triangles in leaf-slot order, in the vertices' dtype: a copy
+        made on each call (the BVH itself holds no triangle array)."""
+        return self.vertices[self.slots[:, :SLOT_INPUT]]
+
+    @property
     def nbytes(self) -> int:
-        return self.nodes.nbytes + self.triangles.nbytes + self.slot_to_input.nbytes
+        """Bytes of the arrays the BVH made: nodes, slot rows and, unless shared, vertices."""
+        own_vertices = 0 if self.shares_vertices else self.vertices.nbytes
+        return self.nodes.nbytes + self.slots.nbytes + own_vertices
 
     def child_slots(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every used child slot: (node (K,), link (K,) int32: wide node or first triangle slot,
@@ -250,7 +336,7 @@ def _indexed_boxes(parts, count: int):
     """`_usable` for the indexed triangles of ``parts()`` (see `build_bvh_indexed`)."""
     boxes = aligned_empty((count, 6), np.float32)
     status = np.empty(count, np.uint8)
-    for row0, positions, indices in parts():
+    for row0, positions, indices, _ in parts():
         if indices.shape[0]:
             prepare_indexed(positions, indices, row0, boxes, status)
     return _usable(boxes, status)
@@ -312,14 +398,15 @@ def _binary_tree(boxes: np.ndarray):
 
 
 def _built(prepared, store) -> BuiltBVH:
-    """The BVH from ``prepared()`` (`_usable`'s tuple) and ``store(source)``, the triangle store
-    in slot order for the input rows ``source`` (P,) int32.  The boxes and the binary tree are
-    released before the store is made, so they never coexist with it."""
+    """The BVH from ``prepared()`` (`_usable`'s tuple) and ``store(source)``: (vertices, slot
+    rows (P, 4) int32, whether the vertices are shared) for the input rows ``source`` (P,) int32
+    in slot order.  The boxes and the binary tree are released before the store is made, so
+    they never coexist with it."""
     boxes, keep, nonfinite, degenerate = prepared()
     n = int(boxes.shape[0])
     if n == 0:
-        empty = BVH(np.zeros((0, WIDE_COLUMNS), np.float32), np.zeros((0, 3, 3), np.float32),
-                    np.zeros(0, np.int32), 0)
+        empty = BVH(np.zeros((0, WIDE_COLUMNS), np.float32), np.zeros((0, 3), np.float32),
+                    np.zeros((0, WIDE_SLOT), np.int32), 0)
         return BuiltBVH(empty, nonfinite, degenerate)
     nb, ni, idx, depth, inner = _binary_tree(boxes)
     del boxes
@@ -331,40 +418,54 @@ def _built(prepared, store) -> BuiltBVH:
         source = keep[idx]
         del keep
     del idx
-    return BuiltBVH(BVH(nodes, store(source), source, wide_depth), nonfinite, degenerate)
+    vertices, slots, shared = store(source)
+    return BuiltBVH(BVH(nodes, vertices, slots, wide_depth, shared), nonfinite, degenerate)
 
 
 def build_bvh(triangles: np.ndarray) -> BuiltBVH:
     """Build over the triangles ``triangles`` ((T, 3, 3) float32 or float64, scene frame,
-    metres), leaving out those with a non-finite coordinate or zero area.  float32 input is
-    stored as it is; float64 input is stored float32 when every coordinate is a float32
-    number, else float64."""
+    metres), leaving out those with a non-finite coordinate or zero area.  The vertices are
+    the triangles' corners in slot order, a corner equal (bit for bit) to one of the few slots
+    before it sharing that one's row (a soup says nothing of which corners are shared; these
+    neighbours in the tree are where most shared ones are): float32 input as it is, float64
+    input float32 when every coordinate is a float32 number, else float64."""
     def store(source):
         if triangles.dtype == np.float32 or _inexact_in_float32(triangles, source) == 0:
             dtype = np.float32
         else:
             dtype = np.float64
-        ordered = aligned_empty((len(source), 3, 3), dtype)
-        _gather(triangles, source, ordered)
-        return ordered
+        counts = np.empty(-(-len(source) // _CHUNK_SLOTS), np.int64)
+        _soup_vertex_counts(triangles, source, counts)
+        starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+        vertices = aligned_empty((int(counts.sum()), 3), dtype)
+        slots = aligned_empty((len(source), WIDE_SLOT), np.int32)
+        _gather_soup(triangles, source, starts, vertices, slots)
+        return vertices, slots, False
 
     return _built(lambda: _prepared_boxes(triangles), store)
 
 
-def build_bvh_indexed(parts, count: int) -> BuiltBVH:
-    """`build_bvh` over ``count`` indexed triangles without their soup: ``parts()`` yields
-    (first row, positions (V, 3) float32 C-contiguous, indices (K, 3) uint32 C-contiguous) for
-    rows first .. first + K, together covering rows 0 .. count (it is called twice: for the
-    boxes and for the triangle store).  Builds exactly the tree, and stores exactly the
-    float32 triangles, that `build_bvh` gives for the soup of those rows."""
+def build_bvh_indexed(vertices: np.ndarray, parts, count: int,
+                      shares_vertices: bool = False) -> BuiltBVH:
+    """`build_bvh` over ``count`` indexed triangles without their soup, their corners rows of
+    ``vertices`` ((V, 3) float32 C-contiguous, V < 2**31, kept by the BVH as it is):
+    ``parts()`` yields (first row, positions, indices (K, 3) uint32 C-contiguous, base) for
+    rows first .. first + K, together covering rows 0 .. count, where ``positions`` is
+    ``vertices[base:base + n]`` (a view) and the indices count from it (it is called twice: for
+    the boxes and for the slot rows).  Builds exactly the tree, and gives exactly the
+    triangles, that `build_bvh` gives for the soup of those rows.  ``shares_vertices``: the
+    array is the caller's (`BVH.shares_vertices`)."""
+    if vertices.shape[0] >= 2**31:
+        raise ValueError(f"{vertices.shape[0]} vertices: slot rows index at most 2**31 - 1")
+
     def store(source):
         input_to_slot = aligned_empty((count,), np.int32)
         input_to_slot.fill(-1)
-        _invert(source, input_to_slot)
-        ordered = aligned_empty((len(source), 3, 3), np.float32)
-        for row0, positions, indices in parts():
+        slots = aligned_empty((len(source), WIDE_SLOT), np.int32)
+        _invert(source, input_to_slot, slots)
+        for row0, positions, indices, base in parts():
             if indices.shape[0]:
-                _scatter_indexed(positions, indices, row0, input_to_slot, ordered)
-        return ordered
+                _scatter_indexed(positions, indices, row0, base, input_to_slot, slots)
+        return vertices, slots, shares_vertices
 
     return _built(lambda: _indexed_boxes(parts, count), store)

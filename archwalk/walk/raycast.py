@@ -2,8 +2,9 @@
 
 All inputs and outputs are in the scene frame (`archwalk.scene`), metres, float64.  The triangles
 are kept relative to ``Scene.origin_m`` so a georeferenced model far from the file origin is as
-exact as one at the origin; they are stored float32 when every coordinate is a float32 number
-(scene positions are, so this is lossless) and float64 otherwise, and all arithmetic is float64.
+exact as one at the origin; their vertices are stored float32 when every coordinate is a float32
+number (scene positions are, so this is lossless) and float64 otherwise, and all arithmetic is
+float64.
 Rays are watertight (a ray aimed exactly at a shared edge or vertex of a closed mesh never slips
 through, see `archwalk.walk._kernels`) and both faces of every triangle are hit.  Distances are
 metres along the normalised direction; hits at distance 0 (the origin on a surface) count.
@@ -125,40 +126,89 @@ def _soup(prims) -> tuple[np.ndarray, np.ndarray]:
 _PART_MIN = 32768  # primitives with fewer triangles are passed to the build several at once
 
 
-def _indexed_parts(prims):
-    """(first row, positions (V, 3) float32, indices (K, 3) uint32) covering the rows of
-    `scene_triangles` for the primitives ``prims`` ((object index, primitive) with triangles):
-    a big primitive's own arrays, small consecutive ones joined into one part of at least
-    _PART_MIN triangles (so a scene of thousands of small primitives costs a few kernel calls,
-    and the copies are a few of them at a time)."""
+def _owner(arr: np.ndarray) -> np.ndarray:
+    """The array whose memory ``arr`` views (``arr`` itself if it owns its memory)."""
+    while isinstance(arr.base, np.ndarray):
+        arr = arr.base
+    return arr
+
+
+def _shared_rows(prims) -> tuple[np.ndarray, list[int]] | None:
+    """(one (N, 3) array, the first row of each primitive's positions in it) when the positions
+    of every primitive of ``prims`` are C-contiguous float32 rows of the memory of one
+    writeable float32 array (a cached scene's: `archwalk.loaders.cache`), else None.  A
+    read-only one is not shared: the kernels would need a numba specialisation of their own
+    for it."""
+    owner = _owner(prims[0][1].positions)
+    if not (owner.dtype == np.float32 and owner.flags.c_contiguous and owner.flags.writeable
+            and owner.size % 3 == 0):
+        return None
+    root = owner.reshape(-1, 3)
+    row_bytes = 3 * 4
+    start = root.ctypes.data
+    bases = []
+    for _, p in prims:
+        pos = p.positions
+        if (pos.dtype != np.float32 or pos.ndim != 2 or pos.shape[1] != 3
+                or not pos.flags.c_contiguous or _owner(pos) is not owner):
+            return None
+        offset = pos.ctypes.data - start
+        if offset < 0 or offset % row_bytes or offset // row_bytes + len(pos) > len(root):
+            return None
+        bases.append(offset // row_bytes)
+    return root, bases
+
+
+def scene_vertices(prims) -> tuple[np.ndarray, list[int], bool]:
+    """One (V, 3) float32 vertex array for the primitives ``prims`` ((object index, primitive)
+    pairs with float32 positions, at least one), the first row of each primitive's vertices in
+    it, and whether it is the scene's own array (shared: no copy) rather than their
+    concatenation."""
+    shared = _shared_rows(prims)
+    if shared is not None:
+        return shared[0], shared[1], True
+    lengths = [len(p.positions) for _, p in prims]
+    bases = np.cumsum([0] + lengths[:-1]).tolist()
+    vertices = np.empty((sum(lengths), 3), np.float32)
+    for (_, p), base, n in zip(prims, bases, lengths):
+        vertices[base:base + n] = p.positions
+    return vertices, bases, False
+
+
+def _indexed_parts(prims, vertices: np.ndarray, bases: list[int]):
+    """(first row, positions, indices (K, 3) uint32, base) covering the rows of
+    `scene_triangles` for the primitives ``prims`` ((object index, primitive) with triangles)
+    whose vertices are rows ``bases`` .. of ``vertices`` (`scene_vertices`), as
+    `archwalk.walk.bvh.build_bvh_indexed` reads them: a big primitive's own indices, small
+    consecutive ones joined into one part of at least _PART_MIN triangles, with indices into
+    the whole array (so a scene of thousands of small primitives costs a few kernel calls, and
+    the copies are a few of them at a time)."""
     row = 0
     group: list = []
     group_rows = 0
-    for _, p in prims:
+    for (_, p), base in zip(prims, bases):
         if not group and p.triangle_count >= _PART_MIN:
-            yield row, np.ascontiguousarray(p.positions), np.ascontiguousarray(
-                p.indices, dtype=np.uint32)
+            yield (row, vertices[base:base + len(p.positions)],
+                   np.ascontiguousarray(p.indices, dtype=np.uint32), base)
             row += p.triangle_count
             continue
-        group.append(p)
+        group.append((p, base))
         group_rows += p.triangle_count
         if group_rows >= _PART_MIN:
-            yield row, *_joined(group)
+            yield row, vertices, _joined(group), 0
             row += group_rows
             group, group_rows = [], 0
     if group:
-        yield row, *_joined(group)
+        yield row, vertices, _joined(group), 0
 
 
-def _joined(prims) -> tuple[np.ndarray, np.ndarray]:
-    """One (positions, indices) for the triangles of ``prims``, in their order: each
-    primitive's indices clipped to its own vertices (as np.take's mode="clip") and offset."""
-    offsets = np.cumsum([0] + [len(p.positions) for p in prims])
-    positions = np.concatenate([p.positions for p in prims]).astype(np.float32, copy=False)
-    indices = np.concatenate([
-        np.minimum(p.indices, max(len(p.positions) - 1, 0)).astype(np.uint32) + np.uint32(o)
-        for p, o in zip(prims, offsets[:-1])])
-    return np.ascontiguousarray(positions), np.ascontiguousarray(indices)
+def _joined(group) -> np.ndarray:
+    """The indices of the triangles of the (primitive, first vertex row) pairs ``group``, in
+    their order, as rows of the whole vertex array: each primitive's indices clipped to its own
+    vertices (as np.take's mode="clip") and offset."""
+    return np.ascontiguousarray(np.concatenate([
+        np.minimum(p.indices, max(len(p.positions) - 1, 0)).astype(np.uint32) + np.uint32(base)
+        for p, base in group]))
 
 
 def _without_rows(prims, rows: np.ndarray) -> list:
@@ -236,11 +286,11 @@ class RayCaster(ObjectIds):
         self._object_ids = ids
         self._nb = bvh.nodes
         self._ni = bvh.nodes_i
-        self._tris = bvh.triangles
-        self._perm = bvh.slot_to_input
+        self._verts = bvh.vertices
+        self._slots = bvh.slots
         self._depth = bvh.depth
         # The kernels' leading arguments, in one tuple: fewer attribute look-ups per call.
-        self._tree = (self._nb, self._ni, self._tris, self._perm, self._depth)
+        self._tree = (self._nb, self._ni, self._verts, self._slots, self._depth)
         self._contacts = _contacts.ContactBuffer()
 
     @classmethod
@@ -248,7 +298,9 @@ class RayCaster(ObjectIds):
         """A caster over every triangle of an `archwalk.scene.Scene`, in its scene frame: the
         caster `RayCaster(*scene_triangles(scene))` gives, built from the primitives' indexed
         vertices when they are float32 (a loaded scene's) without that soup of 36 bytes a
-        triangle.  ``leave_out``: sorted rows of `scene_triangles` to leave out (door leaves);
+        triangle; the BVH then indexes the scene's own positions (`scene_vertices`: shared
+        where they are one array, as a cached scene's are, else one copy of them).
+        ``leave_out``: sorted rows of `scene_triangles` to leave out (door leaves);
         the caster then numbers the rest in their order, as ``RayCaster(tris[keep],
         obj_ids[keep])`` would, still without the soup."""
         prims = [(i, p) for i, p in scene.primitives() if p.triangle_count]
@@ -258,13 +310,21 @@ class RayCaster(ObjectIds):
             tris, obj_ids = _soup(prims)
             return cls(tris, obj_ids)
         count = sum(p.triangle_count for _, p in prims)
+        caster = cls.__new__(cls)
+        if count == 0:
+            caster._adopt(build_bvh(np.zeros((0, 3, 3), np.float32)), 0, np.zeros(0, np.int32))
+            return caster
+        vertices, bases, shared = scene_vertices(prims)
+        built = build_bvh_indexed(vertices, lambda: _indexed_parts(prims, vertices, bases),
+                                  count, shared)
+        # The object ids after the build, not during it: the build's boxes and binary tree are
+        # the peak of the caster's memory, and these 4 bytes a triangle need not add to it.
         ids = np.empty(count, np.int32)
         row = 0
         for i, p in prims:
             ids[row:row + p.triangle_count] = i
             row += p.triangle_count
-        caster = cls.__new__(cls)
-        caster._adopt(build_bvh_indexed(lambda: _indexed_parts(prims), count), count, ids)
+        caster._adopt(built, count, ids)
         return caster
 
     # ------------------------------------------------------------------ bookkeeping
@@ -276,14 +336,14 @@ class RayCaster(ObjectIds):
     @property
     def hittable_count(self) -> int:
         """Triangles in the BVH (input minus non-finite and zero-area ones)."""
-        return int(self._tris.shape[0])
+        return int(self._slots.shape[0])
 
     # ------------------------------------------------------------------ rays
     def cast(self, origin, direction, t_max: float = np.inf) -> Hit | None:
         """Nearest hit of the ray origin + t * unit(direction), 0 <= t <= t_max (metres), or
         None.  A zero or non-finite direction or origin never hits."""
         out = np.empty(9)
-        _batches.cast_one(self._nb, self._ni, self._tris, self._perm, self._object_ids,
+        _batches.cast_one(self._nb, self._ni, self._verts, self._slots, self._object_ids,
                           self._depth, _as_point(origin, "origin"),
                           _as_point(direction, "direction"), float(t_max), out)
         if out[1] < 0.0:
@@ -325,7 +385,7 @@ class RayCaster(ObjectIds):
         out_tri = np.empty(n, np.int64)
         out_n = np.empty((n, 3), np.float64)
         if n <= _SERIAL_MAX and tm is _PER_RAY_NONE:
-            _trace_query(self._nb, self._tris, self._perm, self._depth, o, d, t_all, out_t,
+            _trace_query(self._nb, self._verts, self._slots, self._depth, o, d, t_all, out_t,
                          out_tri, out_n)
         elif n <= _SERIAL_MAX:
             _trace_rays(*self._tree, o, d, tm, t_all, _NO_ORDER, 0, n, out_t, out_tri, out_n)
@@ -342,11 +402,9 @@ class RayCaster(ObjectIds):
         tm, t_all = self._t_max_array(t_max, n)
         out = np.empty(n, np.bool_)
         if n <= _SERIAL_MAX:
-            _batches.occluded_rays(self._nb, self._ni, self._tris, self._depth, o, d, tm, t_all,
-                                   _NO_ORDER, 0, n, out)
+            _batches.occluded_rays(*self._tree, o, d, tm, t_all, _NO_ORDER, 0, n, out)
         else:
-            _batches.occluded_parallel(self._nb, self._ni, self._tris, self._depth, o, d, tm,
-                                       t_all, _order(o, d), out)
+            _batches.occluded_parallel(*self._tree, o, d, tm, t_all, _order(o, d), out)
         return out
 
     # ------------------------------------------------------------------ contacts

@@ -9,7 +9,7 @@ a minute or more of compilation on a 2-core machine; a warm one about 0.5 s of l
 `compile_kernels` makes every query the viewer, the spawn search and walking make on a
 synthetic scene — the parallel BVH build, nearest hits of one ray, of up to 64 and of bigger
 batches (also the coherent order of batches of 8192 and more), the capsule contacts — so that
-afterwards a scene's collision loads from the cache.  Scenes store float32 triangles (see
+afterwards a scene's collision loads from the cache.  Scenes' BVHs store float32 vertices (see
 `archwalk.walk.bvh.BVH`), so only that storage is compiled, from float32 input (a scene's) and
 float64 input (door leaves); the any-hit queries (`RayCaster.occluded_batch`, used by
 `archwalk bench`) and float64 storage compile on their first use as before.  Its last step compiles the loader's normals and OBJ kernels
