@@ -116,9 +116,7 @@ def test_another_model_stops_the_bake_and_a_failed_bake_is_one_line(room):
         other = other.build()
         light.poll(other, options, use_cache=False, animating=True)
         deadline = time.perf_counter() + TIMEOUT_S
-        while light._bake._proc is None and time.perf_counter() < deadline:
-            time.sleep(0.01)
-        os.kill(light._bake._proc.pid, signal.SIGKILL)
+        os.kill(light._bake.worker.proc.pid, signal.SIGKILL)
         while light.baking and time.perf_counter() < deadline:
             light.poll(other, options, use_cache=False, animating=True)
             time.sleep(0.05)
@@ -180,13 +178,13 @@ def test_a_worker_started_before_any_scene_bakes_the_first_job_and_the_next(room
     try:
         assert not bounce_light._EARLY and light._spare.proc.pid == pid
         light.poll(room, _options(), use_cache=False)    # a first target bakes at once
-        assert light.baking and light._bake._proc.pid == pid
+        assert light.baking and light._bake.worker.proc.pid == pid
         _until_changed(light, room, _options())
         moved = _options(sun_azimuth_deg=150.0)
         t0 = time.perf_counter()
         light.poll(room, moved, use_cache=False, now_s=t0)
         light.poll(room, moved, use_cache=False, now_s=t0 + SETTLE_S + 0.01)
-        assert light.baking and light._bake._proc.pid == pid
+        assert light.baking and light._bake.worker.proc.pid == pid
         _until_changed(light, room, moved)
         assert light.shown == target_for(room, moved)
         # Switched off: the waiting process ends.

@@ -159,7 +159,6 @@ class _Bake:
         self.fraction, self.message = 0.0, "starting"
         self.done, self.error, self.stats, self.out_path = False, "", {}, ""
         self.worker = worker
-        self._proc = worker.proc
         self._cancelled = False
         self._finished = False           # the worker answered ``done``
         self._dir = tempfile.mkdtemp(prefix="archwalk-gi-")
