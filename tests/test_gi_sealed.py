@@ -7,12 +7,13 @@ and the rules of the bake's gather that keep it dark (archwalk/gi/visibility.py)
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from archwalk.gi import pathtrace
 from archwalk.gi.bake import BakeSettings, bake
 from archwalk.gi.extent import bake_bounds
 from archwalk.gi.lights import SunSky
-from archwalk.gi.probes import sh_basis
+from archwalk.gi.probes import sample, sh_basis
 from archwalk.gi.surfaces import LightScene
 from archwalk.render.frame import sun_direction
 from archwalk.walk.shapes import box_triangles as box
@@ -23,6 +24,11 @@ SUN = sun_direction(135.0, 35.0)
 # The largest irradiance (E / pi) a probe in the sealed room may hold: under 1/2000 of what
 # the open site gets (0.23-0.48 per channel).
 SEALED_BOUND = 1e-4
+# What the renderer's lookup (`probes.sample`, inc_gi.glsl) may read at the sealed room's inner
+# faces, 1 cm off them: a mean of 1/300 and a largest of 1/20 of the site's lowest channel.
+# Without the visibility field (archwalk/gi/visfield.py) the moments let the probes 5 cm
+# outside the walls through: a mean 0.010 and up to 0.57 with this test's bake.
+SURFACE_MEAN_BOUND, SURFACE_MAX_BOUND = 1e-3, 0.02
 
 
 def _sealed_house():
@@ -61,10 +67,43 @@ def test_the_sealed_room_is_black_in_the_reference():
     assert outside.irradiance.min() > 2000 * SEALED_BOUND   # the site is lit
 
 
-def test_probes_in_a_sealed_room_hold_no_light_from_outside():
+@pytest.fixture(scope="module")
+def sealed_grid():
     ls, light = _site(), SunSky.from_sun(SUN)
-    grid = bake(ls, light, BakeSettings(spacing_m=0.75, rays_per_probe=128, bounces=4),
+    return bake(ls, light, BakeSettings(spacing_m=0.75, rays_per_probe=128, bounces=4),
                 bake_bounds(ls)).grid
+
+
+def _inner_surface_points(per_face=40, off_m=0.01, seed=3):
+    """(points, normals) (6 per_face, 3): uniform on each of the sealed room's six inner faces,
+    ``off_m`` off them, normals into the room."""
+    lo, hi = np.array(ROOM[0], float), np.array(ROOM[1], float)
+    rng = np.random.default_rng(seed)
+    pts, nrm = [], []
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            p = rng.uniform(lo, hi, size=(per_face, 3))
+            p[:, axis] = lo[axis] + off_m if sign > 0 else hi[axis] - off_m
+            n = np.zeros((per_face, 3))
+            n[:, axis] = sign
+            pts.append(p)
+            nrm.append(n)
+    return np.concatenate(pts), np.concatenate(nrm)
+
+
+def test_the_renderers_lookup_reads_no_light_at_the_sealed_rooms_walls(sealed_grid):
+    pts, nrm = _inner_surface_points()
+    got = sample(sealed_grid, pts, nrm)
+    assert got.mean() <= SURFACE_MEAN_BOUND and got.max() <= SURFACE_MAX_BOUND, (
+        got.mean(), got.max(), pts[np.argmax(got.max(axis=1))])
+    # the same lookup outside, on the ground beside the house and on its outer walls, is lit
+    out_pts = np.array([[2.0, -0.19, -1.5], [-1.0, 1.5, 2.0], [5.2, 1.5, 2.0]])
+    out_nrm = np.array([[0, 1, 0], [-1, 0, 0], [1, 0, 0]], float)
+    assert sample(sealed_grid, out_pts, out_nrm).min() > 0.1
+
+
+def test_probes_in_a_sealed_room_hold_no_light_from_outside(sealed_grid):
+    grid = sealed_grid
     lo, hi = np.array(ROOM[0]), np.array(ROOM[1])
     inside = np.all((grid.positions > lo) & (grid.positions < hi), axis=1) & grid.active
     outside = np.any((grid.positions < lo - WALL_M) | (grid.positions > hi + WALL_M),

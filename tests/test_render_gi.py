@@ -134,6 +134,73 @@ def test_baked_light_matches_numpy_sample_at_the_pixels(ctx, room):
     assert float(np.mean(imgcheck.to_display(hdr_ambient) - imgcheck.to_display(hdr))) > 10.0
 
 
+def _smooth_visibility_field(grid):
+    """A visibility field (`archwalk.gi.visfield` layout) on ``grid`` that the shader must read
+    node for node: cells west of x = 2 m have no brick (all seen); east of it each node sees
+    probes with an odd index sum fully and the others less the farther east it is (1 - 0.95 s,
+    s rising smoothly from 0 at x = 2 m to 1 at 3.5 m): the probes' relative weights change a
+    lot."""
+    from archwalk.gi.visfield import NODE_STEPS, NODES, _cell_probes, cell_counts
+
+    probes, base = _cell_probes(grid.counts)
+    counts = np.asarray(grid.counts)
+    parity = (np.arange(probes.max() + 1) % counts[0] + np.arange(probes.max() + 1) // counts[0]
+              % counts[1] + np.arange(probes.max() + 1) // (counts[0] * counts[1])) % 2
+    k = np.arange(NODES)
+    kz, ky, kx = np.meshgrid(k, k, k, indexing="ij")
+    node_x = grid.origin_m[0] + (base[:, 0, None, None, None] + kx / NODE_STEPS) * grid.spacing_m
+    s = np.clip((node_x - 2.0) / 1.5, 0.0, 1.0)
+    s = s * s * (3.0 - 2.0 * s)                                        # (cells, kz, ky, kx)
+    dim = 1.0 - 0.95 * s[..., None] * (parity[probes] == 0)[:, None, None, None, :]
+    east = node_x.reshape(len(base), -1).max(axis=1) > 2.0
+    cells = np.full(int(np.prod(cell_counts(counts))), -1, np.int32)
+    cells[east] = np.arange(int(east.sum()))
+    return cells, np.round(255.0 * dim[east]).astype(np.uint8)
+
+
+def test_the_visibility_field_weighs_the_probes_on_the_gpu_as_numpy(ctx, room):
+    # The field a bake traces (archwalk/gi/visfield.py) is 1 for nearly every tap in this lit
+    # room, so a synthetic one checks the shader's brick layout and trilinear blend against
+    # `sample`: at the pixels the upsample hands their own lookup unchanged
+    # (`own_lookup_pixels`, a quarter of the image) within INTERIOR_TOL levels of 255.  (The
+    # upsample between them is the other tests' subject: this field's steep ramp is no
+    # irradiance a bake gives.)
+    import dataclasses
+
+    scene, grid = room
+    cells, bricks = _smooth_visibility_field(grid)
+    assert (cells < 0).sum() > 20 and (cells >= 0).sum() > 20
+    field = dataclasses.replace(grid, vis_cells=cells, vis_bricks=bricks)
+    cam = _camera()
+    out = _render(ctx, scene, field, cam)
+    surface = out["id"] > 0
+    normals = out["normal"].astype(np.float64)
+    points = _surface_points(cam, out["depth"].astype(np.float64))
+    sel = np.flatnonzero(surface.ravel())
+    n_flat, p_flat = normals.reshape(-1, 3)[sel], points.reshape(-1, 3)[sel]
+    baked = sample(field, p_flat, n_flat)
+    without = sample(dataclasses.replace(grid, vis_cells=None, vis_bricks=None), p_flat, n_flat)
+    # the field changes the light by more than the tolerance on many pixels
+    sun = sun_direction(SUN_AZ_DEG, SUN_EL_DEG)
+    cos = np.maximum(n_flat @ sun, 0.0)[:, None]
+    albedo = imgcheck.gbuffer_albedo(ALBEDO)
+
+    def display(e):
+        return imgcheck.to_display(albedo * (imgcheck.sun_radiance(sun[1]) * cos
+                                             + np.maximum(e, imgcheck.AMBIENT_FLOOR)))
+
+    changed = np.abs(display(baked) - display(without)).max(axis=1)
+    assert (changed > 4.0).sum() > 1000, (changed > 4.0).sum()
+    own = surface & own_lookup_pixels(H, W)
+    expected = np.zeros((H, W, 3))
+    expected.reshape(-1, 3)[sel] = display(baked)
+    actual = np.where(own[..., None], out["beauty"].astype(np.float64), 0.0)
+    expected = np.where(own[..., None], expected, 0.0)
+    assert own.sum() > 5000
+    imgcheck.assert_close(actual, expected, INTERIOR_TOL, "gi_visibility_field_vs_sample",
+                          mask=own)
+
+
 def test_outside_and_at_the_margin_of_the_grid_the_gpu_blends_to_the_ambient_as_numpy(ctx):
     # A grid over the west strip of the room only (x 0..1.5, the blend to the ambient up to
     # x 2.25): the view east sees pixels inside the grid, in its margin and beyond it.
@@ -234,6 +301,7 @@ def test_render_cli_gi_irradiance_aov_relights_the_beauty_image(tmp_path, subpro
     assert run.returncode == 0, run.stderr
     gi = json.loads(run.stdout)["gi"]
     assert gi["cached"] is False and gi["probes"] > 0 and gi["rays"] > 0 and gi["mrays_per_s"] > 0
+    assert gi["visibility_bricks"] > 0 and gi["visibility_mb"] > 0
     for name in ("beauty", "normal", "albedo"):
         run = _cli([str(model), "-o", str(tmp_path / f"{name}.png"), "--aov", name, *view],
                    subprocess_env)

@@ -70,6 +70,10 @@ def bake_for_render(scene, options, use_cache: bool):
              "bounds_s": round(bounds_s, 3), "cached": result is None,
              "probes": grid.probe_count, "active_probes": int(np.count_nonzero(grid.active)),
              "spacing_m": float(grid.spacing_m), "quality": options.gi_quality, "rays": int(rays),
+             # the renderer's visibility field (archwalk/gi/visfield.py): bricks and bytes
+             "visibility_bricks": 0 if grid.vis_bricks is None else int(grid.vis_bricks.shape[0]),
+             "visibility_mb": 0.0 if grid.vis_bricks is None else round(
+                 (grid.vis_bricks.nbytes + grid.vis_cells.nbytes) / 1e6, 3),
              "bounds_m": [[round(float(v), 3) for v in corner] for corner in bounds],
              "mrays_per_s": round(rays / bake_s / 1e6, 3) if result is not None and bake_s > 0
              else None}

@@ -13,6 +13,10 @@ fused); the hits' cage weights are computed once for all bounces, by `visibility
 the moments' weights, with a shadow ray to the probe where the moments cannot tell whether it
 sees the hit (without them light from outside reached sealed rooms, archwalk/gi/visibility.py).
 
+Last, the renderer's visibility field (`visfield.build`: per grid cell near geometry, which
+of its 8 probes each node a quarter spacing apart sees), which `probes.sample` and the shader
+multiply their weights by.
+
 Probes inside solids: a probe whose rays see the back of a triangle (its winding) 25 % of the
 time or more is inside something; it is moved through the closest back face it sees (at most
 0.45 spacings, DDGI's relocation), traced again, and switched off if still inside.  Rooms must
@@ -31,6 +35,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from . import visfield
 from ._bounce import bounce
 from ._sampling import direct_sun, random_rotations, sphere_fibonacci
 from .probes import ProbeGrid, sh_basis, texel_directions
@@ -193,7 +198,8 @@ def bake(light_scene, light, settings: BakeSettings = BakeSettings(), bounds=Non
     default the scene's bounds; `archwalk.gi.extent.bake_bounds` gives the building's, outside
     which `probes.sample` is the hemisphere ambient).  ``timings``: trace_s (probe rays,
     relocation, shadow rays), visibility_s (the hits' cage lookups and their visibility rays,
-    `visibility.traced_cage`) and bounces_s (the rest: distance moments, the rays' SH basis and
+    `visibility.traced_cage`), field_s (the renderer's visibility field, `visfield.build`:
+    its cells and rays) and bounces_s (the rest: distance moments, the rays' SH basis and
     every bounce, `_bounce.bounce`)."""
     started = time.perf_counter()
     lo, hi = bounds if bounds is not None else light_scene.bounds()
@@ -250,10 +256,15 @@ def bake(light_scene, light, settings: BakeSettings = BakeSettings(), bounds=Non
                          *ambient)
         previous = grid
         report((steps - settings.bounces + b + 1) / steps, f"bounce {b + 1} of {settings.bounces}")
+    field_started = time.perf_counter()
+    grid.vis_cells, grid.vis_bricks, field_rays = visfield.build(grid, light_scene.caster,
+                                                                 light_scene.triangles)
+    rays_traced += field_rays
+    field_s = time.perf_counter() - field_started
     seconds = time.perf_counter() - started
     return BakeResult(grid, rays_traced, seconds, int(total - active.sum()),
-                      {"trace_s": traced_s, "visibility_s": visibility_s,
-                       "bounces_s": seconds - traced_s - visibility_s})
+                      {"trace_s": traced_s, "visibility_s": visibility_s, "field_s": field_s,
+                       "bounces_s": seconds - traced_s - visibility_s - field_s})
 
 
 def _merge(rays: _Rays, again: _Rays, moved: np.ndarray) -> _Rays:

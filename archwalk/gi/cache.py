@@ -1,12 +1,13 @@
 """Baked bounce light on disk, next to the normalised scenes (`archwalk.loaders.cache`).
 
 Where: ``<scene cache folder>/gi`` (``ARCHWALK_CACHE_DIR`` moves both).  Key: blake2b over
-``GI_CACHE_VERSION``, the package version, the bake code's fingerprint (size and mtime of
-``archwalk/gi/*.py``), the model (a digest of the scattering triangles and their albedo, so a
-changed material or a moved wall re-bakes while an unchanged reopen of the same file hits), the
-sun and sky (`SunSky.key`: direction and colours, rounded to 1e-6), the bake settings and the
-bounds.  One ``<key>.npz`` per bake, written to a temp file and moved into place; an entry that
-cannot be read is deleted and baked again.
+``GI_CACHE_VERSION``, the visibility field's ``visfield.FIELD_VERSION``, the package version,
+the bake code's fingerprint (size and mtime of ``archwalk/gi/*.py``), the model (a digest of
+the scattering triangles and their albedo, so a changed material or a moved wall re-bakes while
+an unchanged reopen of the same file hits), the sun and sky (`SunSky.key`: direction and
+colours, rounded to 1e-6), the bake settings and the bounds.  One ``<key>.npz`` per bake,
+written to a temp file and moved into place; an entry that cannot be read is deleted and baked
+again.
 """
 
 from __future__ import annotations
@@ -22,12 +23,15 @@ import numpy as np
 import archwalk
 from archwalk.loaders import cache as scene_cache
 
+from . import visfield
 from .bake import BakeResult, BakeSettings, bake
 from .probes import ProbeGrid
 
-GI_CACHE_VERSION = 2   # 2: grids keep the ambient they hand over to outside their box
+GI_CACHE_VERSION = 3   # 2: grids keep the ambient they hand over to outside their box;
+#                        3: and the renderer's visibility field (vis_cells, vis_bricks)
 _FIELDS = ("origin_m", "counts", "positions", "active", "sh", "moments", "ambient_sky",
            "ambient_ground")
+_OPTIONAL = ("vis_cells", "vis_bricks")   # None in a grid is left out of the file
 
 
 def cache_dir() -> Path:
@@ -41,7 +45,8 @@ def _code_fingerprint() -> list:
 
 def bake_key(light_scene, light, settings: BakeSettings, bounds=None) -> str:
     h = hashlib.blake2b(digest_size=20)
-    h.update(json.dumps([GI_CACHE_VERSION, archwalk.__version__, _code_fingerprint(),
+    h.update(json.dumps([GI_CACHE_VERSION, visfield.FIELD_VERSION, archwalk.__version__,
+                         _code_fingerprint(),
                          light.key(), settings.key(),
                          None if bounds is None else np.asarray(bounds, float).tolist()]).encode())
     h.update(np.ascontiguousarray(light_scene.triangles).tobytes())
@@ -56,7 +61,9 @@ def write_grid(path, grid: ProbeGrid) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
     with os.fdopen(fd, "wb") as f:
         np.savez(f, spacing_m=grid.spacing_m, normal_bias_m=grid.normal_bias_m,
-                 **{name: getattr(grid, name) for name in _FIELDS})
+                 **{name: getattr(grid, name) for name in _FIELDS},
+                 **{name: getattr(grid, name) for name in _OPTIONAL
+                    if getattr(grid, name) is not None})
     os.replace(tmp, path)
 
 
@@ -68,7 +75,8 @@ def read_grid(path) -> ProbeGrid | None:
         with np.load(path, allow_pickle=False) as data:
             return ProbeGrid(spacing_m=float(data["spacing_m"]),
                              normal_bias_m=float(data["normal_bias_m"]),
-                             **{name: data[name] for name in _FIELDS})
+                             **{name: data[name] for name in _FIELDS},
+                             **{name: data[name] for name in _OPTIONAL if name in data})
     except FileNotFoundError:
         return None
     except (OSError, ValueError, KeyError):

@@ -19,7 +19,10 @@ per frame:
 
 `sample` blends the 8 probes of the grid cell around ``point + normal * normal_bias`` with
 DDGI's weights: trilinear x ((dot(dir_to_probe, n) + 1) / 2)^2 + 0.2 x Chebyshev^3, weights
-under 0.2 crushed; switched-off probes weigh 0.  Irradiance is clamped at 0 (SH can ring).
+under 0.2 crushed; switched-off probes weigh 0; then each weight times that probe's
+visibility in the grid's visibility field (`archwalk.gi.visfield`: traced at bake time, read
+trilinearly at the same point), which is what keeps a sealed room dark where the moments let
+outside probes through.  Irradiance is clamped at 0 (SH can ring).
 
 Outside the grid the answer is the renderer's hemisphere ambient ``ambient(n) = mix(ground, sky,
 0.5 + 0.5 n.y)`` of the light the grid was baked under (``ambient_sky``, ``ambient_ground``: in
@@ -46,6 +49,10 @@ import numpy as np
 SH_COUNT = 9
 # Convolution with the clamped cosine, divided by pi (E / pi units): A_l / pi for l = 0, 1, 2.
 SH_COSINE = np.array([1.0, 2.0 / 3.0, 2.0 / 3.0, 2.0 / 3.0, 0.25, 0.25, 0.25, 0.25, 0.25])
+# The visibility field's bricks (`archwalk.gi.visfield`): node steps per cell edge (the node
+# spacing is spacing / NODE_STEPS) and nodes per brick edge, both faces included.
+NODE_STEPS = 4
+NODES = NODE_STEPS + 1
 
 
 @dataclass
@@ -57,7 +64,10 @@ class ProbeGrid:
     mean-square distance (metres, m^2) over the octahedral map of directions from the probe.
     normal_bias_m: how far along the normal a shaded point is pushed before the lookup.
     ambient_sky, ambient_ground: (3,) float64 linear RGB (E / pi) of the hemisphere ambient the
-    grid hands over to outside its box: `SunSky.sky_radiance` / `ground_radiance` of the bake."""
+    grid hands over to outside its box: `SunSky.sky_radiance` / `ground_radiance` of the bake.
+    vis_cells, vis_bricks: the visibility field (`archwalk.gi.visfield`: per cell a brick index
+    or -1, and the bricks' unorm8 visibility of the 8 cage probes at each node); None: every
+    probe counts as seen (a grid baked without it)."""
 
     origin_m: np.ndarray
     spacing_m: float
@@ -69,6 +79,8 @@ class ProbeGrid:
     normal_bias_m: float
     ambient_sky: np.ndarray
     ambient_ground: np.ndarray
+    vis_cells: np.ndarray | None = None
+    vis_bricks: np.ndarray | None = None
 
     @property
     def probe_count(self) -> int:
@@ -191,13 +203,43 @@ def moment_weight(w, dist, mean, mean2):
     return w
 
 
+@numba.njit(cache=True, inline="always")
+def cage_visibility(cells, bricks, ncell, base, alpha, out):
+    """out[0:8] = the visibility (0..1) of the cage's corners at position alpha (3,) in [0, 1]
+    of cell ``base`` (3,) in the visibility field (`archwalk.gi.visfield`: ``cells``, ``bricks``,
+    cells per axis ``ncell``), trilinear between the brick's nodes; 1 for a cell without a
+    brick."""
+    b = cells[base[0] + ncell[0] * (base[1] + ncell[1] * base[2])] if cells.shape[0] else -1
+    for c in range(8):
+        out[c] = 1.0 if b < 0 else 0.0
+    if b < 0:
+        return
+    k0 = np.empty(3, np.int64)
+    t = np.empty(3)
+    for a in range(3):
+        f = alpha[a] * NODE_STEPS
+        k0[a] = min(int(f), NODE_STEPS - 1)
+        t[a] = f - k0[a]
+    for n in range(8):
+        ox, oy, oz = n & 1, (n >> 1) & 1, (n >> 2) & 1
+        w = ((t[0] if ox else 1.0 - t[0]) * (t[1] if oy else 1.0 - t[1])
+             * (t[2] if oz else 1.0 - t[2]))
+        if w == 0.0:
+            continue
+        for c in range(8):
+            out[c] += w * (bricks[b, k0[2] + oz, k0[1] + oy, k0[0] + ox, c] / 255.0)
+
+
 @numba.njit(cache=True, parallel=True)
 def _cage_kernel(points, normals, origin, spacing, counts, positions, active, moments, bias,
-                 out_index, out_weight, out_inside):
-    """For each point: its 8 cage probes and their normalised weights (0 where switched off;
-    all 0 when no probe is usable), and the share of the baked light against the ambient.  The
-    weights depend on the grid's geometry only, not on its irradiance, so a bake computes them
-    once for all its bounces."""
+                 vis_cells, vis_bricks, out_index, out_weight, out_inside):
+    """For each point: its 8 cage probes and their normalised weights (0 where switched off or
+    unseen in the visibility field; all 0 when no probe is usable), and the share of the baked
+    light against the ambient.  The weights depend on the grid's geometry only, not on its
+    irradiance.  ``vis_cells`` empty: no visibility field."""
+    ncell = np.empty(3, np.int64)
+    for a in range(3):
+        ncell[a] = max(counts[a] - 1, 1)
     for i in numba.prange(points.shape[0]):
         nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
         px, py, pz = points[i, 0] + nx * bias, points[i, 1] + ny * bias, points[i, 2] + nz * bias
@@ -212,6 +254,8 @@ def _cage_kernel(points, normals, origin, spacing, counts, positions, active, mo
         base = np.empty(3, np.int64)
         alpha = np.empty(3)
         cell_base(g, counts, base, alpha)
+        seen = np.empty(8)
+        cage_visibility(vis_cells, vis_bricks, ncell, base, alpha, seen)
         wsum = 0.0
         for corner in range(8):
             p, tri = corner_probe(base, alpha, counts, corner)
@@ -220,7 +264,7 @@ def _cage_kernel(points, normals, origin, spacing, counts, positions, active, mo
             if not active[p]:
                 continue
             w, dist, mean, mean2 = tap_terms(positions, moments, p, px, py, pz, nx, ny, nz)
-            w = moment_weight(w, dist, mean, mean2) * tri
+            w = moment_weight(w, dist, mean, mean2) * tri * seen[corner]
             out_weight[i, corner] = w
             wsum += w
         for corner in range(8):
@@ -284,6 +328,14 @@ def _unit_rows(points, normals):
     return pts, np.ascontiguousarray(nrm / np.linalg.norm(nrm, axis=1, keepdims=True))
 
 
+def visibility_arrays(grid: ProbeGrid) -> tuple[np.ndarray, np.ndarray]:
+    """(cells int32, bricks uint8) of the grid's visibility field, both empty without one."""
+    if grid.vis_cells is None or grid.vis_bricks is None:
+        return np.zeros(0, np.int32), np.zeros((0, NODES, NODES, NODES, 8), np.uint8)
+    return (np.ascontiguousarray(grid.vis_cells, np.int32),
+            np.ascontiguousarray(grid.vis_bricks, np.uint8))
+
+
 def cage(grid: ProbeGrid, points, normals) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(probe index (N, 8) int64, normalised weight (N, 8), inside share (N,) in [0, 1]) of each
     point's cage probes: the visibility half of `sample` (points, unit normals (N, 3), scene
@@ -296,7 +348,7 @@ def cage(grid: ProbeGrid, points, normals) -> tuple[np.ndarray, np.ndarray, np.n
         _cage_kernel(pts, nrm, np.asarray(grid.origin_m, np.float64), float(grid.spacing_m),
                      np.asarray(grid.counts, np.int64), np.asarray(grid.positions, np.float64),
                      np.asarray(grid.active, np.bool_), np.asarray(grid.moments, np.float32),
-                     float(grid.normal_bias_m), index, weight, inside)
+                     float(grid.normal_bias_m), *visibility_arrays(grid), index, weight, inside)
     return index, weight, inside
 
 

@@ -28,9 +28,9 @@ other side of the point:
   unsure taps in four are that light; where the point has none, it is traced too.
 
 A hit whose taps are all 0 gets 0 irradiance: it sees no probe (a crevice, or a sealed space).
-The renderer's per-pixel lookup keeps `sample`'s moments (no rays on the GPU); this is the
-gather that fills the probes, so what it stops is light carried into a sealed room by the
-probes inside it.
+This is the gather that fills the probes, so what it stops is light carried into a sealed room
+by the probes inside it; the renderer's per-pixel lookup (`sample`, no rays on the GPU) reads
+the visibility field the bake traces for it instead (archwalk/gi/visfield.py).
 """
 
 from __future__ import annotations

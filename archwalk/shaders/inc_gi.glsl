@@ -2,8 +2,10 @@
 // (archwalk/render/irradiance.py), compiled in with HAS_GI.  baked_irradiance is
 // archwalk.gi.probes.sample written again in GLSL, step for step (cage, then blend): the 8
 // probes of the grid cell around x + n * bias, weighted trilinear x ((dir.n + 1) / 2)^2 + 0.2
-// x Chebyshev^3 (distance moments), weights under 0.2 crushed, switched-off probes 0, each
-// probe's SH clamped at 0.  Outside the grid's box it is the hemisphere ambient (inc_sky.glsl's
+// x Chebyshev^3 (distance moments), weights under 0.2 crushed, switched-off probes 0, then
+// times the probe's visibility in the bake's visibility field (archwalk/gi/visfield.py: per
+// grid cell a brick of 5^3 nodes, trilinear; a cell without a brick sees all 8), each probe's
+// SH clamped at 0.  Outside the grid's box it is the hemisphere ambient (inc_sky.glsl's
 // u_ambient_sky / u_ambient_ground, without the night floor the caller applies), mixed in over
 // the spacing just outside the grid box (gi_inside_weight).  E / pi units, linear RGB, scene
 // frame (metres).
@@ -17,8 +19,13 @@ uniform ivec3 u_gi_counts;        // probes per axis
 uniform float u_gi_spacing;       // metres between probes
 uniform float u_gi_bias;          // metres the lookup point moves along the normal
 uniform int u_gi_moment_res;      // M
+uniform isampler2D u_gi_vis_cells; // per grid cell (block layout): its brick, -1 = none
+uniform sampler3D u_gi_vis_lo;    // brick atlas: visibility of cage corners 0-3 per node
+uniform sampler3D u_gi_vis_hi;    // ... and 4-7
+uniform ivec2 u_gi_vis_atlas;     // bricks per atlas row, per atlas layer (y)
 uniform vec3 u_eye_offset;        // scene origin - eye (Frame.common_uniforms)
 const int GI_PROBES_PER_ROW = 128;   // irradiance.PROBES_PER_ROW
+const int GI_VIS_STEPS = 4;          // visfield.NODE_STEPS (a brick is 5^3 nodes)
 
 // The scene-frame position of the surface at camera-relative world offset p.
 vec3 gi_scene_point(vec3 p) {
@@ -75,6 +82,34 @@ float gi_inside_weight(vec3 g) {
     return f.x * f.y * f.z;
 }
 
+// Visibility (0..1) of the 8 cage corners (corner c: lo[c] for c < 4, hi[c - 4]) at position
+// alpha in [0, 1]^3 of grid cell base: visfield.cage_visibility, node for node.
+void gi_cage_visibility(ivec3 base, vec3 alpha, out vec4 lo, out vec4 hi) {
+    ivec3 cells = max(u_gi_counts - 1, ivec3(1));
+    int b = texelFetch(u_gi_vis_cells,
+                       gi_block(base.x + cells.x * (base.y + cells.y * base.z)), 0).r;
+    lo = vec4(1.0);
+    hi = vec4(1.0);
+    if (b < 0) {
+        return;
+    }
+    ivec3 brick = ivec3(b % u_gi_vis_atlas.x, (b / u_gi_vis_atlas.x) % u_gi_vis_atlas.y,
+                        b / (u_gi_vis_atlas.x * u_gi_vis_atlas.y)) * (GI_VIS_STEPS + 1);
+    vec3 f = alpha * float(GI_VIS_STEPS);
+    ivec3 k = min(ivec3(f), ivec3(GI_VIS_STEPS - 1));
+    vec3 t = f - vec3(k);
+    lo = vec4(0.0);
+    hi = vec4(0.0);
+    for (int node = 0; node < 8; ++node) {
+        ivec3 off = ivec3(node & 1, (node >> 1) & 1, (node >> 2) & 1);
+        vec3 w3 = mix(1.0 - t, t, vec3(off));
+        float w = w3.x * w3.y * w3.z;
+        ivec3 texel = brick + k + off;
+        lo += w * texelFetch(u_gi_vis_lo, texel, 0);
+        hi += w * texelFetch(u_gi_vis_hi, texel, 0);
+    }
+}
+
 // Baked irradiance (E / pi) at scene-frame point x with unit normal n.
 vec3 baked_irradiance(vec3 x, vec3 n) {
     vec3 q = x + n * u_gi_bias;
@@ -86,6 +121,8 @@ vec3 baked_irradiance(vec3 x, vec3 n) {
     }
     ivec3 base = clamp(ivec3(floor(g)), ivec3(0), max(u_gi_counts - 2, ivec3(0)));
     vec3 alpha = clamp(g - vec3(base), 0.0, 1.0);
+    vec4 seen_lo, seen_hi;
+    gi_cage_visibility(base, alpha, seen_lo, seen_hi);
     float wsum = 0.0;
     vec3 acc = vec3(0.0);
     for (int corner = 0; corner < 8; ++corner) {
@@ -115,7 +152,7 @@ vec3 baked_irradiance(vec3 x, vec3 n) {
         if (w < 0.2) {
             w *= w * w / 0.04;     // crush tiny weights: they are light through walls
         }
-        w *= tri3.x * tri3.y * tri3.z;
+        w *= tri3.x * tri3.y * tri3.z * (corner < 4 ? seen_lo[corner] : seen_hi[corner - 4]);
         wsum += w;
         acc += w * max(gi_sh_irradiance(p, n), vec3(0.0));
     }
