@@ -256,11 +256,24 @@ class Scene:
         lo, hi = memo[1]
         return lo.copy(), hi.copy()
 
+    def primitive_bounds(self, prim: "Primitive") -> tuple[np.ndarray, np.ndarray]:
+        """(min, max) float64 (3,) of ``prim``'s positions (scene frame; (inf, -inf) with
+        none), kept while its position array is the same object of the same shape: the GPU
+        upload's draw boxes, `bounds_scene` and the default view all need them, and each pass
+        over a 20 M triangle model's vertices costs 0.07 s (more on busy cores).  As in
+        `bounds_scene`, positions are not edited in place once loaded."""
+        memo = self.__dict__.setdefault("_primitive_bounds_memo", {})
+        key = (id(prim.positions), prim.positions.shape)
+        if key not in memo:
+            memo[key] = point_bounds(prim.positions)
+        lo, hi = memo[key]
+        return lo.copy(), hi.copy()
+
     def _compute_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         lo = np.full(3, np.inf)
         hi = np.full(3, -np.inf)
         for _, prim in self.primitives():
-            p_lo, p_hi = point_bounds(prim.positions)
+            p_lo, p_hi = self.primitive_bounds(prim)
             lo, hi = np.minimum(lo, p_lo), np.maximum(hi, p_hi)
         if not np.all(np.isfinite(lo)):
             return np.zeros(3), np.zeros(3)

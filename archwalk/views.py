@@ -28,14 +28,26 @@ FAR_MARGIN = 1.25        # far plane = farthest scene corner * this + 1 m
 
 def _tall_boxes(scene: Scene, ground: float) -> tuple[np.ndarray, np.ndarray]:
     """Per object, the (min, max) box of its vertices more than BUILDING_MIN_HEIGHT_M above
-    ``ground``; objects with none are left out."""
+    ``ground``; objects with none are left out.  A primitive wholly above that height or
+    wholly below it needs no pass over its vertices: its box (`Scene.primitive_bounds`,
+    kept from the upload) says so."""
     los, his = [], []
     for obj in scene.objects:
         lo = np.full(3, np.inf)
         hi = np.full(3, -np.inf)
         for prim in obj.primitives:
             p = prim.positions
-            p_lo, p_hi = point_bounds(p, p[:, 1] > ground + BUILDING_MIN_HEIGHT_M)
+            if len(p) == 0:
+                continue
+            box_lo, box_hi = scene.primitive_bounds(prim)
+            # the vertices' own comparison (their dtype), on the lowest and the highest
+            above = np.array([box_lo[1], box_hi[1]], p.dtype) > ground + BUILDING_MIN_HEIGHT_M
+            if above[0]:
+                p_lo, p_hi = box_lo, box_hi              # every vertex is above
+            elif not above[1]:
+                continue                                 # none is
+            else:
+                p_lo, p_hi = point_bounds(p, p[:, 1] > ground + BUILDING_MIN_HEIGHT_M)
             lo, hi = np.minimum(lo, p_lo), np.maximum(hi, p_hi)
         if np.all(np.isfinite(lo)):
             los.append(lo)

@@ -42,11 +42,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from archwalk.render.host_buffers import HostBuffers
 from archwalk.render.instancing import GpuInstanceGroup
 from archwalk.render.vertex_format import (BYTES_PER_UV, BYTES_PER_VERTEX, UV_FORMAT,
                                            VERTEX_DTYPE, VERTEX_FORMAT, octahedral_encode,
                                            pack_vertices)
-from archwalk.scene import AlphaMode, Scene, Texture, point_bounds
+from archwalk.scene import AlphaMode, Scene, Texture
 
 GL_SRGB8_ALPHA8 = 0x8C43
 _UPLOAD_ROWS = 1 << 16     # vertices / triangles written per buffer write (~1 MB temporaries)
@@ -134,6 +135,7 @@ class GpuScene:
         self._vaos: dict[int, tuple[object, object]] = {}
         self._untextured: dict[int, int] = {}
         self.vbo = self.ibo = self.uv_vbo = None
+        self._host = None    # render.host_buffers.HostBuffers holding the buffers' memory
         self.draws: list[DrawItem] = []
         self.instance_groups: list[GpuInstanceGroup] = []
         # Grows whenever parts move (door leaves, `archwalk.render.moving_parts`): the shadow
@@ -240,7 +242,7 @@ class GpuScene:
         any_uv = False
         members = self._instanced_members(scene)
         grouped: dict[int, dict[int, DrawItem]] = {}
-        boxed = []     # (item, positions): the boxes are found while the worker fills
+        boxed = []     # (item, primitive): the boxes are found while the worker fills
         for obj_index, prim_index, prim in _indexed_primitives(scene):
             n_vert = len(prim.positions)
             if prim.triangle_count == 0 or n_vert == 0:
@@ -249,7 +251,7 @@ class GpuScene:
             if member is not None and member[1] > 0:
                 # drawn from the source's vertices: a box of its own, no buffer space
                 item = DrawItem(obj_index, 0, 0, 0, prim.triangle_count, None, None)
-                boxed.append((item, prim.positions))
+                boxed.append((item, prim))
                 self.draws.append(item)
                 grouped.setdefault(member[0], {})[member[1]] = item
                 continue
@@ -263,7 +265,7 @@ class GpuScene:
             count = 3 * prim.triangle_count
             self.draws.append(DrawItem(obj_index, material, first, count, prim.triangle_count,
                                        None, None, base))
-            boxed.append((self.draws[-1], prim.positions))
+            boxed.append((self.draws[-1], prim))
             placed.append(_Placed(prim.positions, prim.normals, prim.uvs if has_uv else None,
                                   prim.indices, base, first, len(self.draws) - 1))
             if member is not None:
@@ -272,9 +274,9 @@ class GpuScene:
             first += count
         if placed:
             self._reserve_and_write(placed, (base, first, any_uv), background, cluster_order)
-        for item, positions in boxed:
-            # min/max of float32 are exact: no float64 copy of the positions needed
-            item.lo, item.hi = point_bounds(positions)
+        for item, prim in boxed:
+            # kept by the scene: its bounds and the default view reuse them
+            item.lo, item.hi = scene.primitive_bounds(prim)
         self._make_groups(scene, grouped)
 
     def _reserve_and_write(self, placed: list["_Placed"], sizes: tuple, background: bool,
@@ -282,19 +284,49 @@ class GpuScene:
         """Make the buffers for ``sizes`` = (vertices, indices, whether any uvs) and write
         ``placed`` into them: here, or on a worker (``background``)."""
         base, first, any_uv = sizes
-        self.vbo = self.ctx.buffer(reserve=base * BYTES_PER_VERTEX)
+        # llvmpipe: buffers in our own memory, which it would otherwise clear on the window's
+        # thread (1.1-1.5 s for a 20 M triangle model); their pages are touched by the fill
+        self._host = HostBuffers.load(self.ctx)
+        self.vbo = self._new_buffer(base * BYTES_PER_VERTEX)
         if background:
             # the vertices are packed while the other buffers are reserved (llvmpipe clears
-            # each new buffer: 0.1-0.5 s for a 20 M triangle model's indices)
-            self._fill = _BackgroundFill.start(self, placed, cluster_order)
+            # each new buffer it allocates itself: 0.1-0.5 s for a 20 M triangle model's indices)
+            self._fill = _BackgroundFill.start(self, placed, cluster_order, self._host)
         try:
-            self.ibo = self.ctx.buffer(reserve=first * 4)
-            self.uv_vbo = self.ctx.buffer(reserve=base * BYTES_PER_UV) if any_uv else None
+            self.ibo = self._new_buffer(first * 4)
+            self.uv_vbo = self._new_buffer(base * BYTES_PER_UV) if any_uv else None
         finally:
             if self._fill is not None:
                 self._fill.map_the_rest(self)    # (none there: the fill ends after the vertices)
         if self._fill is None:
             self._write_placed(placed)
+
+    def _new_buffer(self, size_bytes: int):
+        """A buffer of ``size_bytes`` for the geometry: in host memory where `_host` makes
+        one, else reserved by GL."""
+        made = self._host.buffer(size_bytes) if self._host is not None else None
+        return made if made is not None else self.ctx.buffer(reserve=size_bytes)
+
+    def buffer_of(self, data: np.ndarray):
+        """A buffer holding ``data`` (a contiguous array) drawn with the scene's vertices (the
+        levels of detail's indices): in host memory like the scene's own (no clear by
+        llvmpipe); free it with `release_buffer`."""
+        data = np.ascontiguousarray(data)
+        made = self._host.buffer(data.nbytes) if self._host is not None else None
+        if made is None:
+            return self.ctx.buffer(data)
+        self._host.map_for_writing(made)[:] = data.reshape(-1).view(np.uint8)
+        return made
+
+    def release_buffer(self, buffer) -> None:
+        """Free a buffer of `buffer_of`."""
+        self._release_buffer(buffer)
+
+    def _release_buffer(self, buffer) -> None:
+        if self._host is not None:
+            self._host.release(buffer)     # waits for the GL work reading its memory
+        else:
+            buffer.release()
 
     def _write_placed(self, placed: list["_Placed"]) -> None:
         """Write ``placed`` into the buffers, here."""
@@ -382,7 +414,7 @@ class GpuScene:
         """A copy of ``buffer`` with ``extra_bytes`` more at its end (the old one released)."""
         grown = self.ctx.buffer(reserve=buffer.size + extra_bytes)
         self.ctx.copy_buffer(grown, buffer)
-        buffer.release()
+        self._release_buffer(buffer)
         return grown
 
     def _write_vertices(self, prim, vertex0: int, positions, normals, with_uvs: bool) -> None:
@@ -466,7 +498,7 @@ class GpuScene:
         self._textures.clear()
         for buf in (self.vbo, self.ibo, self.uv_vbo):
             if buf is not None:
-                buf.release()
+                self._release_buffer(buf)
         self.vbo = self.ibo = self.uv_vbo = None
         self.draws = []
 
@@ -547,14 +579,17 @@ class _BackgroundFill:
         self._thread.start()
 
     @classmethod
-    def start(cls, gpu_scene: "GpuScene", placed, cluster_order=None) -> "_BackgroundFill | None":
+    def start(cls, gpu_scene: "GpuScene", placed, cluster_order=None,
+              host=None) -> "_BackgroundFill | None":
         """Map ``gpu_scene``'s buffers and start filling them; None where mapping is not
         available (the caller writes them itself).  ``cluster_order``: a
         `archwalk.render.lod.LodJob` made with ``fill_answers``: the fill answers it
-        (`LodJob.levels_for_fill` or `LodJob.decline_fill`) and writes its levels' order."""
+        (`LodJob.levels_for_fill` or `LodJob.decline_fill`) and writes its levels' order.
+        ``host``: the `HostBuffers` whose memory holds the buffers (then it is filled
+        directly, nothing mapped)."""
         from archwalk.render.gl_extras import BufferMapper
 
-        mapper = BufferMapper.load()
+        mapper = host if host is not None and host.owns(gpu_scene.vbo) else BufferMapper.load()
         if mapper is None:
             return None
         memory = mapper.map_for_writing(gpu_scene.vbo)

@@ -48,7 +48,7 @@ class GpuLod:
         self._reorder(draws, prims, reordered)
         self.ibo = None
         if len(lod.level_indices):
-            self.ibo = gpu_scene.ctx.buffer(self._level_indices(draws))
+            self.ibo = gpu_scene.buffer_of(self._level_indices(draws))
         first0 = np.array([draws[i].first for i in self.cluster_draw], np.int64).reshape(-1)
         # (C, L + 1) index ranges: column 0 full detail (scene buffer), then the levels
         full = first0 + 3 * lod.full_first
@@ -154,7 +154,7 @@ class GpuLod:
 
     def release(self) -> None:
         if self.ibo is not None:
-            self.ibo.release()
+            self.scene.release_buffer(self.ibo)
             self.ibo = None
 
 

@@ -77,6 +77,8 @@ class Renderer:
         self.gpu_scene: GpuScene | None = None
         self._last: tuple | None = None      # (camera copy, size, reversed_z, near, far, sinks)
         self.lod_job: LodJob | None = None    # levels of detail in the making (render.lod)
+        self._live_scene = False     # the scene was uploaded for a live view (set_scene)
+        self.graph = None            # (made below, once the upload is under way)
         if scene is not None:
             self.set_scene(scene, live=live)
         self._extras = GLExtras.load(ctx)
@@ -84,6 +86,7 @@ class Renderer:
         self.graph = FrameGraph(ctx, float_depth=self._float_depth if self._extras else None)
         for cls in pipeline:
             self.graph.add_pass(cls(ctx))
+        self._tell_shadow_pass()
         self._present = FullscreenProgram(ctx, "present.frag.glsl")
         self.camera_history = CameraHistory()     # motion blur's input: the frame before
         self.irradiance: GpuIrradiance | None = None    # baked bounce light (set_irradiance)
@@ -119,12 +122,21 @@ class Renderer:
             self.gpu_scene = None
         self._last = None
         self.lod_job = None
+        self._live_scene = bool(live and scene is not None)
+        self._tell_shadow_pass()
         if scene is not None:
             if live and self.options.lod_pixel_error > 0.0:
                 # the buffers' background fill answers whether it writes the levels' order
                 self.lod_job = LodJob(scene, fill_answers=True)
             self.gpu_scene = GpuScene(self.ctx, scene, anisotropy=self.options.anisotropy,
                                       background=live, cluster_order=self.lod_job)
+
+    def _tell_shadow_pass(self) -> None:
+        """A live view's first frame of a scene draws a coarse whole shadow map and the
+        full one on the next frame (`ShadowMapPass.coarse_first_map`); a still never does."""
+        for p in self.graph.passes if self.graph is not None else ():
+            if p.name == "shadow_map":
+                p.coarse_first_map = self._live_scene
 
     def _update_lod(self, start: bool) -> None:
         """Attach the levels of detail once made; with ``start``, start making them (a

@@ -1,8 +1,7 @@
 // Automatic exposure, step 1: the HDR image's weighted log luminance on a GRID x GRID grid.
 // Each texel covers one block of the frame and averages TAPS x TAPS texels of it, stratified
-// over the block: out = (mean of w * log(L + eps), mean of w).  The renderer builds this
-// texture's mipmaps; the 1x1 level holds the frame's means, whose ratio is the weighted
-// log-average (auto_exposure_adapt.frag.glsl).  Weights: a Gaussian-like fall-off from the
+// over the block: out = (mean of w * log(L + eps), mean of w).  auto_exposure_adapt.frag.glsl
+// averages the grid into the frame's means, whose ratio is the weighted log-average.  Weights: a Gaussian-like fall-off from the
 // frame's centre, exp(-(x^2 + y^2)) with x, y in [-1, 1], times SKY_WEIGHT on the sky (see
 // archwalk/render/passes/auto_exposure.py for why).
 #include "inc_depth.glsl"

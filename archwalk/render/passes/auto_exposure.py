@@ -3,9 +3,11 @@
 auto_exposure_adapt.frag.glsl; the tone map's AUTO_EXPOSURE variant).
 
 Measuring: one draw into a GRID x GRID RGBA32F grid, each texel TAPS x TAPS texels of its
-block of the HDR image (4 096 x 16 fetches whatever the frame size), then the grid's mipmaps
-(a GPU reduction); the 1x1 level is the frame's weighted mean of log(L + 1e-4), L the Rec. 709
-luminance before exposure.  Nothing is read back to the CPU for the image: the adapted value
+block of the HDR image (4 096 x 16 fetches whatever the frame size); the adapting draw (one
+texel) averages the grid into the frame's weighted mean of log(L + 1e-4), L the Rec. 709
+luminance before exposure.  Not by the grid's mipmaps: on llvmpipe building them waits for all
+the GL work queued before (the whole frame: 0.8 s on a 20 M triangle model's first frame) and
+the first build compiles its blit shaders.  Nothing is read back to the CPU for the image: the adapted value
 stays on the GPU and the tone map reads it there.
 
 Weights, and why:
@@ -46,9 +48,8 @@ import numpy as np
 from archwalk.render.passes.base import FullscreenProgram, RenderPass
 
 RESOURCE = "auto_exposure"
-GRID = 64                 # side of the log-luminance grid (a power of two: exact mip means)
+GRID = 64                 # side of the log-luminance grid
 TAPS = 4                  # per block and axis
-LAST_LEVEL = int(math.log2(GRID))
 SNAP_EV = 0.02            # closer than this (1.4 %, about one 8-bit level) is converged
 
 
@@ -72,11 +73,9 @@ class AutoExposurePass(RenderPass):
         super().__init__(ctx)
         self._measure = FullscreenProgram(ctx, "auto_exposure_measure.frag.glsl",
                                           {"GRID": GRID, "TAPS": TAPS})
-        self._adapt = FullscreenProgram(ctx, "auto_exposure_adapt.frag.glsl",
-                                        {"LAST_LEVEL": LAST_LEVEL})
+        self._adapt = FullscreenProgram(ctx, "auto_exposure_adapt.frag.glsl", {"GRID": GRID})
         self._grid = ctx.texture((GRID, GRID), 4, dtype="f4")
-        # allocates the levels (and sets a mipmapped filter, which makes them fetchable)
-        self._grid.build_mipmaps(0, LAST_LEVEL)
+        self._grid.filter = (ctx.NEAREST, ctx.NEAREST)    # one level, read by texelFetch
         self._grid_fbo = ctx.framebuffer(color_attachments=[self._grid])
         self._states = [ctx.texture((1, 1), 4, dtype="f4") for _ in range(2)]
         for tex in self._states:
@@ -123,7 +122,6 @@ class AutoExposurePass(RenderPass):
         self._measure.draw(self._grid_fbo, {"u_hdr": graph.texture("hdr"),
                                             "u_depth": graph.texture("depth")},
                            values, viewport=(0, 0, GRID, GRID))
-        self._grid.build_mipmaps(0, LAST_LEVEL)
         lo, hi = ev_range(o)
         dt = float(frame.elapsed_s) if live else 0.0
         # (the other state texture: last frame's when there is a history, read only then)

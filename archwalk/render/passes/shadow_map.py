@@ -22,6 +22,10 @@ on a wide site a second, near one around the visitor.
   the scene's bounds, less the near window for the whole map), inside a scissor around those
   receivers' texels; the whole map also at half its side and with coarser levels.  Once the
   sun stops both are drawn in full again (`_whole_target`).
+* **A live view's first frame** of a scene (``coarse_first_map``, set by the renderer): the
+  maps are drawn as for a moving sun, and `wants_another_frame` asks for the next frame, which
+  draws them in full — so the first picture of a big site comes sooner (the full whole map of
+  a 20 M triangle estate costs about a second on llvmpipe) and the second is the still image.
 * **Culling is off**: architectural models are full of single-sided planes (a floor slab, a
   roof quad) whose sun-facing side must cast; front-face culling would let light through them.
   Acne is handled in the lookup instead (normal offset + slope-scaled bias, lighting shader).
@@ -170,6 +174,10 @@ class ShadowMapPass(RenderPass):
         self.moving_culled = 0         # draws left out of the last moving-sun whole map (stats)
         self._near_fit_now = None      # this frame's near map box (execute)
         self._bounds_for = None        # ((GpuScene, pose_version), caster boxes)
+        # A live view (the renderer sets it): its first whole map of a scene is drawn as for
+        # a moving sun, and the full one on the next frame (`_whole_target`)
+        self.coarse_first_map = False
+        self._first_map_coarse = False  # this frame's whole map is that first, coarse one
 
     @property
     def fit(self) -> ShadowFit | None:
@@ -247,15 +255,25 @@ class ShadowMapPass(RenderPass):
         pose = None if scene is None else scene.pose_version
         moving = pose != self._pose_seen
         drawn = self.whole.key
+        self._first_map_coarse = False
         if (near_fit is not None and moving and drawn is not None and self.whole.texture is not None
                 and drawn[:1] + drawn[2:] == whole_key[:1] + whole_key[2:]):
             return drawn
         sun = whole_key[2]
         lod = whole_key[4]
-        if near_fit is not None and self._sun_seen not in (None, sun):
+        first = self.coarse_first_map and (drawn is None or drawn[0] is not scene)
+        if near_fit is not None and (self._sun_seen not in (None, sun) or first):
             coarser = None if lod is None else (lod[0], lod[1] * SUN_MOVING_LOD_FACTOR)
+            self._first_map_coarse = first and self._sun_seen in (None, sun)
             return whole_key[:4] + (coarser, True)
         return whole_key
+
+    def wants_another_frame(self) -> bool:
+        """True after a live view's first frame of a scene, whose whole map was drawn coarse
+        (only this view's casters, half the side, coarser levels: on a 20 M triangle site a
+        quarter of the full map's time): the next frame draws the full map, and from then on
+        the image is the one a full first map gives."""
+        return self._first_map_coarse
 
     def setup(self, frame, builder) -> None:
         self.size_px = shadow_map_size(frame.options.shadow_map_size)
