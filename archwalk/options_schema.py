@@ -25,7 +25,11 @@ class Option:
     """How one field is checked and shown.  ``kind`` is bool, int, float or str (``nullable``:
     None is allowed too); ``lo``/``hi`` an inclusive range in ``unit``; ``choices`` the allowed
     values; ``flag`` the command-line flag (a bool's ``--no-x`` flag turns it off, any other
-    bool flag turns it on); ``panel``: whether the View section lists it among the effects."""
+    bool flag turns it on); ``panel``: whether the View section lists it among the effects;
+    ``switch``: a choice option's (value of ``flag``, value of its ``--no-`` opposite), flags
+    that take no argument, like a bool's (``--gi`` = on, ``--no-gi`` = off), so that they never
+    take the next word, a model's file, for a value; ``legacy``: (old JSON value, value) pairs,
+    what a settings file saved when the option had another type means now."""
 
     default: object
     kind: type
@@ -39,6 +43,8 @@ class Option:
     flag: str | None = None
     metavar: str | None = None
     panel: bool = True
+    switch: tuple | None = None
+    legacy: tuple = ()
 
     def range_text(self) -> str:
         """``"0.05..3 m"``, ``"one of 512, 1024"`` or ``""`` (no limits)."""
@@ -101,6 +107,9 @@ def from_json(spec: Option, value):
     """(value, problem): a JSON value as the option's type, checked; problem None when fine."""
     if value is None:
         return value, spec.problem(None)
+    for old, new in spec.legacy:
+        if type(value) is type(old) and value == old:
+            return new, None
     kind = spec.kind
     if kind is float and isinstance(value, (int, float)) and not isinstance(value, bool):
         value = float(value)
@@ -159,7 +168,14 @@ def add_flags(parser, cls, names) -> None:
     group).  Every flag defaults to None ("not given"); `values_from_args` reads them."""
     for name in names:
         spec = spec_of(cls, name)
-        if spec.kind is bool:
+        if spec.switch is not None:
+            on, off = spec.switch
+            parser.add_argument(spec.flag, dest=name, action="store_const", const=on,
+                                default=None, help=f"{spec.label}: {on} (default "
+                                                   f"{spec.default})")
+            parser.add_argument("--no-" + spec.flag[2:], dest=name, action="store_const",
+                                const=off, default=None, help=f"{spec.label}: {off}")
+        elif spec.kind is bool:
             # the declared flag and its opposite (--gi / --no-gi): a saved setting can be
             # turned either way for one run
             off = spec.flag.startswith("--no-")
@@ -203,6 +219,8 @@ def markdown_table(sections) -> str:
             if spec.nullable:
                 allowed += ", or null"
             flag = f"`{spec.flag}`" if spec.flag else ""
+            if spec.switch is not None:
+                flag += f" / `--no-{spec.flag[2:]}`"
             text = " ".join(spec.help.split()).replace("|", "\\|") or spec.label
             lines.append(f"| `{section}` | `{name}` | `{spec.default!r}` | {allowed} | {flag} "
                          f"| {text} |")

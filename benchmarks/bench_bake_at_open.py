@@ -44,7 +44,7 @@ def one(turn_px_s: float, quality: str) -> dict:
 
     settings = Settings()
     settings.viewer.width, settings.viewer.height, settings.viewer.vsync = 1280, 720, False
-    settings.render.gi, settings.render.gi_quality = True, quality
+    settings.render.gi, settings.render.gi_quality = "on", quality
     settings.load.use_cache = False
     bounce_light.prestart()
     scene = load_scene(str(sample_house_path()), settings.load)

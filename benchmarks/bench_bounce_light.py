@@ -55,7 +55,7 @@ def main() -> int:
 
     settings = Settings()
     settings.viewer.width, settings.viewer.height, settings.viewer.vsync = w, h, False
-    settings.render.gi, settings.render.gi_quality = True, args.quality
+    settings.render.gi, settings.render.gi_quality = "on", args.quality
     settings.render.auto_exposure, settings.render.motion_blur = "off", False
     settings.load.use_cache = False          # every move bakes (the scene is loaded once)
     scene = load_scene(str(sample_house_path()))

@@ -41,7 +41,7 @@ def room():
 
 
 def _options(**changes) -> RenderOptions:
-    base = dict(gi=True, gi_quality="low", sun_azimuth_deg=180.0, sun_elevation_deg=35.0)
+    base = dict(gi="on", gi_quality="low", sun_azimuth_deg=180.0, sun_elevation_deg=35.0)
     return replace(RenderOptions(), **{**base, **changes})
 
 
@@ -93,7 +93,7 @@ def test_a_moved_sun_bakes_again_once_it_holds_still_and_off_drops_the_grid(room
         second = _until_changed(light, room, moved)
         assert light.shown == target_for(room, moved)
         assert not np.allclose(first.sh, second.sh)        # another sun, another light
-        assert light.poll(room, replace(moved, gi=False), use_cache=False) == (True, None)
+        assert light.poll(room, replace(moved, gi="off"), use_cache=False) == (True, None)
         assert light.status().state == "off" and light.shown is None
     finally:
         light.close()
@@ -142,14 +142,18 @@ def test_the_viewer_shows_the_bake_when_ready_and_drops_it_when_switched_off(
     monkeypatch.setenv("ARCHWALK_CACHE_DIR", str(tmp_path / "cache"))
     settings = Settings()
     settings.viewer.width, settings.viewer.height, settings.viewer.vsync = 160, 120, False
-    settings.render = _options(motion_blur=False, auto_exposure="off")   # a fixed exposure
+    # Off first, so that the picture without bounce light is taken whatever the bake's speed
+    # (the tiny room bakes before the first frame when it starts with the model).
+    settings.render = _options(gi="off", motion_blur=False, auto_exposure="off")
     run = RunOptions(gamepad=False, panel_visible=False, wait_for_walking=True)
     with Viewer(room, settings, run, title_name="room") as v:
         assert v.step()
         v.push(start_at_event((0.0, 1.7, -1.0), 180.0))   # inside, facing the window
         assert v.step()
         before = v._window_pixels().astype(np.float64)
-        assert v.renderer.irradiance is None and v.panel_state().bounce.state in ("waiting", "baking")
+        assert v.renderer.irradiance is None and v.panel_state().bounce.state == "off"
+        v.push(set_event("render", "gi", "on"))
+        assert v.step()
         deadline = time.perf_counter() + TIMEOUT_S
         while v.bounce.shown is None and time.perf_counter() < deadline:
             assert v.step()
@@ -160,7 +164,7 @@ def test_the_viewer_shows_the_bake_when_ready_and_drops_it_when_switched_off(
         # The room lit by its window instead of the open sky's ambient: visibly another picture.
         assert np.abs(baked - before).mean() > 5.0
         assert v.panel_state().bounce.state == "ready"
-        v.push(set_event("render", "gi", False))
+        v.push(set_event("render", "gi", "off"))
         assert v.step() and v.step()
         assert v.renderer.irradiance is None and v.panel_state().bounce.state == "off"
         after = v._window_pixels().astype(np.float64)
@@ -189,7 +193,7 @@ def test_a_worker_started_before_any_scene_bakes_the_first_job_and_the_next(room
         assert light.shown == target_for(room, moved)
         # Switched off: the waiting process ends.
         spare = light._spare
-        light.poll(room, replace(moved, gi=False), use_cache=False)
+        light.poll(room, replace(moved, gi="off"), use_cache=False)
         assert light._spare is None and spare.proc.poll() is not None
     finally:
         light.close()
@@ -270,3 +274,152 @@ def test_a_still_view_is_not_drawn_again_while_a_bake_runs(room, xvfb_display, m
         for _ in range(4):
             v.step()
         assert v.gl_frames <= drawn + 2 + 2     # then at most the settling frames
+
+
+# -- the mode: window by default, a size limit, bake anyway -----------------------------------
+ROOM_TRIANGLES = 9 * 12          # the room fixture: nine boxes (floor, ceiling, 3 walls, 4 parts)
+
+
+def test_the_default_mode_bakes_in_the_viewer_and_not_in_render(room):
+    """`window` (the default): the viewer's `BounceLight` bakes once the viewer has started
+    (first frame, walking ready), ``archwalk render`` (not live) does not bake; ``--gi`` (on)
+    bakes in both, and in the viewer at once; off in neither."""
+    from archwalk.app.bounce_light import too_big_reason
+    from archwalk.render.options import gi_bakes
+
+    default = RenderOptions()
+    assert default.gi == "window"
+    assert (gi_bakes(default, live=True), gi_bakes(default, live=False)) == (True, False)
+    for mode, expected in (("on", (True, True)), ("off", (False, False))):
+        options = replace(default, gi=mode)
+        assert (gi_bakes(options, live=True), gi_bakes(options, live=False)) == expected
+    assert too_big_reason(room, default) == ""
+    light = BounceLight()
+    options = _options(gi=default.gi)
+    try:
+        assert light.poll(room, options, use_cache=False, starting=True) == (False, None)
+        assert not light.baking and light._spare is None       # no process during start-up
+        assert light.status().state == "queued"
+        assert light.poll(room, options, use_cache=False) == (False, None)
+        assert light.baking and light.status().state == "baking"   # (its arrival: above)
+    finally:
+        light.close()
+    light = BounceLight()
+    try:                                            # on (--gi): at once, start-up or not
+        light.poll(room, _options(gi="on"), use_cache=False, starting=True)
+        assert light.baking
+    finally:
+        light.close()
+
+
+class _SectionImgui:
+    """ImGui for the Bounce light section alone: its header open, what it writes kept, every
+    button clicked."""
+
+    def __init__(self):
+        self.lines, self.buttons = [], []
+
+    def collapsing_header(self, label, flags=0):
+        return label == "Bounce light"
+
+    def combo(self, label, index, items):
+        self.lines.append(f"{label}: {items[index]}")
+        return False, index
+
+    def text_wrapped(self, text):
+        self.lines.append(text)
+
+    text_disabled = text_colored = text_wrapped
+
+    def button(self, label):
+        self.buttons.append(label)
+        return True
+
+    def progress_bar(self, *args):
+        self.lines.append("progress bar")
+
+    def ImVec2(self, *args):
+        return args
+
+
+def test_a_model_too_big_is_not_baked_unasked_the_panel_says_why_and_bakes_it_anyway(
+        room, monkeypatch):
+    from panel_fakes import commands_of, fake_viewer, state_of
+
+    from archwalk.app.bounce_light import too_big_reason
+    from archwalk.app.panel import Panel
+    from archwalk.gi.surfaces import scattering_triangle_count
+    from archwalk.render import options as render_options
+    from archwalk.settings import Settings
+
+    assert scattering_triangle_count(room) == ROOM_TRIANGLES
+    monkeypatch.setattr(render_options, "GI_WINDOW_MAX_TRIANGLES", ROOM_TRIANGLES - 1)
+    settings = Settings()
+    settings.render = _options(gi="window")
+    reason = "too big to bake unasked: 108 light-scattering triangles (limit 107)"
+    assert too_big_reason(room, settings.render) == reason
+    from archwalk.app.walker import make_controller
+
+    viewer = fake_viewer(room, make_controller(room, settings), settings=settings)
+    light = viewer.bounce
+    try:
+        assert light.poll(room, settings.render, use_cache=False) == (False, None)
+        assert not light.baking and light._spare is None
+        status = light.status()
+        assert (status.state, status.message) == ("skipped", reason)
+        imgui = _SectionImgui()
+        Panel(commands_of(viewer))._bounce_light(imgui, state_of(viewer), frozenset())
+        assert "Bounce light: window" in imgui.lines and reason in imgui.lines
+        assert imgui.buttons == ["Bake anyway"] and viewer.events == ["bake_anyway"]
+        # the event, as the viewer applies it, starts the bake on the next poll
+        from archwalk.app.actions import ViewerActions
+
+        ViewerActions._app_event(viewer, "bake_anyway")
+        assert light.poll(room, settings.render, use_cache=False) == (False, None)
+        assert light.baking and light.status().state == "baking"
+        # switched off and on again, this model stays asked for
+        light.poll(room, replace(settings.render, gi="off"), use_cache=False)
+        assert light.status().state == "off"
+        light.poll(room, settings.render, use_cache=False)
+        assert light.baking
+        # another model: too big again until asked; mode on bakes whatever the size
+        light.new_scene()
+        light.poll(room, settings.render, use_cache=False)
+        assert light.status().state == "skipped" and not light.baking
+        light.poll(room, replace(settings.render, gi="on"), use_cache=False)
+        assert light.baking
+    finally:
+        light.close()
+
+
+@pytest.mark.window
+def test_the_viewer_bakes_by_default_once_it_has_started(room, xvfb_display, monkeypatch,
+                                                         tmp_path):
+    """Default settings (mode window): no bake process while the window opens, the bake once
+    the first frame is shown and walking is ready, then the grid on screen."""
+    from archwalk.app.viewer import RunOptions, Viewer
+    from archwalk.settings import Settings
+
+    monkeypatch.setenv("DISPLAY", xvfb_display)
+    monkeypatch.setenv("ARCHWALK_CONFIG_DIR", str(tmp_path / "config"))
+    monkeypatch.setenv("ARCHWALK_CACHE_DIR", str(tmp_path / "cache"))
+    at_window = []
+    open_window = Viewer._open_window
+    monkeypatch.setattr(Viewer, "_open_window",
+                        lambda self: (at_window.append((self.bounce.baking, self.bounce._spare)),
+                                      open_window(self)))
+    settings = Settings()
+    assert settings.render.gi == "window"
+    settings.render.gi_quality = "low"
+    settings.viewer.width, settings.viewer.height, settings.viewer.vsync = 160, 120, False
+    run = RunOptions(gamepad=False, panel_visible=False, wait_for_walking=True)
+    with Viewer(room, settings, run, title_name="room") as v:
+        assert at_window == [(False, None)]
+        deadline = time.perf_counter() + TIMEOUT_S
+        while v.bounce.shown is None and time.perf_counter() < deadline:
+            assert v.step()
+            if v.bounce.baking:
+                assert v.first_frame_s is not None and v.walk_ready_s is not None
+            time.sleep(0.02)
+        assert v.step()
+        assert v.renderer.irradiance is not None and v.panel_state().bounce.state == "ready"

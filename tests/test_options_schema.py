@@ -59,7 +59,8 @@ def test_every_field_is_declared_with_a_label_and_help():
         assert spec.problem(spec.default) is None, f"{section}.{name}'s default is refused"
 
 
-FLAGGED = [item for item in ALL if item[3].flag and item[3].kind is not bool]
+FLAGGED = [item for item in ALL
+           if item[3].flag and item[3].kind is not bool and item[3].switch is None]
 
 
 @pytest.mark.parametrize("section, cls, name, spec", FLAGGED, ids=_ids(FLAGGED))
@@ -90,6 +91,37 @@ def test_switch_flags_set_their_option():
         args = build_parser(argv).parse_args(argv[1:] + [spec.flag])
         expected = not spec.flag.startswith("--no-")
         assert getattr(options_from_args(args, cls(), [name]), name) is expected
+
+
+def test_a_choice_switch_takes_no_argument_and_has_its_opposite():
+    """``--gi`` is mode on and ``--no-gi`` off, whatever was saved; neither takes the next
+    word (the viewer's FILE) for a value."""
+    from archwalk.cli import build_parser
+    from archwalk.commands.common import options_from_args
+    from archwalk.render.options import RenderOptions
+
+    assert schema.spec_of(RenderOptions, "gi").switch == ("on", "off")
+    saved = dataclasses.replace(RenderOptions(), gi="window")
+    for argv, expected in ((["house.glb", "--gi"], "on"), (["--gi", "house.glb"], "on"),
+                           (["--no-gi", "house.glb"], "off"), (["house.glb"], "window")):
+        args = build_parser(argv).parse_args(argv)
+        assert args.file == "house.glb", argv
+        assert options_from_args(args, saved, ["gi"]).gi == expected, argv
+    render = ["render", "m.glb", "-o", "o.png"]
+    args = build_parser(render).parse_args(render[1:] + ["--no-gi"])
+    assert options_from_args(args, dataclasses.replace(saved, gi="on"), ["gi"]).gi == "off"
+
+
+def test_a_settings_file_of_the_old_bounce_light_switch_still_loads(tmp_path):
+    """``render.gi`` was true / false: true (asked for) is on; false, which every saved file
+    held as the old default, is the new default window, so old users get bounce light too."""
+    path = tmp_path / "settings.json"
+    for old, now in ((True, "on"), (False, "window")):
+        path.write_text(json.dumps({"render": {"gi": old, "gi_quality": "low"}}),
+                        encoding="utf-8")
+        lines = []
+        loaded = settings_mod.load(path, warn=lines.append)
+        assert (loaded.render.gi, loaded.render.gi_quality, lines) == (now, "low", [])
 
 
 RANGED = [item for item in ALL if item[3].kind in (int, float) and item[3].choices is None]

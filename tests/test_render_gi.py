@@ -446,3 +446,16 @@ def test_the_half_size_lookup_is_cached_while_the_view_stands_still(ctx, room):
         assert r.render(cam, (W, H)).passes_skipped["gi_irradiance"] == "no baked grid"
     finally:
         r.release()
+
+
+def test_render_cli_bakes_no_bounce_light_by_default(tmp_path, subprocess_env):
+    """The default mode, window, is the viewer's: a still is drawn with the hemisphere
+    ambient (no ``gi`` entry in its stats) unless ``--gi`` asks."""
+    import json
+
+    model = tmp_path / "room.obj"
+    _write_room_obj(model)
+    run = _cli([str(model), "-o", str(tmp_path / "x.png"), "--size", "32x24", "--stats",
+                "--no-ssao", "--no-shadows"], subprocess_env)
+    assert run.returncode == 0, run.stderr
+    assert "gi" not in json.loads(run.stdout)

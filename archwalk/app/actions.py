@@ -91,6 +91,9 @@ class ViewerActions:
             self.controller.teleport((x, y, z), yaw, 0.0)
         elif event == "reset_settings":
             self.reset_settings()
+        elif event == "bake_anyway":
+            self.bounce.bake_anyway()           # the next poll starts the bake
+            self.invalidate()
 
     # -- options: the one path every change takes ----------------------------------------------
     def _sections(self) -> dict:

@@ -15,6 +15,16 @@ shown; a new bake starts once the sun has held still for ``SETTLE_S`` (or, while
 the day is animated, as soon as the previous bake ends), so the picture catches up every few
 seconds and the frame rate is never held up.  A bake that fails shows its one-line reason and is
 not tried again for the same model, sun and quality.
+
+In mode ``window`` (the default, `archwalk.render.options.RenderOptions.gi`) the first bake
+waits until the viewer has started (``starting`` of `BounceLight.poll`: its first frame shown and
+walking prepared), and no process is started before: the bake's process and its cores' share
+would delay both (the sample house under load 10: first frame 3.3 -> 6.5 s, walking 5.8 ->
+11.6 s); mode ``on`` (``--gi``) starts the process before the model is read and bakes at once,
+for the light soonest.  In mode ``window`` a model of more than `GI_WINDOW_MAX_TRIANGLES`
+light-scattering triangles is not baked unasked: its BVH alone would keep the bake's process
+busy for several times the sample house's whole bake (the constant's comment); the panel says
+why and offers `BounceLight.bake_anyway`.  Mode ``on`` bakes whatever the size.
 """
 
 from __future__ import annotations
@@ -48,7 +58,9 @@ class BakeTarget:
 
 @dataclass(frozen=True)
 class BounceStatus:
-    """For the panel: ``state`` is off, waiting (the sun is moving), baking, ready or failed;
+    """For the panel: ``state`` is off, skipped (``window`` mode, a model too big to bake
+    unasked: ``message`` says why), queued (``window`` mode, the viewer still starting),
+    waiting (the sun is moving), baking, ready or failed;
     ``fraction`` / ``message`` the running bake's progress; ``stats`` the last finished one's
     (probes, active_probes, spacing_m, rays, seconds, cached, mrays_per_s)."""
 
@@ -57,6 +69,23 @@ class BounceStatus:
     message: str = ""
     error: str = ""
     stats: dict = field(default_factory=dict)
+
+
+def too_big_reason(scene, render_options) -> str:
+    """Why ``scene`` is not baked unasked under ``render_options`` (one line), or "" when it is
+    (mode ``on``, or ``window`` and at most `GI_WINDOW_MAX_TRIANGLES` light-scattering
+    triangles).  Cheap: it counts the primitives' triangles, builds nothing."""
+    from archwalk.gi.surfaces import scattering_triangle_count
+    from archwalk.render import options as render_options_module
+
+    if render_options.gi != "window":
+        return ""
+    limit = render_options_module.GI_WINDOW_MAX_TRIANGLES
+    count = scattering_triangle_count(scene)
+    if count <= limit:
+        return ""
+    spaced = [f"{n:,}".replace(",", " ") for n in (count, limit)]
+    return f"too big to bake unasked: {spaced[0]} light-scattering triangles (limit {spaced[1]})"
 
 
 def target_for(scene, render_options) -> BakeTarget:
@@ -249,6 +278,9 @@ class BounceLight:
         self._wanted_since_s = 0.0
         self._last_stats: dict = {}
         self._error = ""
+        self._too_big = None        # (scene id, gi mode, reason): `too_big_reason`, kept
+        self._asked_scene_id = None  # the scene `bake_anyway` asked for
+        self._queued = False         # a bake waits for the viewer's start-up (`poll`)
         self._spare: _Worker | None = _take_early()   # a worker waiting for the next bake
 
     def prestart(self) -> None:
@@ -269,12 +301,15 @@ class BounceLight:
             spare.close()
 
     def poll(self, scene, render_options, use_cache: bool, animating: bool = False,
-             now_s: float | None = None):
+             now_s: float | None = None, starting: bool = False):
         """(changed, grid): when ``changed``, the viewer sets ``grid`` (None: back to the
         hemisphere ambient) with `Renderer.set_irradiance` and renders again.  ``animating``:
-        the sun moves on its own (animate day), so bakes follow each other without settling."""
+        the sun moves on its own (animate day), so bakes follow each other without settling.
+        ``starting``: the viewer has not yet shown its first frame or prepared walking; in mode
+        ``window`` no bake starts until it has (the module)."""
         now_s = time.perf_counter() if now_s is None else now_s
-        if not render_options.gi:
+        # (the reason first: it notes the mode, so that a mode switched off shows as off)
+        if self._reason_not_baked(scene, render_options) or render_options.gi == "off":
             self._stop()
             changed, self.shown = self.shown is not None, None
             return changed, None
@@ -293,11 +328,29 @@ class BounceLight:
         if self.shown is not None and self.shown.scene_id != target.scene_id:
             self.shown = None             # another model: its grid does not fit
             return True, None
+        self._queued = False
         if (self._bake is None and target not in (self.shown, self._failed)
                 and (animating or now_s - self._wanted_since_s >= SETTLE_S)):
+            if starting and render_options.gi == "window":
+                self._queued = True
+                return False, None
             self._error = ""
             self._bake = _Bake(target, scene, use_cache, self._take_worker())
         return False, None
+
+    def _reason_not_baked(self, scene, render_options) -> str:
+        """`too_big_reason` of ``scene``, counted once per scene and mode; "" once
+        `bake_anyway` asked for this scene."""
+        key = (id(scene), render_options.gi)
+        if self._too_big is None or self._too_big[:2] != key:
+            self._too_big = (*key, too_big_reason(scene, render_options))
+        return "" if self._asked_scene_id == id(scene) else self._too_big[2]
+
+    def bake_anyway(self) -> None:
+        """Bake the model that `too_big_reason` left unbaked (the panel's *Bake anyway*):
+        the next `poll` starts its bake, and this model stays baked until another opens."""
+        if self._too_big is not None:
+            self._asked_scene_id = self._too_big[0]
 
     def _collect(self):
         """The finished bake's (changed, grid), or None while none has finished."""
@@ -330,10 +383,16 @@ class BounceLight:
     def status(self) -> BounceStatus:
         """What the panel's Bounce light section shows."""
         bake = self._bake
+        skipped = self._too_big is not None and self._too_big[2] and \
+            self._asked_scene_id != self._too_big[0]
+        if self._wanted is None and skipped:
+            return BounceStatus("skipped", message=self._too_big[2], stats=self._last_stats)
         if self._wanted is None:
             return BounceStatus("off", stats=self._last_stats)
         if bake is not None:
             return BounceStatus("baking", bake.fraction, bake.message, "", self._last_stats)
+        if self._queued:
+            return BounceStatus("queued", stats=self._last_stats)
         if self._error:
             return BounceStatus("failed", 0.0, "", self._error, self._last_stats)
         if self.shown == self._wanted:
@@ -349,6 +408,7 @@ class BounceLight:
         old grid is no longer shown (the viewer clears it from the renderer)."""
         self._stop_bake()
         self.shown, self._failed, self._error = None, None, ""
+        self._too_big = self._asked_scene_id = None
 
     def _stop_bake(self) -> None:
         if self._bake is not None:
@@ -361,7 +421,7 @@ class BounceLight:
         self._wanted = None
         self._stop_bake()
         self._close_spare()               # bounce light is off: no process waits for it
-        self._wanted, self._error, self._failed = None, "", None
+        self._wanted, self._error, self._failed, self._queued = None, "", None, False
 
     def close(self) -> None:
         """Stop a running bake (its process is killed; its thread removes its files) and the

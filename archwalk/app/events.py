@@ -16,7 +16,9 @@ Events the viewer understands besides the controller's ("toggle_fly", "toggle_no
 * ``start_at:X,Y,Z,YAW`` — put the eye there facing ``YAW`` degrees, level (the Walk
   section's "start at" an exterior door; the pose travels in the event, so a replay repeats it
   without searching for doors again);
-* ``reset_settings`` — every option back to its default (window size kept).
+* ``reset_settings`` — every option back to its default (window size kept);
+* ``bake_anyway`` — bake the bounce light of a model too big to bake unasked (the Bounce light
+  section's *Bake anyway*, `archwalk.app.bounce_light.BounceLight.bake_anyway`).
 """
 
 from __future__ import annotations

@@ -246,8 +246,9 @@ class Panel:
 
     # -- Bounce light -------------------------------------------------------------------------
     def _bounce_light(self, imgui, state, opening) -> None:
-        """On/off and quality (`RenderOptions.gi`, ``gi_quality``), the bake's progress and
-        what the last bake cost (`archwalk.app.bounce_light`)."""
+        """The mode and quality (`RenderOptions.gi`, ``gi_quality``), the bake's progress, why
+        a model too big is not baked (with *Bake anyway*) and what the last bake cost
+        (`archwalk.app.bounce_light`)."""
         if not panel_tools.header(imgui, opening, "Bounce light"):
             return
         r = state.render
@@ -256,14 +257,20 @@ class Panel:
         b = state.bounce
         if b.state == "baking":
             imgui.progress_bar(b.fraction, imgui.ImVec2(-1, 0), f"baking: {b.message}")
+        elif b.state == "queued":
+            imgui.text_disabled("baking once the model is shown and walking is ready")
         elif b.state == "waiting":
             imgui.text_disabled("the sun moved: baking again once it holds still")
         elif b.state == "failed":
             imgui.text_colored(imgui.ImVec4(1.0, 0.45, 0.4, 1.0), b.error)
         elif b.state == "off":
             imgui.text_disabled("off: sky light from the hemisphere, no bounces")
+        elif b.state == "skipped":
+            imgui.text_wrapped(b.message)
+            if imgui.button("Bake anyway"):
+                self.commands.bake_anyway()
         st = b.stats
-        if st and b.state != "off":
+        if st and b.state not in ("off", "skipped"):
             rate = f", {st['mrays_per_s']:.2f} M rays/s" if st.get("mrays_per_s") else ""
             source = "read from the cache" if st.get("cached") else f"baked in {st['seconds']:.1f} s"
             imgui.text_wrapped(f"{source}: {st['probes']:,} probes ({st['active_probes']:,} "

@@ -145,6 +145,10 @@ class PanelCommands:
     def reset_settings(self) -> None:
         self.send("reset_settings")
 
+    def bake_anyway(self) -> None:
+        """Bake the bounce light of a model too big to bake unasked."""
+        self.send("bake_anyway")
+
     def teleport_to_start(self) -> None:
         self.send("teleport_spawn")
 

@@ -149,10 +149,11 @@ class Viewer(StartupActions, ViewerActions):
         self.first_frame_s = self.walk_ready_s = None    # process age at those moments
         try:
             self._init_sun()
-            # The bounce light's bake starts before the window opens: it needs only the scene
-            # and the sun, and its process (started early) bakes while the window opens.
+            # With bounce light on (--gi) the bake starts before the window opens: it needs
+            # only the scene and the sun, and its process (started early) bakes while the
+            # window opens; in mode window it waits until the viewer has started (`starting`).
             self.bounce.poll(scene, settings.render, settings.load.use_cache,
-                             animating=self.sun.animate)
+                             animating=self.sun.animate, starting=True)
             self._open_window()
             # after the window: its view is found while the scene's buffers fill (GpuScene)
             self.controller = preview_controller(scene, settings)
@@ -184,7 +185,7 @@ class Viewer(StartupActions, ViewerActions):
         from archwalk.app.bounce_light import BounceLight
 
         self.bounce = BounceLight()           # bounce light baked in the background
-        if self.settings.render.gi:
+        if self.settings.render.gi == "on":   # (`window` bakes once started: `_poll_bounce`)
             self.bounce.prestart()            # its process loads while the window opens
         self.gi_shown_s = None                # process age when bounce light was first shown
         self._door_view = DoorView()          # draws the door leaves where the controller has them
@@ -355,8 +356,12 @@ class Viewer(StartupActions, ViewerActions):
 
     def _poll_bounce(self) -> None:
         """Show a bounce-light grid that has just been baked (or none, when switched off)."""
+        # start-up: until the first frame is shown and the first walking preparation ended
+        starting = self.first_frame_s is None or (self.walk_ready_s is None
+                                                  and self.collision_job is not None)
         changed, grid = self.bounce.poll(self.scene, self.settings.render,
-                                         self.settings.load.use_cache, animating=self.sun.animate)
+                                         self.settings.load.use_cache, animating=self.sun.animate,
+                                         starting=starting)
         if changed:
             self.renderer.set_irradiance(grid)
             self.invalidate()

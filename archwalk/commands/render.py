@@ -33,8 +33,9 @@ frame's camera (defaults: ``--eye`` / ``--target``) and turn motion blur on for 
 
 Bounce light (`archwalk.commands.gi_render`): ``--gi`` bakes the probe grid for the scene and
 the sun (through the cache in ``<cache>/gi``; ``--no-cache`` bakes afresh) and lights the frame
-with it instead of the hemisphere ambient; ``--gi-quality low|medium|high``.  Off by default,
-so that images stay those of the analytic ambient unless asked.
+with it instead of the hemisphere ambient; ``--gi-quality low|medium|high``.  Not without
+``--gi``: the default mode, ``window``, bakes in the viewer only, so that images stay those of
+the analytic ambient unless asked (`archwalk.render.options.gi_bakes`).
 
 ``--stats`` prints the frame's `FrameStats` as one JSON object on stdout (per-pass times measured
 with ctx.finish() bracketing), plus ``gi`` with ``--gi`` (bake_s, cached, probes,
@@ -155,7 +156,7 @@ def save_image(image, path: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from archwalk.render.options import RenderOptions
+    from archwalk.render.options import RenderOptions, gi_bakes
 
     size = parse_size(args.size, MAX_SIDE, MAX_PIXELS)
     options = image_options_from_args(args, RenderOptions())   # bad flags fail before the load
@@ -184,7 +185,7 @@ def run(args: argparse.Namespace) -> int:
     from archwalk.render.renderer import Renderer
 
     grid, gi_stats = None, None
-    if options.gi:
+    if gi_bakes(options, live=False):      # `window` (the default) is the viewer's alone
         from archwalk.commands.gi_render import bake_for_render
 
         grid, gi_stats = bake_for_render(scene, options, use_cache=args.use_cache is not False)

@@ -274,10 +274,13 @@ def run(args) -> int:
     _check_paths(args)
     loaded = settings_mod.load()
     settings = settings_from_args(args, loaded)
-    if settings.render.gi:
+    if settings.render.gi == "on":
         from archwalk.app.bounce_light import prestart
 
-        prestart()   # the bake's process loads numba and its kernels while the model is read
+        # the bake's process loads numba and its kernels while the model is read; `window`
+        # (the default) starts it once the viewer has started (`BounceLight.poll`'s
+        # ``starting``), and not at all for a model too big to bake unasked
+        prestart()
     scene, error = _scene_or_error(os.fspath(path), args, settings, started_without_terminal(args))
     scene_read_s = process_age_s()
     panel = args.panel if args.panel is not None else (not args.file or bool(args.panel_open))
@@ -301,7 +304,8 @@ def run(args) -> int:
         summary["walk_ready_s"] = viewer.walk_ready_s
         summary["gi_shown_s"] = viewer.gi_shown_s
         bounce = viewer.bounce.status()          # the last bake: seconds, probes, rays/s
-        summary["bounce_light"] = {"state": bounce.state, "error": bounce.error, **bounce.stats}
+        summary["bounce_light"] = {"state": bounce.state, "error": bounce.error,
+                                   "message": bounce.message, **bounce.stats}
         opened_another = viewer.current_path != scene.source_path
         summary["render"] = settings_mod.to_dict(settings.render)
         changed = set(viewer.changed_options)

@@ -13,7 +13,6 @@ from __future__ import annotations
 import numpy as np
 
 from archwalk.scene import AlphaMode, Scene, point_bounds
-from archwalk.walk.raycast import RayCaster
 
 
 def _srgb_decode(c: np.ndarray) -> np.ndarray:
@@ -50,6 +49,13 @@ def scattering_triangles(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     return tris[keep], table[mat_ids[keep]]
 
 
+def scattering_triangle_count(scene: Scene) -> int:
+    """How many triangles `scattering_triangles` gives for ``scene``, counted from its
+    primitives without building them (the viewer asks before it decides to bake)."""
+    keep_mat = [_scatters(m) for m in scene.materials] or [True]
+    return sum(p.triangle_count for _, p in scene.primitives() if keep_mat[p.material])
+
+
 class LightScene:
     """The scattering triangles of a scene with a ray caster over them.
 
@@ -62,6 +68,10 @@ class LightScene:
     def __init__(self, triangles: np.ndarray, albedo: np.ndarray):
         self.triangles = np.ascontiguousarray(triangles, np.float64).reshape(-1, 3, 3)
         self.albedo = np.ascontiguousarray(albedo, np.float64).reshape(-1, 3)
+        # imported here: the viewer counts scattering triangles on its main thread before the
+        # window opens (`scattering_triangle_count`), where numba's import would cost 0.3 s
+        from archwalk.walk.raycast import RayCaster
+
         self.caster = RayCaster(self.triangles)
         n = np.cross(self.triangles[:, 1] - self.triangles[:, 0],
                      self.triangles[:, 2] - self.triangles[:, 0])

@@ -10,6 +10,24 @@ from dataclasses import dataclass
 
 from archwalk.options_schema import option
 
+# The viewer bakes bounce light unasked (`gi` = window) for models of at most this many
+# light-scattering triangles: past its probes (the building's, not the triangles'), the bake's
+# cost grows with the triangles (the worker's BVH and the building bounds), and at this size
+# the wait is about twice the sample house's (docs/benchmarks.md, "Since then: on by default").
+GI_WINDOW_MAX_TRIANGLES = 2_000_000
+
+
+def _spaced(n: int) -> str:
+    """``2 000 000``: the docs' way of writing a big count."""
+    return f"{n:,}".replace(",", " ")
+
+
+def gi_bakes(options, live: bool) -> bool:
+    """Whether bounce light is baked for ``options``: ``gi`` on, or window in the live viewer
+    (``live``), which leaves a model of more than `GI_WINDOW_MAX_TRIANGLES` light-scattering
+    triangles unbaked until asked (`archwalk.app.bounce_light`)."""
+    return options.gi == "on" or (options.gi == "window" and live)
+
 
 @dataclass
 class RenderOptions:
@@ -117,13 +135,20 @@ class RenderOptions:
     motion_blur_max_px: float = option(
         32.0, lo=1.0, hi=128.0, unit="px", label="Motion blur max",
         help="longest blur in pixels (fast turns are clamped).")
-    gi: bool = option(
-        False, label="Bounce light", flag="--gi", panel=False,
+    gi: str = option(
+        "window", choices=("off", "window", "on"), switch=("on", "off"),
+        legacy=((True, "on"), (False, "window")), label="Bounce light", flag="--gi",
+        panel=False,
         help="baked bounce light (probe grid, `archwalk.gi`) in place of the hemisphere "
              "ambient: light through windows reaches the room's far walls, rooms without "
-             "windows stay dark.  ``archwalk render`` bakes it (through the cache, "
-             "`<cache>/gi`) before drawing; the viewer bakes it in a background process and "
-             "shows it when ready, again after the sun moves; off by default.")
+             "windows stay dark.  The viewer bakes it in a background process and shows it "
+             "when ready, again after the sun moves; ``archwalk render`` bakes it (through the "
+             "cache, `<cache>/gi`) before drawing.  `window` (default): the viewer bakes it for "
+             f"a model of up to {_spaced(GI_WINDOW_MAX_TRIANGLES)} light-scattering triangles "
+             "(a bigger one on the panel's *Bake anyway*) and `archwalk render` draws the "
+             "hemisphere ambient, so its images and times stay as they were; `on` (``--gi``): "
+             "both bake, whatever the size; `off` (``--no-gi``): neither.  A settings file of "
+             "the old switch reads `true` as `on`, `false` (the old default) as `window`.")
     gi_quality: str = option(
         "medium", choices=("low", "medium", "high"), label="Bake quality",
         flag="--gi-quality", metavar="Q", panel=False,
