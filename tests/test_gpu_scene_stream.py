@@ -60,7 +60,7 @@ def test_the_background_fill_writes_every_primitive_where_its_draw_says(ctx):
         assert not gpu.uploading
         prims = [p for _, p in scene.primitives()]
         vertices = np.frombuffer(gpu.vbo.read(), VERTEX_DTYPE)
-        indices = np.frombuffer(gpu.ibo.read(), np.uint32)
+        indices = gpu.indices.absolute()        # 16-bit chunks decoded (render.index_chunks)
         uvs = np.frombuffer(gpu.uv_vbo.read(), np.float32).reshape(-1, 2)
         # the reference: primitives one after another, indices shifted by the vertices before
         base = np.cumsum([0] + [len(p.positions) for p in prims])

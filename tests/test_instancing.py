@@ -139,8 +139,9 @@ def test_instanced_renders_like_expanded(ctx, scene):
     # G-buffer: ground + one instanced draw, against ground + one draw per copy
     assert inst[3].draw_calls == 2 and flat[3].draw_calls == COPIES + 1
     assert inst[3].triangles == flat[3].triangles
-    ground_bytes = 4 * 16 + 6 * 4
-    box_bytes = 24 * 16 + 36 * 4
+    # 16 bytes a vertex, 2 an index (16-bit chunks, render.index_chunks)
+    ground_bytes = 4 * 16 + 6 * 2
+    box_bytes = 24 * 16 + 36 * 2
     assert flat[4] == ground_bytes + COPIES * box_bytes
     # one box, plus two instance buffers of 68-byte rows
     assert inst[4] == ground_bytes + box_bytes + 2 * COPIES * 68
@@ -400,8 +401,9 @@ def test_instanced_glass_blends_back_to_front_like_expanded(ctx, tmp_path, monke
     inst = render(ctx, scene, cam)
     assert runs == order
     assert_same_images(inst, flat, f"instanced_glass_{order[0][0]}")
-    # the three copies uploaded once (4 quads of 88 bytes and 2 x 3 instance rows) against 6
-    assert (inst[4], flat[4]) == (4 * 88 + 2 * 3 * 68, 6 * 88)
+    # the three copies uploaded once (4 quads of 4 x 16 + 6 x 2 = 76 bytes and 2 x 3 instance
+    # rows) against 6
+    assert (inst[4], flat[4]) == (4 * 76 + 2 * 3 * 68, 6 * 76)
     # glass: 3 draws against the 4 panes one by one
     assert flat[3].draw_calls == opaque_draws + 4
     assert inst[3].draw_calls == opaque_draws + 3

@@ -108,7 +108,7 @@ def depth_only_ms(ctx, renderer, camera, size, repeats, program) -> list[float]:
             fbo.use()
             fbo.clear(depth=1.0)
             ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
-            vao.render(ctx.TRIANGLES, vertices=count)
+            scene.draw(vao, 0, count)
             ctx.finish()
             times.append((time.perf_counter() - t0) * 1000.0)
             ctx.disable(ctx.DEPTH_TEST | ctx.CULL_FACE)

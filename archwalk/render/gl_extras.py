@@ -6,6 +6,9 @@
   always makes DEPTH_COMPONENT24).
 * ``glMapBufferRange`` / ``glUnmapBuffer`` (`BufferMapper`) — a buffer's memory for a worker
   thread to fill (`render.gpu_scene`'s background upload).
+* ``glMultiDrawElementsBaseVertex`` / ``glDrawElementsInstancedBaseVertex`` (`ElementDrawer`,
+  GL 3.2 core) — draws of 16-bit index chunks relative to a base vertex each
+  (`render.index_chunks`); moderngl's ``VertexArray.render`` has no base vertex.
 
 Function pointers come from ``eglGetProcAddress`` when an EGL context is current, otherwise
 from ``glXGetProcAddressARB``; under glvnd both return dispatch stubs that call into whichever
@@ -135,3 +138,57 @@ class BufferMapper:
         ok = bool(self._unmap(GL_COPY_WRITE_BUFFER))
         self._bind(GL_COPY_WRITE_BUFFER, 0)
         return ok
+
+
+GL_ELEMENT_ARRAY_BUFFER = 0x8893
+GL_UNSIGNED_SHORT = 0x1403
+GL_UNSIGNED_INT = 0x1405
+
+
+class ElementDrawer:
+    """Indexed draws with a base vertex per draw, for moderngl vertex arrays and buffers.
+
+    Each call binds the vertex array's program, the vertex array and the index buffer, draws,
+    and unbinds the vertex array again, so that no later element-buffer binding (moderngl's or
+    anyone's) lands in it.  Build with `load`; call on the context's thread only."""
+
+    def __init__(self, use_program, bind_vertex_array, bind_buffer, multi_draw, draw_instanced):
+        self._use_program, self._bind_vertex_array = use_program, bind_vertex_array
+        self._bind_buffer, self._multi_draw = bind_buffer, multi_draw
+        self._draw_instanced = draw_instanced
+
+    @classmethod
+    def load(cls) -> "ElementDrawer | None":
+        """The drawer for the current context, or None where an entry point is missing."""
+        u, i, p = ctypes.c_uint, ctypes.c_int, ctypes.c_void_p
+        functions = _entry_points({
+            b"glUseProgram": ctypes.CFUNCTYPE(None, u),
+            b"glBindVertexArray": ctypes.CFUNCTYPE(None, u),
+            b"glBindBuffer": ctypes.CFUNCTYPE(None, u, u),
+            b"glMultiDrawElementsBaseVertex": ctypes.CFUNCTYPE(None, u, p, u, p, i, p),
+            b"glDrawElementsInstancedBaseVertex": ctypes.CFUNCTYPE(None, u, i, u, p, i, i)})
+        return None if functions is None else cls(*functions)
+
+    def draw(self, vao, index_buffer, wide: bool, mode: int, counts, byte_offsets, base_vertices,
+             instances: int | None = None) -> None:
+        """Draw with ``vao`` (its program) the index runs of ``index_buffer`` (uint32 when
+        ``wide``, else uint16): run k has ``counts[k]`` indices from byte ``byte_offsets[k]``,
+        each added to ``base_vertices[k]``; ``instances`` of each (None: not instanced).  The
+        three arrays: numpy int32, intp, int32, same length."""
+        n = len(counts)
+        if n == 0:
+            return
+        gl_type = GL_UNSIGNED_INT if wide else GL_UNSIGNED_SHORT
+        self._use_program(vao.program.glo)
+        self._bind_vertex_array(vao.glo)
+        self._bind_buffer(GL_ELEMENT_ARRAY_BUFFER, index_buffer.glo)
+        try:
+            if instances is None:
+                self._multi_draw(mode, counts.ctypes.data, gl_type, byte_offsets.ctypes.data, n,
+                                 base_vertices.ctypes.data)
+            else:
+                for count, offset, base in zip(counts.tolist(), byte_offsets.tolist(),
+                                               base_vertices.tolist()):
+                    self._draw_instanced(mode, count, gl_type, offset, instances, base)
+        finally:
+            self._bind_vertex_array(0)

@@ -11,6 +11,10 @@ to its `GpuInstanceGroup`, the source's index range and its own box.  Passes dra
 through their group (``instance_groups``), never one by one.  `expand_instances` gives a group's
 members geometry of their own again (appended to the buffers) for parts that move.
 
+Indices (`archwalk.render.index_chunks`): 16-bit, each chunk relative to its smallest vertex and
+drawn with it as base vertex (`draw`); ``first`` / ``count`` of a DrawItem count in the logical
+(absolute) index sequence, 2 bytes each in ``ibo``.
+
 Vertex layout (`archwalk.render.vertex_format`): 16 bytes interleaved, position 3f (scene
 frame, m) and the normal in octahedral encoding 2 x int16; uvs 2f in a second buffer, made only
 when some primitive has them (its rows for primitives without uvs are never read: their
@@ -43,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from archwalk.render.host_buffers import HostBuffers
+from archwalk.render.index_chunks import BYTES_PER_INDEX, PackedIndices, pack_rows
 from archwalk.render.instancing import GpuInstanceGroup
 from archwalk.render.vertex_format import (BYTES_PER_UV, BYTES_PER_VERTEX, UV_FORMAT,
                                            VERTEX_DTYPE, VERTEX_FORMAT, octahedral_encode,
@@ -134,8 +139,9 @@ class GpuScene:
         self._textures: list = []
         self._vaos: dict[int, tuple[object, object]] = {}
         self._untextured: dict[int, int] = {}
-        self.vbo = self.ibo = self.uv_vbo = None
+        self.vbo = self.uv_vbo = None
         self._host = None    # render.host_buffers.HostBuffers holding the buffers' memory
+        self.indices: PackedIndices | None = None    # the index buffer(s) and their runs
         self.draws: list[DrawItem] = []
         self.instance_groups: list[GpuInstanceGroup] = []
         # Grows whenever parts move (door leaves, `archwalk.render.moving_parts`): the shadow
@@ -293,7 +299,8 @@ class GpuScene:
             # each new buffer it allocates itself: 0.1-0.5 s for a 20 M triangle model's indices)
             self._fill = _BackgroundFill.start(self, placed, cluster_order, self._host)
         try:
-            self.ibo = self._new_buffer(first * 4)
+            self.indices = PackedIndices(self.ctx, self._new_buffer(first * BYTES_PER_INDEX),
+                                         self._release_buffer)
             self.uv_vbo = self._new_buffer(base * BYTES_PER_UV) if any_uv else None
         finally:
             if self._fill is not None:
@@ -333,13 +340,8 @@ class GpuScene:
         for part in placed:
             vertex0 = part.vertex0
             self._write_vertices(part, vertex0, part.positions, part.normals, with_uvs=True)
-            tris = part.indices.reshape(-1, 3)
-            index_offset = 4 * part.index0
-            for s in range(0, len(tris), _UPLOAD_ROWS):
-                chunk = np.add(tris[s:s + _UPLOAD_ROWS], vertex0, dtype=np.uint32,
-                               casting="unsafe")
-                self.ibo.write(chunk, offset=index_offset)
-                index_offset += chunk.nbytes
+            self.indices.write_segment(part.draw_index, part.indices.reshape(-1, 3), vertex0,
+                                       part.index0, _UPLOAD_ROWS)
 
     @property
     def uploading(self) -> bool:
@@ -386,19 +388,19 @@ class GpuScene:
         n_vert = sum(len(prims[i].positions) for i in added)
         n_index = sum(3 * prims[i].triangle_count for i in added)
         vertex0 = self.vbo.size // BYTES_PER_VERTEX
-        first = self.ibo.size // 4
+        first = self.ibo.size // BYTES_PER_INDEX
         self.vbo = self._grown(self.vbo, n_vert * BYTES_PER_VERTEX)
-        self.ibo = self._grown(self.ibo, n_index * 4)
+        self.indices.buffer = self._grown(self.ibo, n_index * BYTES_PER_INDEX)
         if self.uv_vbo is not None:
             self.uv_vbo = self._grown(self.uv_vbo, n_vert * BYTES_PER_UV)
         for i in added:
             prim, item = prims[i], self.draws[i]
             self._write_vertices(prim, vertex0, prim.positions, prim.normals, with_uvs=True)
-            tris = np.add(prim.indices.reshape(-1, 3), vertex0, dtype=np.uint32, casting="unsafe")
-            self.ibo.write(tris, offset=first * 4)
+            self.indices.write_segment(i, prim.indices.reshape(-1, 3), vertex0, first,
+                                       _UPLOAD_ROWS)
             item.first, item.base_vertex = first, vertex0
             vertex0 += len(prim.positions)
-            first += tris.size
+            first += prim.indices.size
         for group in groups.values():
             for item in group.items:
                 item.instanced = None
@@ -447,22 +449,32 @@ class GpuScene:
         return self._untextured[material]
 
     # -- use -----------------------------------------------------------------------------
-    def vertex_array(self, program, textured: bool, index_buffer=None):
-        """The (cached) vertex array binding the scene's buffers to ``program``; None if empty.
-        ``index_buffer``: another index buffer over the same vertices (levels of detail)."""
+    @property
+    def ibo(self):
+        """The 16-bit index buffer (`archwalk.render.index_chunks`), or None if empty."""
+        return None if self.indices is None else self.indices.buffer
+
+    def vertex_array(self, program, textured: bool):
+        """The (cached) vertex array binding the scene's vertex buffers to ``program``; None
+        if empty.  It has no index buffer of its own: `draw` (or the levels' `GpuLod.draw`)
+        binds the one it draws from."""
         self.finish_upload()
         if self.vbo is None:
             return None
-        key = id(program) if index_buffer is None else (id(program), id(index_buffer))
+        key = id(program)
         if key not in self._vaos:
             content = self.vertex_content(textured)
             # skip_errors: a program may not use every attribute (a depth-only one drops normals)
-            indices = self.ibo if index_buffer is None else index_buffer
-            vao = self.ctx.vertex_array(program, content, index_buffer=indices,
-                                        index_element_size=4, skip_errors=True)
+            vao = self.ctx.vertex_array(program, content, skip_errors=True)
             # keep the program referenced so id(program) cannot be reused while cached
             self._vaos[key] = (vao, program)
         return self._vaos[key][0]
+
+    def draw(self, vao, firsts, counts, instances: int | None = None) -> None:
+        """Draw index ranges [first, first + count) (ints or sequences, in indices of the
+        scene's buffer, e.g. a DrawItem's) with ``vao`` (`vertex_array`, or an instance
+        group's); ``instances`` of each (None: not instanced)."""
+        self.indices.draw(vao, firsts, counts, instances)
 
     def vertex_content(self, textured: bool) -> list:
         """The per-vertex part of a moderngl vertex array's content (uvs when ``textured``)."""
@@ -479,7 +491,8 @@ class GpuScene:
     @property
     def buffer_bytes(self) -> int:
         """Bytes of the geometry buffers on the GPU: vertices, uvs, indices, instances."""
-        return int(sum(b.size for b in (self.vbo, self.ibo, self.uv_vbo) if b is not None)
+        return int(sum(b.size for b in (self.vbo, self.uv_vbo) if b is not None)
+                   + (self.indices.size_bytes if self.indices is not None else 0)
                    + sum(g.buffer_bytes for g in self.instance_groups))
 
     def release(self) -> None:
@@ -496,10 +509,12 @@ class GpuScene:
         for tex in self._textures:
             tex.release()
         self._textures.clear()
-        for buf in (self.vbo, self.ibo, self.uv_vbo):
+        for buf in (self.vbo, self.uv_vbo):
             if buf is not None:
                 self._release_buffer(buf)
-        self.vbo = self.ibo = self.uv_vbo = None
+        if self.indices is not None:
+            self.indices.release()
+        self.vbo = self.uv_vbo = self.indices = None
         self.draws = []
 
 
@@ -570,6 +585,9 @@ class _BackgroundFill:
         self._cluster_order, self._draw_count = cluster_order, draw_count
         self.error: BaseException | None = None
         self.ordered_by = None      # the `SceneLod` whose cluster order the indices got
+        # {(draw index, first triangle): (runs, wide rows)} of each packed step
+        # (`index_chunks.pack_rows`), handed to the scene's `PackedIndices` by `finish`
+        self._runs: dict = {}
         # the index and uv buffers, mapped by `map_the_rest` while the vertices are packed:
         # (indices, uvs) arrays, or None when they could not be mapped
         self._rest: tuple | None = None
@@ -616,7 +634,7 @@ class _BackgroundFill:
                 arrays.append(memory)
             self._buffers += buffers
             uvs = arrays[1].view(np.float32).reshape(-1, 2) if len(arrays) > 1 else None
-            self._rest = (arrays[0].view(np.uint32), uvs)
+            self._rest = (arrays[0].view(np.uint16), uvs)
         finally:
             self._rest_mapped.set()
 
@@ -640,7 +658,7 @@ class _BackgroundFill:
             _on_two_threads([(part, s) for part in self._placed
                              for s in range(0, part.indices.size // 3, _FILL_ROWS)],
                             lambda part, s: self._write_indices(
-                                part, s, indices, rows_of.get(part.draw_index)))
+                                part, s, indices, rows_of.get(part.draw_index), self._runs))
             self.ordered_by = lod if rows_of else None
         except BaseException as exc:  # noqa: BLE001 - raised again on the window's thread
             self.error = exc
@@ -657,15 +675,17 @@ class _BackgroundFill:
         rows["normal"] = octahedral_encode(part.normals[s:e])
 
     @staticmethod
-    def _write_indices(part, s: int, indices, order) -> None:
-        """Triangles s .. s + `_FILL_ROWS` of ``part``'s range, offset by its first vertex:
-        its own triangles in ``order`` ((T,) triangle numbers) when given, else in the file's
-        order."""
+    def _write_indices(part, s: int, indices, order, runs: dict) -> None:
+        """Triangles s .. s + `_FILL_ROWS` of ``part``'s range, packed in 16-bit chunks
+        (`index_chunks.pack_rows`) straight into ``indices`` (the mapped buffer, uint16): its
+        own triangles in ``order`` ((T,) triangle numbers) when given, else in the file's
+        order; their runs go to ``runs``."""
         triangles = part.indices.reshape(-1, 3)
-        out = indices[part.index0:part.index0 + triangles.size].reshape(-1, 3)
         e = min(len(triangles), s + _FILL_ROWS)
         rows = triangles[s:e] if order is None else triangles[order[s:e]]
-        np.add(rows, part.vertex0, out=out[s:e], casting="unsafe")
+        first = part.index0 + 3 * s
+        runs[(part.draw_index, s)] = pack_rows(rows, part.vertex0,
+                                               indices[first:first + rows.size], first)
 
     def _cluster_rows(self, lod) -> dict:
         """{draw index: its (T,) triangle order} from ``lod`` (a `SceneLod`) for the placed
@@ -702,6 +722,11 @@ class _BackgroundFill:
         if self.error is not None or not intact or self._rest is None:
             gpu_scene._write_placed(self._placed)     # in the file's order
             ordered_by = None
+        else:
+            for (draw_index, _), (runs, wide_rows) in sorted(self._runs.items(),
+                                                             key=lambda kv: kv[0]):
+                gpu_scene.indices.add_runs(draw_index, runs, wide_rows)
+        self._runs = {}
         self._placed = []
         if self.error is not None:
             raise self.error

@@ -131,24 +131,23 @@ class GpuInstanceGroup:
     def _instance_buffer(self, which: str):
         return self._level_rows[which][0] if which.startswith("level ") else getattr(self, which)
 
-    def vertex_array(self, gpu_scene, program, textured: bool, which: str, index_buffer=None):
-        """The (cached) vertex array of the scene's buffers plus instance buffer ``which``
-        ("all", "visible" or a `set_level` name) for ``program``; ``index_buffer``: another
-        one over the same vertices (the levels of detail's), default the scene's."""
-        key = (id(program), textured, which, id(index_buffer))
+    def vertex_array(self, gpu_scene, program, textured: bool, which: str):
+        """The (cached) vertex array of the scene's vertex buffers plus instance buffer
+        ``which`` ("all", "visible" or a `set_level` name) for ``program`` (no index buffer:
+        `render` draws from the scene's or the levels' own)."""
+        key = (id(program), textured, which)
         if key not in self._vaos:
             content = gpu_scene.vertex_content(textured)
             content.append((self._instance_buffer(which), INSTANCE_FORMAT) + INSTANCE_ATTRIBUTES)
-            indices = gpu_scene.ibo if index_buffer is None else index_buffer
-            vao = self.ctx.vertex_array(program, content, index_buffer=indices,
-                                        index_element_size=4, skip_errors=True)
-            self._vaos[key] = (vao, program, index_buffer)
+            vao = self.ctx.vertex_array(program, content, skip_errors=True)
+            self._vaos[key] = (vao, program)
         return self._vaos[key][0]
 
-    def render(self, vao, which: str = "visible", first: int | None = None,
+    def render(self, vao, indices, which: str = "visible", first: int | None = None,
                count: int | None = None) -> int:
         """Draw the instances of ``which`` with ``vao``, indices [first, first + count)
-        (default: the source's); the number of instances drawn."""
+        (default: the source's) of ``indices`` (the `GpuScene` or its `GpuLod`, whose
+        ``draw`` is used); the number of instances drawn."""
         if which == "all":
             n = self.count
         elif which == "visible":
@@ -156,9 +155,8 @@ class GpuInstanceGroup:
         else:
             n = self._level_rows[which][2]
         if n:
-            vao.render(self.ctx.TRIANGLES,
-                       vertices=self.source.count if count is None else count,
-                       first=self.source.first if first is None else first, instances=n)
+            indices.draw(vao, self.source.first if first is None else first,
+                         self.source.count if count is None else count, instances=n)
         return n
 
     def release_vertex_arrays(self) -> None:
@@ -253,13 +251,13 @@ def draw_group(ctx, frame, scene, group, programs, material_uniforms, program_ke
     for which, lod_range in draws:
         if lod_range is None:
             vao = group.vertex_array(scene, program, material.textured, which)
-            drawn = group.render(vao, which)
+            drawn = group.render(vao, scene, which)
             frame.triangles += item.triangles * drawn
         else:
             in_level_buffer, first, count = lod_range
-            vao = group.vertex_array(scene, program, material.textured, which,
-                                     scene.lod.ibo if in_level_buffer else None)
-            drawn = group.render(vao, which, first, count)
+            vao = group.vertex_array(scene, program, material.textured, which)
+            drawn = group.render(vao, scene.lod if in_level_buffer else scene, which, first,
+                                 count)
             frame.triangles += (count // 3) * drawn
         frame.draw_calls += 1
         frame.textured_draw_calls += 1 if material.textured else 0
@@ -297,7 +295,8 @@ def draw_instanced_casters(ctx, frame, gpu_scene, programs, mvp: bytes, window=N
                 if not group.set_visible(window(*group.boxes())):
                     program["u_instanced"].value = 0
                     continue
-            drawn = group.render(group.vertex_array(gpu_scene, program, masked, which), which)
+            drawn = group.render(group.vertex_array(gpu_scene, program, masked, which),
+                                 gpu_scene, which)
             frame.shadow_draw_calls += 1
             frame.shadow_triangles += group.source.triangles * drawn
         else:
@@ -306,9 +305,9 @@ def draw_instanced_casters(ctx, frame, gpu_scene, programs, mvp: bytes, window=N
                 which, n = group.set_level(int(level), shown & (levels == level))
                 in_level_buffer, first, count = group_level_range(gpu_scene.lod, group,
                                                                   int(level))
-                vao = group.vertex_array(gpu_scene, program, masked, which,
-                                         gpu_scene.lod.ibo if in_level_buffer else None)
-                drawn = group.render(vao, which, first, count)
+                vao = group.vertex_array(gpu_scene, program, masked, which)
+                drawn = group.render(vao, gpu_scene.lod if in_level_buffer else gpu_scene,
+                                     which, first, count)
                 frame.shadow_draw_calls += 1
                 frame.shadow_triangles += (count // 3) * drawn
         program["u_instanced"].value = 0

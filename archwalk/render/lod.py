@@ -4,7 +4,9 @@
 primitive's range of the scene's index buffer in cluster order (the same triangles, so a draw of
 the whole primitive is unchanged but for the order of its triangles) and uploads the coarser
 levels as a second index buffer over the same vertex buffer (no vertex memory: the levels reuse
-the primitive's vertices).
+the primitive's vertices).  Both hold 16-bit chunks relative to a base vertex
+(`archwalk.render.index_chunks`); each level range is a segment of its own, so its chunks
+start with it.
 
 Choice (`levels_for_view`, `levels_for_texels`): per cluster the coarsest level whose error
 (metres, `SceneLod.level_error_m`) projects to less than ``threshold`` pixels at the cluster's
@@ -29,6 +31,11 @@ import numpy as np
 
 from archwalk.lod.build import SceneLod, SimplifierMissing, build_scene_lod, drawable_primitives
 from archwalk.lod.cache import cached_scene_lod
+from archwalk.render.index_chunks import PackedIndices, pack_rows
+
+# triangles packed per buffer write when the levels rewrite a primitive's range in cluster
+# order (~1.5 MB of temporaries)
+_PACK_ROWS = 1 << 16
 
 NOT_DRAWN = -1     # a level value: the cluster is not drawn at all
 
@@ -46,9 +53,9 @@ class GpuLod:
         prims = drawable_primitives(gpu_scene.scene)
         self.cluster_draw = lod.primitive[lod.cluster_primitive]        # (C,) draw index
         self._reorder(draws, prims, reordered)
-        self.ibo = None
+        self.indices: PackedIndices | None = None    # the levels' index buffer(s)
         if len(lod.level_indices):
-            self.ibo = gpu_scene.buffer_of(self._level_indices(draws))
+            self.indices = self._level_indices(gpu_scene, draws)
         first0 = np.array([draws[i].first for i in self.cluster_draw], np.int64).reshape(-1)
         # (C, L + 1) index ranges: column 0 full detail (scene buffer), then the levels
         full = first0 + 3 * lod.full_first
@@ -69,7 +76,7 @@ class GpuLod:
             own = np.flatnonzero(self.cluster_draw == draw_number[id(group.source)])
             if len(own) == 1:
                 self.group_cluster[id(group)] = int(own[0])
-        self.extra_bytes = 0 if self.ibo is None else int(self.ibo.size)
+        self.extra_bytes = 0 if self.indices is None else self.indices.size_bytes
         # the triangle order and the level rows are on the GPU now: keep only the small arrays
         # (empty arrays of their own: a slice ``[:0]`` is a view that keeps the whole array,
         # 8 bytes a triangle of the LOD primitives, alive)
@@ -112,29 +119,38 @@ class GpuLod:
             draw = draws[draw_index]
             if draw.instanced is not None and draw is not draw.instanced.source:
                 continue      # a member: no index range of its own (its source's is shared)
-            data = np.add(reordered[p], draw.base_vertex, dtype=np.uint32, casting="unsafe")
-            self.scene.ibo.write(data, offset=4 * draw.first)
+            self.scene.indices.write_segment(int(draw_index), reordered[p], draw.base_vertex,
+                                             draw.first, _PACK_ROWS)
 
-    def _level_indices(self, draws) -> np.ndarray:
-        """The level rows with each cluster's primitive's first vertex added."""
+    def _level_indices(self, gpu_scene, draws) -> PackedIndices:
+        """The level rows on the GPU (logical index 3 * row), each stored level range a
+        segment relative to its primitive's first vertex (a level repeated by the next is
+        stored, and packed, once: its first row names it)."""
         lod = self.lod
-        out = np.array(lod.level_indices, dtype=np.uint32)      # one copy, added to in place
+        rows = lod.level_indices
+        # packed here (2 bytes a level index) and written once: thousands of small ranges
+        out16 = np.zeros(rows.size, np.uint16)
+        runs_of: dict = {}      # {first row: its range's runs}
         for c in range(len(lod.lo)):
-            base = np.uint32(draws[self.cluster_draw[c]].base_vertex)
-            if base == 0:
-                continue
+            base = int(draws[self.cluster_draw[c]].base_vertex)
             for k in range(lod.levels):
-                f, n = lod.level_first[c, k], lod.level_count[c, k]
-                if f >= 0:
-                    out[f:f + n] += base
-        return out
+                f, n = int(lod.level_first[c, k]), int(lod.level_count[c, k])
+                if f >= 0 and n > 0 and f not in runs_of:
+                    runs_of[f] = pack_rows(rows[f:f + n], base, out16[3 * f:3 * (f + n)], 3 * f)
+        packed = PackedIndices(gpu_scene.ctx, gpu_scene.buffer_of(out16),
+                               gpu_scene.release_buffer)
+        for f, (runs, wide_rows) in runs_of.items():
+            packed.add_runs(f, runs, wide_rows)
+        return packed
 
     def has(self, item) -> bool:
         return id(item) in self.clusters_of
 
-    def vertex_array(self, program, textured: bool):
-        """A vertex array over the scene's vertices and the levels' index buffer."""
-        return self.scene.vertex_array(program, textured, index_buffer=self.ibo)
+    def draw(self, vao, firsts, counts, instances: int | None = None) -> None:
+        """Draw ranges [first, first + count) of the levels' index buffer (ints or sequences,
+        the ``in_lod_ibo`` entries of ``first`` / ``count``) with ``vao`` (the scene's
+        `GpuScene.vertex_array`, or an instance group's)."""
+        self.indices.draw(vao, firsts, counts, instances)
 
     def ranges(self, item, levels: np.ndarray):
         """[(in_level_buffer, first index, index count)] drawing ``item``'s clusters at
@@ -153,9 +169,9 @@ class GpuLod:
         return out
 
     def release(self) -> None:
-        if self.ibo is not None:
-            self.scene.release_buffer(self.ibo)
-            self.ibo = None
+        if self.indices is not None:
+            self.indices.release()
+            self.indices = None
 
 
 def _emptied(array: np.ndarray) -> np.ndarray:

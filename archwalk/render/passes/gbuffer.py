@@ -66,21 +66,28 @@ def draw_scene_items(ctx, frame, programs, items, material_uniforms, program_key
         material.bind_textures(program)
         set_uniforms(program, material_uniforms(item, material))
         if lod_levels is not None and scene.lod.has(item):
-            _draw_lod_ranges(ctx, frame, scene.lod, program, vao, item, material, lod_levels)
+            _draw_lod_ranges(frame, scene, vao, item, lod_levels)
         else:
-            vao.render(ctx.TRIANGLES, vertices=item.count, first=item.first)
+            scene.draw(vao, item.first, item.count)
             frame.draw_calls += 1
             frame.triangles += item.triangles
         frame.textured_draw_calls += 1 if material.textured else 0
     ctx.disable(ctx.CULL_FACE)
 
 
-def _draw_lod_ranges(ctx, frame, gpu_lod, program, vao, item, material, levels) -> None:
+def _draw_lod_ranges(frame, scene, vao, item, levels) -> None:
     """Draw ``item``'s clusters at ``levels`` (full detail from the scene's index buffer,
-    coarser levels from the levels' own)."""
-    for in_level_buffer, first, count in gpu_lod.ranges(item, levels):
-        target = gpu_lod.vertex_array(program, material.textured) if in_level_buffer else vao
-        target.render(ctx.TRIANGLES, vertices=count, first=first)
+    coarser levels from the levels' own), in their order: each run of consecutive ranges in
+    one buffer as one multi-draw."""
+    ranges = scene.lod.ranges(item, levels)
+    start = 0
+    for end in range(1, len(ranges) + 1):
+        if end < len(ranges) and ranges[end][0] == ranges[start][0]:
+            continue
+        source = scene.lod if ranges[start][0] else scene
+        source.draw(vao, [r[1] for r in ranges[start:end]], [r[2] for r in ranges[start:end]])
+        start = end
+    for _, _, count in ranges:
         frame.draw_calls += 1
         frame.triangles += count // 3
 

@@ -394,16 +394,12 @@ class ShadowMapPass(RenderPass):
         program = self.programs[False]
         program["u_light_mvp"].write(mvp)
         vao = scene.vertex_array(program, textured=False)
-        for first, count, triangles in ranges:
-            vao.render(ctx.TRIANGLES, vertices=count, first=first)
-            frame.shadow_draw_calls += 1
-            frame.shadow_triangles += triangles
-        if lod_ranges:
-            vao = scene.lod.vertex_array(program, textured=False)
-            for first, count, triangles in lod_ranges:
-                vao.render(ctx.TRIANGLES, vertices=count, first=first)
-                frame.shadow_draw_calls += 1
-                frame.shadow_triangles += triangles
+        # each list as one multi-draw, in its order (`GpuScene.draw`, `GpuLod.draw`)
+        for source, these in ((scene, ranges), (scene.lod, lod_ranges)):
+            if these:
+                source.draw(vao, [r[0] for r in these], [r[1] for r in these])
+            frame.shadow_draw_calls += len(these)
+            frame.shadow_triangles += sum(r[2] for r in these)
         if masked:
             program = self.programs[True]
             program["u_light_mvp"].write(mvp)
@@ -414,7 +410,7 @@ class ShadowMapPass(RenderPass):
                 program["u_base_texture"].value = 0
                 program["u_base_alpha"].value = float(m.base_color[3])
                 program["u_alpha_cutoff"].value = float(m.alpha_cutoff)
-                vao.render(ctx.TRIANGLES, vertices=d.count, first=d.first)
+                scene.draw(vao, d.first, d.count)
                 frame.shadow_draw_calls += 1
                 frame.shadow_triangles += d.triangles
         # instanced casters: all in the still whole map, those reaching its window (near map) or
