@@ -19,14 +19,27 @@ def _floor(x0: float, x1: float, z0: float, z1: float) -> np.ndarray:
     return quad_triangles([x0, 0.0, z0], [x0, 0.0, z1], [x1, 0.0, z1], [x1, 0.0, z0])
 
 
-def test_ray_collider_uses_the_casters_int32_object_ids_without_a_copy():
+def _held_arrays(obj) -> list:
+    """The numpy arrays among ``obj``'s attributes (one level deep into tuples)."""
+    out = []
+    for value in vars(obj).values():
+        for v in (value if isinstance(value, tuple) else (value,)):
+            if isinstance(v, np.ndarray):
+                out.append(v)
+    return out
+
+
+def test_ray_collider_and_caster_hold_no_per_triangle_object_ids():
     # floor of object 7 under the feet, floor of object 3 far away
     tris = np.concatenate([_floor(-1.0, 1.0, -1.0, 1.0), _floor(10.0, 12.0, -1.0, 1.0)])
     ids = np.array([7, 7, 3, 3], np.int32)
     caster = RayCaster(tris, ids)
     collider = RayCollider(caster)
-    assert np.shares_memory(collider.object_ids, caster.object_ids)
-    assert collider.object_ids.nbytes == 4 * len(ids)
+    # the ids are two runs (7 from triangle 0, 3 from triangle 2): nothing of length 4 holds them
+    for arr in _held_arrays(caster) + _held_arrays(collider):
+        assert not (arr.ndim == 1 and len(arr) == len(ids) and arr.dtype.kind in "iu"), arr
+    assert caster.object_ids.tolist() == ids.tolist()
+    assert caster.objects_of([3, -1, 0, 2, 1]).tolist() == [3, -1, 7, 3, 7]
     hit = collider.ground(np.array([0.0, 0.1, 0.0]), 0.25, 0.5, 1.0)
     assert hit is not None and hit.object_index == 7 and abs(hit.height_m) < 1e-6
     far = collider.ground(np.array([11.0, 0.1, 0.0]), 0.25, 0.5, 1.0)
@@ -224,3 +237,189 @@ def test_release_free_heap_gives_back_blocks_freed_below_a_live_one():
     after = rss_mib()
     libc.free(top)
     assert freed - after > 48.0, (freed, after)
+
+
+def test_the_door_caster_numbers_objects_by_runs_as_the_soup_does():
+    """Every triangle's object from the `DoorCaster` of a two-door scene equals the soup's
+    numbering (the static rows in soup order, then each leaf's), without a (T,) id array held
+    by the caster, its static part or a `RayCollider` over it."""
+    from archwalk.walk.door_caster import DoorCaster, walk_caster
+    from archwalk.walk.doors import find_leaves, leaf_rows
+    from archwalk.walk.options import WalkOptions
+    from archwalk.walk.raycast import scene_triangles
+
+    scene = _two_door_scene()
+    _, ids = scene_triangles(scene)
+    leaves = find_leaves(scene)
+    keep = np.ones(len(ids), bool)
+    keep[leaf_rows(leaves)] = False
+    expected = np.concatenate([ids[keep]] + [np.full(len(leaf.rows), leaf.object_index)
+                                             for leaf in leaves])
+    caster = walk_caster(scene, WalkOptions())
+    assert isinstance(caster, DoorCaster) and caster.triangle_count == len(expected)
+    every = np.arange(len(expected))
+    assert caster.objects_of(every).tolist() == expected.tolist()
+    assert [caster.object_index(t) for t in every] == expected.tolist()
+    assert caster.object_ids.tolist() == expected.tolist()
+    collider = RayCollider(caster)
+    for holder in (caster, caster.static, collider):
+        for arr in _held_arrays(holder):
+            assert not (arr.ndim == 1 and len(arr) >= len(ids) // 2 and arr.dtype.kind in "iu")
+    # a ray down onto the floor (the last object) names it, through cast and the collider
+    floor = len(scene.objects) - 1
+    hit = caster.cast(np.array([-2.0, 1.0, 2.0]), np.array([0.0, -1.0, 0.0]))
+    assert hit is not None and hit.object_index == floor
+    ground = collider.ground(np.array([-2.0, 0.1, 2.0]), 0.25, 0.5, 1.0)
+    assert ground is not None and ground.object_index == floor
+
+
+def test_cast_names_the_object_of_the_hit_triangle_from_the_runs():
+    """`RayCaster.cast` (the single-ray kernel) over three floors of objects 5, 9, 5 at
+    x = 0, 10, 20: each ray straight down hits its floor's triangles, and names its object."""
+    tris = np.concatenate([_floor(x - 1.0, x + 1.0, -1.0, 1.0) for x in (0.0, 10.0, 20.0)])
+    caster = RayCaster(tris, np.array([5, 5, 9, 9, 5, 5]))
+    for x, obj, rows in ((0.0, 5, {0, 1}), (10.0, 9, {2, 3}), (20.0, 5, {4, 5})):
+        hit = caster.cast(np.array([x + 0.3, 1.0, 0.2]), np.array([0.0, -2.0, 0.0]))
+        assert hit is not None and hit.object_index == obj and hit.triangle in rows
+        assert hit.distance_m == 1.0 and np.allclose(hit.point, [x + 0.3, 0.0, 0.2])
+    assert caster.cast(np.array([5.0, 1.0, 0.0]), np.array([0.0, -1.0, 0.0])) is None
+
+
+def test_released_rows_of_a_mapped_array_read_as_zeros_and_the_rest_stays():
+    from archwalk.walk._bvh4 import aligned_empty
+    from archwalk.walk.bvh import _release_rows
+
+    boxes = aligned_empty((1 << 18, 6), np.float32)          # 6 MiB: a mapping of its own
+    boxes.fill(1.0)
+    _release_rows(boxes, 100_000)
+    page_rows = 4096 // 24 + 1
+    assert not boxes[page_rows:100_000 - page_rows].any()     # whole pages inside: given back
+    assert (boxes[100_000:] == 1.0).all()
+    small = np.ones((100, 6), np.float32)                    # on the heap: left alone
+    _release_rows(small, 100)
+    assert (small == 1.0).all()
+
+
+def test_the_frontier_is_built_in_rounds_that_give_back_their_boxes(monkeypatch):
+    """The parallel build's deferred subtrees run in rounds, each followed by the release of
+    the boxes before the next pending one, ending with all of them; the tree is bit for bit
+    the one built in a single round."""
+    import archwalk.walk.bvh as bvh
+
+    rng = np.random.default_rng(9)
+    n = bvh._PARALLEL_MIN * 2
+    centres = rng.uniform(0.0, 50.0, size=(n, 1, 3))
+    tris = (centres + rng.normal(scale=0.2, size=(n, 3, 3))).astype(np.float32)
+    released = []
+    release = bvh._release_rows
+
+    def recorded(array, rows):
+        released.append((len(array), rows))
+        release(array, rows)
+
+    monkeypatch.setattr(bvh, "_release_rows", recorded)
+    rounds = bvh.build_bvh(tris).bvh
+    assert len(released) >= 4
+    assert [r for _, r in released] == sorted(r for _, r in released)
+    assert released[-1] == (n, n)
+    monkeypatch.setattr(bvh, "_FRONTIER_BATCHES", 1)
+    released.clear()
+    single = bvh.build_bvh(tris).bvh
+    assert len(released) == 1
+    np.testing.assert_array_equal(rounds.nodes.view(np.uint32), single.nodes.view(np.uint32))
+    np.testing.assert_array_equal(rounds.slots, single.slots)
+
+
+def _vertex_bytes(gpu_scene) -> bytes:
+    gpu_scene.finish_upload()
+    return gpu_scene.vbo.read()
+
+
+def test_uploaded_normals_are_dropped_but_for_the_door_candidates_and_doors_still_move(ctx):
+    """After the upload, `release_uploaded_normals` leaves normals (copies) on the door's
+    primitives only; its leaf then moves exactly as in a scene that kept every normal (the
+    same vertex buffer bytes), and a leaf in a primitive whose normals were dropped takes
+    them from the buffer (the same bytes when posed where the scene has it)."""
+    from test_doors import door_scene
+
+    from archwalk.render.moving_parts import MovingParts, release_uploaded_normals
+    from archwalk.render.renderer import Renderer
+    from archwalk.walk.doors import door_candidates, find_leaves
+
+    def turned(angle_deg):
+        a = np.radians(angle_deg)
+        m = np.eye(4)
+        m[[0, 0, 2, 2], [0, 2, 0, 2]] = [np.cos(a), np.sin(a), -np.sin(a), np.cos(a)]
+        return m
+
+    buffers = []
+    for keep in ("all", "candidates", "none"):
+        scene = door_scene()
+        door = [i for i, o in enumerate(scene.objects) if o.name == "Door"]
+        assert door_candidates(scene) == door
+        leaves = find_leaves(scene)
+        renderer = Renderer(ctx)
+        try:
+            renderer.set_scene(scene)
+            gs = renderer.gpu_scene
+            uploaded = _vertex_bytes(gs)
+            if keep != "all":
+                shared = scene.objects[door[0]].primitives[0].normals
+                kept = door if keep == "candidates" else []
+                assert release_uploaded_normals(gs, kept) > 0
+                for i, obj in enumerate(scene.objects):
+                    for prim in obj.primitives:
+                        assert (prim.normals is not None) == (i in kept)
+                if kept:
+                    normals = scene.objects[door[0]].primitives[0].normals
+                    assert not np.shares_memory(normals, shared)
+                    np.testing.assert_array_equal(normals, shared)
+            parts = MovingParts(gs, [leaf.rows for leaf in leaves])
+            parts.set_poses({})
+            at_rest = _vertex_bytes(gs)
+            parts.set_poses({0: turned(90.0)})
+            buffers.append((uploaded, at_rest, _vertex_bytes(gs)))
+        finally:
+            renderer.release()
+    (up_all, rest_all, moved_all), (up_c, rest_c, moved_c), (up_n, rest_n, moved_n) = buffers
+    assert up_all == up_c == up_n
+    assert rest_all == up_all and rest_c == up_all and moved_c == moved_all
+    assert rest_n == up_all            # the buffer's own normals, decoded and encoded again
+    assert moved_n != up_all and len(moved_n) == len(moved_all)
+
+
+@pytest.mark.window
+def test_the_viewer_drops_the_normals_after_its_first_frame_but_the_doors(
+        xvfb_display, monkeypatch, tmp_path):
+    """Once the first frame is shown, the viewer's scene keeps vertex normals only on the door
+    candidates' primitives, before walking's preparation starts, which still finds the leaf."""
+    import threading
+
+    from test_doors import door_scene
+
+    from archwalk.app.viewer import RunOptions, Viewer
+    from archwalk.settings import Settings
+
+    monkeypatch.setenv("DISPLAY", xvfb_display)
+    monkeypatch.setenv("ARCHWALK_CONFIG_DIR", str(tmp_path / "config"))
+    monkeypatch.setenv("ARCHWALK_CACHE_DIR", str(tmp_path / "cache"))
+    settings = Settings()
+    settings.viewer.width, settings.viewer.height = 160, 120
+    settings.viewer.vsync = False
+    settings.walk.door_opening = "key"
+    collision_gate = threading.Event()
+    run = RunOptions(gamepad=False, ui=False, wait_for_walking=False,
+                     collision_gate=collision_gate)
+    scene = door_scene()
+    with Viewer(scene, settings, run) as v:
+        assert all(p.normals is not None for o in scene.objects for p in o.primitives)
+        assert v.step()
+        assert v.first_frame_s is not None and v.collision_job is not None
+        for obj in scene.objects:
+            for prim in obj.primitives:
+                assert (prim.normals is not None) == (obj.name == "Door"), obj.name
+        collision_gate.set()
+        assert v.collision_job.wait(60.0)
+        while not v.walkable:
+            assert v.step()
+        assert len(v.controller.doors) == 1       # the leaf, found after the drop

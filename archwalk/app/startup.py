@@ -76,6 +76,28 @@ class StartupActions:
 
             release_free_heap()
 
+    def _first_frame_shown(self) -> None:
+        """The first frame is on screen: the scene's vertex normals that only the buffers'
+        upload needed are dropped (`_release_uploaded_normals`), then walking's preparation
+        may start (its build is the peak of the viewer's memory)."""
+        self._release_uploaded_normals()
+        self._collision_hold.shown.set()
+
+    def _release_uploaded_normals(self) -> None:
+        """Drop the CPU normals of the shown scene once its buffers are filled, but for the
+        objects a door leaf can be found in with the walk options' door words (their leaves
+        move: `archwalk.render.moving_parts`); 12 bytes a vertex, about 7 a triangle."""
+        gpu_scene = self.renderer.gpu_scene
+        if gpu_scene is None or gpu_scene.scene is not self.scene:
+            return
+        from archwalk.app.heap import release_free_heap
+        from archwalk.render.moving_parts import release_uploaded_normals
+        from archwalk.walk.doors import door_candidates
+
+        keep = door_candidates(self.scene, self.settings.walk.door_words)
+        if release_uploaded_normals(gpu_scene, keep):
+            release_free_heap()
+
     def _start_collision(self) -> None:
         from archwalk.app.loading import start_collision
 

@@ -473,7 +473,7 @@ class Viewer(StartupActions, ViewerActions):
             from archwalk.app.startup import process_age_s
 
             self.first_frame_s = process_age_s()
-            self._collision_hold.shown.set()    # walking's preparation may start now
+            self._first_frame_shown()    # walking's preparation may start now
 
     def _update_room_line(self, now_s: float) -> None:
         """The room under the visitor (IFC models, while walking), a few times a second; a

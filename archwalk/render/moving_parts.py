@@ -13,11 +13,51 @@ in the shadow map's cache key.  Writing a door's primitive costs a few kB per po
 
 A part's vertices are the ones its triangles index; they must not be shared with triangles that
 stay (a leaf found by `archwalk.walk.doors` is a connected piece of its own, so they are not).
+
+Once a scene is in its buffers, nothing but the moving parts reads its vertex normals (12 bytes
+a vertex): `release_uploaded_normals` drops them from the primitives that cannot move, keeping
+a copy for those that can (the door candidates the viewer names).  A part found later in a
+primitive without normals takes them from the vertex buffer (its octahedral code decoded).
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from archwalk.render.vertex_format import BYTES_PER_VERTEX, VERTEX_DTYPE, octahedral_decode
+
+
+def release_uploaded_normals(gpu_scene, keep_objects) -> int:
+    """Set ``normals`` to None on every primitive of ``gpu_scene.scene`` outside the objects
+    ``keep_objects`` (indices), whose primitives get a copy of their own normals (so that an
+    array the primitives share, a cached scene's, is freed whole).  Only once the buffers are
+    filled (the upload finished), and not for a scene with instance groups (their expansion
+    writes every member's vertices); returns the bytes no longer held (0 when nothing was
+    dropped)."""
+    scene = gpu_scene.scene
+    if gpu_scene.uploading or gpu_scene.vbo is None or scene.instance_groups:
+        return 0
+    gpu_scene.finish_upload()       # done: only hands the filled buffers back to GL
+    keep = set(int(k) for k in keep_objects)
+    released = 0
+    for index, obj in enumerate(scene.objects):
+        for prim in obj.primitives:
+            if prim.normals is None:
+                continue
+            if index in keep:
+                prim.normals = np.array(prim.normals, np.float32)
+            else:
+                released += prim.normals.nbytes
+                prim.normals = None
+    return released
+
+
+def _uploaded_normals(gpu_scene, first_vertex: int, count: int) -> np.ndarray:
+    """(count, 3) float32 unit normals of vertices ``first_vertex`` .. of the vertex buffer,
+    decoded from their octahedral code (what the G-buffer draws with)."""
+    raw = gpu_scene.vbo.read(size=count * BYTES_PER_VERTEX,
+                             offset=first_vertex * BYTES_PER_VERTEX)
+    return octahedral_decode(np.frombuffer(raw, VERTEX_DTYPE)["normal"])
 
 
 class MovingParts:
@@ -52,6 +92,16 @@ class MovingParts:
                 touched_draws.add(int(p))
         # a moved primitive needs vertices of its own: its instance group is expanded
         gpu_scene.expand_instances(sorted(touched_draws))
+        # {primitive: its normals where the scene has it}: the scene's own, or, where they were
+        # dropped after the upload, the buffer's, read before any pose rewrites them
+        self._normals = {}
+        for p in self._touched:
+            prim = self._prims[p][2]
+            if prim.normals is None:
+                first = gpu_scene.draws[self._prims[p][0]].base_vertex
+                self._normals[p] = _uploaded_normals(gpu_scene, first, len(prim.positions))
+            else:
+                self._normals[p] = prim.normals
 
     def set_poses(self, matrices: dict) -> None:
         """Draw part ``k`` moved by ``matrices[k]`` ((4, 4), scene frame); a part not in
@@ -63,7 +113,7 @@ class MovingParts:
             draw_index, obj_index, prim = self._prims[p]
             first = gs.draws[draw_index].base_vertex
             pos = prim.positions.astype(np.float64)
-            nrm = prim.normals.astype(np.float64)
+            nrm = self._normals[p].astype(np.float64)
             for k, verts in members:
                 m = matrices.get(k)
                 if m is not None:

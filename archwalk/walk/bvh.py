@@ -19,7 +19,10 @@ soup is made.
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import mmap
+import sys
 from dataclasses import dataclass
 
 import numba
@@ -142,15 +145,6 @@ def _scatter_indexed(positions, indices, row0, base, input_to_slot, slots):
             continue
         for v in range(3):
             slots[j, v] = base + _vertex(indices, t, v, last)
-
-
-@njit(cache=True, error_model="numpy", parallel=True)
-def _invert(source, input_to_slot, slots):
-    """input_to_slot[source[j]] = j (the other entries are left as they are) and the input
-    index column of the slot rows, slots[j, SLOT_INPUT] = source[j]."""
-    for j in prange(source.shape[0]):
-        input_to_slot[source[j]] = j
-        slots[j, SLOT_INPUT] = source[j]
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -306,6 +300,17 @@ class BuiltBVH:
     skipped_degenerate: int
 
 
+_INVERT_ROWS = 1 << 20     # slots per step of `_invert_slots` (its index temporaries: 4 MiB)
+
+
+def _invert_slots(slots: np.ndarray, input_to_slot: np.ndarray) -> None:
+    """input_to_slot[slots[j, SLOT_INPUT]] = j for every slot j (the other entries are left as
+    they are), a chunk of slots at a time."""
+    for start in range(0, len(slots), _INVERT_ROWS):
+        stop = min(len(slots), start + _INVERT_ROWS)
+        input_to_slot[slots[start:stop, SLOT_INPUT]] = np.arange(start, stop, dtype=np.int32)
+
+
 def _usable(boxes: np.ndarray, status: np.ndarray):
     """(boxes (P, 6) of the usable triangles, their input indices (P,) int32 or None when all
     are usable, non-finite count, zero-area count) from the per-triangle ``status``.  The boxes
@@ -354,6 +359,76 @@ def _sparse_empty(shape: tuple, dtype) -> np.ndarray:
                          ).view(dtype).reshape(shape)
 
 
+_FRONTIER_BATCHES = 8      # the deferred subtrees are built in about this many rounds
+
+
+def _build_frontier_in_batches(boxes, idx, nb, ni, frontier, frontier_cb, used, depths) -> None:
+    """`build_frontier` for the deferred subtrees ``frontier`` (node, start, end, depth) in
+    rounds of consecutive box ranges of about 1/_FRONTIER_BATCHES of the boxes each, in box
+    order; after each round the boxes before the next pending range are given back to the
+    system (`_release_rows`): only a subtree's build reads its boxes, so the binary tree
+    grows while the boxes shrink instead of on top of them (the boxes, 24 bytes a triangle,
+    and the tree, about 25, were the peak of the collision build).  Each subtree is built
+    into its own slot region by one thread, so the tree is the same whatever the rounds."""
+    order = np.argsort(frontier[:, 1], kind="stable")
+    sizes = frontier[:, 2] - frontier[:, 1]
+    total = int(sizes.sum())
+    threads = numba.get_num_threads()
+    begin = 0
+    while begin < len(order):
+        end, rows = begin, 0
+        while end < len(order) and (rows == 0 or rows * _FRONTIER_BATCHES < total):
+            rows += int(sizes[order[end]])
+            end += 1
+        batch = order[begin:end]
+        workers = _assign_tasks(sizes[batch], threads)
+        tasks = np.where(workers >= 0, batch[np.clip(workers, 0, None)], -1)
+        build_frontier(boxes, idx, nb, ni, frontier, frontier_cb, tasks, _TOP_SLOTS, used,
+                       depths)
+        begin = end
+        done_below = int(frontier[order[begin], 1]) if begin < len(order) else len(boxes)
+        _release_rows(boxes, done_below)
+
+
+def _release_rows(array: np.ndarray, rows: int) -> None:
+    """Give the whole pages of ``array[:rows]`` (C-contiguous, on a mapping of its own, see
+    `aligned_empty`) back to the system: they read as zeros afterwards.  Nothing is done for
+    an array on the heap, or where madvise is unavailable."""
+    if _MADVISE is None or not _mapped(array) or rows <= 0:
+        return
+    start = array.ctypes.data
+    stop = start + rows * (array.nbytes // max(len(array), 1))
+    first = -(-start // mmap.PAGESIZE) * mmap.PAGESIZE
+    last = stop // mmap.PAGESIZE * mmap.PAGESIZE
+    if last > first:
+        _MADVISE(ctypes.c_void_p(first), ctypes.c_size_t(last - first), _MADV_DONTNEED)
+
+
+def _mapped(array: np.ndarray) -> bool:
+    """Whether ``array`` views memory of an anonymous mapping (`aligned_empty`'s big arrays)."""
+    while isinstance(array.base, np.ndarray):
+        array = array.base
+    base = array.base
+    return isinstance(getattr(base, "obj", base), mmap.mmap)
+
+
+def _madvise_function():
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        madvise = libc.madvise
+    except (OSError, AttributeError):
+        return None
+    madvise.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int]
+    madvise.restype = ctypes.c_int
+    return madvise
+
+
+_MADVISE = _madvise_function()
+_MADV_DONTNEED = 4         # Linux: private anonymous pages are dropped, zeros on next read
+
+
 def _binary_tree(boxes: np.ndarray):
     """The binary tree over ``boxes`` (P, 6) (reordered in place): (node boxes (M, 6) float32,
     node links (M, 2) int32 as `archwalk.walk._bvh4.collapse` reads them, the boxes' original
@@ -386,10 +461,8 @@ def _binary_tree(boxes: np.ndarray):
     if parallel and n_front > 0:
         used = np.zeros(n_front, np.int64)
         depths = np.zeros(n_front, np.int64)
-        sizes = frontier[:n_front, 2] - frontier[:n_front, 1]
-        workers = _assign_tasks(sizes, numba.get_num_threads())
-        build_frontier(boxes, idx, nb, ni, frontier, frontier_cb, workers, _TOP_SLOTS, used,
-                       depths)
+        _build_frontier_in_batches(boxes, idx, nb, ni, frontier[:n_front],
+                                   frontier_cb[:n_front], used, depths)
         depth = max(depth, int(depths.max()))
         inner += int(used.sum()) // 2
     # Each subtree's links are absolute slot numbers, so the collapse reads the regions where
@@ -398,9 +471,10 @@ def _binary_tree(boxes: np.ndarray):
 
 
 def _built(prepared, store) -> BuiltBVH:
-    """The BVH from ``prepared()`` (`_usable`'s tuple) and ``store(source)``: (vertices, slot
+    """The BVH from ``prepared()`` (`_usable`'s tuple) and ``store([source])``: (vertices, slot
     rows (P, 4) int32, whether the vertices are shared) for the input rows ``source`` (P,) int32
-    in slot order.  The boxes and the binary tree are released before the store is made, so
+    in slot order, handed over in a one-item list the store empties (so that it holds the only
+    reference).  The boxes and the binary tree are released before the store is made, so
     they never coexist with it."""
     boxes, keep, nonfinite, degenerate = prepared()
     n = int(boxes.shape[0])
@@ -410,13 +484,17 @@ def _built(prepared, store) -> BuiltBVH:
         return BuiltBVH(empty, nonfinite, degenerate)
     nb, ni, idx, depth, inner = _binary_tree(boxes)
     del boxes
+    if keep is not None:
+        # the input rows of the slots, in place of the boxes' positions among the usable
+        # ones: no second array of 4 bytes a triangle, and ``keep`` is freed before the
+        # collapse
+        np.take(keep, idx, out=idx)
+        del keep
     nodes, wide_depth = collapse_tree(nb, ni, depth, inner)
     del nb, ni
-    if keep is None:
-        source = idx
-    else:
-        source = keep[idx]
-        del keep
+    # `store` takes the only reference to the slots' input rows (``source.pop()``), so that it
+    # can free them once it has copied them into the slot rows
+    source = [idx]
     del idx
     vertices, slots, shared = store(source)
     return BuiltBVH(BVH(nodes, vertices, slots, wide_depth, shared), nonfinite, degenerate)
@@ -429,7 +507,8 @@ def build_bvh(triangles: np.ndarray) -> BuiltBVH:
     before it sharing that one's row (a soup says nothing of which corners are shared; these
     neighbours in the tree are where most shared ones are): float32 input as it is, float64
     input float32 when every coordinate is a float32 number, else float64."""
-    def store(source):
+    def store(taken):
+        source = taken.pop()
         if triangles.dtype == np.float32 or _inexact_in_float32(triangles, source) == 0:
             dtype = np.float32
         else:
@@ -458,11 +537,14 @@ def build_bvh_indexed(vertices: np.ndarray, parts, count: int,
     if vertices.shape[0] >= 2**31:
         raise ValueError(f"{vertices.shape[0]} vertices: slot rows index at most 2**31 - 1")
 
-    def store(source):
+    def store(taken):
+        source = taken.pop()
+        slots = aligned_empty((len(source), WIDE_SLOT), np.int32)
+        slots[:, SLOT_INPUT] = source
+        del source       # freed before the inverse is made: the slots' input column holds it
         input_to_slot = aligned_empty((count,), np.int32)
         input_to_slot.fill(-1)
-        slots = aligned_empty((len(source), WIDE_SLOT), np.int32)
-        _invert(source, input_to_slot, slots)
+        _invert_slots(slots, input_to_slot)
         for row0, positions, indices, base in parts():
             if indices.shape[0]:
                 _scatter_indexed(positions, indices, row0, base, input_to_slot, slots)

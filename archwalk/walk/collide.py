@@ -107,7 +107,7 @@ def box_ray_grid(box: SweepBox, n: int) -> np.ndarray:
 
 class RayCollider:
     """Exact collision by CPU queries on a `RayCaster`-like object (``capsule_contacts``,
-    ``cast_batch`` and ``object_ids``)."""
+    ``cast_batch`` and ``objects_of`` or ``object_ids``)."""
 
     exact = True
     name = "ray"
@@ -118,18 +118,22 @@ class RayCollider:
         self.caster = caster
         # Swinging door leaves (`archwalk.walk.door_caster.DoorCaster`), for the controller.
         self.doors = getattr(caster, "doors", None)
-        ids = getattr(caster, "object_ids", None)
-        # The caster's own (T,) int32 ids, not an int64 copy: 8 bytes a triangle less, and
-        # only the few looked up per query are widened (`_objects`).
-        self.object_ids = None if ids is None else np.asarray(ids)
+        # The caster answers the objects of the few triangles a query finds (`objects_of`,
+        # from its object runs): no per-triangle array is held here or there.  A caster
+        # without runs (the brute-force `SoupCaster`) has its (T,) ``object_ids``.
+        self._objects_of = getattr(caster, "objects_of", None)
+        self._object_ids = (None if self._objects_of is not None
+                            else getattr(caster, "object_ids", None))
         self.sweep_resolution = int(sweep_resolution)
         self.min_normal_y = math.cos(math.radians(max_slope_deg)) - 1e-9
 
     def _objects(self, tri) -> np.ndarray:
         tri = np.asarray(tri, dtype=np.int64)
-        if self.object_ids is None:
+        if self._objects_of is not None:
+            return self._objects_of(tri).reshape(tri.shape)
+        if self._object_ids is None:
             return np.full(tri.shape, -1, dtype=np.int64)
-        found = self.object_ids[np.clip(tri, 0, None)].astype(np.int64)
+        found = np.asarray(self._object_ids)[np.clip(tri, 0, None)].astype(np.int64)
         return np.where(tri >= 0, found, -1)
 
     def contacts(self, a, b, radius):

@@ -59,17 +59,19 @@ class DoorCaster(ObjectIds):
         counts = [len(leaf.triangles) for leaf in doors.leaves]
         self.leaf_offsets = static.triangle_count + np.concatenate(
             [[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-        self._object_ids = np.concatenate(
-            [np.asarray(static.object_ids)]
-            + [np.full(len(leaf.triangles), leaf.object_index, np.int32)
-               for leaf in doors.leaves])     # int32 throughout: no int64 copy of every id
+        self._count = static.triangle_count + int(sum(counts))
+        # the static caster's object runs, then one run per leaf: no per-triangle ids
+        leaf_runs = [(int(start), leaf.object_index)
+                     for start, leaf, n in zip(self.leaf_offsets, doors.leaves, counts) if n]
+        self._set_runs(np.concatenate([static._run_starts, [r[0] for r in leaf_runs]]),
+                       np.concatenate([static._run_objects, [r[1] for r in leaf_runs]]))
         self.skipped_nonfinite = static.skipped_nonfinite
         self.skipped_degenerate = static.skipped_degenerate
 
     # -- bookkeeping ------------------------------------------------------------------------
     @property
     def triangle_count(self) -> int:
-        return int(self._object_ids.shape[0])
+        return self._count
 
     @property
     def hittable_count(self) -> int:

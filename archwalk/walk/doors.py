@@ -138,8 +138,7 @@ def find_leaves(scene, door_words: str = DEFAULT_DOOR_WORDS, soup=None) -> list[
     words = parse_words(door_words)
     door_mats = {i for i, m in enumerate(scene.materials) if is_door_name(m.name, words)}
     named = [is_door_name(obj.name, words) for obj in scene.objects]
-    wanted = [i for i, obj in enumerate(scene.objects)
-              if named[i] or any(p.material in door_mats for p in obj.primitives)]
+    wanted = door_candidates(scene, door_words)
     if not wanted:
         return []
     mat_is_door = np.zeros(max(len(scene.materials), 1), bool)
@@ -164,6 +163,16 @@ def find_leaves(scene, door_words: str = DEFAULT_DOOR_WORDS, soup=None) -> list[
             found = _object_leaves(scene.objects[index].name, index, tris, rows)
             leaves.extend(replace(leaf, rows=leaf.rows + row0) for leaf in found)
     return leaves
+
+
+def door_candidates(scene, door_words: str = DEFAULT_DOOR_WORDS) -> list[int]:
+    """The objects `find_leaves` looks at for ``door_words``, in order: those named as doors
+    and those with a primitive of a door-named material.  Every leaf is part of one of them."""
+    words = parse_words(door_words)
+    door_mats = {i for i, m in enumerate(scene.materials) if is_door_name(m.name, words)}
+    return [i for i, obj in enumerate(scene.objects)
+            if is_door_name(obj.name, words) or any(p.material in door_mats
+                                                    for p in obj.primitives)]
 
 
 def _object_soup(obj) -> tuple[np.ndarray, np.ndarray]:

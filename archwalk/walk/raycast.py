@@ -19,7 +19,7 @@ import numpy as np
 from archwalk.scene import Primitive
 
 from . import _batches, _contacts
-from .bvh import build_bvh, build_bvh_indexed
+from .bvh import _sparse_empty, build_bvh, build_bvh_indexed
 
 _SERIAL_MAX = 64  # batches up to this size skip the thread pool (its start-up costs ~10 us)
 _SORT_MIN = 8192  # batches from this size are traced in a coherent order (see ray_order)
@@ -182,12 +182,17 @@ def _indexed_parts(prims, vertices: np.ndarray, bases: list[int]):
     `archwalk.walk.bvh.build_bvh_indexed` reads them: a big primitive's own indices, small
     consecutive ones joined into one part of at least _PART_MIN triangles, with indices into
     the whole array (so a scene of thousands of small primitives costs a few kernel calls, and
-    the copies are a few of them at a time)."""
+    the copies are a few of them at a time; a big primitive is never copied into a group)."""
     row = 0
     group: list = []
     group_rows = 0
     for (_, p), base in zip(prims, bases):
-        if not group and p.triangle_count >= _PART_MIN:
+        if p.triangle_count >= _PART_MIN:
+            if group:
+                # the open group ends here: a big primitive joined to it would be copied
+                yield row, vertices, _joined(group), 0
+                row += group_rows
+                group, group_rows = [], 0
             yield (row, vertices[base:base + len(p.positions)],
                    np.ascontiguousarray(p.indices, dtype=np.uint32), base)
             row += p.triangle_count
@@ -233,20 +238,61 @@ def _without_rows(prims, rows: np.ndarray) -> list:
 
 
 class ObjectIds:
-    """The object index of each triangle a caster numbers (``_object_ids``, (T,) int32)."""
+    """The object index of each triangle a caster numbers, held as runs of triangles of one
+    object (``_run_starts`` (R,) int64 first triangle of each run, ascending, the first 0;
+    ``_run_objects`` (R,) int32 its object), not one entry per triangle: a scene's runs are its
+    primitives, so a few kB instead of 4 bytes a triangle."""
 
-    _object_ids: np.ndarray
+    _run_starts: np.ndarray
+    _run_objects: np.ndarray
+
+    def _set_runs(self, starts: np.ndarray, objects: np.ndarray) -> None:
+        self._run_starts = np.ascontiguousarray(starts, dtype=np.int64)
+        self._run_objects = np.ascontiguousarray(objects, dtype=np.int32)
 
     def object_index(self, triangle: int) -> int:
-        """Object index of triangle ``triangle``."""
-        return int(self._object_ids[triangle])
+        """Object index of triangle ``triangle`` (0 <= triangle < triangle_count)."""
+        run = int(np.searchsorted(self._run_starts, int(triangle), side="right")) - 1
+        return int(self._run_objects[run])
+
+    def objects_of(self, triangles) -> np.ndarray:
+        """(K,) int64 object index of each of ``triangles`` ((K,) ints); -1 where one is -1
+        (a miss)."""
+        tri = np.asarray(triangles, dtype=np.int64).reshape(-1)
+        run = np.searchsorted(self._run_starts, tri, side="right") - 1
+        found = self._run_objects[np.clip(run, 0, None)].astype(np.int64)
+        return np.where(tri >= 0, found, -1)
 
     @property
     def object_ids(self) -> np.ndarray:
-        """(T,) int32 object index per triangle (read-only view)."""
-        view = self._object_ids.view()
-        view.flags.writeable = False
-        return view
+        """(T,) int32 object index per triangle, made from the runs on each call (read-only;
+        the caster itself holds no per-triangle array: use `objects_of` for a few)."""
+        count = self.triangle_count
+        lengths = np.diff(np.append(self._run_starts, count))
+        ids = np.repeat(self._run_objects, lengths)
+        ids.flags.writeable = False
+        return ids
+
+
+def id_runs(object_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(first triangle of each run, its object) of the (T,) per-triangle ``object_ids``."""
+    ids = np.asarray(object_ids).reshape(-1)
+    if len(ids) == 0:
+        return np.zeros(1, np.int64), np.zeros(1, np.int32)
+    starts = np.flatnonzero(np.concatenate(([True], ids[1:] != ids[:-1])))
+    return starts.astype(np.int64), ids[starts].astype(np.int32)
+
+
+def primitive_runs(prims) -> tuple[np.ndarray, np.ndarray]:
+    """`id_runs` of the triangles of the (object index, primitive) pairs ``prims`` in their
+    order (`scene_triangles`' rows), without the per-triangle array."""
+    counts = np.array([p.triangle_count for _, p in prims], np.int64)
+    objects = np.array([i for i, _ in prims], np.int32)
+    starts = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.int64)
+    keep = counts > 0
+    if not keep.any():
+        return np.zeros(1, np.int64), np.zeros(1, np.int32)
+    return starts[keep], objects[keep]
 
 
 class RayCaster(ObjectIds):
@@ -267,23 +313,26 @@ class RayCaster(ObjectIds):
         tris = _as_triangles(triangles)
         count = int(tris.shape[0])
         if object_ids is None:
-            ids = np.zeros(count, np.int32)
+            runs = (np.zeros(1, np.int64), np.zeros(1, np.int32))
         else:
-            ids = np.ascontiguousarray(np.asarray(object_ids).astype(np.int32, copy=False))
+            ids = np.asarray(object_ids)
             if ids.shape != (count,):
                 raise ValueError(f"object_ids must be ({count},), got shape {ids.shape}")
+            runs = id_runs(ids.astype(np.int32, copy=False))
         built = build_bvh(tris)
         del tris
-        self._adopt(built, count, ids)
+        self._adopt(built, count, runs)
 
-    def _adopt(self, built, count: int, ids: np.ndarray) -> None:
-        """Take the built hierarchy ``built`` over ``count`` input triangles of objects ``ids``."""
+    def _adopt(self, built, count: int, runs) -> None:
+        """Take the built hierarchy ``built`` over ``count`` input triangles whose objects are
+        the runs ``runs`` (`ObjectIds`)."""
         self._count = count
         self.skipped_nonfinite = built.skipped_nonfinite
         self.skipped_degenerate = built.skipped_degenerate
         bvh = built.bvh
         self.bvh = bvh
-        self._object_ids = ids
+        self._set_runs(*runs)
+        self._zero_ids = None        # `_unread_ids`, made on the first `cast`
         self._nb = bvh.nodes
         self._ni = bvh.nodes_i
         self._verts = bvh.vertices
@@ -306,26 +355,30 @@ class RayCaster(ObjectIds):
         prims = [(i, p) for i, p in scene.primitives() if p.triangle_count]
         if leave_out is not None and len(leave_out):
             prims = _without_rows(prims, np.asarray(leave_out, np.int64))
+        runs = primitive_runs(prims)
         if not all(p.positions.dtype == np.float32 for _, p in prims):
-            tris, obj_ids = _soup(prims)
-            return cls(tris, obj_ids)
+            tris, _ = _soup(prims)
+            caster = cls.__new__(cls)
+            caster._adopt(build_bvh(_as_triangles(tris)), int(tris.shape[0]), runs)
+            return caster
         count = sum(p.triangle_count for _, p in prims)
         caster = cls.__new__(cls)
         if count == 0:
-            caster._adopt(build_bvh(np.zeros((0, 3, 3), np.float32)), 0, np.zeros(0, np.int32))
+            caster._adopt(build_bvh(np.zeros((0, 3, 3), np.float32)), 0, runs)
             return caster
         vertices, bases, shared = scene_vertices(prims)
         built = build_bvh_indexed(vertices, lambda: _indexed_parts(prims, vertices, bases),
                                   count, shared)
-        # The object ids after the build, not during it: the build's boxes and binary tree are
-        # the peak of the caster's memory, and these 4 bytes a triangle need not add to it.
-        ids = np.empty(count, np.int32)
-        row = 0
-        for i, p in prims:
-            ids[row:row + p.triangle_count] = i
-            row += p.triangle_count
-        caster._adopt(built, count, ids)
+        caster._adopt(built, count, runs)
         return caster
+
+    def _unread_ids(self) -> np.ndarray:
+        """(T,) int32 zeros on an anonymous mapping of their own, made once: a page is made
+        resident only when written, and nothing writes it, so the cast kernel's per-triangle
+        argument costs no memory (`_sparse_empty`)."""
+        if self._zero_ids is None:
+            self._zero_ids = _sparse_empty((max(self._count, 1),), np.int32)
+        return self._zero_ids
 
     # ------------------------------------------------------------------ bookkeeping
     @property
@@ -342,14 +395,19 @@ class RayCaster(ObjectIds):
     def cast(self, origin, direction, t_max: float = np.inf) -> Hit | None:
         """Nearest hit of the ray origin + t * unit(direction), 0 <= t <= t_max (metres), or
         None.  A zero or non-finite direction or origin never hits."""
+        o = _as_point(origin, "origin")
+        d = _as_point(direction, "direction")
         out = np.empty(9)
-        _batches.cast_one(self._nb, self._ni, self._verts, self._slots, self._object_ids,
-                          self._depth, _as_point(origin, "origin"),
-                          _as_point(direction, "direction"), float(t_max), out)
+        # cast_one's object column reads a per-triangle id array, which the caster no longer
+        # holds: it reads zeros from a mapping never written (no memory), and the object
+        # comes from the runs.
+        _batches.cast_one(self._nb, self._ni, self._verts, self._slots, self._unread_ids(),
+                          self._depth, o, d, float(t_max), out)
         if out[1] < 0.0:
             return None
+        tri = int(out[1])
         # Views of the fresh output buffer: no copies needed.
-        return Hit(float(out[0]), out[5:8], int(out[1]), int(out[8]), out[2:5])
+        return Hit(float(out[0]), out[5:8], tri, self.object_index(tri), out[2:5])
 
     def _t_max_array(self, t_max, n: int):
         """(per-ray limits (N,) or empty, scalar limit used when the array is empty)."""
