@@ -108,6 +108,18 @@ def _surface_points(camera, depth):
     return view @ view_to_world.T + np.asarray(camera.position_m, np.float64)
 
 
+def _rendered_surface(ctx, scene, grid):
+    """Render ``grid`` from `_camera`; (outputs, surface mask, the pixels' (H, W, 3) points,
+    flat indices of the surface pixels, their points and normals; scene frame)."""
+    cam = _camera()
+    out = _render(ctx, scene, grid, cam)
+    surface = out["id"] > 0
+    points = _surface_points(cam, out["depth"].astype(np.float64))
+    sel = np.flatnonzero(surface.ravel())
+    return (out, surface, points, sel, points.reshape(-1, 3)[sel],
+            out["normal"].astype(np.float64).reshape(-1, 3)[sel])
+
+
 def test_baked_light_matches_numpy_sample_at_the_pixels(ctx, room):
     scene, grid = room
     cam = _camera()
@@ -171,13 +183,7 @@ def test_the_visibility_field_weighs_the_probes_on_the_gpu_as_numpy(ctx, room):
     cells, bricks = _smooth_visibility_field(grid)
     assert (cells < 0).sum() > 20 and (cells >= 0).sum() > 20
     field = dataclasses.replace(grid, vis_cells=cells, vis_bricks=bricks)
-    cam = _camera()
-    out = _render(ctx, scene, field, cam)
-    surface = out["id"] > 0
-    normals = out["normal"].astype(np.float64)
-    points = _surface_points(cam, out["depth"].astype(np.float64))
-    sel = np.flatnonzero(surface.ravel())
-    n_flat, p_flat = normals.reshape(-1, 3)[sel], points.reshape(-1, 3)[sel]
+    out, surface, _, sel, p_flat, n_flat = _rendered_surface(ctx, scene, field)
     baked = sample(field, p_flat, n_flat)
     without = sample(dataclasses.replace(grid, vis_cells=None, vis_bricks=None), p_flat, n_flat)
     # the field changes the light by more than the tolerance on many pixels
@@ -210,14 +216,7 @@ def test_outside_and_at_the_margin_of_the_grid_the_gpu_blends_to_the_ambient_as_
     light = SunSky.from_sun(sun_direction(SUN_AZ_DEG, SUN_EL_DEG))
     grid = bake(LightScene.from_scene(scene), light, BakeSettings(rays_per_probe=32, bounces=2),
                 bounds=((0, 0, 0), (1.5, 3, 4))).grid
-    cam = _camera()
-    out = _render(ctx, scene, grid, cam)
-    surface = out["id"] > 0
-    normals = out["normal"].astype(np.float64)
-    points = _surface_points(cam, out["depth"].astype(np.float64))
-    sel = np.flatnonzero(surface.ravel())
-    n_flat = normals.reshape(-1, 3)[sel]
-    p_flat = points.reshape(-1, 3)[sel]
+    out, surface, points, sel, p_flat, n_flat = _rendered_surface(ctx, scene, grid)
     share = cage(grid, p_flat, n_flat)[2]
     assert (share == 0).sum() > 1000 and ((share > 0.05) & (share < 0.95)).sum() > 100
     assert (share == 1).sum() > 100
