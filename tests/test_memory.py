@@ -423,3 +423,35 @@ def test_the_viewer_drops_the_normals_after_its_first_frame_but_the_doors(
         while not v.walkable:
             assert v.step()
         assert len(v.controller.doors) == 1       # the leaf, found after the drop
+
+
+def test_a_scene_whose_normals_were_dropped_uploads_again_with_the_loaders_normals(ctx):
+    """A second upload of a scene after `release_uploaded_normals` (another renderer of the
+    same scene) gets each vertex's angle-weighted normal over its own triangles: for a box
+    split at its hard edges, as the loader splits it, exactly the faces' normals, so the
+    vertex buffer is byte-equal to the first upload's."""
+    from archwalk.render.moving_parts import release_uploaded_normals
+    from archwalk.render.renderer import Renderer
+    from archwalk.scene import Material, Primitive, Scene, SceneObject
+    from archwalk.walk.shapes import box_triangles
+
+    tris = box_triangles((0.0, 0.0, 0.0), (2.0, 1.0, 3.0)).astype(np.float32)   # (12, 3, 3)
+    positions = tris.reshape(-1, 3)
+    indices = np.arange(len(positions), dtype=np.uint32).reshape(-1, 3)
+    e1, e2 = tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
+    face = np.cross(e1, e2)
+    face /= np.linalg.norm(face, axis=1, keepdims=True)
+    normals = np.repeat(face, 3, axis=0).astype(np.float32)
+    scene = Scene(objects=[SceneObject("Box", [Primitive(positions, normals, None, indices, 0)])],
+                  materials=[Material("white")])
+    bytes_of = []
+    for _ in range(2):
+        renderer = Renderer(ctx)
+        try:
+            renderer.set_scene(scene)
+            bytes_of.append(_vertex_bytes(renderer.gpu_scene))
+            release_uploaded_normals(renderer.gpu_scene, [])
+        finally:
+            renderer.release()
+    assert scene.objects[0].primitives[0].normals is None
+    assert bytes_of[0] == bytes_of[1]

@@ -272,7 +272,7 @@ class GpuScene:
             self.draws.append(DrawItem(obj_index, material, first, count, prim.triangle_count,
                                        None, None, base))
             boxed.append((self.draws[-1], prim))
-            placed.append(_Placed(prim.positions, prim.normals, prim.uvs if has_uv else None,
+            placed.append(_Placed(prim.positions, _normals_of(prim), prim.uvs if has_uv else None,
                                   prim.indices, base, first, len(self.draws) - 1))
             if member is not None:
                 grouped.setdefault(member[0], {})[0] = self.draws[-1]
@@ -395,7 +395,7 @@ class GpuScene:
             self.uv_vbo = self._grown(self.uv_vbo, n_vert * BYTES_PER_UV)
         for i in added:
             prim, item = prims[i], self.draws[i]
-            self._write_vertices(prim, vertex0, prim.positions, prim.normals, with_uvs=True)
+            self._write_vertices(prim, vertex0, prim.positions, _normals_of(prim), with_uvs=True)
             self.indices.write_segment(i, prim.indices.reshape(-1, 3), vertex0, first,
                                        _UPLOAD_ROWS)
             item.first, item.base_vertex = first, vertex0
@@ -516,6 +516,18 @@ class GpuScene:
             self.indices.release()
         self.vbo = self.uv_vbo = self.indices = None
         self.draws = []
+
+
+def _normals_of(prim) -> np.ndarray:
+    """``prim``'s vertex normals (scene frame), or, where a viewer dropped them after an
+    earlier upload (`archwalk.render.moving_parts.release_uploaded_normals`), its
+    angle-weighted smooth normals over its own vertices (the loader split them at hard edges
+    already, so these are the loader's on such edges)."""
+    if prim.normals is not None:
+        return prim.normals
+    from archwalk.loaders.normals import smooth_vertex_normals   # (rare: kept off start-up)
+
+    return smooth_vertex_normals(prim.positions, prim.indices)
 
 
 def _indexed_primitives(scene: Scene):
