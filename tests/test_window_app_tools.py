@@ -240,3 +240,38 @@ def test_walk_section_starts_at_the_front_door(xvfb_display, monkeypatch, repo_r
         v.push("teleport_spawn")
         steps(v)
         assert np.allclose(v.controller.eye_m, [0.0, 1.7, 7.5], atol=1e-3)
+
+
+@pytest.mark.parametrize("section", ["sun", "view", "bounce-light", "walk", "stats"])
+def test_no_two_panel_widgets_share_an_imgui_id(section, xvfb_display, monkeypatch, repo_root,
+                                                tmp_path):
+    # ImGui finds an id conflict only for the item under the mouse (and then draws its
+    # "Programmer error" box over the panel): hover every row of the open section.
+    from imgui_bundle import imgui
+
+    from archwalk.app.viewer import RunOptions, Viewer
+    from archwalk.loaders import load_scene
+    from archwalk.loaders.options import LoadOptions
+    from archwalk.settings import Settings
+
+    monkeypatch.setenv("DISPLAY", xvfb_display)
+    monkeypatch.setenv("ARCHWALK_CONFIG_DIR", str(tmp_path / "config"))
+    scene = load_scene(repo_root / "assets" / "house.glb", LoadOptions(use_cache=False))
+    settings = Settings()
+    settings.viewer.width, settings.viewer.height, settings.viewer.vsync = 640, 880, False
+    settings.render.gi = "off"
+    run = RunOptions(gamepad=False, panel_visible=True, panel_sections=frozenset([section]))
+    conflicts = []
+    hovered = set()
+    with Viewer(scene, settings, run, title_name="house.glb") as v:
+        steps(v, 3)
+        for y in range(20, 870, 6):
+            for x in (40.0, 200.0):
+                v.router.on_cursor_pos(x, float(y))
+                steps(v, 1)
+                context = imgui.get_current_context()
+                hovered.add(context.hovered_id_previous_frame)
+                if context.debug_draw_id_conflicts_count > 1:
+                    conflicts.append((x, y, context.debug_draw_id_conflicts_count))
+    assert len(hovered) > 6             # the mouse did pass over the sections' widgets
+    assert conflicts == []

@@ -278,7 +278,16 @@ class Panel:
 
     def _render_field(self, imgui, name: str, value, spec) -> None:
         """One render option's widget, by its declaration: a drop-down for choices, a
-        checkbox for a switch, a slider over the declared range for a number."""
+        checkbox for a switch, a slider over the declared range for a number.  Its ImGui id is
+        the option's name, so that a label equal to its section's ("Bounce light") is no
+        conflict."""
+        imgui.push_id(name)
+        try:
+            self._render_widget(imgui, name, value, spec)
+        finally:
+            imgui.pop_id()
+
+    def _render_widget(self, imgui, name: str, value, spec) -> None:
         if spec.choices is not None:
             options = list(spec.choices)
             index = options.index(value) if value in options else -1
