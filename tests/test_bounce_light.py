@@ -341,6 +341,12 @@ class _SectionImgui:
     def ImVec2(self, *args):
         return args
 
+    def push_id(self, name):
+        pass
+
+    def pop_id(self):
+        pass
+
 
 def test_a_model_too_big_is_not_baked_unasked_the_panel_says_why_and_bakes_it_anyway(
         room, monkeypatch):
