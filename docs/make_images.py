@@ -92,6 +92,17 @@ def _id_view(ids: np.ndarray) -> np.ndarray:
     return rgb
 
 
+def _irradiance_view(path: Path) -> np.ndarray:
+    """The three float32 pages of an irradiance TIFF as 8-bit sRGB, E / (1 + E) so that the
+    sunlit ground (well above 1) and the shaded interior (well below) both stay readable."""
+    from PIL import Image, ImageSequence
+
+    with Image.open(path) as im:
+        rgb = np.stack([np.asarray(page, np.float64) for page in ImageSequence.Iterator(im)], -1)
+    mapped = np.clip(rgb / (1.0 + rgb), 0.0, 1.0) ** (1.0 / 2.2)
+    return (255.0 * mapped + 0.5).astype(np.uint8)
+
+
 def make_aovs(size: str) -> list[str]:
     from PIL import Image
 
@@ -101,11 +112,17 @@ def make_aovs(size: str) -> list[str]:
     made = []
     with tempfile.TemporaryDirectory() as tmp:
         for aov in AOV_CHOICES:
-            out = Path(tmp) / f"{aov}.png"
+            # irradiance is float32 only, and shown baked (--gi) rather than the hemisphere's
+            out = Path(tmp) / (f"{aov}.tif" if aov == "irradiance" else f"{aov}.png")
             cmd = [sys.executable, "-m", "archwalk", "render", str(HOUSE), "-o", str(out),
                    "--size", size, "--eye", _vec(eye), "--target", _vec(target), "--aov", aov]
+            if aov == "irradiance":
+                cmd.append("--gi")
             subprocess.run(cmd, check=True, env=_env(), capture_output=True)
-            data = np.asarray(Image.open(out))
+            if aov == "irradiance":
+                data = _irradiance_view(out)
+            else:
+                data = np.asarray(Image.open(out))
             if aov == "depth":
                 data = _depth_view(data)
             elif aov == "id":
