@@ -354,11 +354,13 @@ class BounceLight:
 
     def _collect(self):
         """The finished bake's (changed, grid), or None while none has finished."""
-        from archwalk.gi.cache import read_grid
-
         bake = self._bake
         if bake is None or not bake.done:
             return None
+        # imported once a bake has finished, not on the first poll: the GI modules import numba
+        # (0.5 s on the window's thread before the first frame, which needs no kernel)
+        from archwalk.gi.cache import read_grid
+
         self._bake = None
         if bake.reusable and self._spare is None:
             self._spare = bake.worker    # it waits for the next job: no new process to load
