@@ -330,6 +330,124 @@ def test_the_frontier_is_built_in_rounds_that_give_back_their_boxes(monkeypatch)
     np.testing.assert_array_equal(rounds.slots, single.slots)
 
 
+def _random_soup(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform(0.0, 50.0, size=(n, 1, 3))
+    return (centres + rng.normal(scale=0.2, size=(n, 3, 3))).astype(np.float32)
+
+
+def _zero_pages(array: np.ndarray, first_row: int, stop_row: int) -> bool:
+    """Whether every whole page of array[first_row:stop_row] (on a page-aligned mapping) reads
+    as zeros."""
+    import mmap
+
+    raw = array.reshape(-1).view(np.uint8)
+    row_bytes = array.nbytes // len(array)
+    start = -(-first_row * row_bytes // mmap.PAGESIZE) * mmap.PAGESIZE
+    stop = stop_row * row_bytes // mmap.PAGESIZE * mmap.PAGESIZE
+    return stop <= start or not raw[start:stop].any()
+
+
+def test_the_binary_tree_is_given_back_region_by_region_during_the_collapse(monkeypatch):
+    """The parallel build's subtrees, each in a slot region of its own, are given back once the
+    collapse has read the last node of theirs, while it goes on with the others: every region
+    of both tree arrays once, most of them before the collapse's last step, their whole pages
+    reading as zeros afterwards.  The wide nodes are bit for bit those of a collapse that gives
+    nothing back, so no node is read after its region went."""
+    import archwalk.walk._bvh4 as bvh4
+    import archwalk.walk.bvh as bvh
+
+    tris = _random_soup(bvh._PARALLEL_MIN * 2, 11)
+    events, trees = [], []
+    step, binary_tree, release = bvh4.collapse, bvh._binary_tree, bvh._release_range
+
+    def counted_step(*args):
+        events.append("step")
+        return step(*args)
+
+    def kept_tree(boxes):
+        built = binary_tree(boxes)
+        trees.append(built)
+        return built
+
+    def recorded(array, first, stop):
+        for name, tree_array in zip("nb ni".split(), trees[-1][:2] if trees else ()):
+            if array is tree_array:
+                events.append((name, first, stop))
+        release(array, first, stop)
+
+    monkeypatch.setattr(bvh4, "collapse", counted_step)
+    monkeypatch.setattr(bvh, "_binary_tree", kept_tree)
+    monkeypatch.setattr(bvh, "_release_range", recorded)
+    released = bvh.build_bvh(tris).bvh
+    nb, ni, _, _, _, regions = trees[-1]
+    first, used, reserved = regions
+    assert len(first) >= 8 and np.all(np.diff(first) > 0) and np.all(used <= reserved)
+    expected = sorted(zip(first.tolist(), (first + reserved).tolist()))
+    for name, array in (("nb", nb), ("ni", ni)):
+        got = [(a, b) for e, a, b in (x for x in events if x != "step") if e == name]
+        assert sorted(got) == expected
+        assert all(_zero_pages(array, a, b) for a, b in got)
+    last_step = len(events) - 1 - events[::-1].index("step")
+    assert events.count("step") >= 4
+    assert sum(1 for x in events[:last_step] if x != "step" and x[0] == "nb") > len(first) // 2
+    monkeypatch.setattr(bvh, "_release_range", lambda array, first, stop: None)
+    kept = bvh.build_bvh(tris).bvh
+    np.testing.assert_array_equal(released.nodes.view(np.uint32), kept.nodes.view(np.uint32))
+    np.testing.assert_array_equal(released.slots, kept.slots)
+    assert released.depth == kept.depth
+
+
+def test_the_indexed_slot_rows_are_made_while_the_build_order_is_given_back(monkeypatch):
+    """An indexed build moves the slots' input rows into the slot rows a step at a time, giving
+    the build order's pages back behind it, and scatters the vertex rows through inverses of a
+    few input-row ranges, each made once and in order: no whole inverse of the input rows.  The
+    slot rows are the input triangles' corners, as `scene_triangles` gives them."""
+    import archwalk.walk.bvh as bvh
+    from archwalk.scene import Material, Primitive, Scene, SceneObject
+    from archwalk.walk.raycast import scene_triangles
+
+    # 4 bytes a triangle of build order: over 1 MiB, so on a mapping of its own
+    soup = _random_soup((1 << 18) + 5000, 12).reshape(-1, 3)
+    split = 3 * 100_000                                 # two primitives, one over a range end
+    prims = [Primitive(rows, np.zeros_like(rows), None,
+                       np.arange(len(rows), dtype=np.uint32).reshape(-1, 3), 0)
+             for rows in (soup[:split], soup[split:])]
+    scene = Scene([SceneObject("s", prims)], [Material("m")])
+    moved, inverted = [], []
+    release, invert = bvh._release_range, bvh._invert_rows
+
+    def recorded(array, first, stop):
+        if array.dtype == np.int32 and array.ndim == 1:
+            moved.append((first, stop, array))
+        release(array, first, stop)
+
+    def recorded_invert(slots, first_row, inverse, masks, bits):
+        inverted.append((first_row, len(inverse)))
+        invert(slots, first_row, inverse, masks, bits)
+
+    monkeypatch.setattr(bvh, "_MOVE_ROWS", 4096)
+    monkeypatch.setattr(bvh, "_release_range", recorded)
+    monkeypatch.setattr(bvh, "_invert_rows", recorded_invert)
+    caster = RayCaster.from_scene(scene)
+    count = scene.triangle_count
+    assert bvh._mapped(moved[0][2])
+    assert [(a, b) for a, b, _ in moved] == [(a, min(a + 4096, count))
+                                             for a in range(0, count, 4096)]
+    assert all(_zero_pages(array, a, b) for a, b, array in moved)
+    step = -(-count // bvh._INVERSE_STEPS)
+    starts = [a for a, _ in inverted]
+    assert all(size == step for _, size in inverted)       # 1/_INVERSE_STEPS of the rows
+    # in row order, each range once, from row 0 to the last, no row left out: a range starts
+    # where the second primitive does, as the first one's last range ends in its middle
+    assert starts[0] == 0 and starts[-1] + step >= count and 100_000 in starts
+    assert all(a < b <= a + step for a, b in zip(starts, starts[1:]))
+    assert len(inverted) <= bvh._INVERSE_STEPS + len(prims)
+    tris, _ = scene_triangles(scene)
+    np.testing.assert_array_equal(caster.bvh.triangles, tris[caster.bvh.slot_to_input])
+    np.testing.assert_array_equal(np.sort(caster.bvh.slot_to_input), np.arange(count))
+
+
 def _vertex_bytes(gpu_scene) -> bytes:
     gpu_scene.finish_upload()
     return gpu_scene.vbo.read()

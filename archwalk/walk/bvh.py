@@ -300,15 +300,40 @@ class BuiltBVH:
     skipped_degenerate: int
 
 
-_INVERT_ROWS = 1 << 20     # slots per step of `_invert_slots` (its index temporaries: 4 MiB)
+_INVERSE_STEPS = 8         # input rows of an indexed build per inverse: 1/_INVERSE_STEPS of them
+_MASK_SLOTS = 64           # slots per bit mask of the input-row ranges they hold (`_range_masks`)
 
 
-def _invert_slots(slots: np.ndarray, input_to_slot: np.ndarray) -> None:
-    """input_to_slot[slots[j, SLOT_INPUT]] = j for every slot j (the other entries are left as
-    they are), a chunk of slots at a time."""
-    for start in range(0, len(slots), _INVERT_ROWS):
-        stop = min(len(slots), start + _INVERT_ROWS)
-        input_to_slot[slots[start:stop, SLOT_INPUT]] = np.arange(start, stop, dtype=np.int32)
+@njit(cache=True, error_model="numpy")
+def _range_masks(slots, step, masks):
+    """masks[b] = bit r // step set for every input row r (``slots[j, SLOT_INPUT]``) of the
+    slots j of block b (_MASK_SLOTS slots each): which of the row ranges of ``step`` rows the
+    block holds."""
+    n = slots.shape[0]
+    for b in range(masks.shape[0]):
+        m = 0
+        for j in range(b * _MASK_SLOTS, min(n, (b + 1) * _MASK_SLOTS)):
+            m |= 1 << (slots[j, SLOT_INPUT] // step)
+        masks[b] = m
+
+
+@njit(cache=True, error_model="numpy")
+def _invert_rows(slots, first_row, inverse, masks, bits):
+    """inverse[r - first_row] = j for every slot j whose input row r (``slots[j, SLOT_INPUT]``)
+    is one of the rows first_row .. first_row + len(inverse); -1 for the others.  Only the
+    blocks of slots whose ``masks`` entry shares a bit with ``bits`` (`_range_masks`) are read:
+    neighbours in the tree mostly come from a few primitives, so a block holds one range or
+    two.  One thread: a parallel loop's start costs more than this pass where cores are busy."""
+    m = inverse.shape[0]
+    n = slots.shape[0]
+    for r in range(m):
+        inverse[r] = -1
+    for b in range(masks.shape[0]):
+        if masks[b] & bits:
+            for j in range(b * _MASK_SLOTS, min(n, (b + 1) * _MASK_SLOTS)):
+                r = np.int64(slots[j, SLOT_INPUT]) - first_row
+                if 0 <= r < m:
+                    inverse[r] = j
 
 
 def _usable(boxes: np.ndarray, status: np.ndarray):
@@ -394,10 +419,17 @@ def _release_rows(array: np.ndarray, rows: int) -> None:
     """Give the whole pages of ``array[:rows]`` (C-contiguous, on a mapping of its own, see
     `aligned_empty`) back to the system: they read as zeros afterwards.  Nothing is done for
     an array on the heap, or where madvise is unavailable."""
-    if _MADVISE is None or not _mapped(array) or rows <= 0:
+    _release_range(array, 0, rows)
+
+
+def _release_range(array: np.ndarray, first_row: int, stop_row: int) -> None:
+    """Give the whole pages of ``array[first_row:stop_row]`` back to the system, as
+    `_release_rows` does for the rows before ``stop_row``."""
+    if _MADVISE is None or not _mapped(array) or stop_row <= first_row:
         return
-    start = array.ctypes.data
-    stop = start + rows * (array.nbytes // max(len(array), 1))
+    row_bytes = array.nbytes // max(len(array), 1)
+    start = array.ctypes.data + first_row * row_bytes
+    stop = array.ctypes.data + stop_row * row_bytes
     first = -(-start // mmap.PAGESIZE) * mmap.PAGESIZE
     last = stop // mmap.PAGESIZE * mmap.PAGESIZE
     if last > first:
@@ -432,11 +464,17 @@ _MADV_DONTNEED = 4         # Linux: private anonymous pages are dropped, zeros o
 def _binary_tree(boxes: np.ndarray):
     """The binary tree over ``boxes`` (P, 6) (reordered in place): (node boxes (M, 6) float32,
     node links (M, 2) int32 as `archwalk.walk._bvh4.collapse` reads them, the boxes' original
-    positions in their new order (P,) int32, depth, inner node count).  Slots no subtree used
-    are left untouched (never written, so the pages behind them are never made resident) and
-    unreachable."""
+    positions in their new order (P,) int32, depth, inner node count, regions).  Slots no
+    subtree used are left untouched (never written, so the pages behind them are never made
+    resident) and unreachable.  ``regions``: None for a tree built on one thread, else the
+    slot regions the deferred subtrees were built in, in slot order: (first slot (R,), nodes
+    used (R,), slots reserved (R,)) int64."""
     n = int(boxes.shape[0])
-    idx = np.arange(n, dtype=np.int32)
+    # on a mapping of its own, so that `_move_into_column` can give it back as it copies it
+    idx = aligned_empty((n,), np.int32)
+    for start in range(0, n, _MOVE_ROWS):
+        stop = min(n, start + _MOVE_ROWS)
+        idx[start:stop] = np.arange(start, stop, dtype=np.int32)
     tmp = np.empty(12, np.float32)
     range_bounds(boxes, 0, n, tmp)
     parallel = n >= _PARALLEL_MIN and numba.get_num_threads() > 1
@@ -458,6 +496,7 @@ def _binary_tree(boxes: np.ndarray):
     top_used, depth, n_front = build_subtree(boxes, idx, 0, 0, n, 0, tmp[6:12].copy(), nb, ni,
                                              1, slot_limit, defer_below, frontier, frontier_cb)
     inner = (int(top_used) - 1) // 2          # each split takes a pair of slots
+    regions = None
     if parallel and n_front > 0:
         used = np.zeros(n_front, np.int64)
         depths = np.zeros(n_front, np.int64)
@@ -465,9 +504,31 @@ def _binary_tree(boxes: np.ndarray):
                                    frontier_cb[:n_front], used, depths)
         depth = max(depth, int(depths.max()))
         inner += int(used.sum()) // 2
+        order = np.argsort(frontier[:n_front, 1], kind="stable")
+        starts = frontier[order, 1]
+        regions = (_TOP_SLOTS + 2 * starts, used[order], 2 * (frontier[order, 2] - starts))
     # Each subtree's links are absolute slot numbers, so the collapse reads the regions where
     # they were built: no packing copy.
-    return nb, ni, idx, int(depth), inner
+    return nb, ni, idx, int(depth), inner, regions
+
+
+def _released_regions(nb: np.ndarray, ni: np.ndarray, regions) -> tuple:
+    """`collapse_tree`'s (regions, release) for the binary tree (nb, ni) built in ``regions``
+    (`_binary_tree`): a region's nodes are given back to the system (`_release_range`) once
+    the collapse has read them all, so that the binary tree shrinks while the wide nodes grow
+    instead of both being whole at the collapse's end.  (None, None) for a tree of one
+    region."""
+    if regions is None:
+        return None, None
+    first, used, reserved = regions
+
+    def release(region: int) -> None:
+        start = int(first[region])
+        stop = start + int(reserved[region])
+        _release_range(nb, start, stop)
+        _release_range(ni, start, stop)
+
+    return (first, used), release
 
 
 def _built(prepared, store) -> BuiltBVH:
@@ -482,7 +543,7 @@ def _built(prepared, store) -> BuiltBVH:
         empty = BVH(np.zeros((0, WIDE_COLUMNS), np.float32), np.zeros((0, 3), np.float32),
                     np.zeros((0, WIDE_SLOT), np.int32), 0)
         return BuiltBVH(empty, nonfinite, degenerate)
-    nb, ni, idx, depth, inner = _binary_tree(boxes)
+    nb, ni, idx, depth, inner, regions = _binary_tree(boxes)
     del boxes
     if keep is not None:
         # the input rows of the slots, in place of the boxes' positions among the usable
@@ -490,7 +551,7 @@ def _built(prepared, store) -> BuiltBVH:
         # collapse
         np.take(keep, idx, out=idx)
         del keep
-    nodes, wide_depth = collapse_tree(nb, ni, depth, inner)
+    nodes, wide_depth = collapse_tree(nb, ni, depth, inner, *_released_regions(nb, ni, regions))
     del nb, ni
     # `store` takes the only reference to the slots' input rows (``source.pop()``), so that it
     # can free them once it has copied them into the slot rows
@@ -524,6 +585,45 @@ def build_bvh(triangles: np.ndarray) -> BuiltBVH:
     return _built(lambda: _prepared_boxes(triangles), store)
 
 
+_MOVE_ROWS = 1 << 20       # rows per step of `_move_into_column` (and of the build's first order)
+
+
+def _move_into_column(source: np.ndarray, table: np.ndarray, column: int) -> None:
+    """table[:, column] = source (P,), a step of rows at a time, each step's rows of ``source``
+    given back to the system behind it (`_release_range`, for a mapped ``source``): the table
+    grows while the source shrinks, instead of both being whole at once."""
+    for start in range(0, len(source), _MOVE_ROWS):
+        stop = min(len(source), start + _MOVE_ROWS)
+        table[start:stop, column] = source[start:stop]
+        _release_range(source, start, stop)
+
+
+def _scatter_parts(parts, count: int, slots: np.ndarray) -> None:
+    """The vertex rows of the slot rows ``slots`` (whose input column is filled) from the
+    indexed triangles of ``parts`` (`build_bvh_indexed`'s, rows 0 .. count in order), through
+    inverses of 1/_INVERSE_STEPS of the input rows at a time (`_invert_rows`), so the slots
+    never coexist with a whole inverse of 4 bytes a row.  A range starts where a part does
+    that the one inverted last does not hold, so only a part longer than a range is scattered
+    in pieces (each piece a parallel kernel call)."""
+    step = max(1, -(-count // _INVERSE_STEPS))
+    cells = -(-count // step)
+    inverse = aligned_empty((step,), np.int32)
+    masks = np.empty(-(-len(slots) // _MASK_SLOTS), np.uint8)
+    _range_masks(slots, step, masks)
+    first = -step                 # ``inverse`` holds rows first .. first + step
+    for row0, positions, indices, base in parts:
+        lo, rows = 0, indices.shape[0]
+        while lo < rows:
+            if not first <= row0 + lo < first + step or (
+                    row0 + rows > first + step and row0 + lo != first):
+                first = row0 + lo
+                bits = (1 << (first // step)) | (1 << min(cells - 1, (first + step - 1) // step))
+                _invert_rows(slots, first, inverse, masks, np.uint8(bits))
+            hi = min(rows, first + step - row0)
+            _scatter_indexed(positions, indices[lo:hi], row0 + lo - first, base, inverse, slots)
+            lo = hi
+
+
 def build_bvh_indexed(vertices: np.ndarray, parts, count: int,
                       shares_vertices: bool = False) -> BuiltBVH:
     """`build_bvh` over ``count`` indexed triangles without their soup, their corners rows of
@@ -540,14 +640,9 @@ def build_bvh_indexed(vertices: np.ndarray, parts, count: int,
     def store(taken):
         source = taken.pop()
         slots = aligned_empty((len(source), WIDE_SLOT), np.int32)
-        slots[:, SLOT_INPUT] = source
-        del source       # freed before the inverse is made: the slots' input column holds it
-        input_to_slot = aligned_empty((count,), np.int32)
-        input_to_slot.fill(-1)
-        _invert_slots(slots, input_to_slot)
-        for row0, positions, indices, base in parts():
-            if indices.shape[0]:
-                _scatter_indexed(positions, indices, row0, base, input_to_slot, slots)
+        _move_into_column(source, slots, SLOT_INPUT)
+        del source
+        _scatter_parts(parts(), count, slots)
         return vertices, slots, shares_vertices
 
     return _built(lambda: _indexed_boxes(parts, count), store)
