@@ -6,7 +6,8 @@ in a per-pixel shader can pay (docs/algorithms.md, "What did not pay on llvmpipe
 
 1. Branches: a full-screen pass whose fragment shader does 16 textureGather calls, plain and
    inside an ``if`` that is a uniform false, false on every pixel, true on every other 32-pixel
-   column (whole 4 x 4 blocks agree) or always true; and the pass without the gathers.  On a
+   column (whole 4 x 4 blocks agree) or always true, and inside a loop of 0 trips (a uniform
+   bound, and a bound that is 0 on every pixel); and the pass without the gathers.  On a
    driver that skips a branch no pixel of a block takes, the false ones cost about the empty
    pass; on llvmpipe (Mesa 22.3) every variant costs the same as the plain one.
 2. Tiles: a shader of two gathers and some arithmetic drawn as one full-screen triangle, and as
@@ -77,6 +78,9 @@ BRANCHES = {
     "if (false everywhere)": "if (px.x < 0) { %s }" % SIXTEEN_GATHERS,
     "if (half the blocks)": "if (((px.x >> 5) & 1) == 0) { %s }" % SIXTEEN_GATHERS,
     "if (always true)": "if (px.x >= 0) { %s }" % SIXTEEN_GATHERS,
+    "loop of 0 trips (uniform)": "for (int j = 0; j < u_zero; ++j) { %s }" % SIXTEEN_GATHERS,
+    "loop of 0 trips (every pixel)":
+        "for (int j = 0; j < (px.x < 0 ? 1 : 0); ++j) { %s }" % SIXTEEN_GATHERS,
 }
 
 
