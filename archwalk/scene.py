@@ -269,6 +269,14 @@ class Scene:
         lo, hi = memo[key]
         return lo.copy(), hi.copy()
 
+    def keep_primitive_bounds(self, prim: "Primitive", lo, hi) -> None:
+        """Take ``lo``, ``hi`` (float64 (3,), scene frame) as `primitive_bounds` of ``prim``
+        without a pass over its vertices: a reader that has them already (the scene cache
+        stores them) hands them over, and they are kept on the same terms."""
+        memo = self.__dict__.setdefault("_primitive_bounds_memo", {})
+        memo[(id(prim.positions), prim.positions.shape)] = (
+            np.array(lo, np.float64).reshape(3), np.array(hi, np.float64).reshape(3))
+
     def _compute_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         lo = np.full(3, np.inf)
         hi = np.full(3, -np.inf)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import archwalk.loaders as loaders
+from archwalk import scene as scene_module
 from archwalk.loaders import cache
 from archwalk.loaders.normalize import normalize
 from archwalk.loaders.options import LoadOptions
@@ -90,6 +91,27 @@ def test_round_trip_is_bit_identical(tmp_path, monkeypatch):
     assert_same_scene(scene, back)
     # One decoded texture shared by two materials stays shared.
     assert back.materials[0].base_color_texture is back.materials[1].base_color_texture
+
+
+def test_a_cached_scene_has_its_primitives_bounds_without_a_pass_over_their_vertices(
+        tmp_path, monkeypatch):
+    monkeypatch.setenv("ARCHWALK_CACHE_DIR", str(tmp_path))
+    cache.store("kb", textured_scene(), [])
+    back = cache.load("kb")
+    prims = [p for _, p in back.primitives()]
+    expected = [(p.positions.astype(np.float64).min(axis=0),
+                 p.positions.astype(np.float64).max(axis=0)) for p in prims]
+
+    def a_pass(*args, **kwargs):
+        raise AssertionError("a pass over a primitive's vertices")
+
+    monkeypatch.setattr(scene_module, "point_bounds", a_pass)
+    for prim, (lo, hi) in zip(prims, expected):
+        got_lo, got_hi = back.primitive_bounds(prim)
+        assert np.array_equal(got_lo, lo) and np.array_equal(got_hi, hi)
+    lo, hi = back.bounds_scene()
+    assert np.array_equal(lo, np.min([e[0] for e in expected], axis=0))
+    assert np.array_equal(hi, np.max([e[1] for e in expected], axis=0))
 
 
 def test_missing_entry_is_none(tmp_path, monkeypatch):

@@ -12,7 +12,9 @@ changes the result (all but ``use_cache``).  The entry also records each depende
 .bin, texture files — and is dropped when any of them changed, appeared or vanished.
 
 Format: one uncompressed ``<key>.npz`` (``np.savez``; loaded with ``allow_pickle=False``) holding
-the primitives' arrays concatenated (positions, normals, uvs, indices), the textures' pixels
+the primitives' arrays concatenated (positions, normals, uvs, indices) and each primitive's
+bounds (handed to `Scene.keep_primitive_bounds`, so that the first frame of a cached model
+needs no pass over its vertices for its boxes), the textures' pixels
 concatenated, the objects' world transforms, the origin, the rooms' triangles concatenated,
 and a JSON ``meta`` document (as a uint8 array) with names, materials, counts, warnings,
 storeys and site.  Written to a temp file and moved into
@@ -42,8 +44,8 @@ from archwalk.loaders.options import LoadOptions
 from archwalk.scene import (InstanceGroup, Material, Primitive, Room, Scene, SceneObject,
                             Texture)
 
-CACHE_FORMAT_VERSION = 4  # 2: storeys, rooms (their triangles) and site; 3: emission;
-# 4: instance groups
+CACHE_FORMAT_VERSION = 5  # 2: storeys, rooms (their triangles) and site; 3: emission;
+# 4: instance groups; 5: each primitive's bounds
 CACHE_MAX_BYTES = 2 * 1024**3
 _HASH_BLOCK = 4 * 1024 * 1024
 _OPTIONS_NOT_IN_KEY = {"use_cache"}
@@ -227,6 +229,10 @@ def _pack(scene: Scene):
         "normals": _concat([p.normals for p in prims], (0, 3), np.float32),
         "uvs": _concat([p.uvs for p in with_uv], (0, 2), np.float32),
         "indices": _concat([p.indices for p in prims], (0, 3), np.uint32),
+        # (min, max) per primitive: the first frame needs them all, and on a big model a pass
+        # over every vertex is a large part of the time to it
+        "primitive_bounds": np.array([scene.primitive_bounds(p) for p in prims],
+                                     np.float64).reshape(-1, 2, 3),
         "pixels": _concat([t.rgba.reshape(-1) for t in textures], (0,), np.uint8),
         "transforms": np.array([o.world_transform for o in scene.objects], dtype=np.float64
                                ).reshape(-1, 4, 4),
@@ -293,6 +299,7 @@ def load(key: str) -> Scene | None:
 
 _ARRAY_LAYOUT = {"positions": (np.float32, 2, 3), "normals": (np.float32, 2, 3),
                  "uvs": (np.float32, 2, 2), "indices": (np.uint32, 2, 3),
+                 "primitive_bounds": (np.float64, 3, 3),
                  "pixels": (np.uint8, 1, None), "transforms": (np.float64, 3, 4),
                  "origin": (np.float64, 1, 3), "room_triangles": (np.float32, 3, 3),
                  "instance_members": (np.int64, 2, 2), "instance_transforms": (np.float64, 3, 4)}
@@ -321,8 +328,11 @@ def _unpack(arrays: dict, meta: dict) -> Scene:
     transforms = arrays["transforms"]
     if len(transforms) != len(meta["objects"]):
         raise ValueError("object count mismatch")
+    bounds = arrays["primitive_bounds"]
+    if bounds.shape != (sum(len(o["primitives"]) for o in meta["objects"]), 2, 3):
+        raise ValueError("primitive bounds do not match the primitives")
     v = uv = t = 0
-    objects = []
+    objects, kept = [], []
     for obj_meta, transform in zip(meta["objects"], transforms):
         prims = []
         for pm in obj_meta.pop("primitives"):
@@ -335,12 +345,16 @@ def _unpack(arrays: dict, meta: dict) -> Scene:
             if m and int(prim.indices.max()) >= n:
                 raise ValueError("index out of range")
             prims.append(prim)
+            kept.append(prim)
             v, t, uv = v + n, t + m, uv + (n if has_uv else 0)
         objects.append(_build(SceneObject, obj_meta, textures, primitives=prims,
                               world_transform=transform))
-    return _build(Scene, meta["scene"], textures, objects=objects, materials=materials,
-                  origin_m=arrays["origin"], rooms=_unpack_rooms(arrays, meta),
-                  instance_groups=_unpack_instances(arrays, meta, objects))
+    scene = _build(Scene, meta["scene"], textures, objects=objects, materials=materials,
+                   origin_m=arrays["origin"], rooms=_unpack_rooms(arrays, meta),
+                   instance_groups=_unpack_instances(arrays, meta, objects))
+    for prim, (lo, hi) in zip(kept, bounds):
+        scene.keep_primitive_bounds(prim, lo, hi)
+    return scene
 
 
 def _unpack_instances(arrays: dict, meta: dict, objects: list) -> list[InstanceGroup]:
