@@ -29,6 +29,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+def _positions_key(prim) -> tuple:
+    """What the scene's bounds memos are kept under: ``prim``'s position array, as an object
+    and a shape (the memos hold while the array is not replaced)."""
+    return id(prim.positions), prim.positions.shape
+
+
 def point_bounds(points, where=None) -> tuple[np.ndarray, np.ndarray]:
     """(min, max) float64 (3,) of the rows of ``points`` (N, 3) — of those where the (N,) bool
     ``where`` is true, if given; (inf, -inf) when there are none.  One reduction per column:
@@ -246,9 +252,9 @@ class Scene:
     def bounds_scene(self) -> tuple[np.ndarray, np.ndarray]:
         """(min, max) float64 corners in the scene frame; zeros for an empty scene.  Kept
         between calls while the primitives' position arrays are the same objects of the same
-        shapes (a pass over every vertex costs a fifth of a second on 5 M triangles, and the
-        first frame asks several times); positions are not edited in place once loaded."""
-        key = tuple((id(p.positions), p.positions.shape) for _, p in self.primitives())
+        shapes (a pass over every vertex of a big model is slow, and the first frame asks
+        several times); positions are not edited in place once loaded."""
+        key = tuple(_positions_key(p) for _, p in self.primitives())
         memo = self.__dict__.get("_bounds_memo")
         if memo is None or memo[0] != key:
             memo = (key, self._compute_bounds())
@@ -259,11 +265,10 @@ class Scene:
     def primitive_bounds(self, prim: "Primitive") -> tuple[np.ndarray, np.ndarray]:
         """(min, max) float64 (3,) of ``prim``'s positions (scene frame; (inf, -inf) with
         none), kept while its position array is the same object of the same shape: the GPU
-        upload's draw boxes, `bounds_scene` and the default view all need them, and each pass
-        over a 20 M triangle model's vertices costs 0.07 s (more on busy cores).  As in
+        upload's draw boxes, `bounds_scene` and the default view all need them.  As in
         `bounds_scene`, positions are not edited in place once loaded."""
         memo = self.__dict__.setdefault("_primitive_bounds_memo", {})
-        key = (id(prim.positions), prim.positions.shape)
+        key = _positions_key(prim)
         if key not in memo:
             memo[key] = point_bounds(prim.positions)
         lo, hi = memo[key]
@@ -274,7 +279,7 @@ class Scene:
         without a pass over its vertices: a reader that has them already (the scene cache
         stores them) hands them over, and they are kept on the same terms."""
         memo = self.__dict__.setdefault("_primitive_bounds_memo", {})
-        memo[(id(prim.positions), prim.positions.shape)] = (
+        memo[_positions_key(prim)] = (
             np.array(lo, np.float64).reshape(3), np.array(hi, np.float64).reshape(3))
 
     def _compute_bounds(self) -> tuple[np.ndarray, np.ndarray]:

@@ -332,7 +332,7 @@ def _unpack(arrays: dict, meta: dict) -> Scene:
     if bounds.shape != (sum(len(o["primitives"]) for o in meta["objects"]), 2, 3):
         raise ValueError("primitive bounds do not match the primitives")
     v = uv = t = 0
-    objects, kept = [], []
+    objects = []
     for obj_meta, transform in zip(meta["objects"], transforms):
         prims = []
         for pm in obj_meta.pop("primitives"):
@@ -345,14 +345,13 @@ def _unpack(arrays: dict, meta: dict) -> Scene:
             if m and int(prim.indices.max()) >= n:
                 raise ValueError("index out of range")
             prims.append(prim)
-            kept.append(prim)
             v, t, uv = v + n, t + m, uv + (n if has_uv else 0)
         objects.append(_build(SceneObject, obj_meta, textures, primitives=prims,
                               world_transform=transform))
     scene = _build(Scene, meta["scene"], textures, objects=objects, materials=materials,
                    origin_m=arrays["origin"], rooms=_unpack_rooms(arrays, meta),
                    instance_groups=_unpack_instances(arrays, meta, objects))
-    for prim, (lo, hi) in zip(kept, bounds):
+    for (_, prim), (lo, hi) in zip(scene.primitives(), bounds):
         scene.keep_primitive_bounds(prim, lo, hi)
     return scene
 
