@@ -85,3 +85,45 @@ def test_two_threads_raise_the_error_of_the_first_bad_primitive(monkeypatch):
     with pytest.raises(InputError) as two:
         _normalised(monkeypatch, _scene(nan_on=2), threaded=True, compiled=True)
     assert str(one.value) == str(two.value)
+
+
+def _with_positions(raw: RawScene, dtype) -> RawScene:
+    """``raw`` with every primitive's positions cast to ``dtype`` (the same values when the
+    cast is exact)."""
+    objects = [RawObject(name=o.name, primitives=[
+        RawPrimitive(positions=np.asarray(p.positions).astype(dtype), indices=p.indices,
+                     material=p.material, uvs=p.uvs) for p in o.primitives]) for o in raw.objects]
+    return RawScene(objects=objects, materials=raw.materials, format=raw.format,
+                    native_units=raw.native_units, native_up=raw.native_up)
+
+
+@pytest.mark.parametrize("units,up", [("cm", "z"), ("m", "y"), ("mm", "y")])
+def test_float32_positions_normalise_in_float64(monkeypatch, units, up):
+    """A reader's float32 positions (glTF's) are scaled, rotated and shifted in float64, as
+    float64 ones of the same values are: the scenes are identical bit for bit (a float32
+    product or shift rounds differently)."""
+    rng = np.random.default_rng(7)
+    single = _with_positions(_scene(), np.float32)
+    for obj in single.objects:       # far from the origin, off the float32 grid of 0.01 m
+        obj.primitives[0].positions += np.float32(3.0e4) + rng.random(3).astype(np.float32)
+    single.native_units, single.native_up = units, up
+    double = _with_positions(single, np.float64)
+    a = _normalised(monkeypatch, single, threaded=True, compiled=True)
+    b = _normalised(monkeypatch, double, threaded=True, compiled=True)
+    np.testing.assert_array_equal(a.origin_m, b.origin_m)
+    for (_, pa), (_, pb) in zip(a.primitives(), b.primitives()):
+        for name in ("positions", "normals", "indices"):
+            np.testing.assert_array_equal(getattr(pa, name), getattr(pb, name))
+
+
+def test_validation_keeps_the_readers_float32_and_uint32_arrays():
+    """The float64 / int64 copies of a primitive are made only while it is normalised: the
+    validated list holds the reader's own arrays (a 20 M triangle model held all its copies at
+    once before)."""
+    raw = _with_positions(_scene(), np.float32)
+    for obj in raw.objects:
+        obj.primitives[0].indices = obj.primitives[0].indices.astype(np.uint32)
+    items = normalize_module._validated_primitives(raw, "balls.obj", list(raw.materials), [])
+    for (_, positions, indices, rprim, _), obj in zip(items, raw.objects):
+        assert positions is obj.primitives[0].positions and positions.dtype == np.float32
+        assert indices is obj.primitives[0].indices and indices.dtype == np.uint32

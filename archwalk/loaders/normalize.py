@@ -42,16 +42,16 @@ Steps, in order:
 from __future__ import annotations
 
 import os
-import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from archwalk.errors import InputError
-from archwalk.loaders.normals import (SplitWorkspace, degenerate_count, scene_normals,
+from archwalk.loaders.normals import (degenerate_count, scene_normals,
                                       smooth_vertex_normals, use_compiled)
 from archwalk.loaders.options import LoadOptions
 from archwalk.loaders.raw import Progress, RawScene
+from archwalk.loaders.split_budget import SplitBudget
 from archwalk.scene import (InstanceGroup, Material, Primitive, Room, Scene, SceneObject,
                             Storey)
 
@@ -248,14 +248,18 @@ def _rooms(raw: RawScene, linear: np.ndarray, origin: np.ndarray) -> list[Room]:
 
 def _validated_primitives(raw: RawScene, source: str, materials: list[Material],
                           warnings: list[str]):
-    """[(object index, positions float64 (N,3), indices int64 (M,3), raw primitive, material
-    index)] for every primitive with triangles; raises `InputError` for NaN positions and bad
-    indices."""
+    """[(object index, positions (N,3) float32 or float64, indices (M,3) of an integer type,
+    raw primitive, material index)] for every primitive with triangles; raises `InputError` for
+    NaN positions and bad indices.  The reader's arrays as they are where their types will do:
+    each primitive's float64 / int64 copies are made only while it is normalised, so a big
+    model does not hold them all at once."""
     out = []
     fallback_material = None
     for obj_index, obj in enumerate(raw.objects):
         for rprim in obj.primitives:
-            positions = np.asarray(rprim.positions, dtype=np.float64)
+            positions = np.asarray(rprim.positions)
+            if positions.dtype not in (np.float32, np.float64):
+                positions = positions.astype(np.float64)
             indices = np.asarray(rprim.indices)
             if indices.size == 0:
                 continue
@@ -272,7 +276,6 @@ def _validated_primitives(raw: RawScene, source: str, materials: list[Material],
                                  f"vert{'ex' if bad == 1 else 'ices'} with NaN or infinite coordinates")
             if not np.issubdtype(indices.dtype, np.integer):
                 raise InputError(source, f"object '{obj.name}' has non-integer face indices")
-            indices = indices.astype(np.int64, copy=False)
             if indices.min() < 0 or indices.max() >= len(positions):
                 raise InputError(source, f"object '{obj.name}' has face indices outside its "
                                  f"{len(positions)} vertices")
@@ -289,18 +292,18 @@ def _validated_primitives(raw: RawScene, source: str, materials: list[Material],
 
 
 def _rows_times(rows: np.ndarray, m: np.ndarray) -> np.ndarray:
-    """``rows @ m.T`` for (N,3) float64 rows and a 3x3 ``m`` that is a scaled signed axis
-    permutation (what units and the up axis make): one product per coordinate, the same
-    values (up to the sign of a zero), always in a new array.  A 900k x 3 matmul took 0.5 s
+    """``rows @ m.T`` in float64 for (N,3) float32 or float64 rows and a 3x3 ``m`` that is a
+    scaled signed axis permutation (what units and the up axis make): one product per
+    coordinate, the same values (up to the sign of a zero), always in a new array.  A 900k x 3 matmul took 0.5 s
     on the shared 2-core machine (OpenBLAS's threads stall when the cores are busy), this
     ~0.02 s.  Other matrices take the matmul."""
     column = np.argmax(np.abs(m), axis=1)
     factor = m[np.arange(3), column]
     if np.count_nonzero(m) != 3 or len(set(column.tolist())) != 3:
-        return rows @ m.T
+        return np.asarray(rows, dtype=np.float64) @ m.T
     if np.array_equal(column, [0, 1, 2]):
-        return rows * factor if np.any(factor != 1.0) else rows.copy()
-    return rows[:, column] * factor
+        return rows * factor if np.any(factor != 1.0) else rows.astype(np.float64)
+    return rows[:, column] * factor     # float64: factor is
 
 
 def _world(transform, linear: np.ndarray) -> np.ndarray:
@@ -323,28 +326,35 @@ def _normalised_primitives(prims, names, linear, rotation, origin, crease: float
                            compiled: bool):
     """(Primitive, zero-area triangles, warnings) of each of ``prims`` (`_validated_primitives`
     items), in their order; ``names`` the objects' names for the warnings.  Positions go to the
-    scene frame (``linear`` then minus ``origin``, metres)."""
-    per_thread = threading.local()
+    scene frame (``linear`` then minus ``origin``, metres).  Meshes whose normals are computed
+    are split within one `split_budget.SplitBudget` (what runs at once, and its scratch)."""
     pooled = len(prims) >= 2 and sum(len(item[2]) for item in prims) >= PARALLEL_MIN_TRIANGLES
-    # the meshes already take both cores: each split on one thread (with its passes on two
-    # as well, the 5 M estate's first load was 5 % slower on the busy 2-core machine)
-    split_threads = 1 if pooled else None
+    # largest first on the pool, so that the threads end together (the results still come
+    # back in file order)
+    order = (sorted(range(len(prims)), key=lambda k: -len(prims[k][2])) if pooled
+             else range(len(prims)))
+    split = [k for k in order if prims[k][3].normals is None]    # meshes whose normals are made
+    ticket = {k: i for i, k in enumerate(split)}
+    budget = SplitBudget([len(prims[k][2]) for k in split])
 
     def one(k: int):
         _, positions, indices, rprim, material = prims[k]
-        workspace = getattr(per_thread, "workspace", None)
-        if workspace is None:
-            workspace = per_thread.workspace = SplitWorkspace()   # scratch: one per thread
-        return _normalised_primitive(positions, indices, rprim, material, names[k], linear,
-                                     rotation, origin, crease, compiled, workspace, split_threads)
+        workspace, alone = budget.take(ticket[k]) if k in ticket else (None, True)
+        try:
+            # a mesh split beside another splits on one thread: the meshes take both cores
+            # (with its passes on two as well, the 5 M estate's first load was slower)
+            return _normalised_primitive(positions, indices, rprim, material, names[k], linear,
+                                         rotation, origin, crease, compiled, workspace,
+                                         None if alone or not pooled else 1)
+        finally:
+            if k in ticket:
+                budget.give_back(ticket[k], workspace)
 
     if not pooled:
         return map(one, range(len(prims)))
     pool = ThreadPoolExecutor(max_workers=_PARALLEL_WORKERS,
                               thread_name_prefix="archwalk-normalise")
-    # largest first, so that the threads end together; the results come back in file order
-    futures = {k: pool.submit(one, k)
-               for k in sorted(range(len(prims)), key=lambda k: -len(prims[k][2]))}
+    futures = {k: pool.submit(one, k) for k in order}
     pool.shutdown(wait=False)
     return (futures[k].result() for k in range(len(prims)))
 

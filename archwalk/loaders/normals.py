@@ -371,15 +371,20 @@ def _fits_kernels(n_vertices: int, n_triangles: int) -> bool:
 
 
 class SplitWorkspace:
-    """The compiled split's scratch arrays (~150 bytes per triangle), kept from one mesh of a
-    scene to the next: first touching fresh memory (the kernel zeroing its pages) cost about
-    0.1 µs per triangle here, as much as half of the split itself.  One per thread: the
-    results `scene_normals` returns are copies, but a call overwrites the previous one's
-    scratch."""
+    """The compiled split's scratch arrays (~150 bytes per triangle), handed from one mesh of a
+    scene to the next: first touching fresh memory (the kernel zeroing its pages) costs about
+    as much as half of the split itself (docs/benchmarks.md).  One mesh at a time: the results
+    `scene_normals` returns are copies, but a call overwrites the previous one's scratch
+    (`split_budget.SplitBudget` hands them to the normalising threads)."""
 
     def __init__(self) -> None:
         self._arrays = None
         self._size = (0, 0, 0)
+
+    @property
+    def capacity_triangles(self) -> int:
+        """The largest mesh (triangles) it holds without growing."""
+        return self._size[1]
 
     def arrays(self, kernels, n_vertices: int, n_triangles: int, parts: int = 1) -> tuple:
         """The ``work`` tuple of `_normals_kernel.split_normals` (``parts`` = 1) or
