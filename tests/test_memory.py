@@ -537,7 +537,8 @@ def test_the_viewer_drops_the_normals_after_its_first_frame_but_the_doors(
             for prim in obj.primitives:
                 assert (prim.normals is not None) == (obj.name == "Door"), obj.name
         collision_gate.set()
-        assert v.collision_job.wait(60.0)
+        # a cold numba cache (a fresh clone) compiles the collision kernels here first
+        assert v.collision_job.wait(300.0), "collision was not ready in 300 s"
         while not v.walkable:
             assert v.step()
         assert len(v.controller.doors) == 1       # the leaf, found after the drop
