@@ -141,7 +141,11 @@ def host_memory_available(ctx) -> bool:
 def render_big(ctx, monkeypatch, use_host: bool) -> np.ndarray:
     if not use_host:
         monkeypatch.setattr(host_buffers.HostBuffers, "load", classmethod(lambda cls, c: None))
-    r = Renderer(ctx, options(), scene=big_scene(), live=True)
+    # levels of detail off: whether a build's interim or full levels are attached by the
+    # second frame depends on the thread's timing, and the two renders must draw the same
+    no_lod = options()
+    no_lod.lod_pixel_error = 0.0
+    r = Renderer(ctx, no_lod, scene=big_scene(), live=True)
     try:
         owns = r.gpu_scene._host is not None and all(
             r.gpu_scene._host.owns(b) for b in (r.gpu_scene.vbo, r.gpu_scene.ibo,

@@ -136,10 +136,10 @@ def test_the_first_frame_waits_for_levels_read_from_the_cache_never_for_a_build(
     real_build = render_lod.build_scene_lod
     gate, builds = threading.Event(), []
 
-    def gated_build(scene):
+    def gated_build(scene, **kwargs):
         builds.append(1)
         gate.wait(30.0)
-        return real_build(scene)
+        return real_build(scene, **kwargs)
 
     monkeypatch.setattr(render_lod, "build_scene_lod", gated_build)
     options = RenderOptions(ssao=False, lod_pixel_error=1.0)

@@ -36,6 +36,10 @@ SLOPPY_FRACTION = 0.03
 # the real largest distance from the sphere was 1.05-2.8 times it (tests/test_lod.py), so the
 # stored error is this multiple of it — a level is chosen a little later, never too early.
 ESTIMATE_TO_MAX = 3.0
+# The interim levels (`build_interim`, for the frames before the levels above exist) are sloppy
+# levels too, here and then at SLOPPY_FRACTION: far quicker to make than edge collapses, with a
+# larger error (docs/algorithms.md, "Interim levels").
+INTERIM_FRACTIONS = (0.25,)
 # A level that keeps more than this share of the one before it is not worth a draw.
 MIN_REDUCTION = 0.85
 
@@ -102,10 +106,22 @@ def cluster_order(positions: np.ndarray, triangles: np.ndarray, cell_m: float = 
     an infinite ``cell_m`` keeps them all in one cluster, in their own order."""
     if not math.isfinite(cell_m):
         return np.arange(len(triangles)), np.array([0, len(triangles)])
-    centroid = positions[triangles].mean(axis=1, dtype=np.float64)
-    cell = np.floor((centroid - centroid.min(axis=0)) / cell_m).astype(np.int64)
-    dims = cell.max(axis=0) + 1
-    key = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
+    # the cells of the centroids as ``positions[triangles].mean(axis=1, dtype=float64)``
+    # makes them (the same sums in the same order, bit for bit), one axis at a time: no
+    # (T, 3, 3) temporary and no strided reductions
+    key = np.zeros(len(triangles), np.int64)
+    for axis in range(3):
+        coordinate = positions[:, axis].astype(np.float64)
+        centroid = coordinate[triangles[:, 0]]
+        centroid += coordinate[triangles[:, 1]]
+        centroid += coordinate[triangles[:, 2]]
+        centroid /= 3.0
+        centroid -= centroid.min()
+        centroid /= cell_m
+        cell = np.floor(centroid, out=centroid).astype(np.int64)
+        key *= int(cell.max()) + 1
+        key += cell
+    del centroid, cell
     order = np.argsort(key, kind="stable")
     k = key[order]
     starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
@@ -140,22 +156,72 @@ def sloppy_indices(mo, positions_f32: np.ndarray, indices: np.ndarray, target_tr
 
 
 def build_scene_lod(scene, fractions=LEVEL_FRACTIONS, cell_m: float = CELL_M,
-                    min_triangles: int = MIN_TRIANGLES) -> SceneLod:
+                    min_triangles: int = MIN_TRIANGLES, on_interim=None) -> SceneLod:
     """The levels of ``scene`` (see `SceneLod`); raises `SimplifierMissing` without
     meshoptimizer when some primitive is big enough to need levels (a scene of small ones gets
     an empty `SceneLod` without it).  About 1.3 s per million triangles on one core of the
-    2-core machine."""
+    2-core machine.
+
+    ``on_interim(interim)``, when given, is called first with interim levels (`build_interim`:
+    the same clusters and triangle order, two sloppy levels each, made before the slower edge
+    collapses); the levels returned are the same as without it (the
+    cluster order and the last sloppy level are reused, not made again)."""
     acc = _Accumulator(len(fractions) + 1)   # + the sloppy level
     sources, copies = instance_sources(scene)
     big = [(draw_index, prim) for draw_index, prim in enumerate(drawable_primitives(scene))
            if prim.triangle_count >= min_triangles and id(prim) not in copies]
     mo = _simplifier() if big else None
-    for draw_index, prim in big:
-        # an instance group's source is one cluster: each instance picks one level for the
-        # whole mesh (render.lod.instance_levels_for_view), so every level is one index range
-        _add_primitive(mo, acc, draw_index, prim, fractions,
-                       math.inf if id(prim) in sources else cell_m)
+    # an instance group's source is one cluster: each instance picks one level for the whole
+    # mesh (render.lod.instance_levels_for_view), so every level is one index range
+    cells_m = [math.inf if id(prim) in sources else cell_m for _, prim in big]
+    layouts = sloppies = [None] * len(big)
+    if on_interim is not None:
+        interim, layouts, sloppies = build_interim(mo, big, cells_m)
+        on_interim(interim)
+        del interim
+    for (draw_index, prim), c_m, layout, sloppy in zip(big, cells_m, layouts, sloppies):
+        _add_primitive(mo, acc, draw_index, prim, fractions, c_m, layout, sloppy)
     return acc.result()
+
+
+def build_interim(mo, big, cells_m) -> tuple:
+    """(interim `SceneLod`, per primitive its (order, starts), per primitive and cluster its
+    last sloppy level (indices into the cluster's own vertices, error_m), which the full
+    levels reuse): for the primitives ``big`` ([(draw index, primitive)], cells ``cells_m``)
+    the clusters and triangle order of the full levels, each cluster with meshoptimizer's
+    sloppy levels of the full detail at ``INTERIM_FRACTIONS`` and ``SLOPPY_FRACTION`` (errors
+    as in `sloppy_indices`, each at least the one before; a level that removes too little
+    repeats the one before, -1 the full detail), made before the edge collapses that take most
+    of the time, for the frames until those exist."""
+    acc, layouts, sloppies = _Accumulator(len(INTERIM_FRACTIONS) + 1), [], []
+    for (draw_index, prim), c_m in zip(big, cells_m):
+        positions, triangles = _primitive_arrays(prim)
+        order, starts = cluster_order(positions, triangles, c_m)
+        # kept for the full levels through their whole build: 4 bytes a triangle, not 8
+        order = order.astype(np.int32)
+        layouts.append((order, starts))
+        sloppies.append([])
+        acc.begin_primitive(draw_index, order)
+        vertices_of = _ClusterVertices(len(positions))
+        for a, b in zip(starts[:-1], starts[1:]):
+            cluster = triangles[order[a:b]]
+            used, local = vertices_of(cluster)
+            pts = positions[used]
+            levels = [sloppy_indices(mo, pts, local, int(f * len(cluster)))
+                      for f in INTERIM_FRACTIONS + (SLOPPY_FRACTION,)]
+            sloppies[-1].append(levels[-1])
+            firsts, counts, errors = [], [], []
+            first, count, error_m = -1, len(cluster), 0.0     # the full detail
+            for coarser, err in levels:
+                if len(coarser) and len(coarser) <= MIN_REDUCTION * count:
+                    first, count = acc.add_level(used[coarser]), len(coarser)
+                    error_m = max(err, error_m)
+                firsts.append(first)
+                counts.append(count)
+                errors.append(error_m)
+            acc.add_cluster(pts.min(axis=0), pts.max(axis=0), int(a), int(b - a),
+                            firsts, counts, errors)
+    return acc.result(), layouts, sloppies
 
 
 def instance_sources(scene) -> tuple[set, set]:
@@ -168,20 +234,50 @@ def instance_sources(scene) -> tuple[set, set]:
     return sources, copies
 
 
-def _add_primitive(mo, acc, draw_index, prim, fractions, cell_m) -> None:
-    positions = np.ascontiguousarray(prim.positions, dtype=np.float32)
-    triangles = np.asarray(prim.indices, dtype=np.int64).reshape(-1, 3)
-    order, starts = cluster_order(positions, triangles, cell_m)
+class _ClusterVertices:
+    """The vertices a cluster uses, as ``np.unique(cluster, return_inverse=True)`` gives them
+    (sorted ids, and the cluster's indices into them) but through a mark and a remap table of
+    the primitive's ``vertex_count`` (cleared after each cluster): no sort."""
+
+    def __init__(self, vertex_count: int):
+        self.mark = np.zeros(vertex_count, bool)
+        self.remap = np.zeros(vertex_count, np.int64)
+
+    def __call__(self, cluster: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(used (U,) int64 ascending, local (M, 3) int64 into ``used``) of ``cluster`` (M, 3)."""
+        flat = cluster.reshape(-1)
+        lo, hi = int(flat.min()), int(flat.max()) + 1
+        self.mark[flat] = True
+        used = lo + np.flatnonzero(self.mark[lo:hi])
+        self.mark[used] = False
+        self.remap[used] = np.arange(len(used))
+        return used, self.remap[flat].reshape(-1, 3)
+
+
+def _primitive_arrays(prim) -> tuple:
+    """(positions (N, 3) float32, triangles (T, 3) int64) of ``prim``."""
+    return (np.ascontiguousarray(prim.positions, dtype=np.float32),
+            np.asarray(prim.indices, dtype=np.int64).reshape(-1, 3))
+
+
+def _add_primitive(mo, acc, draw_index, prim, fractions, cell_m, layout=None,
+                   sloppies=None) -> None:
+    """``prim``'s clusters and levels into ``acc``; ``layout`` (order, starts) and
+    ``sloppies`` (per cluster) from `build_interim`, when it made them."""
+    positions, triangles = _primitive_arrays(prim)
+    order, starts = cluster_order(positions, triangles, cell_m) if layout is None else layout
     acc.begin_primitive(draw_index, order)
-    for a, b in zip(starts[:-1], starts[1:]):
+    vertices_of = _ClusterVertices(len(positions))
+    for c, (a, b) in enumerate(zip(starts[:-1], starts[1:])):
         cluster = triangles[order[a:b]]
         # the simplifier's work is per vertex of the buffer it is given: give it the
         # cluster's own vertices, not the primitive's millions
-        used, local = np.unique(cluster.reshape(-1), return_inverse=True)
+        used, local = vertices_of(cluster)
         pts = positions[used]
         firsts, counts, errors = [], [], []
         stored, stored_first = None, -1
-        for level, error_m in cluster_levels(mo, pts, local.reshape(-1, 3), fractions):
+        sloppy = None if sloppies is None else sloppies[c]
+        for level, error_m in cluster_levels(mo, pts, local.reshape(-1, 3), fractions, sloppy):
             if level is not None and level is not stored:      # a repeated level is stored once
                 stored, stored_first = level, acc.add_level(used[level])
             firsts.append(-1 if level is None else stored_first)   # -1: the full detail
@@ -191,11 +287,12 @@ def _add_primitive(mo, acc, draw_index, prim, fractions, cell_m) -> None:
                         firsts, counts, errors)
 
 
-def cluster_levels(mo, pts: np.ndarray, full: np.ndarray, fractions) -> list:
+def cluster_levels(mo, pts: np.ndarray, full: np.ndarray, fractions, sloppy=None) -> list:
     """[(indices (M, 3) into ``pts``, or None for the full detail; error_m)] per level: the
     edge-collapse levels of ``fractions``, each made from the one before (errors added), then
-    the sloppy level (its own error, at least the one before); a level that would not remove
-    enough repeats the one before."""
+    the sloppy level (its own error, at least the one before; ``sloppy``: (indices, error_m)
+    of `sloppy_indices` for these very ``pts`` and ``full``, when made before); a level that
+    would not remove enough repeats the one before."""
     out, current, error_m = [], full, 0.0
     for fraction in fractions:
         target = int(fraction * len(full))
@@ -204,7 +301,8 @@ def cluster_levels(mo, pts: np.ndarray, full: np.ndarray, fractions) -> list:
             if len(coarser) and len(coarser) <= MIN_REDUCTION * len(current):
                 current, error_m = coarser, error_m + err
         out.append((None if current is full else current, error_m))
-    coarser, err = sloppy_indices(mo, pts, full, int(SLOPPY_FRACTION * len(full)))
+    coarser, err = sloppy if sloppy is not None else sloppy_indices(
+        mo, pts, full, int(SLOPPY_FRACTION * len(full)))
     if len(coarser) and len(coarser) <= MIN_REDUCTION * len(current):
         current, error_m = coarser, max(err, error_m)
     out.append((None if current is full else current, error_m))

@@ -16,8 +16,12 @@ same everywhere in the map).
 
 `LodJob` builds (or reads from the cache) the levels in a background thread, so the first frame
 of a big model is never delayed; the renderer attaches them on the first frame after they are
-ready.  A live view's background fill of the scene's buffers (`archwalk.render.gpu_scene`) may
-take the levels' triangle order from the job (``LodJob(fill_answers=True)``): it writes the
+ready.  A build (no cache entry) first makes interim levels (`archwalk.lod.build.build_interim`:
+the same clusters, sloppy levels only, quick to make), which the renderer attaches until the
+full levels replace them (their GL buffers released, the index buffer left in the clusters'
+order, which both share); only the full levels are stored.  A live view's background fill of
+the scene's buffers (`archwalk.render.gpu_scene`) may take the levels' triangle order from the
+job (``LodJob(fill_answers=True)``): it writes the
 index buffer in cluster order itself, and the job skips its own gather (`cluster_ordered_rows`).
 """
 
@@ -43,16 +47,21 @@ NOT_DRAWN = -1     # a level value: the cluster is not drawn at all
 class GpuLod:
     """The levels of one `GpuScene` (created on its GL context; `release` frees them)."""
 
-    def __init__(self, gpu_scene, lod: SceneLod, reordered: list | None = None):
+    def __init__(self, gpu_scene, lod: SceneLod, reordered: list | None = None,
+                 interim: bool = False, in_order: bool = False):
         """``reordered``: `cluster_ordered_rows` of the same scene and levels, when made
-        beforehand (off the main thread); else they are made here."""
+        beforehand (off the main thread); else they are made here.  ``interim``: levels for
+        the frames until the full ones replace them (`LodJob.take_interim`).  ``in_order``:
+        the scene's index buffer holds ``lod``'s cluster order already (written for the
+        interim levels of the same clusters), so it is not written again."""
         self.scene = gpu_scene
         self.lod = lod
+        self.interim = bool(interim)
         gpu_scene.finish_upload()     # its index buffer is rewritten below
         draws = gpu_scene.draws
         prims = drawable_primitives(gpu_scene.scene)
         self.cluster_draw = lod.primitive[lod.cluster_primitive]        # (C,) draw index
-        self._reorder(draws, prims, reordered)
+        self._reorder(draws, prims, reordered, in_order)
         self.indices: PackedIndices | None = None    # the levels' index buffer(s)
         if len(lod.level_indices):
             self.indices = self._level_indices(gpu_scene, draws)
@@ -101,9 +110,10 @@ class GpuLod:
                     self.lo[moved], self.hi[moved] = d.lo, d.hi
         return self.lo, self.hi
 
-    def _reorder(self, draws, prims, reordered) -> None:
-        """Rewrite each LOD primitive's index range in cluster order (checked first: levels
-        of another scene raise ValueError before anything is written)."""
+    def _reorder(self, draws, prims, reordered, in_order: bool = False) -> None:
+        """Rewrite each LOD primitive's index range in cluster order, unless ``in_order``
+        (checked first: levels of another scene raise ValueError before anything is
+        written)."""
         lod = self.lod
         lengths = np.diff(lod.order_offset)
         if len(prims) != len(draws) or (len(lod.primitive) and (
@@ -111,16 +121,18 @@ class GpuLod:
                 or any(lengths[p] != draws[i].triangles for p, i in enumerate(lod.primitive)))):
             raise ValueError("levels of detail made for another scene")
         ordered = self.scene.cluster_ordered_lod
-        if ordered is not None and ordered() is lod:
-            return        # the background fill wrote these very ranges in cluster order
-        if reordered is None:
-            reordered = cluster_ordered_rows(prims, lod)
+        if in_order or (ordered is not None and ordered() is lod):
+            return        # the background fill (or the interim levels) wrote this order
         for p, draw_index in enumerate(lod.primitive):
             draw = draws[draw_index]
             if draw.instanced is not None and draw is not draw.instanced.source:
                 continue      # a member: no index range of its own (its source's is shared)
-            self.scene.indices.write_segment(int(draw_index), reordered[p], draw.base_vertex,
+            # gathered here one primitive at a time when not beforehand: 12 bytes a triangle
+            # of the biggest primitive at once, not of all
+            rows = reordered[p] if reordered is not None else _ordered_rows(prims, lod, p)
+            self.scene.indices.write_segment(int(draw_index), rows, draw.base_vertex,
                                              draw.first, _PACK_ROWS)
+            del rows
 
     def _level_indices(self, gpu_scene, draws) -> PackedIndices:
         """The level rows on the GPU (logical index 3 * row), each stored level range a
@@ -242,11 +254,13 @@ def levels_for_texels(gpu_lod: GpuLod, texel_m: float, threshold_texels: float) 
 def cluster_ordered_rows(prims, lod: SceneLod) -> list:
     """Per LOD primitive of ``lod`` (in its order), its (T, 3) uint32 triangles in cluster
     order; ``prims``: `drawable_primitives` of the scene the levels were made for."""
-    out = []
-    for p, draw_index in enumerate(lod.primitive):
-        order = lod.order[lod.order_offset[p]:lod.order_offset[p + 1]]
-        out.append(np.asarray(prims[draw_index].indices, np.uint32).reshape(-1, 3)[order])
-    return out
+    return [_ordered_rows(prims, lod, p) for p in range(len(lod.primitive))]
+
+
+def _ordered_rows(prims, lod: SceneLod, p: int) -> np.ndarray:
+    """LOD primitive ``p``'s (T, 3) uint32 triangles in cluster order."""
+    order = lod.order[lod.order_offset[p]:lod.order_offset[p + 1]]
+    return np.asarray(prims[lod.primitive[p]].indices, np.uint32).reshape(-1, 3)[order]
 
 
 class LodJob:
@@ -254,6 +268,8 @@ class LodJob:
 
     ``result`` is the `SceneLod` once ``done``; ``error`` a one-line reason when none can be
     made (meshoptimizer missing); ``seconds`` the time it took; ``from_cache`` whether it was read.
+    A build first offers interim levels of the same clusters (`take_interim`, ``interim_s``
+    after the start); the cache gets the full levels only.
 
     ``fill_answers``: a background fill of the scene's buffers (`archwalk.render.gpu_scene`)
     will answer, through `levels_for_fill` or `decline_fill`, whether it writes the triangles
@@ -276,6 +292,13 @@ class LodJob:
         # ``fill_answers``: the job waits for the fill's answer (`levels_for_fill`,
         # `decline_fill`) before it gathers the triangles itself.
         self._fill_lock = threading.Lock()
+        # interim levels (a build only): (SceneLod, their `cluster_ordered_rows`) until taken
+        # by the renderer (`take_interim`) or passed by the full levels
+        self._interim: tuple | None = None
+        self._interim_lock = threading.Lock()
+        self._interim_closed = False
+        self.interim_taken = False
+        self.interim_s: float | None = None   # when the interim levels were ready (s after start)
         self._fill_answered = threading.Event()
         if not fill_answers:
             self._fill_answered.set()
@@ -285,18 +308,22 @@ class LodJob:
 
     def _run(self, use_cache: bool) -> None:
         t0 = time.perf_counter()
+        self._t0 = t0
         try:
-            lod, self.from_cache = cached_scene_lod(self.scene, build_scene_lod, use_cache,
-                                                    self._note_lookup)
+            lod, self.from_cache = cached_scene_lod(
+                self.scene, lambda scene: build_scene_lod(scene, on_interim=self._interim_made),
+                use_cache, self._note_lookup)
             self._read_lod = lod
             self._read.set()
+            with self._interim_lock:
+                # the full levels are here: interim ones not taken yet never will be; taken
+                # ones wrote the triangles in this very order (the same clusters)
+                self._interim_closed, self._interim = True, None
             # the gather of every LOD primitive's triangles in cluster order, here and not on
             # the main thread, where attaching the levels would otherwise stall a frame —
             # unless the scene's background fill writes them in that order itself
-            prims = drawable_primitives(self.scene)
-            if (not self._fill_takes_order() and len(lod.primitive)
-                    and lod.primitive.max() < len(prims)):
-                self.reordered = cluster_ordered_rows(prims, lod)
+            if not self.interim_taken:
+                self.reordered = self._gathered(lod)
             self.result, self._read_lod = lod, None     # (the fill holds its own reference)
         except SimplifierMissing as exc:
             self.error = str(exc)
@@ -309,6 +336,38 @@ class LodJob:
             self._looked_up.set()
             self._read.set()
             self._done.set()
+
+    def _gathered(self, lod: SceneLod) -> list | None:
+        """`cluster_ordered_rows` of ``lod``, or None where the fill writes that order or the
+        levels do not fit the scene (attaching them says so)."""
+        prims = drawable_primitives(self.scene)
+        if (not self._fill_takes_order() and len(lod.primitive)
+                and lod.primitive.max() < len(prims)):
+            return cluster_ordered_rows(prims, lod)
+        return None
+
+    def _interim_made(self, interim: SceneLod) -> None:
+        """The build's interim levels (its thread): gathered in cluster order here (on the
+        window's thread the gather would stall a big model's frame), then offered to the
+        renderer; the full levels, which find the index buffer in their order, need none."""
+        if not len(interim.lo):
+            return
+        reordered = self._gathered(interim)
+        with self._interim_lock:
+            if not self._interim_closed:
+                self._interim = (interim, reordered)
+                self.interim_s = time.perf_counter() - self._t0
+
+    def take_interim(self) -> tuple | None:
+        """(interim `SceneLod`, its `cluster_ordered_rows` or None) once, when a build has
+        made them and the full levels are not done yet; else None.  Whoever takes them
+        attaches them (the full levels then find the index buffer in their order)."""
+        with self._interim_lock:
+            if self._interim is None or self._interim_closed:
+                return None
+            taken, self._interim = self._interim, None
+            self.interim_taken = True
+            return taken
 
     def _fill_takes_order(self) -> bool:
         """Whether the background fill writes the triangle order (waiting for its answer)."""
@@ -388,6 +447,9 @@ def status_text(job: LodJob | None, gpu_lod: GpuLod | None, threshold_px: float)
     """One line for the panel: whether levels of detail are in use, being made, or why not."""
     if threshold_px <= 0.0:
         return "level of detail: off (pixel error 0): full detail"
+    if gpu_lod is not None and gpu_lod.interim:
+        return (f"level of detail: interim levels on {len(gpu_lod.error_m)} clusters, "
+                "making the full ones in the background")
     if gpu_lod is not None:
         source = "from the cache" if job is not None and job.from_cache else "made"
         seconds = f", {job.seconds:.1f} s" if job is not None else ""

@@ -154,17 +154,37 @@ class Renderer:
             self._last = None
 
     def _attach_lod(self) -> bool:
-        """Attach the finished job's levels to the GPU scene (once); whether it did."""
+        """Attach the finished job's levels to the GPU scene (once), in place of interim
+        levels (whose buffers are released), or else the job's interim levels once they
+        are made; whether it attached some."""
         scene, job = self.gpu_scene, self.lod_job
-        if not (job.done and scene.lod is None and job.result is not None):
+        interim = scene.lod is not None and scene.lod.interim
+        if scene.lod is not None and not interim:
             return False
+        if not (job.done and job.result is not None):
+            return not interim and self._attach_interim_lod()
         result, job.result = job.result, None    # attached once
         reordered, job.reordered = job.reordered, None
         if not len(result.lo):       # a scene of small primitives has none
             return False
         try:
-            scene.lod = GpuLod(scene, result, reordered)
-        except ValueError:           # levels of another scene: keep full detail
+            # the interim levels wrote the index buffer in these clusters' order (the same)
+            final = GpuLod(scene, result, reordered, in_order=interim)
+        except ValueError:           # levels of another scene: keep what is drawn
+            return False
+        if interim:
+            scene.lod.release()
+        scene.lod = final
+        return True
+
+    def _attach_interim_lod(self) -> bool:
+        """Attach the job's interim levels when it has just made them; whether it did."""
+        taken = self.lod_job.take_interim()
+        if taken is None:
+            return False
+        try:
+            self.gpu_scene.lod = GpuLod(self.gpu_scene, *taken, interim=True)
+        except ValueError:
             return False
         return True
 
