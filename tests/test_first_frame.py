@@ -55,6 +55,9 @@ def test_a_live_views_coarse_first_shadow_map_is_replaced_by_the_full_one_next_f
     reference = still_image(ctx, wide_site())
     r = Renderer(ctx, options(), scene=wide_site(), live=True)
     try:
+        # its primitives are too small for levels: the job ends at once with none (while it
+        # runs the coarse map is kept, see the test below)
+        assert r.lod_job.wait(30.0)
         shadow = r.shadow_pass
         r.render(TOWARD_SHED, (W, H))
         assert shadow.near.fit is not None, "the test needs a site wide enough for a near map"
@@ -79,9 +82,50 @@ def test_a_model_opened_in_a_live_view_gets_a_coarse_first_map_again(ctx):
         for _ in range(2):
             r.render(TOWARD_SHED, (W, H))
         r.set_scene(wide_site(), live=True)
+        assert r.lod_job.wait(30.0)
         r.render(TOWARD_SHED, (W, H))
         assert r.shadow_pass.whole.key[5] is True and r.needs_another_frame()
     finally:
+        r.release()
+
+
+def test_the_coarse_first_map_stays_until_levels_being_made_are_attached(ctx, monkeypatch,
+                                                                         tmp_path):
+    """A first open of a big model: the full whole map at full detail would stall a frame for
+    seconds, so while the levels of detail are being made the coarse first map is kept and no
+    frame is asked for; once the job is done the next frame draws the full map."""
+    import threading
+
+    import archwalk.render.lod as render_lod
+
+    real_build = render_lod.build_scene_lod
+    gate = threading.Event()
+
+    def held_build(scene, on_interim=None):
+        gate.wait(30.0)
+        return real_build(scene, on_interim=on_interim)
+
+    monkeypatch.setattr(render_lod, "build_scene_lod", held_build)
+    monkeypatch.setenv("ARCHWALK_CACHE_DIR", str(tmp_path))   # no cached levels: a build
+    r = Renderer(ctx, options(), scene=wide_site(), live=True)
+    try:
+        shadow = r.shadow_pass
+        r.render(TOWARD_SHED, (W, H))
+        assert shadow.whole.key[5] is True and shadow.renders == 1
+        assert not r.needs_another_frame()           # the levels are still being made
+        turned = Camera.look_at([0.5, 5.0, 5.0], [-145.0, 0.0, 145.0], fov_y_deg=60.0)
+        r.render(turned, (W, H))                       # a mouse-look frame meanwhile
+        assert shadow.whole.key[5] is True and shadow.renders == 1   # the same map, kept
+        assert not r.needs_another_frame()
+        gate.set()
+        assert r.lod_job.wait(30.0)
+        r.attach_lod()
+        assert r.needs_another_frame()                 # now the full map is wanted
+        r.render(turned, (W, H))
+        assert shadow.whole.key[5] is False and shadow.renders == 2
+        assert not r.needs_another_frame()
+    finally:
+        gate.set()
         r.release()
 
 

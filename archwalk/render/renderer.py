@@ -94,7 +94,9 @@ class Renderer:
         self._timer: PassTimer | None = None    # made (and probed) by the first profiled frame
         self.timer_probe = "not probed (no profiled frame yet)"
         self.frame_s: float | None = None     # live view: seconds per frame (advance_time)
-        self._last_passes: list = []          # the passes the last frame ran
+        # the passes the last frame ran, and those it kept the cached output of (a shadow
+        # pass keeping its first, coarse map still asks for the frame that replaces it)
+        self._last_passes: list = []
 
     def _float_depth(self, texture) -> None:
         if self._uses_reversed_z():
@@ -133,10 +135,19 @@ class Renderer:
 
     def _tell_shadow_pass(self) -> None:
         """A live view's first frame of a scene draws a coarse whole shadow map and the
-        full one on the next frame (`ShadowMapPass.coarse_first_map`); a still never does."""
+        full one on the next frame (`ShadowMapPass.coarse_first_map`), or once levels of
+        detail being made are attached (``levels_pending``); a still never does."""
         for p in self.graph.passes if self.graph is not None else ():
             if p.name == "shadow_map":
                 p.coarse_first_map = self._live_scene
+                p.levels_pending = self._levels_pending
+
+    def _levels_pending(self) -> bool:
+        """Whether levels of detail are being made for a live view's scene and none are
+        attached yet (the shadow pass's ``levels_pending``)."""
+        job, scene = self.lod_job, self.gpu_scene
+        return bool(self._live_scene and job is not None and not job.done
+                    and scene is not None and scene.lod is None)
 
     def _update_lod(self, start: bool) -> None:
         """Attach the levels of detail once made; with ``start``, start making them (a
@@ -358,7 +369,8 @@ class Renderer:
             plan, frame, profile=profile, timer=timer,
             clip_zero_to_one=self._extras.clip_zero_to_one if reversed_z else None)
         self.camera_history.remember(camera, (w, h))
-        self._last_passes = list(plan.run)
+        self._last_passes = list(plan.run) + [
+            p for p in self.graph.passes if plan.declarations[p.name].cached]
         passes_run = [p.name for p in plan.run]
         skipped = dict(plan.skipped)
         self._last = (_copy_camera(camera), (w, h), reversed_z, near, far, sinks)

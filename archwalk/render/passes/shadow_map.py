@@ -26,6 +26,8 @@ on a wide site a second, near one around the visitor.
   maps are drawn as for a moving sun, and `wants_another_frame` asks for the next frame, which
   draws them in full — so the first picture of a big site comes sooner (the full whole map of
   a 20 M triangle estate costs about a second on llvmpipe) and the second is the still image.
+  While its levels of detail are being made and none are drawn yet (a first open), the coarse
+  whole map is kept and the full one waits for them (``levels_pending``).
 * **Culling is off**: architectural models are full of single-sided planes (a floor slab, a
   roof quad) whose sun-facing side must cast; front-face culling would let light through them.
   Acne is handled in the lookup instead (normal offset + slope-scaled bias, lighting shader).
@@ -148,6 +150,11 @@ def _merged(draws) -> list[tuple[int, int, int]]:
     return ranges
 
 
+
+def _never() -> bool:
+    return False
+
+
 class ShadowMapPass(RenderPass):
     name = "shadow_map"
     gl_default_clip = True      # the fit's projection is made for GL's default depth range
@@ -178,6 +185,11 @@ class ShadowMapPass(RenderPass):
         # a moving sun, and the full one on the next frame (`_whole_target`)
         self.coarse_first_map = False
         self._first_map_coarse = False  # this frame's whole map is that first, coarse one
+        # Set by the renderer: a function of no arguments, whether levels of detail are being
+        # made for the live view's scene and none are drawn yet.  Its coarse first map is kept
+        # meanwhile (`_whole_target`): the full map of a big site at full detail would stall a
+        # frame for seconds, and the levels (interim ones first) come sooner than that.
+        self.levels_pending = _never
 
     @property
     def fit(self) -> ShadowFit | None:
@@ -262,6 +274,11 @@ class ShadowMapPass(RenderPass):
         sun = whole_key[2]
         lod = whole_key[4]
         first = self.coarse_first_map and (drawn is None or drawn[0] is not scene)
+        if (self.coarse_first_map and not first and drawn[-1] and self.levels_pending()
+                and drawn[2] == sun and self._sun_seen in (None, sun)
+                and self.whole.texture is not None):
+            self._first_map_coarse = True    # still that first map, until levels are drawn
+            return drawn
         if near_fit is not None and (self._sun_seen not in (None, sun) or first):
             coarser = None if lod is None else (lod[0], lod[1] * SUN_MOVING_LOD_FACTOR)
             self._first_map_coarse = first and self._sun_seen in (None, sun)
@@ -270,10 +287,11 @@ class ShadowMapPass(RenderPass):
 
     def wants_another_frame(self) -> bool:
         """True after a live view's first frame of a scene, whose whole map was drawn coarse
-        (only this view's casters, half the side, coarser levels: on a 20 M triangle site a
-        quarter of the full map's time): the next frame draws the full map, and from then on
-        the image is the one a full first map gives."""
-        return self._first_map_coarse
+        (only this view's casters, half the side, coarser levels): the next frame draws the
+        full map, and from then on the image is the one a full first map gives.  While
+        ``levels_pending`` the coarse map stays and no frame is asked for; the first poll
+        after levels are attached asks for it."""
+        return self._first_map_coarse and not self.levels_pending()
 
     def setup(self, frame, builder) -> None:
         self.size_px = shadow_map_size(frame.options.shadow_map_size)
