@@ -202,11 +202,7 @@ def build_interim(mo, big, cells_m) -> tuple:
         layouts.append((order, starts))
         sloppies.append([])
         acc.begin_primitive(draw_index, order)
-        vertices_of = _ClusterVertices(len(positions))
-        for a, b in zip(starts[:-1], starts[1:]):
-            cluster = triangles[order[a:b]]
-            used, local = vertices_of(cluster)
-            pts = positions[used]
+        for a, b, cluster, used, local, pts in _clusters(positions, triangles, order, starts):
             levels = [sloppy_indices(mo, pts, local, int(f * len(cluster)))
                       for f in INTERIM_FRACTIONS + (SLOPPY_FRACTION,)]
             sloppies[-1].append(levels[-1])
@@ -254,6 +250,18 @@ class _ClusterVertices:
         return used, self.remap[flat].reshape(-1, 3)
 
 
+def _clusters(positions, triangles, order, starts):
+    """Per cluster of a primitive (`cluster_order`'s ``order`` and ``starts``): (first and
+    end offsets into ``order``, its triangles (M, 3) into ``positions``, the vertices it uses,
+    its triangles (M, 3) into those, their positions).  The simplifier's work is per vertex of
+    the buffer it is given: it gets the cluster's own vertices, not the primitive's millions."""
+    vertices_of = _ClusterVertices(len(positions))
+    for a, b in zip(starts[:-1], starts[1:]):
+        cluster = triangles[order[a:b]]
+        used, local = vertices_of(cluster)
+        yield a, b, cluster, used, local, positions[used]
+
+
 def _primitive_arrays(prim) -> tuple:
     """(positions (N, 3) float32, triangles (T, 3) int64) of ``prim``."""
     return (np.ascontiguousarray(prim.positions, dtype=np.float32),
@@ -267,17 +275,12 @@ def _add_primitive(mo, acc, draw_index, prim, fractions, cell_m, layout=None,
     positions, triangles = _primitive_arrays(prim)
     order, starts = cluster_order(positions, triangles, cell_m) if layout is None else layout
     acc.begin_primitive(draw_index, order)
-    vertices_of = _ClusterVertices(len(positions))
-    for c, (a, b) in enumerate(zip(starts[:-1], starts[1:])):
-        cluster = triangles[order[a:b]]
-        # the simplifier's work is per vertex of the buffer it is given: give it the
-        # cluster's own vertices, not the primitive's millions
-        used, local = vertices_of(cluster)
-        pts = positions[used]
+    clusters = _clusters(positions, triangles, order, starts)
+    for c, (a, b, cluster, used, local, pts) in enumerate(clusters):
         firsts, counts, errors = [], [], []
         stored, stored_first = None, -1
         sloppy = None if sloppies is None else sloppies[c]
-        for level, error_m in cluster_levels(mo, pts, local.reshape(-1, 3), fractions, sloppy):
+        for level, error_m in cluster_levels(mo, pts, local, fractions, sloppy):
             if level is not None and level is not stored:      # a repeated level is stored once
                 stored, stored_first = level, acc.add_level(used[level])
             firsts.append(-1 if level is None else stored_first)   # -1: the full detail
