@@ -126,7 +126,9 @@ def test_blur_off_gives_the_raw_ao_and_skips_the_blur_pass(ctx):
     ao, raw, _, stats = render_ao(ctx, door_frame(True), cam, ssao_blur=False, ssao_half_res=False)
     assert stats.passes_skipped.get("ssao_blur") == "disabled", stats.passes_skipped
     assert "ssao" in stats.passes_run
-    np.testing.assert_allclose(ao, raw, atol=0.6 / 255)    # the same value, 8-bit vs 16-bit
+    # the same value stored twice: 8 bits (0.5 / 255 from rounding) and float16 (one ulp, 2^-11
+    # below 1; llvmpipe's two conversions differ by up to 0.61 / 255)
+    np.testing.assert_allclose(ao, raw, atol=0.5 / 255 + 2.0 ** -11)
     assert raw.min() < 0.9        # there is AO to compare
     # at half size the AO AOV is the raw AO upsampled by depth (2x2 taps), with no blur pass
     ao, raw, _, stats = render_ao(ctx, door_frame(True), cam, ssao_blur=False, ssao_half_res=True)

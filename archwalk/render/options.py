@@ -82,8 +82,8 @@ class RenderOptions:
     ssao_radius_m: float = option(
         0.5, lo=0.01, hi=5.0, unit="m", label="SSAO radius", flag="--ssao-radius",
         metavar="M",
-        help="SSAO hemisphere radius in metres; occluders whose depth differs from the "
-             "pixel's by more than this fade out (range check).")
+        help="SSAO hemisphere radius in metres; occluders farther than this from the "
+             "pixel's surface point fade out (range check).")
     ssao_bias_m: float = option(
         0.025, lo=0.0, hi=0.2, unit="m", label="SSAO bias",
         help="SSAO depth bias in metres against self-occlusion.")

@@ -87,6 +87,8 @@ void main() {
     vec2 ray_dot_n_slope = ray_scale * n.xy;
     float ray_dot_n_base = dot(ray_base, n.xy) - n.z;
     float p_dot_n = dot(p, n);
+    float range_in_sq = u_radius * u_radius;               // the range check's fade, squared
+    float range_out_sq = 2.25 * range_in_sq;               // (1.5 radii)^2
     for (int i = 0; i < u_samples; ++i) {
         vec3 k = u_kernel[i];
         vec3 s = p + t_r * k.x + b_r * k.y + n_r * k.z;
@@ -110,9 +112,15 @@ void main() {
         // spans metres of depth.
         float above = scene_dist * (dot(vec2(spx), ray_dot_n_slope) + ray_dot_n_base) - p_dot_n;
         bool hidden = scene_dist <= s_dist - u_bias && above > u_bias;
-        // Range check: geometry whose depth differs by more than the radius (a wall far behind
-        // a silhouette, a door frame far in front) fades out instead of darkening the edge.
-        float range = 1.0 - smoothstep(u_radius, 2.0 * u_radius, abs(scene_dist - p_dist));
+        // Range check on the distance from p to that surface point: a ray from p that is
+        // blocked within the radius is blocked by something within the radius of p, so a
+        // surface farther away (a door jamb in front of the floor seen past its silhouette, a
+        // wall far behind) fades out between 1 and 1.5 radii (smoothstep of the squared
+        // distance: no square root per sample).  Every sample that projects onto a near surface
+        // passes the depth test, so a looser check (the depth difference alone, up to 2 radii)
+        // darkened a band of the far surface along every silhouette, which the blur then spread.
+        vec3 to_scene = vec3((ray_scale * vec2(spx) + ray_base) * scene_dist, -scene_dist) - p;
+        float range = 1.0 - smoothstep(range_in_sq, range_out_sq, dot(to_scene, to_scene));
         occlusion += hidden ? range : 0.0;
     }
     float visibility = clamp(1.0 - occlusion / float(u_samples), 0.0, 1.0);

@@ -8,7 +8,8 @@ Per pixel: the view-space position from the depth buffer and the G-buffer normal
 in the hemisphere around the normal (denser near the point), rotated about the normal by a 4x4
 noise tile; each point is projected, and it counts as occluded when the surface seen at its pixel
 is in front of it (minus ``bias``) *and* above the pixel's tangent plane, weighted by a range
-check that fades occluders whose depth differs from the pixel's by more than the radius.
+check that fades occluders (the surface seen at the point's pixel) farther than the radius from
+the pixel's own surface point.
 Sky pixels (nothing drawn) get 1 without sampling.
 
 Options (`RenderOptions`, read from ``frame.options`` each frame): ``ssao``, ``ssao_samples``
