@@ -1,5 +1,7 @@
 """A live view's first frame of a big model (issue 20): what is cut from it must never stay.
 
+* On a first open of a big model the frames before its levels of detail are unshadowed (the
+  shadow maps cleared); the first frame after them draws the coarse first map.
 * The whole-site shadow map of a live view's first frame is drawn coarse (as for a moving sun:
   only this view's casters, half the side); the renderer asks for another frame, which draws
   the full map, and that frame is the still image to the last bit.
@@ -11,6 +13,8 @@
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -89,11 +93,8 @@ def test_a_model_opened_in_a_live_view_gets_a_coarse_first_map_again(ctx):
         r.release()
 
 
-def test_the_coarse_first_map_stays_until_levels_being_made_are_attached(ctx, monkeypatch,
-                                                                         tmp_path):
-    """A first open of a big model: the full whole map at full detail would stall a frame for
-    seconds, so while the levels of detail are being made the coarse first map is kept and no
-    frame is asked for; once the job is done the next frame draws the full map."""
+def held_level_builds(monkeypatch, tmp_path):
+    """Level builds wait for the returned event (none cached: ``tmp_path`` is the cache)."""
     import threading
 
     import archwalk.render.lod as render_lod
@@ -106,12 +107,69 @@ def test_the_coarse_first_map_stays_until_levels_being_made_are_attached(ctx, mo
         return real_build(scene, on_interim=on_interim)
 
     monkeypatch.setattr(render_lod, "build_scene_lod", held_build)
-    monkeypatch.setenv("ARCHWALK_CACHE_DIR", str(tmp_path))   # no cached levels: a build
+    monkeypatch.setenv("ARCHWALK_CACHE_DIR", str(tmp_path))
+    return gate
+
+
+def test_a_big_models_frames_are_unshadowed_until_levels_being_made_are_attached(
+        ctx, monkeypatch, tmp_path):
+    """A first open of a big model: its casters at full detail would cost each frame seconds,
+    so while the levels of detail are being made the frames are drawn with both maps cleared
+    (the image of an unshadowed sun) and none is asked for; the first frame after the job is
+    done draws the coarse first map and asks for one more, which draws the full map.  (The
+    test site is small: the threshold is lowered to its size.)"""
+    from archwalk.render.passes import shadow_map
+    from archwalk.render.passes.shadow_map import EMPTY
+
+    site_triangles = sum(p.triangle_count for o in wide_site().objects for p in o.primitives)
+    monkeypatch.setattr(shadow_map, "UNSHADOWED_FIRST_TRIANGLES", site_triangles)
+    gate = held_level_builds(monkeypatch, tmp_path)
+    unshadowed = Renderer(ctx, dataclasses.replace(options(), shadows=False))
+    try:
+        unshadowed.set_scene(wide_site())
+        unshadowed.render(TOWARD_SHED, (W, H))
+        sun_unshadowed = unshadowed.read_aov("beauty").astype(np.float64)
+    finally:
+        unshadowed.release()
     r = Renderer(ctx, options(), scene=wide_site(), live=True)
     try:
         shadow = r.shadow_pass
-        r.render(TOWARD_SHED, (W, H))
-        assert shadow.whole.key[5] is True and shadow.renders == 1
+        stats = r.render(TOWARD_SHED, (W, H))
+        assert shadow.whole.key[5] == EMPTY and shadow.near.key[3] == EMPTY
+        assert stats.shadow_triangles == 0 and shadow.renders == 1
+        imgcheck.assert_close(r.read_aov("beauty").astype(np.float64), sun_unshadowed, 1.0,
+                              "first_open_big_model_unshadowed")
+        assert not r.needs_another_frame()           # the levels are still being made
+        turned = Camera.look_at([0.5, 5.0, 5.0], [-145.0, 0.0, 145.0], fov_y_deg=60.0)
+        stats = r.render(turned, (W, H))               # a mouse-look frame meanwhile
+        assert shadow.whole.key[5] == EMPTY and shadow.renders == 1   # the same map, kept
+        assert stats.shadow_triangles == 0 and not r.needs_another_frame()
+        gate.set()
+        assert r.lod_job.wait(30.0)
+        r.attach_lod()
+        assert r.needs_another_frame()                 # now the first map is wanted
+        r.render(turned, (W, H))
+        assert shadow.whole.key[5] is True and shadow.renders == 2      # drawn coarse
+        assert r.needs_another_frame()
+        r.render(turned, (W, H))
+        assert shadow.whole.key[5] is False and shadow.renders == 3     # then in full
+        assert not r.needs_another_frame()
+    finally:
+        gate.set()
+        r.release()
+
+
+def test_a_smaller_models_coarse_first_map_stays_until_levels_being_made_are_attached(
+        ctx, monkeypatch, tmp_path):
+    """Below `UNSHADOWED_FIRST_TRIANGLES`, a first open: the full whole map at full detail
+    would stall a frame, so while the levels of detail are being made the coarse first map is
+    kept and no frame is asked for; once the job is done the next frame draws the full map."""
+    gate = held_level_builds(monkeypatch, tmp_path)
+    r = Renderer(ctx, options(), scene=wide_site(), live=True)
+    try:
+        shadow = r.shadow_pass
+        stats = r.render(TOWARD_SHED, (W, H))
+        assert shadow.whole.key[5] is True and stats.shadow_triangles > 0
         assert not r.needs_another_frame()           # the levels are still being made
         turned = Camera.look_at([0.5, 5.0, 5.0], [-145.0, 0.0, 145.0], fov_y_deg=60.0)
         r.render(turned, (W, H))                       # a mouse-look frame meanwhile

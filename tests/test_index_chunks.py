@@ -59,6 +59,55 @@ def test_a_chunk_too_wide_splits_into_blocks_and_a_far_reaching_block_stays_32_b
     assert not out[2 * b:3 * b].any()          # its 16-bit slots: zeros, never drawn
 
 
+def _absolute(out16, runs, wide_rows, size: int) -> np.ndarray:
+    """The absolute vertex numbers the runs give, slot by slot (-1 where no run covers)."""
+    absolute = np.full(size, -1, np.int64)
+    wide = iter(wide_rows)
+    for first, count, base, is_wide in runs.tolist():
+        absolute[first:first + count] = (next(wide).astype(np.int64) if is_wide else
+                                         out16[first:first + count].astype(np.int64) + base)
+    return absolute
+
+
+def test_many_segments_packed_at_once_equal_each_packed_alone_and_give_their_vertices():
+    """`pack_segments` against `pack_rows` per segment, on segments given out of order with
+    gaps between them, spans that fit 16 bits, chunks that do not and far-reaching blocks; and
+    the runs give back every segment slot's absolute vertex (local + its base)."""
+    rng = np.random.default_rng(7)
+    lengths = 3 * np.concatenate([[2 * CHUNK_TRIANGLES + 17, CHUNK_TRIANGLES],
+                                  rng.integers(1, 900, 40)])
+    starts = np.cumsum(lengths + 3 * rng.integers(0, 3, len(lengths))) - lengths
+    size = int(starts[-1] + lengths[-1] + 6)
+    flat = np.zeros(size, np.uint32)
+    for i, (a, n) in enumerate(zip(starts, lengths)):
+        span = (100, 70_000, 5_000_000)[i % 3]
+        flat[a:a + n] = rng.integers(0, span, n)
+        if i % 4 == 1:
+            flat[a + n // 2] = 9_000_000          # one triangle reaching far
+    bases = rng.integers(0, 1_000_000, len(lengths))
+    expected = np.zeros(size, np.uint16)
+    runs_each, wide_each = [], []
+    for a, n, b in zip(starts.tolist(), lengths.tolist(), bases.tolist()):
+        runs, wide = pack_rows(flat[a:a + n].reshape(-1, 3), b, expected[a:a + n], a)
+        runs_each.append(runs)
+        wide_each += wide
+    shuffled = rng.permutation(len(lengths))
+    out = np.zeros(size, np.uint16)
+    runs, wide = index_chunks.pack_segments(flat, starts[shuffled], lengths[shuffled],
+                                            bases[shuffled], out)
+    assert np.array_equal(runs, np.concatenate(runs_each))
+    assert np.array_equal(out, expected)
+    assert len(wide) == len(wide_each) > 0 and runs[:, 3].sum() == len(wide)
+    assert all(np.array_equal(a, b) for a, b in zip(wide, wide_each))
+    absolute = _absolute(out, runs, wide, size)
+    for a, n, b in zip(starts.tolist(), lengths.tolist(), bases.tolist()):
+        assert np.array_equal(absolute[a:a + n], flat[a:a + n].astype(np.int64) + b)
+    covered = np.zeros(size, bool)
+    for a, n in zip(starts.tolist(), lengths.tolist()):
+        covered[a:a + n] = True
+    assert (absolute[~covered] == -1).all() and not out[~covered].any()   # gaps untouched
+
+
 def grid(n: int, half_m: float, y_m: float = 0.0, material: int = 0) -> Primitive:
     """An (n x n)-cell square at height ``y_m`` facing +Y: (n + 1)^2 vertices, 2 n^2 triangles."""
     s = np.linspace(-half_m, half_m, n + 1)

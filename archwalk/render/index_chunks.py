@@ -69,6 +69,85 @@ def pack_rows(rows: np.ndarray, vertex0: int, out16: np.ndarray, index0: int):
     return np.array(runs, np.int64).reshape(-1, 4), wide_rows
 
 
+def pack_segments(flat: np.ndarray, starts, lengths, bases, out16: np.ndarray):
+    """`pack_rows` of many segments at once, for thousands of small ones (the levels of
+    detail's ranges), where a call each would spend its time in the interpreter: segment ``i``
+    is ``flat[starts[i]:starts[i] + lengths[i]]`` (logical indices, whole triangles; vertex
+    numbers local to ``bases[i]``), packed into the same slots of ``out16`` with its chunks
+    counted from its own start, exactly as `pack_rows` packs it.  Segments must not overlap;
+    slots outside them are not written.  Returns (runs (R, 4) int64 in the order of their
+    first index, [(r,) uint32 absolute indices of each wide run, in that order])."""
+    starts = np.asarray(starts, np.int64).reshape(-1)
+    lengths = np.asarray(lengths, np.int64).reshape(-1)
+    bases = np.asarray(bases, np.int64).reshape(-1)
+    keep = lengths > 0
+    order = np.argsort(starts[keep], kind="stable")
+    starts, lengths, bases = starts[keep][order], lengths[keep][order], bases[keep][order]
+    if not len(starts):
+        return np.empty((0, 4), np.int64), []
+    block = 3 * BLOCK_TRIANGLES
+    blocks_of = -(-lengths // block)
+    seg = np.repeat(np.arange(len(starts)), blocks_of)          # each block's segment
+    k = np.arange(len(seg)) - np.repeat(np.cumsum(blocks_of) - blocks_of, blocks_of)
+    b_start = starts[seg] + k * block
+    b_end = np.minimum(b_start + block, (starts + lengths)[seg])
+    # each block is one interval between consecutive boundaries (blocks do not overlap)
+    bounds = np.unique(np.concatenate([b_start, b_end]))
+    bounds = bounds[bounds < len(flat)]
+    at = np.searchsorted(bounds, b_start)
+    lo = np.minimum.reduceat(flat, bounds)[at].astype(np.int64)
+    hi = np.maximum.reduceat(flat, bounds)[at].astype(np.int64)
+    chunk_first = np.flatnonzero(k % CHUNK_BLOCKS == 0)          # blocks are in segment order
+    chunk_lo = np.minimum.reduceat(lo, chunk_first)
+    chunk_fits = np.maximum.reduceat(hi, chunk_first) - chunk_lo < NARROW_SPAN
+    chunk_of = np.repeat(np.arange(len(chunk_first)),
+                         np.diff(np.append(chunk_first, len(seg))))
+    fits = chunk_fits[chunk_of]
+    # a fitting chunk is one piece (from its first block); a block of another its own
+    first_of_chunk = np.zeros(len(seg), bool)
+    first_of_chunk[chunk_first] = True
+    piece = ~fits | first_of_chunk
+    chunk_end = np.maximum.reduceat(b_end, chunk_first)[chunk_of]
+    p_start = b_start[piece]
+    p_end = np.where(fits, chunk_end, b_end)[piece]
+    p_base = np.where(fits, chunk_lo[chunk_of],
+                      np.where(hi - lo < NARROW_SPAN, lo, -1))[piece]
+    p_vertex0 = bases[seg][piece]
+    wide = p_base < 0
+    runs = np.column_stack([p_start, p_end - p_start,
+                            np.where(wide, 0, p_vertex0 + p_base), wide.astype(np.int64)])
+    _subtract_bases(flat, out16, p_start, p_end, np.where(wide, 0, p_base))
+    wide_rows = []
+    for a, e, v0 in zip(p_start[wide].tolist(), p_end[wide].tolist(), p_vertex0[wide].tolist()):
+        out16[a:e] = 0
+        wide_rows.append(np.add(flat[a:e], v0, dtype=np.uint32, casting="unsafe"))
+    return runs, wide_rows
+
+
+_SUBTRACT_STEP = 1 << 20     # slots per step of `_subtract_bases`: bounded temporaries
+
+
+def _subtract_bases(flat, out16, p_start, p_end, p_base) -> None:
+    """``out16[a:e] = flat[a:e] - base`` for each piece (sorted, not overlapping), in a few
+    large numpy steps instead of a call per piece."""
+    lengths = p_end - p_start
+    done = np.cumsum(lengths)
+    i = 0
+    while i < len(p_start):
+        j = int(np.searchsorted(done, done[i] - lengths[i] + _SUBTRACT_STEP))
+        j = min(max(j, i + 1), len(p_start))
+        n = lengths[i:j]
+        total = int(n.sum())
+        a, e = int(p_start[i]), int(p_end[j - 1])
+        base = np.repeat(p_base[i:j], n)
+        if e - a == total:      # contiguous pieces: slices, no gather
+            np.subtract(flat[a:e], base, out=out16[a:e], casting="unsafe")
+        else:
+            slots = np.repeat(p_start[i:j] - (np.cumsum(n) - n), n) + np.arange(total)
+            out16[slots] = np.subtract(flat[slots], base).astype(np.uint16)
+        i = j
+
+
 class PackedIndices:
     """One logical index sequence on the GPU: ``buffer`` (uint16, 2 bytes a logical index),
     ``wide`` (uint32, the runs that do not fit 16 bits; None when none) and the runs' table.

@@ -35,7 +35,7 @@ import numpy as np
 
 from archwalk.lod.build import SceneLod, SimplifierMissing, build_scene_lod, drawable_primitives
 from archwalk.lod.cache import cached_scene_lod
-from archwalk.render.index_chunks import PackedIndices, pack_rows
+from archwalk.render.index_chunks import PackedIndices, pack_segments
 
 # triangles packed per buffer write when the levels rewrite a primitive's range in cluster
 # order (~1.5 MB of temporaries)
@@ -140,19 +140,20 @@ class GpuLod:
         stored, and packed, once: its first row names it)."""
         lod = self.lod
         rows = lod.level_indices
-        # packed here (2 bytes a level index) and written once: thousands of small ranges
+        # packed here (2 bytes a level index) and written once: thousands of small ranges,
+        # packed together (a `pack_rows` call each would spend its time in the interpreter)
         out16 = np.zeros(rows.size, np.uint16)
-        runs_of: dict = {}      # {first row: its range's runs}
-        for c in range(len(lod.lo)):
-            base = int(draws[self.cluster_draw[c]].base_vertex)
-            for k in range(lod.levels):
-                f, n = int(lod.level_first[c, k]), int(lod.level_count[c, k])
-                if f >= 0 and n > 0 and f not in runs_of:
-                    runs_of[f] = pack_rows(rows[f:f + n], base, out16[3 * f:3 * (f + n)], 3 * f)
+        first, count = lod.level_first.reshape(-1), lod.level_count.reshape(-1)
+        base = np.array([draws[d].base_vertex for d in self.cluster_draw], np.int64)
+        stored = np.flatnonzero((first >= 0) & (count > 0))
+        # each range once, by the first (cluster, level) naming it
+        _, once = np.unique(first[stored], return_index=True)
+        stored = stored[once]
+        runs, wide_rows = pack_segments(rows.reshape(-1), 3 * first[stored], 3 * count[stored],
+                                        base[stored // max(lod.levels, 1)], out16)
         packed = PackedIndices(gpu_scene.ctx, gpu_scene.buffer_of(out16),
                                gpu_scene.release_buffer)
-        for f, (runs, wide_rows) in runs_of.items():
-            packed.add_runs(f, runs, wide_rows)
+        packed.add_runs("levels", runs, wide_rows)
         return packed
 
     def has(self, item) -> bool:

@@ -26,8 +26,11 @@ on a wide site a second, near one around the visitor.
   maps are drawn as for a moving sun, and `wants_another_frame` asks for the next frame, which
   draws them in full — so the first picture of a big site comes sooner (the full whole map of
   a 20 M triangle estate costs about a second on llvmpipe) and the second is the still image.
-  While its levels of detail are being made and none are drawn yet (a first open), the coarse
-  whole map is kept and the full one waits for them (``levels_pending``).
+  While its levels of detail are being made and none are drawn yet (a first open), a big
+  model's frames (`UNSHADOWED_FIRST_TRIANGLES`) are drawn unshadowed (both maps cleared, key
+  item `EMPTY`: its casters at full detail would cost each of them seconds on a software
+  rasteriser), their first frame after levels are attached draws the coarse map and the next
+  the full one; a smaller model's coarse first map is kept until then (``levels_pending``).
 * **Culling is off**: architectural models are full of single-sided planes (a floor slab, a
   roof quad) whose sun-facing side must cast; front-face culling would let light through them.
   Acne is handled in the lookup instead (normal offset + slope-scaled bias, lighting shader).
@@ -75,6 +78,12 @@ SUN_MOVING_LOD_FACTOR = 4.0
 # estate from the street 126k triangles and 0.9 G-buffer passes against 339k and 2.4 without
 # (docs/benchmarks.md, "While the sun moves").
 SUN_MOVING_SIZE_DIVISOR = 2
+# The last item of a map's key when it was cleared and no caster drawn: a big model's frames
+# before its levels of detail on a first open (`ShadowMapPass._whole_target`) ...
+EMPTY = "empty"
+# ... at least this many triangles: below it the coarse first map at full detail costs about
+# a tenth of a second on llvmpipe, less than going without shadows until the levels come.
+UNSHADOWED_FIRST_TRIANGLES = 1_000_000
 
 
 def shadow_map_size(value) -> int:
@@ -185,6 +194,7 @@ class ShadowMapPass(RenderPass):
         # a moving sun, and the full one on the next frame (`_whole_target`)
         self.coarse_first_map = False
         self._first_map_coarse = False  # this frame's whole map is that first, coarse one
+        self._first_map_empty = False   # this frame's maps were cleared and left unshadowed
         # Set by the renderer: a function of no arguments, whether levels of detail are being
         # made for the live view's scene and none are drawn yet.  Its coarse first map is kept
         # meanwhile (`_whole_target`): the full map of a big site at full detail would stall a
@@ -267,14 +277,23 @@ class ShadowMapPass(RenderPass):
         pose = None if scene is None else scene.pose_version
         moving = pose != self._pose_seen
         drawn = self.whole.key
-        self._first_map_coarse = False
+        self._first_map_coarse = self._first_map_empty = False
         if (near_fit is not None and moving and drawn is not None and self.whole.texture is not None
                 and drawn[:1] + drawn[2:] == whole_key[:1] + whole_key[2:]):
             return drawn
         sun = whole_key[2]
         lod = whole_key[4]
-        first = self.coarse_first_map and (drawn is None or drawn[0] is not scene)
-        if (self.coarse_first_map and not first and drawn[-1] and self.levels_pending()
+        new_scene = drawn is None or drawn[0] is not scene
+        empty_kept = not new_scene and drawn[-1] == EMPTY
+        if (self.coarse_first_map and (new_scene or empty_kept) and self.levels_pending()
+                and scene.triangle_count >= UNSHADOWED_FIRST_TRIANGLES):
+            # A first open of a big model: with no levels of detail yet its casters at full
+            # detail would cost a frame seconds on a software rasteriser, so the frames are
+            # unshadowed until levels are attached (`wants_another_frame` then asks for one).
+            self._first_map_empty = True
+            return drawn if empty_kept else whole_key[:4] + (None, EMPTY)
+        first = self.coarse_first_map and (new_scene or empty_kept)
+        if (self.coarse_first_map and not first and drawn[-1] is True and self.levels_pending()
                 and drawn[2] == sun and self._sun_seen in (None, sun)
                 and self.whole.texture is not None):
             self._first_map_coarse = True    # still that first map, until levels are drawn
@@ -290,8 +309,9 @@ class ShadowMapPass(RenderPass):
         (only this view's casters, half the side, coarser levels): the next frame draws the
         full map, and from then on the image is the one a full first map gives.  While
         ``levels_pending`` the coarse map stays and no frame is asked for; the first poll
-        after levels are attached asks for it."""
-        return self._first_map_coarse and not self.levels_pending()
+        after levels are attached asks for it; so does the first poll after a big model's
+        unshadowed first frames, which then draws that coarse first map."""
+        return (self._first_map_empty or self._first_map_coarse) and not self.levels_pending()
 
     def setup(self, frame, builder) -> None:
         self.size_px = shadow_map_size(frame.options.shadow_map_size)
@@ -338,7 +358,7 @@ class ShadowMapPass(RenderPass):
         self._near_fit_now = near_fit
         if self.whole.key != wanted or self.whole.texture is None:
             fit = self._fits[1] if self._fits else None
-            if wanted[5] and fit is not None:
+            if wanted[5] is True and fit is not None:
                 fit = self._moving_fit(frame, fit)
             self._draw(frame, self.whole, fit, wanted)
         if near_fit is None:
@@ -346,7 +366,7 @@ class ShadowMapPass(RenderPass):
         else:
             # the last item: drawn for a moving sun (only this view's casters, like the whole)
             near_key = (whole_key, tuple(near_fit.offset_xy_m), near_fit.half_side_m,
-                        bool(wanted[5]))
+                        EMPTY if wanted[5] == EMPTY else bool(wanted[5]))
             if self.near.key != near_key or self.near.texture is None:
                 self._draw(frame, self.near, near_fit, near_key)
 
@@ -359,12 +379,12 @@ class ShadowMapPass(RenderPass):
         target.fbo.use()
         target.fbo.clear(depth=1.0)
         target.renders += 1
-        if fit is None:
+        moving = key[5] if target is self.whole else key[3]
+        if fit is None or moving == EMPTY:
             return
         ranges, masked, draws = self._ranges, self._masked, self._caster_draws
         window = None           # (lo, hi) -> (K,) bool: the boxes this map draws; None: all
         scissor = None          # texels (x, y, w, h) this map is drawn in; None: all
-        moving = key[5] if target is self.whole else key[3]
         if target is self.near:
             ranges, masked = self._casters_in(scene, fit)
             draws = self._near_draws
