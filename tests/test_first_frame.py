@@ -159,15 +159,24 @@ def test_a_big_models_frames_are_unshadowed_until_levels_being_made_are_attached
         r.release()
 
 
+@pytest.mark.parametrize("case", ["smaller model", "big model on a GPU"])
 def test_a_smaller_models_coarse_first_map_stays_until_levels_being_made_are_attached(
-        ctx, monkeypatch, tmp_path):
-    """Below `UNSHADOWED_FIRST_TRIANGLES`, a first open: the full whole map at full detail
-    would stall a frame, so while the levels of detail are being made the coarse first map is
-    kept and no frame is asked for; once the job is done the next frame draws the full map."""
+        ctx, monkeypatch, tmp_path, case):
+    """Below `UNSHADOWED_FIRST_TRIANGLES` (or on a GPU, which draws a big model's casters in
+    milliseconds), a first open: the full whole map at full detail would stall a frame, so
+    while the levels of detail are being made the coarse first map is kept and no frame is
+    asked for; once the job is done the next frame draws the full map."""
+    from archwalk.render.passes import shadow_map
+
+    if case == "big model on a GPU":
+        monkeypatch.setattr(shadow_map, "UNSHADOWED_FIRST_TRIANGLES", 1)
     gate = held_level_builds(monkeypatch, tmp_path)
     r = Renderer(ctx, options(), scene=wide_site(), live=True)
     try:
         shadow = r.shadow_pass
+        if case == "big model on a GPU":
+            assert shadow.software          # llvmpipe here: the pass is told it is a GPU
+            shadow.software = False
         stats = r.render(TOWARD_SHED, (W, H))
         assert shadow.whole.key[5] is True and stats.shadow_triangles > 0
         assert not r.needs_another_frame()           # the levels are still being made

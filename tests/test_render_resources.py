@@ -219,6 +219,22 @@ def test_context_failures_become_environment_problems(monkeypatch):
         context_module.wrap_current_context()
 
 
+@pytest.mark.parametrize("renderer, software", [
+    ("llvmpipe (LLVM 15.0.6, 256 bits)", True), ("softpipe", True),
+    ("Google SwiftShader", True), ("NVIDIA H100 80GB HBM3/PCIe/SSE2", False),
+    ("AMD Radeon RX 7900 XTX (radeonsi, navi31, LLVM 15.0.6)", False), ("", False)])
+def test_software_rasterisers_are_told_from_gpus_by_the_renderer_string(renderer, software):
+    class Info:
+        info = {"GL_RENDERER": renderer}
+    assert context_module.is_software_rasteriser(Info()) is software
+
+
+def test_this_machines_llvmpipe_context_is_a_software_rasteriser(ctx):
+    if "llvmpipe" not in ctx.info["GL_RENDERER"].lower():
+        pytest.skip("not llvmpipe")
+    assert context_module.is_software_rasteriser(ctx)
+
+
 def window_check() -> None:
     """Runs in a child process (see below): a hidden glfw window's GLX context, wrapped,
     rendered into and presented to.  A child process, because a thread that has an EGL

@@ -19,6 +19,13 @@ _MESA_HINT = "install Mesa (apt-get install libegl-mesa0 libegl1 libgl1-mesa-dri
 _CONTEXT_REFUSED = "eglCreateContext"
 
 
+def is_software_rasteriser(ctx) -> bool:
+    """Whether ``ctx`` draws on the CPU (Mesa's llvmpipe or softpipe, SwiftShader), where a
+    triangle costs tens of nanoseconds and work a GPU would not notice stalls a frame."""
+    renderer = str(ctx.info.get("GL_RENDERER", "")).lower()
+    return any(name in renderer for name in ("llvmpipe", "softpipe", "swiftshader"))
+
+
 def _check_version(ctx, what: str):
     if ctx.version_code < REQUIRED_GL:
         version = ctx.info.get("GL_VERSION", str(ctx.version_code))

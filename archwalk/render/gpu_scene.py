@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from archwalk.render.context import is_software_rasteriser
 from archwalk.render.host_buffers import HostBuffers
 from archwalk.render.index_chunks import BYTES_PER_INDEX, PackedIndices, pack_rows
 from archwalk.render.instancing import GpuInstanceGroup
@@ -132,8 +133,7 @@ class GpuScene:
         triangle order (``cluster_ordered_lod``)."""
         self.ctx = ctx
         self._fill: _BackgroundFill | None = None
-        software = "llvmpipe" in str(ctx.info.get("GL_RENDERER", "")).lower()
-        self.anisotropy = 1.0 if software else max(1.0, float(anisotropy))
+        self.anisotropy = 1.0 if is_software_rasteriser(ctx) else max(1.0, float(anisotropy))
         self.scene = scene
         self.origin_m = np.asarray(scene.origin_m, dtype=np.float64).copy()
         self._textures: list = []

@@ -27,7 +27,7 @@ on a wide site a second, near one around the visitor.
   draws them in full — so the first picture of a big site comes sooner (the full whole map of
   a 20 M triangle estate costs about a second on llvmpipe) and the second is the still image.
   While its levels of detail are being made and none are drawn yet (a first open), a big
-  model's frames (`UNSHADOWED_FIRST_TRIANGLES`) are drawn unshadowed (both maps cleared, key
+  model's frames on a software rasteriser (`UNSHADOWED_FIRST_TRIANGLES`) are drawn unshadowed (both maps cleared, key
   item `EMPTY`: its casters at full detail would cost each of them seconds on a software
   rasteriser), their first frame after levels are attached draws the coarse map and the next
   the full one; a smaller model's coarse first map is kept until then (``levels_pending``).
@@ -52,6 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from archwalk.render.context import is_software_rasteriser
 from archwalk.render.frame import mat_bytes
 from archwalk.render.instancing import draw_instanced_casters
 from archwalk.render.lod import (NOT_DRAWN, caster_ranges, instance_levels_for_texels,
@@ -81,8 +82,9 @@ SUN_MOVING_SIZE_DIVISOR = 2
 # The last item of a map's key when it was cleared and no caster drawn: a big model's frames
 # before its levels of detail on a first open (`ShadowMapPass._whole_target`) ...
 EMPTY = "empty"
-# ... at least this many triangles: below it the coarse first map at full detail costs about
-# a tenth of a second on llvmpipe, less than going without shadows until the levels come.
+# ... at least this many triangles, on a software rasteriser: below it the coarse first map at
+# full detail costs about a tenth of a second on llvmpipe, less than going without shadows
+# until the levels come (and a GPU draws a big one in milliseconds).
 UNSHADOWED_FIRST_TRIANGLES = 1_000_000
 
 
@@ -200,6 +202,7 @@ class ShadowMapPass(RenderPass):
         # meanwhile (`_whole_target`): the full map of a big site at full detail would stall a
         # frame for seconds, and the levels (interim ones first) come sooner than that.
         self.levels_pending = _never
+        self.software = is_software_rasteriser(ctx)     # (`UNSHADOWED_FIRST_TRIANGLES`)
 
     @property
     def fit(self) -> ShadowFit | None:
@@ -285,8 +288,8 @@ class ShadowMapPass(RenderPass):
         lod = whole_key[4]
         new_scene = drawn is None or drawn[0] is not scene
         empty_kept = not new_scene and drawn[-1] == EMPTY
-        if (self.coarse_first_map and (new_scene or empty_kept) and self.levels_pending()
-                and scene.triangle_count >= UNSHADOWED_FIRST_TRIANGLES):
+        if (self.coarse_first_map and (new_scene or empty_kept) and self.software
+                and self.levels_pending() and scene.triangle_count >= UNSHADOWED_FIRST_TRIANGLES):
             # A first open of a big model: with no levels of detail yet its casters at full
             # detail would cost a frame seconds on a software rasteriser, so the frames are
             # unshadowed until levels are attached (`wants_another_frame` then asks for one).
