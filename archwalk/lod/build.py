@@ -177,6 +177,7 @@ def build_scene_lod(scene, fractions=LEVEL_FRACTIONS, cell_m: float = CELL_M,
     layouts = sloppies = [None] * len(big)
     if on_interim is not None:
         interim, layouts, sloppies = build_interim(mo, big, cells_m)
+        acc.whole_order = interim.order     # the layouts' orders are views of it, in order
         on_interim(interim)
         del interim
     for (draw_index, prim), c_m, layout, sloppy in zip(big, cells_m, layouts, sloppies):
@@ -194,11 +195,18 @@ def build_interim(mo, big, cells_m) -> tuple:
     repeats the one before, -1 the full detail), made before the edge collapses that take most
     of the time, for the frames until those exist."""
     acc, layouts, sloppies = _Accumulator(len(INTERIM_FRACTIONS) + 1), [], []
+    # every primitive's order in one array, which both levels' `SceneLod.order` are (no
+    # concatenation at their ends, each another 4 bytes a triangle)
+    acc.whole_order = np.empty(sum(prim.triangle_count for _, prim in big), np.int32)
+    offset = 0
     for (draw_index, prim), c_m in zip(big, cells_m):
         positions, triangles = _primitive_arrays(prim)
         order, starts = cluster_order(positions, triangles, c_m)
         # kept for the full levels through their whole build: 4 bytes a triangle, not 8
-        order = order.astype(np.int32)
+        whole = acc.whole_order[offset:offset + len(order)]
+        whole[:] = order
+        offset += len(order)
+        order = whole
         layouts.append((order, starts))
         sloppies.append([])
         acc.begin_primitive(draw_index, order)
@@ -263,9 +271,13 @@ def _clusters(positions, triangles, order, starts):
 
 
 def _primitive_arrays(prim) -> tuple:
-    """(positions (N, 3) float32, triangles (T, 3) int64) of ``prim``."""
-    return (np.ascontiguousarray(prim.positions, dtype=np.float32),
-            np.asarray(prim.indices, dtype=np.int64).reshape(-1, 3))
+    """(positions (N, 3) float32, triangles (T, 3) of ``prim``'s own integer type) of
+    ``prim``: its indices are viewed, not widened (an int64 copy is 24 bytes a triangle of the
+    primitive beside its own 12, for as long as its levels are being made)."""
+    indices = np.asarray(prim.indices)
+    if indices.dtype.kind not in "iu":
+        indices = indices.astype(np.int64)
+    return np.ascontiguousarray(prim.positions, dtype=np.float32), indices.reshape(-1, 3)
 
 
 def _add_primitive(mo, acc, draw_index, prim, fractions, cell_m, layout=None,
@@ -273,7 +285,11 @@ def _add_primitive(mo, acc, draw_index, prim, fractions, cell_m, layout=None,
     """``prim``'s clusters and levels into ``acc``; ``layout`` (order, starts) and
     ``sloppies`` (per cluster) from `build_interim`, when it made them."""
     positions, triangles = _primitive_arrays(prim)
-    order, starts = cluster_order(positions, triangles, cell_m) if layout is None else layout
+    if layout is None:
+        order, starts = cluster_order(positions, triangles, cell_m)
+        order = order.astype(np.int32)    # held to the build's end: 4 bytes a triangle, not 8
+    else:
+        order, starts = layout
     acc.begin_primitive(draw_index, order)
     clusters = _clusters(positions, triangles, order, starts)
     for c, (a, b, cluster, used, local, pts) in enumerate(clusters):
@@ -322,6 +338,9 @@ class _Accumulator:
         self.full_first, self.full_count = [], []
         self.level_first, self.level_count, self.level_error = [], [], []
         self.level_chunks, self.level_rows = [], 0
+        # all primitives' orders in one array, when made beforehand (`build_interim`): the
+        # result's ``order``, in place of the orders' concatenation
+        self.whole_order: np.ndarray | None = None
 
     def begin_primitive(self, draw_index: int, order: np.ndarray) -> None:
         self.primitive.append(draw_index)
@@ -354,7 +373,7 @@ class _Accumulator:
         return SceneLod(
             primitive=arr(self.primitive, np.int64, (-1,)),
             order_offset=np.r_[0, np.cumsum(lengths)].astype(np.int64),
-            order=(np.concatenate(self.orders) if self.orders else np.zeros(0)).astype(np.int32),
+            order=self._order(lengths),
             cluster_primitive=arr(self.cluster_primitive, np.int64, (-1,)),
             lo=arr(self.lo, np.float64, (-1, 3)), hi=arr(self.hi, np.float64, (-1, 3)),
             full_first=arr(self.full_first, np.int64, (-1,)),
@@ -362,5 +381,23 @@ class _Accumulator:
             level_first=arr(self.level_first, np.int64, (-1, L)),
             level_count=arr(self.level_count, np.int64, (-1, L)),
             level_error_m=arr(self.level_error, np.float64, (-1, L)),
-            level_indices=(np.concatenate(self.level_chunks) if self.level_chunks
-                           else np.zeros((0, 3))).astype(np.uint32))
+            level_indices=self._level_rows())
+
+    def _order(self, lengths) -> np.ndarray:
+        """(sum T,) int32: the primitives' orders, one after the other."""
+        whole = self.whole_order
+        if whole is not None and len(whole) == sum(lengths):
+            return whole
+        return (np.concatenate(self.orders) if self.orders else np.zeros(0)).astype(np.int32)
+
+    def _level_rows(self) -> np.ndarray:
+        """(K, 3) uint32: the level chunks one after the other, each chunk dropped once
+        copied (not all held beside the whole until the end)."""
+        rows = np.empty((self.level_rows, 3), np.uint32)
+        at, chunks = 0, self.level_chunks
+        chunks.reverse()
+        while chunks:
+            chunk = chunks.pop()
+            rows[at:at + len(chunk)] = chunk
+            at += len(chunk)
+        return rows

@@ -74,7 +74,10 @@ def entry_path(key: str):
 
 def store(key: str, lod: SceneLod):
     """Write ``lod`` as entry ``key``; the path, or None when the folder is not writable."""
-    target = write_npz(entry_path(key), dataclasses.asdict(lod))
+    # the fields themselves: ``dataclasses.asdict`` would deep-copy every array first (the
+    # whole entry twice in memory while it is written)
+    fields = {f.name: getattr(lod, f.name) for f in dataclasses.fields(lod)}
+    target = write_npz(entry_path(key), fields)
     if target is None:
         return None
     evict(keep=target)

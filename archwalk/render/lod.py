@@ -129,7 +129,11 @@ class GpuLod:
                 continue      # a member: no index range of its own (its source's is shared)
             # gathered here one primitive at a time when not beforehand: 12 bytes a triangle
             # of the biggest primitive at once, not of all
-            rows = reordered[p] if reordered is not None else _ordered_rows(prims, lod, p)
+            if reordered is not None:
+                # each primitive's rows freed once written, not when all are
+                rows, reordered[p] = reordered[p], None
+            else:
+                rows = _ordered_rows(prims, lod, p)
             self.scene.indices.write_segment(int(draw_index), rows, draw.base_vertex,
                                              draw.first, _PACK_ROWS)
             del rows
@@ -354,6 +358,10 @@ class LodJob:
         if not len(interim.lo):
             return
         reordered = self._gathered(interim)
+        if reordered is not None:
+            # attaching them needs the gathered rows, not the order they were gathered in
+            # (4 bytes a triangle of the LOD primitives, held until the renderer takes them)
+            interim = dataclasses.replace(interim, order=_emptied(interim.order))
         with self._interim_lock:
             if not self._interim_closed:
                 self._interim = (interim, reordered)
