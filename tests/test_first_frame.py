@@ -294,3 +294,41 @@ def test_a_host_buffer_is_written_read_and_freed_like_any_other(ctx):
     np.testing.assert_array_equal(got, expected)
     host.release(buf)
     assert not host.owns(buf) and not host._memory
+
+
+def test_the_levels_index_buffer_is_the_same_in_host_memory_and_in_gl_memory(
+        ctx, monkeypatch, tmp_path):
+    """The levels of detail's 16-bit index buffer, packed straight into host memory or into a
+    temporary uploaded to GL (`GpuScene.buffer_filled_by`): both read back as each stored
+    level range's rows offset by its cluster's base vertex."""
+    if not host_memory_available(ctx):
+        pytest.skip("not llvmpipe with GL_AMD_pinned_memory")
+    from test_lod_interim import site
+
+    from archwalk.lod.build import build_scene_lod
+
+    monkeypatch.setenv("ARCHWALK_CACHE_DIR", str(tmp_path))
+    levels = build_scene_lod(site())
+    got = {}
+    for use_host in (True, False):
+        if not use_host:
+            monkeypatch.setattr(host_buffers.HostBuffers, "load",
+                                classmethod(lambda cls, c: None))
+        r = Renderer(ctx, RenderOptions(ssao=False, lod_pixel_error=2.0))
+        try:
+            r.set_scene(site())
+            assert r.wait_for_lod(60.0)
+            lod, host = r.gpu_scene.lod, r.gpu_scene._host
+            assert (host is not None and host.owns(lod.indices.buffer)) is use_host
+            got[use_host] = lod.indices.absolute().astype(np.int64)
+            bases = np.array([r.gpu_scene.draws[d].base_vertex for d in lod.cluster_draw])
+        finally:
+            r.release()
+    expected = np.zeros(3 * len(levels.level_indices), np.int64)
+    for c in range(len(levels.lo)):
+        for k in range(levels.levels):
+            f, n = int(levels.level_first[c, k]), int(levels.level_count[c, k])
+            if f >= 0 and n > 0:
+                expected[3 * f:3 * (f + n)] = levels.level_indices[f:f + n].reshape(-1) + bases[c]
+    assert len(expected) > 0
+    assert np.array_equal(got[True], expected) and np.array_equal(got[False], expected)

@@ -6,6 +6,7 @@ definitions."""
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 
@@ -176,3 +177,60 @@ def test_interim_levels_are_drawn_first_then_the_full_ones_replace_them(
         building.release()
         if reading is not None:
             reading.release()
+
+
+def test_levels_fit_only_the_scene_they_were_made_for(ctx):
+    from archwalk.render.gpu_scene import GpuScene
+    from archwalk.render.lod import fits_scene
+
+    levels = build_scene_lod(site())
+    gpu = GpuScene(ctx, site())
+    try:
+        assert fits_scene(gpu, levels)
+        shifted = dataclasses.replace(levels, order_offset=levels.order_offset.copy())
+        shifted.order_offset[1:] -= 1          # one triangle short per primitive
+        assert not fits_scene(gpu, shifted)
+    finally:
+        gpu.release()
+
+
+def test_the_interim_levels_buffer_is_freed_before_the_full_levels_are_made(
+        ctx, lod_cache_dir, monkeypatch):
+    """Both level buffers at once were a first open's peak: when the full levels replace the
+    interim ones, the interim buffer is released first."""
+    import archwalk.render.lod as render_lod
+    import archwalk.render.renderer as renderer_module
+
+    real_build, real_gpu_lod = render_lod.build_scene_lod, renderer_module.GpuLod
+    gate = threading.Event()
+    interim_freed_at_full_build = []
+
+    def build_held_after_the_interim(scene, on_interim=None):
+        def offered(interim):
+            on_interim(interim)
+            gate.wait(30.0)
+        return real_build(scene, on_interim=offered)
+
+    def recording_gpu_lod(gpu_scene, lod, *args, interim=False, **kwargs):
+        if not interim:
+            interim_freed_at_full_build.append(gpu_scene.lod is None and held[0].indices is None)
+        return real_gpu_lod(gpu_scene, lod, *args, interim=interim, **kwargs)
+
+    monkeypatch.setattr(render_lod, "build_scene_lod", build_held_after_the_interim)
+    monkeypatch.setattr(renderer_module, "GpuLod", recording_gpu_lod)
+    r = Renderer(ctx, RenderOptions(ssao=False, lod_pixel_error=2.0), scene=site(), live=True)
+    try:
+        deadline_s = time.perf_counter() + 30.0
+        while r.gpu_scene.lod is None and time.perf_counter() < deadline_s:
+            r.render(CAMERA, SIZE)
+            time.sleep(0.02)
+        held = [r.gpu_scene.lod]
+        assert held[0] is not None and held[0].interim
+        gate.set()
+        assert r.lod_job.wait(60.0)
+        r.render(CAMERA, SIZE)
+        assert r.gpu_scene.lod is not None and not r.gpu_scene.lod.interim
+        assert interim_freed_at_full_build == [True]
+    finally:
+        gate.set()
+        r.release()

@@ -133,3 +133,29 @@ def test_attaching_levels_frees_each_primitives_gathered_rows_once_it_is_written
         gpu_scene.indices.write_segment = real_write
     finally:
         renderer.release()
+
+
+def test_the_level_rows_are_written_into_one_reserved_array_not_concatenated(monkeypatch):
+    """The level rows of both builds are a view of one array reserved for the most they can
+    be (each level of a cluster at most its triangles), not chunks joined at the end."""
+    joins = []
+    real_concatenate = np.concatenate
+
+    def counting(arrays, *args, **kwargs):
+        arrays = list(arrays)
+        if arrays and all(getattr(a, "ndim", 0) == 2 and a.shape[1:] == (3,)
+                          and a.dtype == np.uint32 for a in arrays):
+            joins.append(len(arrays))
+        return real_concatenate(arrays, *args, **kwargs)
+
+    monkeypatch.setattr(lod_build.np, "concatenate", counting)
+    seen = []
+    scene = site()
+    final = build_scene_lod(scene, on_interim=seen.append)
+    lod_triangles = sum(drawable_primitives(scene)[d].triangle_count for d in final.primitive)
+    for lod in (seen[0], final):
+        reserved = lod.level_indices.base
+        assert reserved is not None and reserved.dtype == np.uint32
+        assert reserved.shape == (lod.levels * lod_triangles, 3)
+        assert len(lod.level_indices) < len(reserved)
+    assert joins == []          # no (K, 3) uint32 row chunks concatenated

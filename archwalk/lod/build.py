@@ -166,10 +166,10 @@ def build_scene_lod(scene, fractions=LEVEL_FRACTIONS, cell_m: float = CELL_M,
     the same clusters and triangle order, two sloppy levels each, made before the slower edge
     collapses); the levels returned are the same as without it (the
     cluster order and the last sloppy level are reused, not made again)."""
-    acc = _Accumulator(len(fractions) + 1)   # + the sloppy level
     sources, copies = instance_sources(scene)
     big = [(draw_index, prim) for draw_index, prim in enumerate(drawable_primitives(scene))
            if prim.triangle_count >= min_triangles and id(prim) not in copies]
+    acc = _Accumulator(len(fractions) + 1, big)   # + the sloppy level
     mo = _simplifier() if big else None
     # an instance group's source is one cluster: each instance picks one level for the whole
     # mesh (render.lod.instance_levels_for_view), so every level is one index range
@@ -194,7 +194,7 @@ def build_interim(mo, big, cells_m) -> tuple:
     as in `sloppy_indices`, each at least the one before; a level that removes too little
     repeats the one before, -1 the full detail), made before the edge collapses that take most
     of the time, for the frames until those exist."""
-    acc, layouts, sloppies = _Accumulator(len(INTERIM_FRACTIONS) + 1), [], []
+    acc, layouts, sloppies = _Accumulator(len(INTERIM_FRACTIONS) + 1, big), [], []
     # every primitive's order in one array, which both levels' `SceneLod.order` are (no
     # concatenation at their ends, each another 4 bytes a triangle)
     acc.whole_order = np.empty(sum(prim.triangle_count for _, prim in big), np.int32)
@@ -331,13 +331,18 @@ def cluster_levels(mo, pts: np.ndarray, full: np.ndarray, fractions, sloppy=None
 class _Accumulator:
     """Collects clusters and levels, then packs them into a `SceneLod`."""
 
-    def __init__(self, levels: int):
+    def __init__(self, levels: int, big=()):
+        """``levels`` per cluster of the primitives ``big`` ((draw index, primitive))."""
         self.levels = levels
         self.primitive, self.orders = [], []
         self.cluster_primitive, self.lo, self.hi = [], [], []
         self.full_first, self.full_count = [], []
         self.level_first, self.level_count, self.level_error = [], [], []
-        self.level_chunks, self.level_rows = [], 0
+        # The level rows go straight into one array reserved for the most there can be (each
+        # level of a cluster at most its triangles): its pages cost memory only once written,
+        # and no chunks are held beside a final concatenation (twice the rows at the end).
+        self._rows = np.empty((levels * sum(p.triangle_count for _, p in big), 3), np.uint32)
+        self.level_rows = 0
         # all primitives' orders in one array, when made beforehand (`build_interim`): the
         # result's ``order``, in place of the orders' concatenation
         self.whole_order: np.ndarray | None = None
@@ -349,8 +354,14 @@ class _Accumulator:
     def add_level(self, indices: np.ndarray) -> int:
         """First row of ``indices`` ((M, 3) local vertex ids) in the level array."""
         first = self.level_rows
-        self.level_chunks.append(np.asarray(indices, np.uint32).reshape(-1, 3))
-        self.level_rows += len(indices)
+        rows = np.asarray(indices).reshape(-1, 3)
+        end = first + len(rows)
+        if end > len(self._rows):     # more than reserved (not with `build_scene_lod`'s)
+            grown = np.empty((max(2 * len(self._rows), end), 3), np.uint32)
+            grown[:first] = self._rows[:first]
+            self._rows = grown
+        self._rows[first:end] = rows
+        self.level_rows = end
         return first
 
     def add_cluster(self, lo, hi, first, count, firsts, counts, errors) -> None:
@@ -391,13 +402,6 @@ class _Accumulator:
         return (np.concatenate(self.orders) if self.orders else np.zeros(0)).astype(np.int32)
 
     def _level_rows(self) -> np.ndarray:
-        """(K, 3) uint32: the level chunks one after the other, each chunk dropped once
-        copied (not all held beside the whole until the end)."""
-        rows = np.empty((self.level_rows, 3), np.uint32)
-        at, chunks = 0, self.level_chunks
-        chunks.reverse()
-        while chunks:
-            chunk = chunks.pop()
-            rows[at:at + len(chunk)] = chunk
-            at += len(chunk)
-        return rows
+        """(K, 3) uint32: the level rows, a view of the reserved array (its unwritten pages
+        never touched)."""
+        return self._rows[:self.level_rows]

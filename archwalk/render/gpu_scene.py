@@ -314,19 +314,22 @@ class GpuScene:
         made = self._host.buffer(size_bytes) if self._host is not None else None
         return made if made is not None else self.ctx.buffer(reserve=size_bytes)
 
-    def buffer_of(self, data: np.ndarray):
-        """A buffer holding ``data`` (a contiguous array) drawn with the scene's vertices (the
-        levels of detail's indices): in host memory like the scene's own (no clear by
-        llvmpipe); free it with `release_buffer`."""
-        data = np.ascontiguousarray(data)
-        made = self._host.buffer(data.nbytes) if self._host is not None else None
+    def buffer_filled_by(self, size_bytes: int, fill):
+        """A buffer drawn with the scene's vertices (the levels of detail's indices), of
+        ``size_bytes``, whose bytes ``fill(memory)`` writes into ``memory`` (a (size_bytes,)
+        uint8 array): the buffer's own host memory where `_host` makes one (no clear by
+        llvmpipe, no staging copy beside it), else a temporary then uploaded; free it with
+        `release_buffer`."""
+        made = self._host.buffer(size_bytes) if self._host is not None else None
         if made is None:
-            return self.ctx.buffer(data)
-        self._host.map_for_writing(made)[:] = data.reshape(-1).view(np.uint8)
+            staging = np.zeros(int(size_bytes), np.uint8)
+            fill(staging)
+            return self.ctx.buffer(staging)
+        fill(self._host.map_for_writing(made))
         return made
 
     def release_buffer(self, buffer) -> None:
-        """Free a buffer of `buffer_of`."""
+        """Free a buffer of `buffer_filled_by`."""
         self._release_buffer(buffer)
 
     def _release_buffer(self, buffer) -> None:

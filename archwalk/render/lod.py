@@ -35,7 +35,7 @@ import numpy as np
 
 from archwalk.lod.build import SceneLod, SimplifierMissing, build_scene_lod, drawable_primitives
 from archwalk.lod.cache import cached_scene_lod
-from archwalk.render.index_chunks import PackedIndices, pack_segments
+from archwalk.render.index_chunks import BYTES_PER_INDEX, PackedIndices, pack_segments
 
 # triangles packed per buffer write when the levels rewrite a primitive's range in cluster
 # order (~1.5 MB of temporaries)
@@ -115,10 +115,7 @@ class GpuLod:
         (checked first: levels of another scene raise ValueError before anything is
         written)."""
         lod = self.lod
-        lengths = np.diff(lod.order_offset)
-        if len(prims) != len(draws) or (len(lod.primitive) and (
-                lod.primitive.max() >= len(draws)
-                or any(lengths[p] != draws[i].triangles for p, i in enumerate(lod.primitive)))):
+        if not fits_scene(self.scene, lod):
             raise ValueError("levels of detail made for another scene")
         ordered = self.scene.cluster_ordered_lod
         if in_order or (ordered is not None and ordered() is lod):
@@ -146,18 +143,24 @@ class GpuLod:
         rows = lod.level_indices
         # packed here (2 bytes a level index) and written once: thousands of small ranges,
         # packed together (a `pack_rows` call each would spend its time in the interpreter)
-        out16 = np.zeros(rows.size, np.uint16)
         first, count = lod.level_first.reshape(-1), lod.level_count.reshape(-1)
         base = np.array([draws[d].base_vertex for d in self.cluster_draw], np.int64)
         stored = np.flatnonzero((first >= 0) & (count > 0))
         # each range once, by the first (cluster, level) naming it
         _, once = np.unique(first[stored], return_index=True)
         stored = stored[once]
-        runs, wide_rows = pack_segments(rows.reshape(-1), 3 * first[stored], 3 * count[stored],
-                                        base[stored // max(lod.levels, 1)], out16)
-        packed = PackedIndices(gpu_scene.ctx, gpu_scene.buffer_of(out16),
-                               gpu_scene.release_buffer)
-        packed.add_runs("levels", runs, wide_rows)
+        packed_runs = []
+
+        def pack(memory) -> None:      # straight into the buffer's memory where it can be
+            out16 = memory.view(np.uint16)
+            out16[:] = 0               # slots no range covers (a level repeated) stay zero
+            packed_runs.append(pack_segments(rows.reshape(-1), 3 * first[stored],
+                                             3 * count[stored],
+                                             base[stored // max(lod.levels, 1)], out16))
+
+        buffer = gpu_scene.buffer_filled_by(rows.size * BYTES_PER_INDEX, pack)
+        packed = PackedIndices(gpu_scene.ctx, buffer, gpu_scene.release_buffer)
+        packed.add_runs("levels", *packed_runs[0])
         return packed
 
     def has(self, item) -> bool:
@@ -189,6 +192,19 @@ class GpuLod:
         if self.indices is not None:
             self.indices.release()
             self.indices = None
+
+
+def fits_scene(gpu_scene, lod: SceneLod) -> bool:
+    """Whether ``lod`` was made for ``gpu_scene``'s primitives: as many as it draws, and each
+    LOD primitive with the triangles of its draw."""
+    draws = gpu_scene.draws
+    if len(drawable_primitives(gpu_scene.scene)) != len(draws):
+        return False
+    if not len(lod.primitive):
+        return True
+    lengths = np.diff(lod.order_offset)
+    return bool(lod.primitive.max() < len(draws) and all(
+        lengths[p] == draws[i].triangles for p, i in enumerate(lod.primitive)))
 
 
 def _emptied(array: np.ndarray) -> np.ndarray:

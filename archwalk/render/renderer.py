@@ -28,7 +28,7 @@ from archwalk.render.gpu_timing import METHOD_NONE, PassTimer, probe_timer_queri
 from archwalk.render.gpu_scene import GpuScene
 from archwalk.render.irradiance import GpuIrradiance
 from archwalk.render.instancing import visible_groups
-from archwalk.render.lod import GpuLod, LodJob, status_text
+from archwalk.render.lod import GpuLod, LodJob, fits_scene, status_text
 from archwalk.render.options import RenderOptions
 from archwalk.render.passes import FullscreenProgram, GBufferPass, GlassPass, LightingPass, TonemapPass
 from archwalk.render.passes import AOBlurPass, AOUpsamplePass, GIIrradiancePass, SSAOPass
@@ -176,16 +176,14 @@ class Renderer:
             return not interim and self._attach_interim_lod()
         result, job.result = job.result, None    # attached once
         reordered, job.reordered = job.reordered, None
-        if not len(result.lo):       # a scene of small primitives has none
-            return False
-        try:
-            # the interim levels wrote the index buffer in these clusters' order (the same)
-            final = GpuLod(scene, result, reordered, in_order=interim)
-        except ValueError:           # levels of another scene: keep what is drawn
-            return False
+        if not len(result.lo) or not fits_scene(scene, result):
+            return False             # none (a scene of small primitives), or another scene's
         if interim:
+            # their buffer goes before the full levels' is made (both at once were a first
+            # open's peak); the index buffer keeps their clusters' order, the full ones' too
             scene.lod.release()
-        scene.lod = final
+            scene.lod = None
+        scene.lod = GpuLod(scene, result, reordered, in_order=interim)
         return True
 
     def _attach_interim_lod(self) -> bool:
