@@ -181,8 +181,11 @@ def test_animate_day_moves_the_renderers_sun(viewer):
     from archwalk.app import sun_control
 
     v = viewer
-    for event in ("set:sun.local_time=09:00", "set:sun.enabled=true",
-                  "set:sun.animate_hours_per_s=6.0", "set:sun.animate=true"):
+    # The clock moves by each step's real duration: from 06:00 at half an hour a second the
+    # sun climbs until London's solar noon (13:00 summer time) for 14 s of steps, which a
+    # loaded machine needs (at 6 hours a second a CI run beside other work passed noon).
+    for event in ("set:sun.local_time=06:00", "set:sun.enabled=true",
+                  "set:sun.animate_hours_per_s=0.5", "set:sun.animate=true"):
         v.push(event)
     steps(v)
     start_clock = sun_control.minutes_of(v.sun.local_time)
