@@ -133,6 +133,16 @@ def _preset_lines(frame_rows, ssao_rows) -> list[str]:
             "full-resolution SSAO and a 4096² shadow map."] if cells else []
 
 
+def _defaults_line(o) -> str:
+    """The defaults the section is about, from ``o`` (`RenderOptions()`): never written twice."""
+    on_off = lambda flag: "on" if flag else "off"                 # noqa: E731
+    return (f"The defaults (`RenderOptions`, = preset *high*): SSAO {o.ssao_samples} samples, "
+            f"{'half' if o.ssao_half_res else 'full'} resolution, blur {on_off(o.ssao_blur)}, "
+            f"intensity {o.ssao_intensity:g}, radius {o.ssao_radius_m:g} m, depth bias "
+            f"{o.ssao_bias_m:g} m; FXAA {on_off(o.fxaa)}; motion blur {on_off(o.motion_blur)}, "
+            f"{o.motion_blur_samples} samples when on.")
+
+
 def how_chosen(results: dict) -> list[str]:
     """The "How the defaults were chosen" section: the chosen defaults and the numbers behind
     each, computed from ``results`` (empty where a section was not run)."""
@@ -159,9 +169,7 @@ def how_chosen(results: dict) -> list[str]:
              "PYTHONPATH=. python -m archwalk.bench.ssao_calibration --png /tmp/ao  "
              "# AO pictures (its ssao_blur_on_off.png is docs/images/ssao_blur_on_off.png); "
              "other grids: --radii, --intensities, --biases",
-             "```", "", "The defaults (`RenderOptions`, = preset *high*): SSAO 16 samples, half "
-             "resolution, blur on, intensity 4, radius 0.5 m, depth bias 0.025 m; FXAA on; "
-             "motion blur off, 16 samples when on.", ""]
+             "```", "", _defaults_line(o), ""]
             + [f"- {line}" for line in body]
             + ["", "![SSAO blur on (top) and off (bottom), interior corner, ao AOV]"
                "(images/ssao_blur_on_off.png)", ""])

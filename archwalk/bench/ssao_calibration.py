@@ -13,7 +13,7 @@ over-darkens one view while it helps another).  No time column: intensity is one
 pixel and the radius does not change the work, so the time is the ``ssao`` section's.
 
 Run alone, with other grids: ``PYTHONPATH=. python -m archwalk.bench.ssao_calibration
-[--quick] [--json OUT] [--png DIR] [--radii 0.3,0.5,0.8] [--intensities 1,2,3,4,5,6]
+[--quick] [--json OUT] [--png DIR] [--radii 0.3,0.5,0.8] [--intensities 1,2,3,4,5,6,7,8]
 [--biases 0.025]`` (``--png DIR`` writes each view's AO at 640x360, blur on and off).
 """
 
@@ -29,7 +29,7 @@ import numpy as np
 
 from archwalk.bench.ssao import _cameras, _render_views, edge_mask, pixel_rays, reference_ao
 
-INTENSITIES = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+INTENSITIES = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
 RADII = (0.3, 0.5, 0.8)
 
 

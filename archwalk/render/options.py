@@ -88,12 +88,13 @@ class RenderOptions:
         0.025, lo=0.0, hi=0.2, unit="m", label="SSAO bias",
         help="SSAO depth bias in metres against self-occlusion.")
     ssao_intensity: float = option(
-        4.0, lo=0.1, hi=8.0, label="SSAO intensity",
+        5.0, lo=0.1, hi=8.0, label="SSAO intensity",
         help="exponent on the SSAO visibility (1 = the fraction of kernel points found open; "
              "larger = darker).  SSAO's error against ray-traced AO over the same radius is "
-             "mostly bias (too light); 4 gives the lowest mean and p95 error in the interior "
-             "corner at 16 samples, half res, blur on (`archwalk bench --only "
-             "ssao-calibration`, docs/benchmarks.md).")
+             "mostly bias (too light); 5 gives the lowest mean error, in the interior corner "
+             "and over all views, at 16 samples, half res, blur on, 320x180 (`archwalk bench "
+             "--only ssao-calibration`; `--quick`'s 160x90 puts it at 6, 1 % lower; "
+             "docs/benchmarks.md).")
     ssao_half_res: bool = option(
         True, label="SSAO half resolution",
         help="compute SSAO at half width and height (about 4x cheaper on llvmpipe), "

@@ -1,13 +1,14 @@
 """Quality presets: one table of `RenderOptions` values per level (low / medium / high / ultra).
 
 Why these numbers (llvmpipe; measured by `archwalk bench`, see docs/benchmarks.md, "How the
-defaults were chosen"): with SSAO calibrated (``ssao_intensity`` 4) its error is lowest at 16
-samples at half resolution -- 32 and 64 samples are no more accurate, 8 costs 23 % more error
-for ~10 % less SSAO time, so ``low``/``medium`` take 8 and ``high`` 16; full resolution at 16
-samples only lowers the near-edge error (-5 %) for ~2.5x the SSAO time, so only ``ultra`` runs
-it; the 4x4 blur stays on everywhere (it is both more accurate and hides the noise tile); a
-4096^2 shadow map is re-drawn only when the sun moves, but then costs ~4x a 2048^2 one; FXAA
-closes 35-83 % of the edge gap to 2x2 SSAA for a few ms, so every level but ``low`` has it;
+defaults were chosen"): with SSAO calibrated (``ssao_intensity`` at 4, before its default
+became 5) its error is lowest at 16 samples at half resolution -- 32 and 64 samples are no
+more accurate, 8 costs 23 % more error for ~10 % less SSAO time, so ``low``/``medium`` take 8
+and ``high`` 16; full resolution at 16 samples only lowers the near-edge error (-5 %) for ~2.5x
+the SSAO time, so only ``ultra`` runs it; the 4x4 blur stays on everywhere (it is both more
+accurate and hides the noise tile); a 4096^2 shadow map is re-drawn only when the sun moves,
+but then costs ~4x a 2048^2 one; FXAA closes 35-83 % of the edge gap to 2x2 SSAA for a few
+ms, so every level but ``low`` has it;
 motion blur stays off in every preset (it makes some users sick: `--motion-blur` turns it on)
 and the presets only set how many samples it takes when it is on: 16 is within 3 % of 20..32
 against accumulation, 8 within ~35 % (turns) and 3 % (walks).

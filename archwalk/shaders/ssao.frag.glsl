@@ -89,6 +89,8 @@ void main() {
     float p_dot_n = dot(p, n);
     float range_in_sq = u_radius * u_radius;               // the range check's fade, squared
     float range_out_sq = 2.25 * range_in_sq;               // (1.5 radii)^2
+    float plane_in_sq = 0.81 * range_in_sq;                // the occluder-plane fade: (0.9 r)^2
+    float plane_out_sq = 1.21 * range_in_sq;               // .. (1.1 r)^2
     for (int i = 0; i < u_samples; ++i) {
         vec3 k = u_kernel[i];
         vec3 s = p + t_r * k.x + b_r * k.y + n_r * k.z;
@@ -120,7 +122,23 @@ void main() {
         // passes the depth test, so a looser check (the depth difference alone, up to 2 radii)
         // darkened a band of the far surface along every silhouette, which the blur then spread.
         vec3 to_scene = vec3((ray_scale * vec2(spx) + ray_base) * scene_dist, -scene_dist) - p;
-        float range = 1.0 - smoothstep(range_in_sq, range_out_sq, dot(to_scene, to_scene));
+        float scene_dist_sq = dot(to_scene, to_scene);
+        float range = 1.0 - smoothstep(range_in_sq, range_out_sq, scene_dist_sq);
+        // Depth discontinuity: the point seen may lie up to 1.5 radii away when the surface
+        // that holds it passes close to p (the wall of a crease seen at an angle), but a
+        // surface whose own tangent plane (the G-buffer normal at the sample's pixel) stays
+        // more than a radius from p is the front face of something across a depth edge (a
+        // slab or pillar in front of the wall p lies on, its face 1-1.5 radii away), which
+        // blocks no ray of length r from p unless it is thick and its hidden sides reach
+        // back towards p, which the depth buffer cannot tell.  Without this, the far side of
+        // every such silhouette took false occlusion from all the samples behind the face.
+        // The plane is no farther than the point, so only a hidden sample whose point lies
+        // beyond the fade's start needs the normal: the extra fetch is skipped elsewhere.
+        if (hidden && scene_dist_sq > plane_in_sq) {
+            vec3 scene_n = gbuffer_normal(u_normal, spx) * u_view_to_world;
+            float plane_dist = dot(to_scene, scene_n);
+            range *= 1.0 - smoothstep(plane_in_sq, plane_out_sq, plane_dist * plane_dist);
+        }
         occlusion += hidden ? range : 0.0;
     }
     float visibility = clamp(1.0 - occlusion / float(u_samples), 0.0, 1.0);
