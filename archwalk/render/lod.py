@@ -153,7 +153,7 @@ class GpuLod:
 
         def pack(memory) -> None:      # straight into the buffer's memory where it can be
             out16 = memory.view(np.uint16)
-            out16[:] = 0               # slots no range covers (a level repeated) stay zero
+            out16[:] = 0               # fresh host memory: no slot left with stale bytes
             packed_runs.append(pack_segments(rows.reshape(-1), 3 * first[stored],
                                              3 * count[stored],
                                              base[stored // max(lod.levels, 1)], out16))

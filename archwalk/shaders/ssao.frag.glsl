@@ -133,7 +133,8 @@ void main() {
         // back towards p, which the depth buffer cannot tell.  Without this, the far side of
         // every such silhouette took false occlusion from all the samples behind the face.
         // The plane is no farther than the point, so only a hidden sample whose point lies
-        // beyond the fade's start needs the normal: the extra fetch is skipped elsewhere.
+        // beyond the fade's start needs the normal (a GPU skips the fetch for the others;
+        // llvmpipe runs the branch's body for every pixel anyway).
         if (hidden && scene_dist_sq > plane_in_sq) {
             vec3 scene_n = gbuffer_normal(u_normal, spx) * u_view_to_world;
             float plane_dist = dot(to_scene, scene_n);

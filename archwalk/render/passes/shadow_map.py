@@ -27,10 +27,11 @@ on a wide site a second, near one around the visitor.
   draws them in full — so the first picture of a big site comes sooner (the full whole map of
   a 20 M triangle estate costs about a second on llvmpipe) and the second is the still image.
   While its levels of detail are being made and none are drawn yet (a first open), a big
-  model's frames on a software rasteriser (`UNSHADOWED_FIRST_TRIANGLES`) are drawn unshadowed (both maps cleared, key
-  item `EMPTY`: its casters at full detail would cost each of them seconds on a software
-  rasteriser), their first frame after levels are attached draws the coarse map and the next
-  the full one; a smaller model's coarse first map is kept until then (``levels_pending``).
+  model's frames on a software rasteriser (`UNSHADOWED_FIRST_TRIANGLES`) are drawn unshadowed
+  (both maps cleared, key item `EMPTY`: its casters at full detail would cost each of them
+  seconds there); their first frame after levels are attached draws the coarse map and the
+  next the full one; a smaller model's coarse first map is kept until then
+  (``levels_pending``).
 * **Culling is off**: architectural models are full of single-sided planes (a floor slab, a
   roof quad) whose sun-facing side must cast; front-face culling would let light through them.
   Acne is handled in the lookup instead (normal offset + slope-scaled bias, lighting shader).
